@@ -1,0 +1,42 @@
+//! The `talkinghead` command-line tool.
+//!
+//! Every subcommand lives in its own module; errors are printed with their cause and the process
+//! exits with status 1 (2 for usage errors, from clap). Nothing a user passes may panic.
+
+mod model_cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "talkinghead",
+    version,
+    about = "Talking-head synthesis: articulatory face and tongue model"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Inspect, export, import and pose models.
+    #[command(subcommand)]
+    Model(model_cmd::ModelCmd),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model(cmd) => model_cmd::run(cmd),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("talkinghead: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
