@@ -1,18 +1,348 @@
-//! The built-in default head, generated procedurally and deterministically.
+//! The built-in default head, generated procedurally and deterministically: skin with lips of
+//! real thickness and an inner contour, a closed mouth cavity with a palate and a pharynx,
+//! individual teeth in gums, a closed tongue, eyes and ears. No file is needed at run time.
+//!
+//! Millimetres, head frame (x to the subject's left, y up, z forward); the mouth line is y = 0
+//! and the incisors sit near z = 0.
 
-use super::{standard_parameters, Model};
+mod cavity;
+mod face;
+mod lips;
+mod parts;
+mod skin;
+mod teeth;
+mod tongue;
+mod util;
+
+use glam::Vec3;
+
+use super::{
+    standard_parameters, DisplacementField, Joint, JointWeights, Landmark, Model, Motion, Region,
+    TongueInfo, VertexRef,
+};
+
+/// The jaw's rotation axis passes through the condyles at this point (parallel to x).
+pub const JAW_PIVOT: Vec3 = Vec3::new(0.0, 28.0, -78.0);
+/// Jaw rotation for `jaw_open = 1`, radians (gives an incisor gap of about 20 mm).
+pub const JAW_OPEN_RADIANS: f32 = 0.28;
+
+const SKIN: usize = 0;
+const CAVITY: usize = 1;
+const UPPER_TEETH: usize = 2;
+const LOWER_TEETH: usize = 3;
+const UPPER_GUM: usize = 4;
+const LOWER_GUM: usize = 5;
+const TONGUE: usize = 6;
+const EYES: usize = 7;
+const EARS: usize = 8;
 
 /// Builds the default head.
 pub fn build() -> Model {
-    Model {
+    let skin = skin::build();
+    let cavity = cavity::build(&skin.mesh.positions, &skin.slit_upper, &skin.slit_lower);
+    let upper = teeth::build(teeth::Arch::Upper);
+    let lower = teeth::build(teeth::Arch::Lower);
+    let tongue = tongue::build();
+    let params = standard_parameters();
+    let pi = |name: &str| {
+        params
+            .iter()
+            .position(|p| p.name == name)
+            .expect("standard parameter")
+    };
+
+    // Jaw weights per mesh.
+    let corners = [skin.slit_upper[0], *skin.slit_upper.last().expect("slit")];
+    let skin_w: Vec<f32> = skin
+        .mesh
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            if corners.contains(&(i as u32)) {
+                0.5
+            } else if skin.lower[i] {
+                lips::skin_jaw_weight(p)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let cavity_w: Vec<f32> = (0..cavity.mesh.positions.len())
+        .map(|i| match cavity.skin_twin[i] {
+            Some(s) => skin_w[s as usize],
+            None => cavity.jaw_weight[i],
+        })
+        .collect();
+    let tongue_w: Vec<f32> = tongue
+        .t
+        .iter()
+        .map(|&t| 1.0 - 0.55 * util::smoothstep(0.55, 1.0, t))
+        .collect();
+    let lower_teeth_w = vec![1.0; lower.teeth.positions.len()];
+    let lower_gum_w = vec![1.0; lower.gum.positions.len()];
+    let weights = |mesh: usize, w: &[f32]| -> JointWeights {
+        let (vertices, weights): (Vec<u32>, Vec<f32>) = w
+            .iter()
+            .enumerate()
+            .filter(|(_, &x)| x > 0.0)
+            .map(|(i, &x)| (i as u32, x.min(1.0)))
+            .unzip();
+        JointWeights {
+            mesh,
+            vertices,
+            weights,
+        }
+    };
+    let jaw = Joint {
+        name: "jaw".to_string(),
+        motions: vec![
+            Motion::Rotation {
+                param: pi("jaw_open"),
+                pivot: JAW_PIVOT,
+                axis: Vec3::X,
+                radians_per_unit: JAW_OPEN_RADIANS,
+            },
+            Motion::Translation {
+                param: pi("jaw_open"),
+                mm_per_unit: Vec3::new(0.0, -1.0, 2.0),
+            },
+            Motion::Rotation {
+                param: pi("jaw_shift"),
+                pivot: JAW_PIVOT,
+                axis: Vec3::Y,
+                radians_per_unit: 0.035,
+            },
+            Motion::Translation {
+                param: pi("jaw_shift"),
+                mm_per_unit: Vec3::new(4.0, 0.0, 0.0),
+            },
+            Motion::Translation {
+                param: pi("jaw_thrust"),
+                mm_per_unit: Vec3::new(0.0, 0.0, 4.0),
+            },
+        ],
+        weights: vec![
+            weights(SKIN, &skin_w),
+            weights(CAVITY, &cavity_w),
+            weights(LOWER_TEETH, &lower_teeth_w),
+            weights(LOWER_GUM, &lower_gum_w),
+            weights(TONGUE, &tongue_w),
+        ],
+    };
+
+    // Displacement fields: lips on the skin and the cavity's lip rings, tongue components.
+    let mut displacements = Vec::new();
+    for (name, param) in lips::LIP_PARAMETERS {
+        let p = pi(param);
+        let skin_d: Vec<Vec3> = skin
+            .mesh
+            .positions
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| {
+                lips::lip_delta(
+                    param,
+                    x,
+                    if corners.contains(&(i as u32)) {
+                        0.0
+                    } else if skin.lower[i] {
+                        -1.0
+                    } else {
+                        1.0
+                    },
+                )
+            })
+            .collect();
+        let cav_d: Vec<Vec3> = (0..cavity.mesh.positions.len())
+            .map(|i| match cavity.skin_twin[i] {
+                Some(s) => skin_d[s as usize],
+                None => {
+                    let ls = cavity.lip_side[i];
+                    if ls == 0.0 {
+                        Vec3::ZERO
+                    } else {
+                        // Inner lip rings move like the slit point in front of them, less and
+                        // less deep inside.
+                        let ring_pos = i % cavity.ring_len;
+                        let twin = cavity.skin_twin[ring_pos].expect("ring 0 has twins");
+                        lips::lip_delta(param, skin.mesh.positions[twin as usize], ls.signum())
+                            * ls.abs()
+                    }
+                }
+            })
+            .collect();
+        displacements.push(sparse(&format!("{name}_skin"), p, SKIN, &skin_d));
+        displacements.push(sparse(&format!("{name}_cavity"), p, CAVITY, &cav_d));
+    }
+    let comps: Vec<[Vec3; 4]> = tongue
+        .t
+        .iter()
+        .zip(&tongue.mesh.positions)
+        .map(|(&t, &p)| tongue::components(t, p))
+        .collect();
+    for (k, param) in [
+        "tongue_dorsum_raise",
+        "tongue_body_raise",
+        "tongue_tip_raise",
+        "tongue_tip_advance",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let d: Vec<Vec3> = comps.iter().map(|c| c[k]).collect();
+        displacements.push(sparse(param, pi(param), TONGUE, &d));
+    }
+    displacements.retain(|d| !d.vertices.is_empty());
+
+    // Landmarks and regions.
+    let mid = |v: &[u32]| -> u32 {
+        *v.iter()
+            .min_by(|&&a, &&b| {
+                skin.mesh.positions[a as usize]
+                    .x
+                    .abs()
+                    .total_cmp(&skin.mesh.positions[b as usize].x.abs())
+            })
+            .expect("slit vertices")
+    };
+    let skin_pick = |ymin: f32, ymax: f32, score: &dyn Fn(Vec3) -> f32| -> u32 {
+        let mut best = (f32::NEG_INFINITY, 0u32);
+        for (i, &p) in skin.mesh.positions.iter().enumerate() {
+            if p.x.abs() < 1.2 && p.y >= ymin && p.y <= ymax && p.z > -40.0 {
+                let s = score(p);
+                if s > best.0 {
+                    best = (s, i as u32);
+                }
+            }
+        }
+        best.1
+    };
+    let lm = |name: &str, mesh: usize, vertex: u32| Landmark {
+        name: name.to_string(),
+        at: VertexRef { mesh, vertex },
+    };
+    let landmarks = vec![
+        lm("upper_lip_inner_mid", SKIN, mid(&skin.slit_upper)),
+        lm("lower_lip_inner_mid", SKIN, mid(&skin.slit_lower)),
+        lm("upper_lip_outer_mid", SKIN, skin_pick(0.5, 9.0, &|p| p.z)),
+        lm(
+            "lower_lip_outer_mid",
+            SKIN,
+            skin_pick(-11.0, -0.5, &|p| p.z),
+        ),
+        lm("mouth_corner_left", SKIN, corners[1]),
+        lm("mouth_corner_right", SKIN, corners[0]),
+        lm("upper_incisor_tip", UPPER_TEETH, upper.incisor_tip),
+        lm("lower_incisor_tip", LOWER_TEETH, lower.incisor_tip),
+        lm("tongue_tip", TONGUE, tongue.tip),
+        lm("tongue_blade", TONGUE, tongue.coil_sites[0]),
+        lm("tongue_body", TONGUE, tongue.coil_sites[1]),
+        lm("tongue_dorsum", TONGUE, tongue.coil_sites[2]),
+        lm("tongue_root", TONGUE, tongue.root),
+        lm("nose_tip", SKIN, skin_pick(15.0, 45.0, &|p| p.z)),
+        lm("chin", SKIN, skin_pick(-40.0, -20.0, &|p| p.z)),
+        lm("nasion", SKIN, skin_pick(62.0, 80.0, &|p| -p.z)),
+    ];
+    let region = |name: &str, mesh: usize, mut vertices: Vec<u32>| {
+        vertices.sort_unstable();
+        vertices.dedup();
+        Region {
+            name: name.to_string(),
+            mesh,
+            vertices,
+        }
+    };
+    let tongue_sel = |f: &dyn Fn(usize) -> bool| -> Vec<u32> {
+        (0..tongue.t.len())
+            .filter(|&i| f(i))
+            .map(|i| i as u32)
+            .collect()
+    };
+    let regions = vec![
+        region("palate", CAVITY, cavity.palate.clone()),
+        region(
+            "tongue_tip_region",
+            TONGUE,
+            tongue_sel(&|i| tongue.t[i] < 0.1),
+        ),
+        region(
+            "tongue_dorsum_region",
+            TONGUE,
+            tongue_sel(&|i| tongue.dorsal[i] && (0.5..0.8).contains(&tongue.t[i])),
+        ),
+        region(
+            "upper_lip",
+            SKIN,
+            (0..skin.mesh.positions.len() as u32)
+                .filter(|&i| {
+                    !skin.lower[i as usize]
+                        && lips::lip_delta("upper_lip_raise", skin.mesh.positions[i as usize], 1.0)
+                            .y
+                            > 1.0
+                })
+                .collect(),
+        ),
+        region(
+            "lower_lip",
+            SKIN,
+            (0..skin.mesh.positions.len() as u32)
+                .filter(|&i| {
+                    skin.lower[i as usize]
+                        && lips::lip_delta(
+                            "lower_lip_depress",
+                            skin.mesh.positions[i as usize],
+                            -1.0,
+                        )
+                        .y < -1.0
+                })
+                .collect(),
+        ),
+    ];
+
+    let model = Model {
         name: "talkinghead default head".to_string(),
-        parameters: standard_parameters(),
-        meshes: Vec::new(),
-        displacements: Vec::new(),
-        joints: Vec::new(),
-        landmarks: Vec::new(),
-        regions: Vec::new(),
+        parameters: params,
+        meshes: vec![
+            skin.mesh,
+            cavity.mesh,
+            upper.teeth,
+            lower.teeth,
+            upper.gum,
+            lower.gum,
+            tongue.mesh,
+            parts::eyes(),
+            parts::ears(),
+        ],
+        displacements,
+        joints: vec![jaw],
+        landmarks,
+        regions,
         markers: Vec::new(),
-        tongue: None,
+        tongue: Some(TongueInfo {
+            mesh: TONGUE,
+            root_vertex: tongue.root,
+        }),
+    };
+    debug_assert_eq!(model.meshes[EYES].name, "eyes");
+    debug_assert_eq!(model.meshes[EARS].name, "ears");
+    debug_assert_eq!(model.meshes[UPPER_GUM].name, "upper_gum");
+    model
+}
+
+/// A sparse displacement field from a dense per-vertex list (zero deltas dropped).
+fn sparse(name: &str, param: usize, mesh: usize, dense: &[Vec3]) -> DisplacementField {
+    let (vertices, deltas): (Vec<u32>, Vec<Vec3>) = dense
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| d.length_squared() > 1e-8)
+        .map(|(i, &d)| (i as u32, d))
+        .unzip();
+    DisplacementField {
+        name: name.to_string(),
+        param,
+        mesh,
+        vertices,
+        deltas,
     }
 }

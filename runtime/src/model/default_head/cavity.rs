@@ -1,0 +1,251 @@
+//! The mouth cavity: a tube that starts at the mouth slit (the lips' inner contour), runs along
+//! the inside of the lips, over the vestibules, under the palate and down the pharynx, and is
+//! closed at its lower end. Together with the skin it makes one closed surface, so an open jaw
+//! shows the inside of a mouth, never the inside of the head. Millimetres, head frame.
+
+use glam::Vec3;
+
+use super::util::{fan, lerp, quad, smoothstep};
+use crate::model::{Material, Mesh};
+
+/// The cavity mesh and its per-vertex metadata.
+pub struct Cavity {
+    /// The mesh (its first ring duplicates the skin's slit vertices).
+    pub mesh: Mesh,
+    /// Jaw weight per vertex.
+    pub jaw_weight: Vec<f32>,
+    /// Lip side per vertex: +1 upper lip, −1 lower lip, 0 elsewhere, scaled by how much the lip
+    /// displacement fields move it (1 at the slit, fading inwards).
+    pub lip_side: Vec<f32>,
+    /// Vertices of the roof behind the teeth (hard and soft palate).
+    pub palate: Vec<u32>,
+    /// For ring 0: the skin vertex each cavity vertex coincides with.
+    pub skin_twin: Vec<Option<u32>>,
+    /// Number of vertices per ring.
+    pub ring_len: usize,
+}
+
+struct RingSpec {
+    centre: Vec3,
+    up: Vec3,
+    half_width: f32,
+    top: f32,
+    bottom: f32,
+    /// How far the lateral points fall back (mm at the half-width).
+    arch: f32,
+    colour_top: [f32; 3],
+    colour_bottom: [f32; 3],
+    lip: f32,
+    palate: bool,
+}
+
+/// Builds the cavity from the skin's slit. `upper` and `lower` run from the right corner to the
+/// left corner and share their end vertices.
+pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
+    // The loop: the upper edge right→left, then the lower edge left→right without the corners.
+    let mut loop_src: Vec<u32> = upper.to_vec();
+    loop_src.extend(lower[1..lower.len() - 1].iter().rev());
+    let n_up = upper.len();
+    let m = loop_src.len();
+    let corner_x = skin_pos[upper[0] as usize]
+        .x
+        .abs()
+        .max(skin_pos[upper[n_up - 1] as usize].x.abs());
+    // Loop coordinates: c in [−1, 1] across, and whether the point is on the upper half.
+    let coords: Vec<(f32, bool)> = loop_src
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| {
+            let c = (skin_pos[v as usize].x / corner_x).clamp(-1.0, 1.0);
+            (c, k < n_up)
+        })
+        .collect();
+
+    let lipc = [0.55, 0.2, 0.2];
+    let mucosa = [0.62, 0.26, 0.27];
+    let gum = [0.78, 0.40, 0.42];
+    let palatec = [0.72, 0.40, 0.40];
+    let floor = [0.60, 0.26, 0.28];
+    let phar = [0.45, 0.14, 0.16];
+    let y = Vec3::Y;
+    let r = |z: f32,
+             yc: f32,
+             w: f32,
+             top: f32,
+             bottom: f32,
+             arch: f32,
+             ct,
+             cb,
+             lip: f32,
+             palate: bool| RingSpec {
+        centre: Vec3::new(0.0, yc, z),
+        up: y,
+        half_width: w,
+        top,
+        bottom,
+        arch,
+        colour_top: ct,
+        colour_bottom: cb,
+        lip,
+        palate,
+    };
+    let mut specs = vec![
+        r(7.5, 0.0, 24.0, 2.5, 2.5, 9.0, lipc, lipc, 0.9, false),
+        r(6.5, 0.0, 26.0, 8.0, 7.0, 12.0, mucosa, mucosa, 0.6, false),
+        r(6.0, 0.0, 29.0, 13.5, 8.0, 16.0, gum, gum, 0.3, false),
+        r(-2.0, 1.0, 31.0, 15.0, 16.0, 14.0, gum, gum, 0.0, false),
+        r(-9.0, 1.0, 32.0, 11.0, 19.0, 8.0, palatec, floor, 0.0, true),
+        r(-17.0, 0.0, 33.0, 17.5, 21.0, 4.0, palatec, floor, 0.0, true),
+        r(-27.0, 0.0, 34.0, 20.0, 22.0, 2.0, palatec, floor, 0.0, true),
+        r(-37.0, 0.0, 34.0, 19.5, 22.0, 0.0, palatec, floor, 0.0, true),
+        r(-46.0, 0.0, 31.0, 17.0, 22.0, 0.0, palatec, floor, 0.0, true),
+        r(
+            -54.0, -1.0, 26.0, 13.5, 22.0, 0.0, palatec, floor, 0.0, true,
+        ),
+    ];
+    // The bend into the pharynx: the roof becomes the back wall, the floor the front wall.
+    let bend_c = Vec3::new(0.0, -8.0, -60.0);
+    for k in 1..=3 {
+        let a = k as f32 / 4.0 * std::f32::consts::FRAC_PI_2;
+        let up = Vec3::new(0.0, a.cos(), -a.sin());
+        let centre = bend_c
+            + Vec3::new(
+                0.0,
+                8.0 * a.cos() - 4.0 * a.sin(),
+                6.0 * (1.0 - a.cos()) - 6.0 * a.sin(),
+            );
+        specs.push(RingSpec {
+            centre,
+            up,
+            half_width: lerp(24.0, 18.0, k as f32 / 3.0),
+            top: lerp(13.0, 11.0, k as f32 / 3.0),
+            bottom: lerp(22.0, 14.0, k as f32 / 3.0),
+            arch: 0.0,
+            colour_top: phar,
+            colour_bottom: floor,
+            lip: 0.0,
+            palate: false,
+        });
+    }
+    for k in 0..5 {
+        let yc = -22.0 - 14.0 * k as f32;
+        specs.push(RingSpec {
+            centre: Vec3::new(0.0, yc, -64.0),
+            up: Vec3::new(0.0, 0.0, -1.0),
+            half_width: lerp(17.0, 13.0, k as f32 / 4.0),
+            top: 10.0,
+            bottom: lerp(13.0, 9.0, k as f32 / 4.0),
+            arch: 0.0,
+            colour_top: phar,
+            colour_bottom: phar,
+            lip: 0.0,
+            palate: false,
+        });
+    }
+
+    let mut positions: Vec<Vec3> = loop_src.iter().map(|&v| skin_pos[v as usize]).collect();
+    let mut colours = vec![lipc; m];
+    let mut jaw = Vec::new();
+    let mut lip_side = Vec::new();
+    let mut palate = Vec::new();
+    let mut skin_twin: Vec<Option<u32>> = loop_src.iter().map(|&v| Some(v)).collect();
+    let lower_weight = |c: f32| 0.5 + 0.5 * smoothstep(0.0, 0.45, (1.0 - c * c).max(0.0).sqrt());
+    for &(c, up) in &coords {
+        jaw.push(if up {
+            if c.abs() >= 0.999 {
+                0.5
+            } else {
+                0.0
+            }
+        } else {
+            lower_weight(c)
+        });
+        lip_side.push(if c.abs() >= 0.999 {
+            0.0
+        } else if up {
+            1.0
+        } else {
+            -1.0
+        });
+    }
+    for (d, s) in specs.iter().enumerate() {
+        let depth = d + 1;
+        let last_oral = 10;
+        for (k, &(c, up)) in coords.iter().enumerate() {
+            let sdir = (1.0 - c * c).max(0.0).sqrt();
+            let v = if up {
+                s.top * sdir.powf(0.55)
+            } else {
+                -s.bottom * sdir.powf(0.4)
+            };
+            let x = s.half_width * c;
+            let mut p = s.centre + Vec3::X * x + s.up * v;
+            if depth <= 3 {
+                // Follow the lips' curve: start from the slit point and move inwards.
+                let slit = skin_pos[loop_src[k] as usize];
+                p.z = slit.z - (7.5 - s.centre.z) - s.arch * 0.15 * c * c;
+            } else {
+                p.z -= s.arch * c * c;
+            }
+            positions.push(p);
+            colours.push(if up { s.colour_top } else { s.colour_bottom });
+            let w = if up {
+                0.0
+            } else if depth >= last_oral {
+                // The pharynx's front wall follows the jaw less and less going down.
+                lower_weight(c)
+                    * (1.0 - smoothstep(last_oral as f32, (last_oral + 6) as f32, depth as f32))
+                    * 0.8
+            } else {
+                lower_weight(c)
+            };
+            jaw.push(w);
+            lip_side.push(if up { s.lip } else { -s.lip });
+            skin_twin.push(None);
+            if s.palate && up && sdir > 0.25 {
+                palate.push((positions.len() - 1) as u32);
+            }
+        }
+    }
+    let rings = specs.len() + 1;
+    let mut tris = Vec::new();
+    for d in 0..rings - 1 {
+        for k in 0..m {
+            let k1 = (k + 1) % m;
+            let a = (d * m + k) as u32;
+            let b = (d * m + k1) as u32;
+            let e = ((d + 1) * m + k1) as u32;
+            let f = ((d + 1) * m + k) as u32;
+            quad(&mut tris, a, b, e, f, false);
+        }
+    }
+    let last: Vec<u32> = ((rings - 1) * m..rings * m).map(|i| i as u32).collect();
+    let centre =
+        last.iter().map(|&i| positions[i as usize]).sum::<Vec3>() / m as f32 - Vec3::Y * 4.0;
+    let apex = positions.len() as u32;
+    positions.push(centre);
+    colours.push(phar);
+    jaw.push(0.0);
+    lip_side.push(0.0);
+    skin_twin.push(None);
+    fan(&mut tris, apex, &last, true);
+    // Orient so that normals face the air inside the mouth: a triangle on the floor of ring 6
+    // must face up.
+    let probe = tris[(6 * m + n_up + (m - n_up) / 2) * 2];
+    let [a, b, cc] = probe.map(|i| positions[i as usize]);
+    if (b - a).cross(cc - a).y < 0.0 {
+        for t in &mut tris {
+            t.swap(1, 2);
+        }
+    }
+    let mut mesh = Mesh::new("cavity", Material::Cavity, positions, tris);
+    mesh.colors = colours;
+    Cavity {
+        mesh,
+        jaw_weight: jaw,
+        lip_side,
+        palate,
+        skin_twin,
+        ring_len: m,
+    }
+}

@@ -1,0 +1,98 @@
+//! The lips' deformers: jaw weights of the lower face and the lip displacement fields, as
+//! functions of a vertex's rest position and which lip it belongs to.
+
+use glam::Vec3;
+
+use super::face::MOUTH_HALF_WIDTH;
+use super::util::{gauss, smoothstep};
+
+/// Displacement fields made for each lip parameter: (field name, parameter name).
+pub const LIP_PARAMETERS: [(&str, &str); 5] = [
+    ("lip_rounding", "lip_rounding"),
+    ("upper_lip_raise", "upper_lip_raise"),
+    ("lower_lip_depress", "lower_lip_depress"),
+    ("upper_lip_retract", "upper_lip_retract"),
+    ("lower_lip_retract", "lower_lip_retract"),
+];
+
+/// Jaw weight of a skin vertex of the lower face (below the mouth slit).
+pub fn skin_jaw_weight(p: Vec3) -> f32 {
+    let ax = p.x.abs();
+    let d = (-p.y).max(0.0);
+    let c = (ax / MOUTH_HALF_WIDTH).min(1.0);
+    // The lower lip: full weight at the midline, half at the corners.
+    let lip = if ax < MOUTH_HALF_WIDTH {
+        0.5 + 0.5 * smoothstep(0.0, 0.45, (1.0 - c * c).sqrt())
+    } else {
+        0.0
+    };
+    let below = smoothstep(0.0, 12.0, d + (MOUTH_HALF_WIDTH - ax).max(0.0) * 0.4);
+    let lateral = 1.0 - smoothstep(28.0, 62.0, ax + 0.25 * (-p.z - 40.0).max(0.0));
+    let w = lip.max(below * lateral);
+    // Under the chin and down the neck the skin follows the jaw less and less.
+    w * smoothstep(-78.0, -46.0, p.y) * smoothstep(-115.0, -65.0, p.z)
+}
+
+/// Displacement of a lip vertex for `param = 1`, millimetres. `side` is +1 for the upper lip,
+/// −1 for the lower lip and 0 at the corners (which move half as much).
+pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
+    let ax = p.x.abs();
+    let w = MOUTH_HALF_WIDTH;
+    // Region of the mouth, 1 on the lips, falling off over the surrounding skin.
+    let region = (-(((ax - 0.6 * w).max(0.0) / 14.0).powi(2)) - (p.y / 13.0).powi(2)).exp()
+        * smoothstep(-40.0, -10.0, p.z);
+    let upper = if side > 0.0 {
+        1.0
+    } else if side == 0.0 {
+        0.5
+    } else {
+        0.0
+    };
+    let lower = if side < 0.0 {
+        1.0
+    } else if side == 0.0 {
+        0.5
+    } else {
+        0.0
+    };
+    let across = (1.0 - (ax / (w + 8.0)).powi(2)).max(0.0); // 1 mid-lip, 0 beyond the corners
+    match param {
+        "lip_rounding" => {
+            // Protrude, narrow the mouth, and push the lips' centres apart a little.
+            let protrude = 8.0 * region * (0.35 + 0.65 * across);
+            let narrow = -0.38 * p.x * region;
+            let open = 1.2 * region * across * (upper - lower);
+            Vec3::new(narrow, open, protrude)
+        }
+        "upper_lip_raise" => {
+            let f = upper
+                * (-(ax / 20.0).powf(2.5)).exp()
+                * (1.0 - smoothstep(2.0, 20.0, p.y))
+                * smoothstep(-40.0, -5.0, p.z);
+            Vec3::new(0.0, 5.5, 1.2) * f
+        }
+        "lower_lip_depress" => {
+            let f = lower
+                * (-(ax / 20.0).powf(2.5)).exp()
+                * (1.0 - smoothstep(2.0, 22.0, -p.y))
+                * smoothstep(-40.0, -5.0, p.z);
+            Vec3::new(0.0, -6.5, 1.5) * f
+        }
+        "upper_lip_retract" => {
+            let f = upper
+                * (-(ax / 22.0).powf(2.5)).exp()
+                * (1.0 - smoothstep(3.0, 16.0, p.y))
+                * smoothstep(-40.0, -5.0, p.z);
+            Vec3::new(0.0, -0.8, -4.0) * f
+        }
+        "lower_lip_retract" => {
+            let f = lower
+                * (-(ax / 22.0).powf(2.5)).exp()
+                * (1.0 - smoothstep(3.0, 18.0, -p.y))
+                * smoothstep(-40.0, -5.0, p.z);
+            let _ = gauss(0.0, 0.0, 1.0);
+            Vec3::new(0.0, 2.5, -7.5) * f
+        }
+        _ => Vec3::ZERO,
+    }
+}

@@ -1,0 +1,208 @@
+//! The tongue: a closed surface swept along a midsagittal spine from the tip to the root, and its
+//! four linear components (displacement fields, millimetres per unit) in the jaw's frame.
+
+use glam::Vec3;
+
+use super::util::{curve, fan, gauss, quad, smoothstep};
+use crate::model::{Material, Mesh};
+
+/// The tongue mesh and per-vertex metadata.
+pub struct Tongue {
+    /// The mesh.
+    pub mesh: Mesh,
+    /// Spine parameter of each vertex: 0 at the tip, 1 at the root.
+    pub t: Vec<f32>,
+    /// Whether a vertex is on the upper (dorsal) surface.
+    pub dorsal: Vec<bool>,
+    /// The tip vertex.
+    pub tip: u32,
+    /// The root vertex (`v0` of the volume, eq. 9).
+    pub root: u32,
+    /// Upper-midline vertices at about 8, 20 and 52 mm from the tip (EMA coil sites).
+    pub coil_sites: [u32; 3],
+}
+
+/// The spine in the midsagittal plane: (y, z) by parameter t in [0, 1].
+fn spine(t: f32) -> (f32, f32) {
+    let y = curve(
+        &[
+            (0.0, -1.5),
+            (0.12, -0.5),
+            (0.3, 1.0),
+            (0.45, 1.5),
+            (0.6, -1.0),
+            (0.75, -8.0),
+            (0.88, -20.0),
+            (1.0, -34.0),
+        ],
+        t,
+    );
+    let z = curve(
+        &[
+            (0.0, -7.0),
+            (0.12, -13.0),
+            (0.3, -24.0),
+            (0.45, -34.0),
+            (0.6, -43.0),
+            (0.75, -50.0),
+            (0.88, -53.0),
+            (1.0, -53.5),
+        ],
+        t,
+    );
+    (y, z)
+}
+
+/// Builds the tongue.
+pub fn build() -> Tongue {
+    let nl = 34usize; // stations along the spine
+    let nr = 30usize; // around
+    let mut pos = Vec::new();
+    let mut ts = Vec::new();
+    let mut dorsal = Vec::new();
+    let mut colours = Vec::new();
+    let station = |i: usize| -> f32 {
+        let u = i as f32 / (nl - 1) as f32;
+        // Denser near the tip.
+        0.02 + 0.97 * u.powf(1.35)
+    };
+    for i in 0..nl {
+        let t = station(i);
+        let (y, z) = spine(t);
+        let (y2, z2) = spine((t + 0.01).min(1.0));
+        let (y1, z1) = spine((t - 0.01).max(0.0));
+        let tan = Vec3::new(0.0, y2 - y1, z2 - z1).normalize_or_zero();
+        // "up" in the section plane: perpendicular to the tangent in the sagittal plane, pointing
+        // to the dorsum (+y at the blade, backwards at the root).
+        let upv = Vec3::new(0.0, -tan.z, tan.y).normalize_or_zero();
+        let tip_round = (t / 0.06).min(1.0).powf(0.5);
+        let w = curve(
+            &[
+                (0.0, 5.5),
+                (0.08, 12.0),
+                (0.2, 17.0),
+                (0.35, 20.0),
+                (0.5, 20.0),
+                (0.7, 17.0),
+                (1.0, 13.0),
+            ],
+            t,
+        ) * tip_round.max(0.3);
+        let top = curve(
+            &[
+                (0.0, 2.0),
+                (0.1, 3.2),
+                (0.3, 6.0),
+                (0.5, 7.5),
+                (0.7, 7.0),
+                (1.0, 5.0),
+            ],
+            t,
+        ) * tip_round.max(0.5);
+        let bottom = curve(
+            &[
+                (0.0, 2.0),
+                (0.1, 3.5),
+                (0.3, 8.0),
+                (0.5, 11.0),
+                (0.7, 10.0),
+                (1.0, 6.0),
+            ],
+            t,
+        ) * tip_round.max(0.5);
+        for k in 0..nr {
+            let a = k as f32 / nr as f32 * std::f32::consts::TAU;
+            let (s, c) = a.sin_cos();
+            let is_top = s >= 0.0;
+            let e = if is_top { 0.75 } else { 0.55 };
+            let sx = c.signum() * c.abs().powf(e);
+            let sy = s.signum() * s.abs().powf(e);
+            let mut v = if is_top { top * sy } else { bottom * sy };
+            // A shallow median groove on the dorsum.
+            if is_top {
+                v -= 0.8 * gauss(sx, 0.0, 0.18) * smoothstep(0.05, 0.2, t);
+            }
+            let p = Vec3::new(w * sx, y, z) + upv * v;
+            pos.push(p);
+            ts.push(t);
+            dorsal.push(is_top);
+            let shade = if is_top { 1.0 } else { 0.85 };
+            colours.push([0.78 * shade, 0.36 * shade, 0.38 * shade]);
+        }
+    }
+    // Tip and root poles.
+    let (ty, tz) = spine(0.0);
+    let tip = pos.len() as u32;
+    pos.push(Vec3::new(0.0, ty + 0.3, tz + 2.2));
+    ts.push(0.0);
+    dorsal.push(true);
+    colours.push([0.8, 0.38, 0.4]);
+    let (ry, rz) = spine(1.0);
+    let root = pos.len() as u32;
+    pos.push(Vec3::new(0.0, ry - 3.0, rz));
+    ts.push(1.0);
+    dorsal.push(false);
+    colours.push([0.7, 0.3, 0.32]);
+    let mut tris = Vec::new();
+    for i in 0..nl - 1 {
+        for k in 0..nr {
+            let k1 = (k + 1) % nr;
+            let a = (i * nr + k) as u32;
+            let b = (i * nr + k1) as u32;
+            let c = ((i + 1) * nr + k1) as u32;
+            let d = ((i + 1) * nr + k) as u32;
+            quad(&mut tris, a, d, c, b, false);
+        }
+    }
+    let first: Vec<u32> = (0..nr as u32).collect();
+    let last: Vec<u32> = ((nl - 1) * nr..nl * nr).map(|v| v as u32).collect();
+    fan(&mut tris, tip, &first, false);
+    fan(&mut tris, root, &last, true);
+    // Orient outward: the volume must be positive.
+    let vol = crate::model::volume::signed_volume(&pos, &tris, pos[root as usize]);
+    if vol < 0.0 {
+        for t in &mut tris {
+            t.swap(1, 2);
+        }
+    }
+    // Coil sites: upper midline vertices by arc length from the tip.
+    let mid_k = nr / 4; // s = 1 at a = π/2
+    let mut arc = vec![0.0f32; nl];
+    let mut prev = pos[tip as usize];
+    let mut acc = 0.0;
+    for i in 0..nl {
+        let p = pos[i * nr + mid_k];
+        acc += (p - prev).length();
+        arc[i] = acc;
+        prev = p;
+    }
+    let site = |d: f32| -> u32 {
+        let i = (0..nl)
+            .min_by(|&a, &b| (arc[a] - d).abs().total_cmp(&(arc[b] - d).abs()))
+            .unwrap_or(0);
+        (i * nr + mid_k) as u32
+    };
+    let coil_sites = [site(8.0), site(20.0), site(52.0)];
+    let mut mesh = Mesh::new("tongue", Material::Tongue, pos, tris);
+    mesh.colors = colours;
+    Tongue {
+        mesh,
+        t: ts,
+        dorsal,
+        tip,
+        root,
+        coil_sites,
+    }
+}
+
+/// Displacement of the four tongue components at a vertex with spine parameter `t`,
+/// millimetres per unit: `[dorsum_raise, body_raise, tip_raise, tip_advance]`.
+pub fn components(t: f32, p: Vec3) -> [Vec3; 4] {
+    let _ = p;
+    let dorsum = Vec3::new(0.0, 9.0, -2.5) * gauss(t, 0.62, 0.16);
+    let body = Vec3::new(0.0, 9.0, 0.8) * gauss(t, 0.40, 0.17);
+    let front = (1.0 - t / 0.42).max(0.0);
+    let tip_raise = Vec3::new(0.0, 11.0, -1.0) * front.powf(1.6);
+    let tip_adv = Vec3::new(0.0, 0.0, 5.5) * (1.0 - t / 0.5).max(0.0).powf(1.3);
+    [dorsum, body, tip_raise, tip_adv]
+}
