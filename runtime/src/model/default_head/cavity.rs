@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use super::util::{fan, lerp, quad, smoothstep};
+use super::util::{fan, quad, smoothstep};
 use crate::model::{Material, Mesh};
 
 /// The cavity mesh and its per-vertex metadata.
@@ -24,6 +24,9 @@ pub struct Cavity {
     /// Number of vertices per ring.
     pub ring_len: usize,
 }
+
+/// A midsagittal point (y, z), millimetres.
+type YZ = (f32, f32);
 
 struct RingSpec {
     centre: Vec3,
@@ -90,54 +93,46 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
         palate,
     };
     let mut specs = vec![
-        r(7.5, 0.0, 24.0, 2.5, 2.5, 9.0, lipc, lipc, 0.9, false),
-        r(6.5, 0.0, 26.0, 8.0, 7.0, 12.0, mucosa, mucosa, 0.6, false),
-        r(6.0, 0.0, 29.0, 13.5, 8.0, 16.0, gum, gum, 0.3, false),
-        r(-2.0, 1.0, 31.0, 15.0, 16.0, 14.0, gum, gum, 0.0, false),
-        r(-9.0, 1.0, 32.0, 11.0, 19.0, 8.0, palatec, floor, 0.0, true),
-        r(-17.0, 0.0, 33.0, 17.5, 21.0, 4.0, palatec, floor, 0.0, true),
-        r(-27.0, 0.0, 34.0, 20.0, 22.0, 2.0, palatec, floor, 0.0, true),
-        r(-37.0, 0.0, 34.0, 19.5, 22.0, 0.0, palatec, floor, 0.0, true),
-        r(-46.0, 0.0, 31.0, 17.0, 22.0, 0.0, palatec, floor, 0.0, true),
+        r(7.5, 0.0, 24.0, 2.5, 2.5, 9.0, lipc, lipc, 0.7, false),
+        r(6.5, 0.0, 26.0, 8.0, 7.0, 12.0, mucosa, mucosa, 0.35, false),
+        r(6.0, 0.0, 29.0, 13.5, 8.0, 16.0, gum, gum, 0.1, false),
+        r(-2.0, 1.0, 31.0, 15.0, 20.0, 14.0, gum, gum, 0.0, false),
+        r(-9.0, 1.0, 32.0, 11.0, 26.0, 8.0, palatec, floor, 0.0, true),
+        r(-17.0, 0.0, 33.0, 17.5, 29.0, 4.0, palatec, floor, 0.0, true),
+        r(-27.0, 0.0, 34.0, 20.0, 32.0, 2.0, palatec, floor, 0.0, true),
+        r(-37.0, 0.0, 34.0, 19.5, 35.0, 0.0, palatec, floor, 0.0, true),
+        r(-43.0, 0.0, 31.0, 17.0, 38.0, 0.0, palatec, floor, 0.0, true),
         r(
-            -54.0, -1.0, 26.0, 13.5, 22.0, 0.0, palatec, floor, 0.0, true,
+            -50.0, -1.0, 28.0, 13.5, 40.0, 0.0, palatec, floor, 0.0, true,
         ),
     ];
     // The bend into the pharynx: the roof becomes the back wall, the floor the front wall.
-    let bend_c = Vec3::new(0.0, -8.0, -60.0);
-    for k in 1..=3 {
-        let a = k as f32 / 4.0 * std::f32::consts::FRAC_PI_2;
-        let up = Vec3::new(0.0, a.cos(), -a.sin());
-        let centre = bend_c
-            + Vec3::new(
-                0.0,
-                8.0 * a.cos() - 4.0 * a.sin(),
-                6.0 * (1.0 - a.cos()) - 6.0 * a.sin(),
-            );
+    // Each ring is given by its front (floor) and back (roof) midline points (y, z) and its
+    // half-width; its plane contains x and the line between them.
+    #[rustfmt::skip]
+    let pharynx: [(YZ, YZ, f32); 8] = [
+        ((-44.0, -46.0), (12.0, -61.0), 27.0),
+        ((-47.0, -45.0), (3.0, -69.0), 25.0),
+        ((-50.0, -45.0), (-12.0, -73.0), 23.0),
+        ((-55.0, -46.0), (-32.0, -74.0), 21.0),
+        ((-60.0, -47.0), (-50.0, -74.0), 19.0),
+        ((-70.0, -47.0), (-68.0, -73.0), 17.0),
+        ((-82.0, -48.0), (-82.0, -71.0), 15.0),
+        ((-94.0, -49.0), (-94.0, -69.0), 13.0),
+    ];
+    for (k, &((fy, fz), (by, bz), w)) in pharynx.iter().enumerate() {
+        let f = Vec3::new(0.0, fy, fz);
+        let b = Vec3::new(0.0, by, bz);
+        let half = (b - f).length() / 2.0;
         specs.push(RingSpec {
-            centre,
-            up,
-            half_width: lerp(24.0, 18.0, k as f32 / 3.0),
-            top: lerp(13.0, 11.0, k as f32 / 3.0),
-            bottom: lerp(22.0, 14.0, k as f32 / 3.0),
+            centre: (f + b) / 2.0,
+            up: (b - f).normalize(),
+            half_width: w,
+            top: half,
+            bottom: half,
             arch: 0.0,
             colour_top: phar,
-            colour_bottom: floor,
-            lip: 0.0,
-            palate: false,
-        });
-    }
-    for k in 0..5 {
-        let yc = -22.0 - 14.0 * k as f32;
-        specs.push(RingSpec {
-            centre: Vec3::new(0.0, yc, -64.0),
-            up: Vec3::new(0.0, 0.0, -1.0),
-            half_width: lerp(17.0, 13.0, k as f32 / 4.0),
-            top: 10.0,
-            bottom: lerp(13.0, 9.0, k as f32 / 4.0),
-            arch: 0.0,
-            colour_top: phar,
-            colour_bottom: phar,
+            colour_bottom: if k < 3 { floor } else { phar },
             lip: 0.0,
             palate: false,
         });
@@ -192,10 +187,28 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
             let w = if up {
                 0.0
             } else if depth >= last_oral {
-                // The pharynx's front wall follows the jaw less and less going down.
+                // The back of the floor and the pharynx's front wall follow the jaw as little as
+                // the tongue's root does, and less and less going down.
                 lower_weight(c)
-                    * (1.0 - smoothstep(last_oral as f32, (last_oral + 6) as f32, depth as f32))
-                    * 0.8
+                    * (0.45
+                        + 0.55
+                            * (1.0
+                                - smoothstep(
+                                    (last_oral - 2) as f32,
+                                    last_oral as f32,
+                                    depth as f32,
+                                )))
+                    * (1.0 - smoothstep(last_oral as f32, (last_oral + 5) as f32, depth as f32))
+            } else if depth >= last_oral - 2 {
+                lower_weight(c)
+                    * (0.45
+                        + 0.55
+                            * (1.0
+                                - smoothstep(
+                                    (last_oral - 2) as f32,
+                                    last_oral as f32,
+                                    depth as f32,
+                                )))
             } else {
                 lower_weight(c)
             };
@@ -228,7 +241,7 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
     jaw.push(0.0);
     lip_side.push(0.0);
     skin_twin.push(None);
-    fan(&mut tris, apex, &last, true);
+    fan(&mut tris, apex, &last, false);
     // Orient so that normals face the air inside the mouth: a triangle on the floor of ring 6
     // must face up.
     let probe = tris[(6 * m + n_up + (m - n_up) / 2) * 2];

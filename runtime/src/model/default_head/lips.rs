@@ -4,7 +4,7 @@
 use glam::Vec3;
 
 use super::face::MOUTH_HALF_WIDTH;
-use super::util::{gauss, smoothstep};
+use super::util::smoothstep;
 
 /// Displacement fields made for each lip parameter: (field name, parameter name).
 pub const LIP_PARAMETERS: [(&str, &str); 5] = [
@@ -58,11 +58,10 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
     let across = (1.0 - (ax / (w + 8.0)).powi(2)).max(0.0); // 1 mid-lip, 0 beyond the corners
     match param {
         "lip_rounding" => {
-            // Protrude, narrow the mouth, and push the lips' centres apart a little.
+            // Protrude and narrow the mouth; the lips stay together (the jaw opens them).
             let protrude = 8.0 * region * (0.35 + 0.65 * across);
             let narrow = -0.38 * p.x * region;
-            let open = 1.2 * region * across * (upper - lower);
-            Vec3::new(narrow, open, protrude)
+            Vec3::new(narrow, 0.0, protrude)
         }
         "upper_lip_raise" => {
             let f = upper
@@ -90,8 +89,8 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
                 * (-(ax / 22.0).powf(2.5)).exp()
                 * (1.0 - smoothstep(3.0, 18.0, -p.y))
                 * smoothstep(-40.0, -5.0, p.z);
-            let _ = gauss(0.0, 0.0, 1.0);
-            Vec3::new(0.0, 2.5, -7.5) * f
+            // Back and a little down, under the upper lip, to the upper incisors' edge.
+            Vec3::new(0.0, -1.0, -8.5) * f
         }
         _ => Vec3::ZERO,
     }

@@ -24,7 +24,7 @@ use super::{
 /// The jaw's rotation axis passes through the condyles at this point (parallel to x).
 pub const JAW_PIVOT: Vec3 = Vec3::new(0.0, 28.0, -78.0);
 /// Jaw rotation for `jaw_open = 1`, radians (gives an incisor gap of about 20 mm).
-pub const JAW_OPEN_RADIANS: f32 = 0.28;
+pub const JAW_OPEN_RADIANS: f32 = 0.25;
 
 const SKIN: usize = 0;
 const CAVITY: usize = 1;
@@ -94,6 +94,21 @@ pub fn build() -> Model {
             weights,
         }
     };
+    let jaw_weights = |tongue_scale: &dyn Fn(f32) -> f32| {
+        let tw: Vec<f32> = tongue_w
+            .iter()
+            .zip(&tongue.t)
+            .map(|(w, &t)| w * tongue_scale(t))
+            .collect();
+        vec![
+            weights(SKIN, &skin_w),
+            weights(CAVITY, &cavity_w),
+            weights(LOWER_TEETH, &lower_teeth_w),
+            weights(LOWER_GUM, &lower_gum_w),
+            weights(TONGUE, &tw),
+        ]
+    };
+    // Opening rotates the mandible about the condyles (with a little forward glide).
     let jaw = Joint {
         name: "jaw".to_string(),
         motions: vec![
@@ -107,28 +122,35 @@ pub fn build() -> Model {
                 param: pi("jaw_open"),
                 mm_per_unit: Vec3::new(0.0, -1.0, 2.0),
             },
+        ],
+        weights: jaw_weights(&|_| 1.0),
+    };
+    // Lateral shift and protrusion move the mandible and the teeth fully, the tongue only
+    // partly: it is soft, keeps to the middle of the mouth between the upper molars, and its tip
+    // stays where it is while the lower incisors slide under it.
+    let shift = Joint {
+        name: "jaw_shift".to_string(),
+        motions: vec![
             Motion::Rotation {
                 param: pi("jaw_shift"),
                 pivot: JAW_PIVOT,
                 axis: Vec3::Y,
-                radians_per_unit: 0.035,
+                radians_per_unit: 0.03,
             },
             Motion::Translation {
                 param: pi("jaw_shift"),
-                mm_per_unit: Vec3::new(4.0, 0.0, 0.0),
-            },
-            Motion::Translation {
-                param: pi("jaw_thrust"),
-                mm_per_unit: Vec3::new(0.0, 0.0, 4.0),
+                mm_per_unit: Vec3::new(2.5, 0.0, 0.0),
             },
         ],
-        weights: vec![
-            weights(SKIN, &skin_w),
-            weights(CAVITY, &cavity_w),
-            weights(LOWER_TEETH, &lower_teeth_w),
-            weights(LOWER_GUM, &lower_gum_w),
-            weights(TONGUE, &tongue_w),
-        ],
+        weights: jaw_weights(&|t| 0.8 - 0.5 * util::smoothstep(0.15, 0.4, t)),
+    };
+    let thrust = Joint {
+        name: "jaw_thrust".to_string(),
+        motions: vec![Motion::Translation {
+            param: pi("jaw_thrust"),
+            mm_per_unit: Vec3::new(0.0, 0.0, 3.0),
+        }],
+        weights: jaw_weights(&|_| 0.3),
     };
 
     // Displacement fields: lips on the skin and the cavity's lip rings, tongue components.
@@ -175,23 +197,15 @@ pub fn build() -> Model {
         displacements.push(sparse(&format!("{name}_skin"), p, SKIN, &skin_d));
         displacements.push(sparse(&format!("{name}_cavity"), p, CAVITY, &cav_d));
     }
-    let comps: Vec<[Vec3; 4]> = tongue
-        .t
-        .iter()
-        .zip(&tongue.mesh.positions)
-        .map(|(&t, &p)| tongue::components(t, p))
-        .collect();
-    for (k, param) in [
+    let comps = tongue::components(&tongue);
+    let tongue_params = [
         "tongue_dorsum_raise",
         "tongue_body_raise",
         "tongue_tip_raise",
         "tongue_tip_advance",
-    ]
-    .iter()
-    .enumerate()
-    {
-        let d: Vec<Vec3> = comps.iter().map(|c| c[k]).collect();
-        displacements.push(sparse(param, pi(param), TONGUE, &d));
+    ];
+    for (param, d) in tongue_params.iter().zip(&comps) {
+        displacements.push(sparse(param, pi(param), TONGUE, d));
     }
     displacements.retain(|d| !d.vertices.is_empty());
 
@@ -315,7 +329,7 @@ pub fn build() -> Model {
             parts::ears(),
         ],
         displacements,
-        joints: vec![jaw],
+        joints: vec![jaw, shift, thrust],
         landmarks,
         regions,
         markers: Vec::new(),

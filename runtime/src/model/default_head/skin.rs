@@ -195,7 +195,7 @@ pub fn build() -> Skin {
     // right, the front, to the left); rows go downwards. Outward winding: (r,c) (r+1,c) (r+1,c+1).
     let mut tris = Vec::new();
     let first_ring: Vec<u32> = (0..cols as u32).map(|j| row_start[0] + j).collect();
-    fan(&mut tris, 0, &first_ring, true);
+    fan(&mut tris, 0, &first_ring, false);
     for r in 0..rows.len() - 1 {
         for j in 0..cols {
             let j1 = (j + 1) % cols;
@@ -227,7 +227,7 @@ pub fn build() -> Skin {
     positions.push(c);
     colors.push(face::skin_colour(0.0, c.y, c.z, 0.0));
     lower.push(true);
-    fan(&mut tris, apex, &bottom_ring, false);
+    fan(&mut tris, apex, &bottom_ring, true);
 
     let mut mesh = Mesh::new("skin", Material::Skin, positions, tris);
     mesh.colors = colors;

@@ -6,6 +6,9 @@ use glam::Vec3;
 use super::util::{fan, orient_outward, quad};
 use crate::model::{Material, Mesh};
 
+/// How far the lower arch sits below occlusion at rest (the freeway space), millimetres.
+pub const LOWER_DROP: f32 = 3.3;
+
 /// Which jaw an arch belongs to.
 #[derive(Clone, Copy, PartialEq, Eq)]
 pub enum Arch {
@@ -91,7 +94,7 @@ pub struct Dentition {
 pub fn build(arch: Arch) -> Dentition {
     let (up, occlusal) = match arch {
         Arch::Upper => (1.0f32, -1.5f32),
-        Arch::Lower => (-1.0f32, 1.5f32),
+        Arch::Lower => (-1.0f32, 1.5f32 - LOWER_DROP),
     };
     let mut pos = Vec::new();
     let mut tris = Vec::new();
@@ -108,7 +111,11 @@ pub fn build(arch: Arch) -> Dentition {
             let outward = Vec3::new(tz.abs() * side, 0.0, tx).normalize(); // towards the lips/cheeks
             let centre = Vec3::new(x * side, 0.0, z);
             // Front teeth meet at the incisal overlap; back teeth at the occlusal plane.
-            let base_y = if sp.kind <= 1 { occlusal } else { 0.15 * up };
+            let base_y = if sp.kind <= 1 {
+                occlusal
+            } else {
+                0.15 * up - if up < 0.0 { LOWER_DROP } else { 0.0 }
+            };
             let base = pos.len() as u32;
             for l in 0..levels {
                 let f = l as f32 / (levels - 1) as f32; // 0 at the biting end, 1 at the neck
@@ -217,7 +224,7 @@ pub fn build(arch: Arch) -> Dentition {
 fn gum(arch: Arch) -> Mesh {
     let (up, neck) = match arch {
         Arch::Upper => (1.0f32, 7.0f32),
-        Arch::Lower => (-1.0f32, -6.0f32),
+        Arch::Lower => (-1.0f32, -6.0f32 - LOWER_DROP),
     };
     let total = 52.0;
     let segs = 22usize;
@@ -267,18 +274,10 @@ fn gum(arch: Arch) -> Mesh {
         colours.push([0.80, 0.42, 0.45]);
         fan(&mut tris, apex, &ring, flip);
     }
-    // Orient outward from the band's centre line, triangle by triangle.
-    for t in tris.iter_mut() {
-        let [a, b, c] = t.map(|i| pos[i as usize]);
-        let n = (b - a).cross(c - a);
-        let centre = (a + b + c) / 3.0;
-        // Nearest point on the arch centre line at the band's mid height.
-        let (ax, az) = {
-            let x = centre.x;
-            (x, arch_z(arch, x))
-        };
-        let inner = Vec3::new(ax, neck + up * 3.5, az);
-        if n.dot(centre - inner) < 0.0 {
+    // Orient the closed band outward: its enclosed volume must be positive.
+    let c = pos.iter().sum::<Vec3>() / pos.len() as f32;
+    if crate::model::volume::signed_volume(&pos, &tris, c) < 0.0 {
+        for t in &mut tris {
             t.swap(1, 2);
         }
     }

@@ -24,33 +24,19 @@ pub struct Tongue {
 
 /// The spine in the midsagittal plane: (y, z) by parameter t in [0, 1].
 fn spine(t: f32) -> (f32, f32) {
-    let y = curve(
-        &[
-            (0.0, -1.5),
-            (0.12, -0.5),
-            (0.3, 1.0),
-            (0.45, 1.5),
-            (0.6, -1.0),
-            (0.75, -8.0),
-            (0.88, -20.0),
-            (1.0, -34.0),
-        ],
-        t,
-    );
-    let z = curve(
-        &[
-            (0.0, -7.0),
-            (0.12, -13.0),
-            (0.3, -24.0),
-            (0.45, -34.0),
-            (0.6, -43.0),
-            (0.75, -50.0),
-            (0.88, -53.0),
-            (1.0, -53.5),
-        ],
-        t,
-    );
+    #[rustfmt::skip]
+    let y = curve(&[(0.0, 0.0), (0.12, -1.5), (0.3, -2.0), (0.45, -1.0), (0.6, -2.5), (0.75, -9.0), (0.88, -20.0), (1.0, -34.0)], t);
+    #[rustfmt::skip]
+    let z = curve(&[(0.0, -12.0), (0.12, -17.0), (0.3, -26.5), (0.45, -35.5), (0.6, -45.0), (0.75, -53.0), (0.88, -57.0), (1.0, -58.5)], t);
     (y, z)
+}
+
+/// The unit direction across the spine towards the dorsum, in the midsagittal plane.
+fn section_up(t: f32) -> Vec3 {
+    let (y2, z2) = spine((t + 0.01).min(1.0));
+    let (y1, z1) = spine((t - 0.01).max(0.0));
+    let tan = Vec3::new(0.0, y2 - y1, z2 - z1).normalize_or_zero();
+    Vec3::new(0.0, -tan.z, tan.y).normalize_or_zero()
 }
 
 /// Builds the tongue.
@@ -69,21 +55,18 @@ pub fn build() -> Tongue {
     for i in 0..nl {
         let t = station(i);
         let (y, z) = spine(t);
-        let (y2, z2) = spine((t + 0.01).min(1.0));
-        let (y1, z1) = spine((t - 0.01).max(0.0));
-        let tan = Vec3::new(0.0, y2 - y1, z2 - z1).normalize_or_zero();
-        // "up" in the section plane: perpendicular to the tangent in the sagittal plane, pointing
-        // to the dorsum (+y at the blade, backwards at the root).
-        let upv = Vec3::new(0.0, -tan.z, tan.y).normalize_or_zero();
+        // "up" in the section plane: across the spine towards the dorsum (+y at the blade,
+        // backwards at the root).
+        let upv = section_up(t);
         let tip_round = (t / 0.06).min(1.0).powf(0.5);
         let w = curve(
             &[
                 (0.0, 5.5),
-                (0.08, 12.0),
-                (0.2, 17.0),
-                (0.35, 20.0),
-                (0.5, 20.0),
-                (0.7, 17.0),
+                (0.08, 8.6),
+                (0.2, 11.0),
+                (0.35, 14.0),
+                (0.5, 15.5),
+                (0.7, 16.0),
                 (1.0, 13.0),
             ],
             t,
@@ -102,11 +85,11 @@ pub fn build() -> Tongue {
         let bottom = curve(
             &[
                 (0.0, 2.0),
-                (0.1, 3.5),
-                (0.3, 8.0),
-                (0.5, 11.0),
-                (0.7, 10.0),
-                (1.0, 6.0),
+                (0.1, 4.0),
+                (0.3, 11.0),
+                (0.5, 16.0),
+                (0.7, 14.0),
+                (1.0, 7.0),
             ],
             t,
         ) * tip_round.max(0.5);
@@ -196,13 +179,70 @@ pub fn build() -> Tongue {
 }
 
 /// Displacement of the four tongue components at a vertex with spine parameter `t`,
-/// millimetres per unit: `[dorsum_raise, body_raise, tip_raise, tip_advance]`.
-pub fn components(t: f32, p: Vec3) -> [Vec3; 4] {
-    let _ = p;
-    let dorsum = Vec3::new(0.0, 9.0, -2.5) * gauss(t, 0.62, 0.16);
-    let body = Vec3::new(0.0, 9.0, 0.8) * gauss(t, 0.40, 0.17);
-    let front = (1.0 - t / 0.42).max(0.0);
-    let tip_raise = Vec3::new(0.0, 11.0, -1.0) * front.powf(1.6);
-    let tip_adv = Vec3::new(0.0, 0.0, 5.5) * (1.0 - t / 0.5).max(0.0).powf(1.3);
+/// millimetres per unit, before volume compensation: `[dorsum_raise, body_raise, tip_raise,
+/// tip_advance]`.
+fn raw_components(t: f32) -> [Vec3; 4] {
+    // The dorsum component lifts the whole back of the tongue, root included (so the root is
+    // not stretched), up and back towards the velum; the body component lifts the middle.
+    let dorsum = Vec3::new(0.0, 9.2, -1.5) * smoothstep(0.42, 0.68, t);
+    let body = Vec3::new(0.0, 7.5, 0.8) * gauss(t, 0.40, 0.13);
+    let front = (1.0 - t / 0.34).max(0.0);
+    let tip_raise = Vec3::new(0.0, 11.8, -2.0) * front.powf(2.2);
+    let tip_adv = Vec3::new(0.0, 0.0, 4.0) * (1.0 - t / 0.5).max(0.0).powf(1.3);
     [dorsum, body, tip_raise, tip_adv]
+}
+
+/// The four components as displacement fields over the tongue's vertices; the two tip
+/// components are corrected so that their first-order volume change vanishes: a bending translation of the tongue's sections
+/// stretches or compresses the tube, and an inward or outward normal displacement where the
+/// component acts cancels the linear term of `V(value)` (eq. 9), as an incompressible tongue
+/// would. What remains is quadratic in the value and small.
+pub fn components(tongue: &Tongue) -> [Vec<Vec3>; 4] {
+    let mesh = &tongue.mesh;
+    let n = mesh.positions.len();
+    let mut grad = vec![glam::DVec3::ZERO; n];
+    let root = mesh.positions[tongue.root as usize];
+    crate::model::volume::add_volume_gradient(&mesh.positions, &mesh.triangles, root, &mut grad);
+    let raw: Vec<[Vec3; 4]> = tongue.t.iter().map(|&t| raw_components(t)).collect();
+    std::array::from_fn(|k| {
+        let mut d: Vec<Vec3> = raw.iter().map(|c| c[k]).collect();
+        // Scale the tongue's sections about the spine where the component acts (mostly in
+        // height and length: widening it would push its edges into the teeth).
+        let comp: Vec<Vec3> = d
+            .iter()
+            .zip(mesh.positions.iter().zip(&tongue.t))
+            .map(|(di, (p, &t))| {
+                let (y, z) = spine(t);
+                // The dorsum bunches: its lower half deepens; the body (between the molars, with no room to spread) thickens or
+                // thins its upper half; the tip scales.
+                let r = *p - Vec3::new(0.0, y, z);
+                let r = match k {
+                    0 => Vec3::new(0.0, r.y.min(0.0), 0.0),
+                    1 => Vec3::new(0.0, r.y.max(0.0), 0.0),
+                    _ => r * Vec3::new(0.3, 1.0, 1.0),
+                };
+                r * (di.length() / 10.0)
+            })
+            .collect();
+        let a: f64 = d
+            .iter()
+            .zip(&grad)
+            .map(|(di, g)| g.dot(di.as_dvec3()))
+            .sum();
+        let b: f64 = comp
+            .iter()
+            .zip(&grad)
+            .map(|(ci, g)| g.dot(ci.as_dvec3()))
+            .sum();
+        if b.abs() > 1e-9 {
+            let f = (a / b) as f32;
+            if std::env::var_os("TH_DEBUG_TONGUE").is_some() {
+                eprintln!("component {k}: dV/dvalue {a:.0} mm³, correction factor {f:.3}");
+            }
+            for (di, ci) in d.iter_mut().zip(&comp) {
+                *di -= *ci * f;
+            }
+        }
+        d
+    })
 }

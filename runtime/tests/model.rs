@@ -1,0 +1,476 @@
+//! The default head and the model's deformation: structure, reach of every parameter, no
+//! interpenetration inside the valid ranges, tongue volume, determinism, closed forms.
+
+use glam::Vec3;
+use talkinghead::model::geometry::{inside_closed, signed_distance};
+use talkinghead::model::{VirtualMarker, ARTICULATORY_PARAMETERS};
+use talkinghead::{Model, Pose};
+
+fn head() -> &'static Model {
+    use std::sync::OnceLock;
+    static HEAD: OnceLock<Model> = OnceLock::new();
+    HEAD.get_or_init(Model::default_head)
+}
+
+fn pose_with(model: &Model, settings: &[&str]) -> Pose {
+    let params = model
+        .params_from_settings(settings)
+        .expect("valid settings");
+    let mut pose = model.rest_pose();
+    model.deform(&params, &mut pose);
+    pose
+}
+
+fn lm(model: &Model, pose: &Pose, name: &str) -> Vec3 {
+    model.position(
+        pose,
+        model
+            .landmark(name)
+            .unwrap_or_else(|| panic!("landmark {name}")),
+    )
+}
+
+/// Smallest distance from a region's vertices to a mesh (optionally restricted to a region).
+fn region_distance(
+    model: &Model,
+    pose: &Pose,
+    region: &str,
+    mesh: &str,
+    target_region: Option<&str>,
+) -> f32 {
+    let r = model.region(region).expect("region");
+    let ti = model.mesh_index(mesh).expect("mesh");
+    let mut keep = vec![target_region.is_none(); model.meshes[ti].positions.len()];
+    if let Some(tr) = target_region {
+        for &v in &model.region(tr).expect("target region").vertices {
+            keep[v as usize] = true;
+        }
+    }
+    r.vertices
+        .iter()
+        .map(|&v| {
+            signed_distance(
+                pose.positions[r.mesh][v as usize],
+                &pose.positions[ti],
+                &model.meshes[ti].triangles,
+                |i| keep[i as usize],
+            )
+            .unwrap_or(f32::INFINITY)
+            .abs()
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+#[test]
+fn default_head_structure() {
+    let m = head();
+    m.validate().expect("the default head is valid");
+    assert_eq!(m.parameter_names(), ARTICULATORY_PARAMETERS.to_vec());
+    let skin = &m.meshes[m.mesh_index("skin").unwrap()];
+    assert!(
+        skin.positions.len() >= 5000,
+        "skin has {} vertices",
+        skin.positions.len()
+    );
+    let tongue = &m.meshes[m.mesh_index("tongue").unwrap()];
+    assert!(
+        tongue.positions.len() >= 1000,
+        "tongue has {} vertices",
+        tongue.positions.len()
+    );
+    for name in [
+        "cavity",
+        "upper_teeth",
+        "lower_teeth",
+        "upper_gum",
+        "lower_gum",
+        "eyes",
+    ] {
+        assert!(m.mesh_index(name).is_some(), "mesh {name}");
+    }
+    assert!(
+        m.triangle_count() <= 21_000,
+        "{} triangles",
+        m.triangle_count()
+    );
+    // Individual teeth: count the connected components of the teeth meshes.
+    let comps = |mesh: &talkinghead::Mesh| {
+        let mut parent: Vec<usize> = (0..mesh.positions.len()).collect();
+        fn find(p: &mut [usize], x: usize) -> usize {
+            let mut r = x;
+            while p[r] != r {
+                r = p[r];
+            }
+            p[x] = r;
+            r
+        }
+        for t in &mesh.triangles {
+            let a = find(&mut parent, t[0] as usize);
+            for &v in &t[1..] {
+                let b = find(&mut parent, v as usize);
+                parent[b] = a;
+            }
+        }
+        (0..mesh.positions.len())
+            .filter(|&i| find(&mut parent, i) == i)
+            .count()
+    };
+    assert_eq!(comps(&m.meshes[m.mesh_index("upper_teeth").unwrap()]), 14);
+    assert_eq!(comps(&m.meshes[m.mesh_index("lower_teeth").unwrap()]), 14);
+}
+
+/// Every edge of a closed surface is shared by exactly two triangles, in opposite directions.
+fn assert_closed(name: &str, tris: &[[u32; 3]]) {
+    use std::collections::HashMap;
+    let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+    for t in tris {
+        for k in 0..3 {
+            *edges.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    for (&(a, b), &n) in &edges {
+        assert_eq!(n, 1, "{name}: directed edge {a}->{b} used {n} times");
+        assert_eq!(
+            edges.get(&(b, a)),
+            Some(&1),
+            "{name}: edge {a}-{b} has no opposite"
+        );
+    }
+}
+
+/// Skin and cavity welded into one surface (the cavity's first ring duplicates the slit).
+fn skin_and_cavity(m: &Model, pose: &Pose) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let skin = m.mesh_index("skin").unwrap();
+    let cavity = m.mesh_index("cavity").unwrap();
+    // Match the cavity's first ring to the slit with the lips apart (at rest the upper and
+    // lower edges coincide).
+    let apart = pose_with(m, &["jaw_open=0.5"]);
+    let mut pos = pose.positions[skin].clone();
+    let off = pos.len() as u32;
+    pos.extend(&pose.positions[cavity]);
+    let remap: Vec<u32> = apart.positions[cavity]
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            apart.positions[skin]
+                .iter()
+                .position(|q| (*q - *p).length() < 1e-5)
+                .map_or(i as u32 + off, |j| j as u32)
+        })
+        .collect();
+    let mut tris = m.meshes[skin].triangles.clone();
+    tris.extend(
+        m.meshes[cavity]
+            .triangles
+            .iter()
+            .map(|t| t.map(|v| remap[v as usize])),
+    );
+    (pos, tris)
+}
+
+#[test]
+fn closed_surfaces() {
+    let m = head();
+    let (_, tris) = skin_and_cavity(m, &m.rest_pose());
+    assert_closed("skin+cavity", &tris);
+    for name in [
+        "tongue",
+        "upper_teeth",
+        "lower_teeth",
+        "upper_gum",
+        "lower_gum",
+        "eyes",
+    ] {
+        assert_closed(name, &m.meshes[m.mesh_index(name).unwrap()].triangles);
+    }
+}
+
+#[test]
+fn jaw_open_gives_an_incisor_gap_of_15_to_25_mm() {
+    let m = head();
+    let rest = pose_with(m, &[]);
+    let open = pose_with(m, &["jaw_open=1"]);
+    let gap = |p: &Pose| (lm(m, p, "upper_incisor_tip") - lm(m, p, "lower_incisor_tip")).length();
+    assert!(gap(&rest) < 4.0, "rest gap {}", gap(&rest));
+    let g = gap(&open);
+    assert!(
+        (15.0..=25.0).contains(&g),
+        "incisor gap at jaw_open=1: {g} mm"
+    );
+    // The upper face and the upper teeth stay put.
+    assert!((lm(m, &open, "nose_tip") - lm(m, &rest, "nose_tip")).length() < 1e-4);
+    assert!(
+        (lm(m, &open, "upper_incisor_tip") - lm(m, &rest, "upper_incisor_tip")).length() < 1e-4
+    );
+}
+
+#[test]
+fn lips_close_and_open() {
+    let m = head();
+    let aperture = |p: &Pose| lm(m, p, "upper_lip_inner_mid").y - lm(m, p, "lower_lip_inner_mid").y;
+    for s in [
+        &[][..],
+        &["lip_rounding=1"],
+        &["jaw_open=0.015"],
+        &["lip_rounding=1", "jaw_open=0.015"],
+    ] {
+        let a = aperture(&pose_with(m, s));
+        assert!(a <= 0.5, "{s:?}: lip aperture {a} mm");
+    }
+    assert!(aperture(&pose_with(m, &["jaw_open=0.5"])) > 8.0);
+    assert!(aperture(&pose_with(m, &["upper_lip_raise=1", "lower_lip_depress=1"])) > 8.0);
+    // Rounding protrudes and narrows.
+    let rest = pose_with(m, &[]);
+    let round = pose_with(m, &["lip_rounding=1"]);
+    let width =
+        |p: &Pose| (lm(m, p, "mouth_corner_left") - lm(m, p, "mouth_corner_right")).length();
+    assert!(
+        width(&round) < width(&rest) - 8.0,
+        "{} vs {}",
+        width(&round),
+        width(&rest)
+    );
+    assert!(lm(m, &round, "upper_lip_outer_mid").z > lm(m, &rest, "upper_lip_outer_mid").z + 5.0);
+}
+
+#[test]
+fn lower_lip_reaches_the_upper_incisors() {
+    let m = head();
+    let ut = m.mesh_index("upper_teeth").unwrap();
+    for jaw in ["jaw_open=0", "jaw_open=0.1"] {
+        let p = pose_with(m, &["lower_lip_retract=1", jaw]);
+        let lip = lm(m, &p, "lower_lip_inner_mid");
+        let d = signed_distance(lip, &p.positions[ut], &m.meshes[ut].triangles, |_| true).unwrap();
+        assert!(
+            d.abs() < 2.5,
+            "{jaw}: lower lip {d} mm from the upper incisors"
+        );
+    }
+}
+
+#[test]
+fn tongue_reaches_the_palate() {
+    let m = head();
+    let tip =
+        |s: &[&str]| {
+            let p = pose_with(m, s);
+            region_distance(m, &p, "tongue_tip_region", "cavity", Some("palate")).min(
+                region_distance(m, &p, "tongue_tip_region", "upper_teeth", None),
+            )
+        };
+    let dorsum = |s: &[&str]| {
+        region_distance(
+            m,
+            &pose_with(m, s),
+            "tongue_dorsum_region",
+            "cavity",
+            Some("palate"),
+        )
+    };
+    assert!(tip(&[]) > 2.0, "tip at rest {}", tip(&[]));
+    assert!(
+        tip(&["tongue_tip_raise=1"]) < 1.5,
+        "tip raised {}",
+        tip(&["tongue_tip_raise=1"])
+    );
+    assert!(dorsum(&[]) > 6.0, "dorsum at rest {}", dorsum(&[]));
+    assert!(
+        dorsum(&["tongue_dorsum_raise=1"]) < 1.5,
+        "dorsum raised {}",
+        dorsum(&["tongue_dorsum_raise=1"])
+    );
+}
+
+const TONGUE: [&str; 4] = [
+    "tongue_dorsum_raise",
+    "tongue_body_raise",
+    "tongue_tip_raise",
+    "tongue_tip_advance",
+];
+
+/// The corners of the tongue's valid box (all four components at ±1 together), with the jaw
+/// closed and fully open.
+fn tongue_corners() -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    for bits in 0..16u32 {
+        for jaw in ["0", "1"] {
+            let mut s: Vec<String> = TONGUE
+                .iter()
+                .enumerate()
+                .map(|(k, n)| format!("{n}={}", if bits >> k & 1 == 1 { 1 } else { -1 }))
+                .collect();
+            s.push(format!("jaw_open={jaw}"));
+            out.push(s);
+        }
+    }
+    out
+}
+
+/// The corners of the jaw's box (open, shift, thrust), each with the tongue at rest and with one
+/// tongue component at either end of its valid interval.
+fn jaw_corners() -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    for jaw in ["0", "1"] {
+        for (shift, thrust) in [
+            ("0", "0"),
+            ("-1", "-1"),
+            ("-1", "1"),
+            ("1", "-1"),
+            ("1", "1"),
+        ] {
+            {
+                let base = vec![
+                    format!("jaw_open={jaw}"),
+                    format!("jaw_shift={shift}"),
+                    format!("jaw_thrust={thrust}"),
+                ];
+                out.push(base.clone());
+                for t in TONGUE {
+                    for v in ["-1", "1"] {
+                        let mut s = base.clone();
+                        s.push(format!("{t}={v}"));
+                        out.push(s);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn no_part_passes_through_another_in_the_valid_ranges() {
+    let m = head();
+    let idx = |n: &str| m.mesh_index(n).unwrap();
+    let (tongue, ut, lt) = (idx("tongue"), idx("upper_teeth"), idx("lower_teeth"));
+    let mut pose = m.rest_pose();
+    for s in tongue_corners().into_iter().chain(jaw_corners()) {
+        let params = m.params_from_settings(&s).unwrap();
+        m.deform(&params, &mut pose);
+        for (name, mi) in [("upper teeth", ut), ("lower teeth", lt)] {
+            let bad = pose.positions[tongue]
+                .iter()
+                .filter(|&&p| inside_closed(p, &pose.positions[mi], &m.meshes[mi].triangles))
+                .count();
+            assert!(bad == 0, "{s:?}: {bad} tongue vertices inside the {name}");
+        }
+        let (pos, tris) = skin_and_cavity(m, &pose);
+        let bad = pose.positions[tongue]
+            .iter()
+            .filter(|&&p| inside_closed(p, &pos, &tris))
+            .count();
+        assert!(
+            bad == 0,
+            "{s:?}: {bad} tongue vertices inside the palate or cheeks"
+        );
+        let bad = pose.positions[lt]
+            .iter()
+            .filter(|&&p| inside_closed(p, &pose.positions[ut], &m.meshes[ut].triangles))
+            .count();
+        assert!(
+            bad == 0,
+            "{s:?}: {bad} lower-teeth vertices inside the upper teeth"
+        );
+    }
+}
+
+#[test]
+fn tongue_volume_changes_by_at_most_15_percent() {
+    let m = head();
+    let rest = m.tongue_volume(&m.rest_pose()).unwrap();
+    assert!(rest > 20_000.0, "tongue volume {rest} mm³");
+    let mut pose = m.rest_pose();
+    for s in tongue_corners() {
+        let tongue_only: Vec<&str> = s
+            .iter()
+            .map(String::as_str)
+            .filter(|x| x.starts_with("tongue"))
+            .collect();
+        let params = m.params_from_settings(&tongue_only).unwrap();
+        m.deform(&params, &mut pose);
+        let v = m.tongue_volume(&pose).unwrap();
+        assert!(
+            (v / rest - 1.0).abs() <= 0.15,
+            "{tongue_only:?}: volume {v} vs {rest}"
+        );
+    }
+}
+
+#[test]
+fn every_parameter_moves_something_and_stays_finite() {
+    let m = head();
+    let rest = m.rest_pose();
+    let mut pose = m.rest_pose();
+    for (i, p) in m.parameters.iter().enumerate() {
+        for v in [p.min, p.max, p.hard_min, p.hard_max] {
+            let mut params = m.neutral_values();
+            params[i] = v;
+            m.deform(&params, &mut pose);
+            let moved = pose
+                .positions
+                .iter()
+                .zip(&rest.positions)
+                .flat_map(|(a, b)| a.iter().zip(b))
+                .map(|(a, b)| (*a - *b).length())
+                .fold(0.0f32, f32::max);
+            assert!(pose.positions.iter().flatten().all(|q| q.is_finite()));
+            assert!(pose
+                .normals
+                .iter()
+                .flatten()
+                .all(|n| (n.length() - 1.0).abs() < 1e-3));
+            if v != 0.0 {
+                assert!(moved > 2.0, "{}={v} moves at most {moved} mm", p.name);
+            }
+        }
+    }
+}
+
+#[test]
+fn deformation_clamps_to_hard_limits_and_ignores_nan() {
+    let m = head();
+    let mut a = m.rest_pose();
+    let mut b = m.rest_pose();
+    let mut params = m.neutral_values();
+    params[0] = 5.0;
+    params[8] = f32::NAN;
+    m.deform(&params, &mut a);
+    params[0] = 1.0;
+    params[8] = 0.0;
+    m.deform(&params, &mut b);
+    assert_eq!(a.positions, b.positions);
+}
+
+#[test]
+fn the_default_head_is_deterministic() {
+    assert_eq!(Model::default_head(), Model::default_head());
+}
+
+#[test]
+fn virtual_marker_follows_a_rigidly_moved_surface() {
+    // On the chin, which the jaw moves rigidly, a marker defined at rest moves with the jaw.
+    let m = head();
+    let skin = m.mesh_index("skin").unwrap();
+    let rest = m.rest_pose();
+    let chin = m.landmark("chin").unwrap();
+    let tri = *m.meshes[skin]
+        .triangles
+        .iter()
+        .find(|t| t.contains(&chin.vertex))
+        .unwrap();
+    // Order the triangle so that v1 is the chin vertex.
+    let k = tri.iter().position(|&v| v == chin.vertex).unwrap();
+    let tri = [tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]];
+    let p = rest.positions[skin][chin.vertex as usize]
+        + rest.normals[skin][chin.vertex as usize] * 3.0
+        + Vec3::new(0.5, -0.3, 0.0);
+    let mk = VirtualMarker::fit("chin", m, &rest, skin, tri, p).unwrap();
+    assert!((mk.position(&rest) - p).length() < 1e-3);
+    let moved = pose_with(m, &["jaw_open=1"]);
+    let expected = m.joints[0].transform(&moved.params).transform_point3(p);
+    let got = mk.position(&moved);
+    assert!(
+        (got - expected).length() < 0.05,
+        "marker at {got}, rigid motion says {expected}"
+    );
+}
