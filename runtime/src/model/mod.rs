@@ -7,6 +7,7 @@
 
 pub mod default_head;
 pub mod deform;
+pub mod file;
 pub mod markers;
 pub mod mesh;
 pub mod obj;
