@@ -8,6 +8,7 @@
 pub mod default_head;
 pub mod deform;
 pub mod file;
+pub mod import;
 pub mod markers;
 pub mod mesh;
 pub mod obj;

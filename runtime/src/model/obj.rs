@@ -17,6 +17,8 @@ pub struct ObjMesh {
     pub triangles: Vec<[u32; 3]>,
     /// Group (`g`) or object (`o`) name of each triangle, as an index into `groups`.
     pub triangle_group: Vec<u32>,
+    /// The OBJ face (0-based, in file order) each triangle was fanned from.
+    pub triangle_face: Vec<u32>,
     /// Group names in order of first appearance (`default` before any `g`/`o`).
     pub groups: Vec<String>,
 }
@@ -29,9 +31,11 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
         positions: Vec::new(),
         triangles: Vec::new(),
         triangle_group: Vec::new(),
+        triangle_face: Vec::new(),
         groups: vec!["default".to_string()],
     };
     let mut group = 0u32;
+    let mut faces = 0u32;
     let mut corners: Vec<u32> = Vec::with_capacity(8);
     for (ln, line) in text.lines().enumerate() {
         let ln = ln + 1;
@@ -84,11 +88,14 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
                         format!("line {ln}: a face needs at least 3 vertices"),
                     ));
                 }
+                let face = faces;
+                faces += 1;
                 for k in 1..corners.len() - 1 {
                     let t = [corners[0], corners[k], corners[k + 1]];
                     if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
                         out.triangles.push(t);
                         out.triangle_group.push(group);
+                        out.triangle_face.push(face);
                     }
                 }
             }

@@ -44,4 +44,4 @@ pub fn read_glb(path: &Path) -> Result<Model> {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

@@ -558,9 +558,11 @@ pub fn from_glb(bytes: &[u8], file: &str) -> Result<Model> {
                 .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
                 .collect(),
             (0, _) => Vec::new(),
-            (mode, _) => return Err(g.err(format!(
+            (mode, _) => {
+                return Err(g.err(format!(
                 "{place}: primitive mode {mode}, only triangles (4) and points (0) are supported"
-            ))),
+            )))
+            }
         };
         let mesh = Mesh {
             name: info.name.clone(),

@@ -1,0 +1,737 @@
+//! Importing a real head: an OBJ neutral mesh plus blendshape OBJs that share its topology,
+//! mapped onto our parameters by a [`BlendshapeMapping`], split into meshes by OBJ groups or by
+//! a [`MeshLayout`] of vertex ranges.
+//!
+//! Every parameter becomes one sparse [`DisplacementField`] per mesh it moves:
+//! `Δ = Σ_terms weight · (shape − neutral) · scale` (millimetres). The model's fields are linear,
+//! so a two-sided parameter whose sides map to different shapes (`jaw_shift` ← `jawLeft` for +1,
+//! `jawRight` for −1) becomes their antisymmetric mean `(P − N) / 2`; what that loses,
+//! `max |P + N| / 2`, is reported. A side given alone is extrapolated linearly (`jaw_thrust` ←
+//! `jawForward`: −1 is the opposite motion). The import has no joints: jaw motion comes from the
+//! jaw blendshapes.
+
+pub mod layout;
+pub mod mapping;
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+
+pub use layout::{MeshLayout, MeshRanges};
+pub use mapping::{BlendshapeMapping, ShapeTerm, Side};
+
+use crate::error::{Error, Result};
+use crate::model::obj::{read_obj, ObjMesh};
+use crate::model::{
+    standard_parameters, DisplacementField, Landmark, Material, Mesh, Model, Region, TongueInfo,
+    VertexRef,
+};
+
+/// How to import.
+#[derive(Debug, Clone)]
+pub struct ImportOptions {
+    /// Name of the resulting model.
+    pub name: String,
+    /// Millimetres per OBJ unit (10 for a head in centimetres, such as ICT FaceKit).
+    pub scale: f32,
+    /// Vertex ranges for the meshes; `None` splits by OBJ groups.
+    pub layout: Option<MeshLayout>,
+    /// Displacements at or below this size (millimetres, largest component; 0.01 by default)
+    /// are dropped from the sparse fields, so that the noise of exported blendshapes does not
+    /// make them dense.
+    pub threshold_mm: f32,
+}
+
+impl Default for ImportOptions {
+    fn default() -> Self {
+        ImportOptions {
+            name: "imported head".to_string(),
+            scale: 1.0,
+            layout: None,
+            threshold_mm: 0.01,
+        }
+    }
+}
+
+/// A blendshape: its name (the file name without `.obj`/`.obj.xz`), where it came from, and
+/// its mesh.
+#[derive(Debug, Clone)]
+pub struct Shape {
+    /// Blendshape name, e.g. `jawOpen`.
+    pub name: String,
+    /// The file (for error messages).
+    pub source: String,
+    /// The parsed OBJ.
+    pub mesh: ObjMesh,
+}
+
+/// What an import produced.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ImportReport {
+    /// Mesh name, vertex count, triangle count.
+    pub meshes: Vec<(String, usize, usize)>,
+    /// Vertices of the neutral OBJ.
+    pub obj_vertices: usize,
+    /// Vertices and faces of the OBJ left out of every mesh (by the layout).
+    pub dropped: (usize, usize),
+    /// OBJ vertices used by more than one mesh (each mesh has its own copy; they move alike).
+    pub shared: usize,
+    /// Blendshapes read and used.
+    pub shapes_used: Vec<String>,
+    /// Blendshapes given but not named by the mapping (not read).
+    pub shapes_unused: Vec<String>,
+    /// Optional mapping terms skipped because the head lacks the blendshape.
+    pub skipped_optional: Vec<String>,
+    /// Displacement fields: parameter, mesh, vertices moved, largest displacement at value 1
+    /// (millimetres).
+    pub fields: Vec<(String, String, usize, f32)>,
+    /// Parameters of the model that move nothing (no mapping, or no blendshape for them).
+    pub undriven: Vec<String>,
+    /// Two-sided parameters with different shapes per side, and the largest error of their
+    /// linear field at ±1 (millimetres).
+    pub two_sided_residual: Vec<(String, f32)>,
+    /// Whether the model has a tongue (needed for the tongue volume of eq. 9).
+    pub tongue: bool,
+}
+
+impl fmt::Display for ImportReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (v, t): (usize, usize) = self
+            .meshes
+            .iter()
+            .fold((0, 0), |a, m| (a.0 + m.1, a.1 + m.2));
+        writeln!(
+            f,
+            "neutral mesh: {} vertices; {} meshes: {v} vertices ({} shared by two meshes, copied), {t} triangles",
+            self.obj_vertices,
+            self.meshes.len(),
+            self.shared
+        )?;
+        for (name, v, t) in &self.meshes {
+            writeln!(f, "  {name:<16} {v:>6} vertices {t:>6} triangles")?;
+        }
+        if self.dropped != (0, 0) {
+            writeln!(
+                f,
+                "left out by the layout: {} vertices, {} faces",
+                self.dropped.0, self.dropped.1
+            )?;
+        }
+        writeln!(
+            f,
+            "blendshapes used ({}): {}",
+            self.shapes_used.len(),
+            self.shapes_used.join(", ")
+        )?;
+        if !self.shapes_unused.is_empty() {
+            writeln!(
+                f,
+                "blendshapes not in the mapping ({}): {}",
+                self.shapes_unused.len(),
+                self.shapes_unused.join(", ")
+            )?;
+        }
+        if !self.skipped_optional.is_empty() {
+            writeln!(
+                f,
+                "optional terms skipped (no such blendshape): {}",
+                self.skipped_optional.join(", ")
+            )?;
+        }
+        writeln!(f, "displacement fields ({}):", self.fields.len())?;
+        for (p, m, n, max) in &self.fields {
+            writeln!(f, "  {p:<20} on {m:<14} {n:>6} vertices, up to {max:.2} mm")?;
+        }
+        for (p, r) in &self.two_sided_residual {
+            writeln!(
+                f,
+                "two-sided `{p}`: linear field is off by up to {r:.2} mm at ±1"
+            )?;
+        }
+        writeln!(
+            f,
+            "parameters that move nothing: {}",
+            if self.undriven.is_empty() {
+                "none".to_string()
+            } else {
+                self.undriven.join(", ")
+            }
+        )?;
+        writeln!(
+            f,
+            "tongue: {}",
+            if self.tongue {
+                "yes"
+            } else {
+                "none (no tongue volume; tongue parameters move nothing)"
+            }
+        )
+    }
+}
+
+/// The blendshape name of a file: its name without `.xz` and `.obj`.
+pub fn shape_name(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = name.strip_suffix(".xz").unwrap_or(&name);
+    name.strip_suffix(".obj").unwrap_or(name).to_string()
+}
+
+/// Lists the OBJ files (`.obj`, `.obj.xz`) of a directory, sorted.
+fn list_shapes(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let p = entry.map_err(|e| Error::io(dir, e))?.path();
+        let n = p
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if n.ends_with(".obj") || n.ends_with(".obj.xz") {
+            out.push(p);
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+/// Reads the neutral OBJ and the blendshapes (files, or every OBJ of a directory other than
+/// the neutral one) and imports them. Only the blendshapes the mapping names are read.
+pub fn import_files(
+    neutral: &Path,
+    shapes: &[PathBuf],
+    mapping: &BlendshapeMapping,
+    options: &ImportOptions,
+) -> Result<(Model, ImportReport)> {
+    let mut files = Vec::new();
+    for s in shapes {
+        if s.is_dir() {
+            files.extend(list_shapes(s)?);
+        } else {
+            files.push(s.clone());
+        }
+    }
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    };
+    files.retain(|f| !same(f, neutral));
+    let wanted = |name: &str| {
+        mapping
+            .terms
+            .iter()
+            .flat_map(|(_, t)| t)
+            .any(|t| t.shapes.iter().any(|s| s == name))
+    };
+    let base = read_obj(neutral)?;
+    let mut loaded = Vec::new();
+    let mut unused = Vec::new();
+    for f in &files {
+        let name = shape_name(f);
+        if wanted(&name) {
+            loaded.push((name, f.clone()));
+        } else {
+            unused.push(name);
+        }
+    }
+    // Decompressing and parsing dominate: read on two threads.
+    let results: Vec<Result<Shape>> = std::thread::scope(|scope| {
+        let half = loaded.len().div_ceil(2);
+        let handles: Vec<_> = loaded
+            .chunks(half.max(1))
+            .map(|chunk| {
+                scope.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|(name, path)| {
+                            Ok(Shape {
+                                name: name.clone(),
+                                source: path.display().to_string(),
+                                mesh: read_obj(path)?,
+                            })
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| {
+                h.join().unwrap_or_else(|_| {
+                    vec![Err(Error::Invalid("a reader thread panicked".into()))]
+                })
+            })
+            .collect()
+    });
+    let shapes: Vec<Shape> = results.into_iter().collect::<Result<_>>()?;
+    let (model, mut report) = import_head(
+        &base,
+        &neutral.display().to_string(),
+        &shapes,
+        mapping,
+        options,
+    )?;
+    report.shapes_unused = unused;
+    Ok((model, report))
+}
+
+/// Which OBJ vertices go to which mesh.
+struct Split {
+    /// Per mesh: name, material, OBJ vertex of each local vertex, local index of each OBJ vertex.
+    meshes: Vec<(String, Material, Vec<u32>, Vec<u32>)>,
+    /// Per mesh: triangles in local indices.
+    triangles: Vec<Vec<[u32; 3]>>,
+    dropped_faces: usize,
+}
+
+const NONE: u32 = u32::MAX;
+
+fn guess_material(group: &str) -> Material {
+    let g = group.to_ascii_lowercase();
+    if let Some(m) = Material::from_name(&g) {
+        return m;
+    }
+    [
+        ("teeth", Material::Teeth),
+        ("tooth", Material::Teeth),
+        ("tongue", Material::Tongue),
+        ("gum", Material::Gums),
+        ("eye", Material::Eye),
+        ("lip", Material::Lips),
+        ("mouth", Material::Cavity),
+    ]
+    .into_iter()
+    .find(|(k, _)| g.contains(k))
+    .map_or(Material::Skin, |(_, m)| m)
+}
+
+fn split(base: &ObjMesh, source: &str, layout: Option<&MeshLayout>) -> Result<Split> {
+    let n = base.positions.len();
+    let mut out = Split {
+        meshes: Vec::new(),
+        triangles: Vec::new(),
+        dropped_faces: 0,
+    };
+    match layout {
+        Some(layout) => {
+            let nfaces = base.triangle_face.last().map_or(0, |&f| f as usize + 1);
+            let mut face_owner = vec![NONE; nfaces];
+            let mut vert_owner = vec![NONE; n];
+            for (mi, m) in layout.meshes.iter().enumerate() {
+                for (kind, ranges, owner, count) in [
+                    ("faces", &m.faces, &mut face_owner, nfaces),
+                    ("vertices", &m.vertices, &mut vert_owner, n),
+                ] {
+                    for r in ranges {
+                        if r[1] as usize >= count {
+                            return Err(Error::parse(
+                                &layout.source,
+                                format!(
+                                    "mesh `{}`: {kind} range {r:?} goes past the last of the {count} {kind} of {source}",
+                                    m.name
+                                ),
+                            ));
+                        }
+                        owner[r[0] as usize..=r[1] as usize].fill(mi as u32);
+                    }
+                }
+            }
+            let nm = layout.meshes.len();
+            let mut used = vec![vec![false; n]; nm];
+            let mut owner_of = Vec::with_capacity(base.triangles.len());
+            for (t, (tri, &face)) in base.triangles.iter().zip(&base.triangle_face).enumerate() {
+                let o = tri.map(|v| vert_owner[v as usize]);
+                let mesh = if face_owner[face as usize] != NONE {
+                    face_owner[face as usize]
+                } else if o[0] != NONE && o[0] == o[1] && o[1] == o[2] {
+                    o[0]
+                } else if o.iter().all(|&x| x == NONE) {
+                    NONE
+                } else {
+                    let name = |x: u32| {
+                        if x == NONE {
+                            "(none)".to_string()
+                        } else {
+                            format!("`{}`", layout.meshes[x as usize].name)
+                        }
+                    };
+                    return Err(Error::parse(
+                        &layout.source,
+                        format!(
+                            "triangle {t} (face {face}) of {source}, vertices {tri:?}, is in no face range and its vertices lie in meshes {}, {}, {}",
+                            name(o[0]),
+                            name(o[1]),
+                            name(o[2])
+                        ),
+                    ));
+                };
+                if mesh == NONE {
+                    out.dropped_faces += 1;
+                } else {
+                    for &v in tri {
+                        used[mesh as usize][v as usize] = true;
+                    }
+                }
+                owner_of.push(mesh);
+            }
+            for (mi, m) in layout.meshes.iter().enumerate() {
+                for r in &m.vertices {
+                    used[mi][r[0] as usize..=r[1] as usize].fill(true);
+                }
+                let mut verts = Vec::new();
+                let mut local = vec![NONE; n];
+                for v in 0..n {
+                    if used[mi][v] {
+                        local[v] = verts.len() as u32;
+                        verts.push(v as u32);
+                    }
+                }
+                out.meshes.push((m.name.clone(), m.material, verts, local));
+                out.triangles.push(Vec::new());
+            }
+            for (tri, &mesh) in base.triangles.iter().zip(&owner_of) {
+                if mesh != NONE {
+                    let local = &out.meshes[mesh as usize].3;
+                    out.triangles[mesh as usize].push(tri.map(|v| local[v as usize]));
+                }
+            }
+        }
+        None => {
+            for (g, gname) in base.groups.iter().enumerate() {
+                let mut verts = Vec::new();
+                let mut local = vec![NONE; n];
+                let mut tris = Vec::new();
+                for (tri, _) in base
+                    .triangles
+                    .iter()
+                    .zip(&base.triangle_group)
+                    .filter(|(_, &tg)| tg as usize == g)
+                {
+                    tris.push(tri.map(|v| {
+                        if local[v as usize] == NONE {
+                            local[v as usize] = verts.len() as u32;
+                            verts.push(v);
+                        }
+                        local[v as usize]
+                    }));
+                }
+                if tris.is_empty() {
+                    continue;
+                }
+                out.meshes
+                    .push((gname.clone(), guess_material(gname), verts, local));
+                out.triangles.push(tris);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Imports parsed OBJs: `base` is the neutral mesh (read from `source`), `shapes` the
+/// blendshapes. Errors name the file, the place and the problem (mismatched topology, unknown
+/// parameters in the mapping, missing blendshapes, layout ranges past the mesh).
+pub fn import_head(
+    base: &ObjMesh,
+    source: &str,
+    shapes: &[Shape],
+    mapping: &BlendshapeMapping,
+    options: &ImportOptions,
+) -> Result<(Model, ImportReport)> {
+    if !(options.scale.is_finite() && options.scale > 0.0) {
+        return Err(Error::Invalid(format!(
+            "import scale {} must be a positive number",
+            options.scale
+        )));
+    }
+    let mut parameters = standard_parameters();
+    for (i, p) in mapping.extra_parameters.iter().enumerate() {
+        if parameters.iter().any(|q| q.name == p.name) {
+            return Err(Error::parse(
+                &mapping.source,
+                format!("parameters[{i}]: `{}` is already a parameter", p.name),
+            ));
+        }
+        parameters.push(p.clone());
+    }
+    let n = base.positions.len();
+    for s in shapes {
+        if s.mesh.positions.len() != n {
+            return Err(Error::parse(
+                &s.source,
+                format!(
+                    "blendshape `{}` has {} vertices but the neutral mesh {source} has {n}; blendshapes must share its topology",
+                    s.name,
+                    s.mesh.positions.len()
+                ),
+            ));
+        }
+        if s.mesh.triangles.len() != base.triangles.len() {
+            return Err(Error::parse(
+                &s.source,
+                format!(
+                    "blendshape `{}` has {} triangles but the neutral mesh {source} has {}; blendshapes must share its topology",
+                    s.name,
+                    s.mesh.triangles.len(),
+                    base.triangles.len()
+                ),
+            ));
+        }
+        if let Some(t) =
+            (0..base.triangles.len()).find(|&t| s.mesh.triangles[t] != base.triangles[t])
+        {
+            return Err(Error::parse(
+                &s.source,
+                format!(
+                    "blendshape `{}`: triangle {t} is {:?} (0-based vertices) but {:?} in the neutral mesh {source}; blendshapes must share its topology",
+                    s.name, s.mesh.triangles[t], base.triangles[t]
+                ),
+            ));
+        }
+    }
+    let sp = split(base, source, options.layout.as_ref())?;
+    let mut report = ImportReport::default();
+    let users = |v: usize| sp.meshes.iter().filter(|m| m.3[v] != NONE).count();
+    let kept = (0..n).filter(|&v| users(v) > 0).count();
+    report.obj_vertices = n;
+    report.shared = (0..n).filter(|&v| users(v) > 1).count();
+    report.dropped = (n - kept, sp.dropped_faces);
+    let meshes: Vec<Mesh> = sp
+        .meshes
+        .iter()
+        .zip(&sp.triangles)
+        .map(|((name, material, verts, _), tris)| {
+            let positions = verts
+                .iter()
+                .map(|&v| base.positions[v as usize] * options.scale)
+                .collect();
+            Mesh::new(name, *material, positions, tris.clone())
+        })
+        .collect();
+    for m in &meshes {
+        report
+            .meshes
+            .push((m.name.clone(), m.positions.len(), m.triangles.len()));
+    }
+
+    let mut displacements = Vec::new();
+    let mut used: Vec<String> = Vec::new();
+    let mut dense = vec![Vec3::ZERO; n];
+    let (mut pos_side, mut neg_side) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
+    for (pname, terms) in &mapping.terms {
+        let pi = parameters
+            .iter()
+            .position(|p| p.name == *pname)
+            .ok_or_else(|| {
+                Error::parse(
+                    &mapping.source,
+                    format!(
+                        "map.{pname}: unknown parameter `{pname}`; valid parameters: {}",
+                        parameters
+                            .iter()
+                            .map(|p| p.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })?;
+        let mut resolved: Vec<(&ShapeTerm, &Shape)> = Vec::new();
+        for (k, term) in terms.iter().enumerate() {
+            match term
+                .shapes
+                .iter()
+                .find_map(|name| shapes.iter().find(|s| s.name == *name))
+            {
+                Some(s) => resolved.push((term, s)),
+                None if term.optional => report
+                    .skipped_optional
+                    .push(format!("{pname} ← {}", term.shapes[0])),
+                None => {
+                    let given: Vec<&str> = shapes.iter().map(|s| s.name.as_str()).collect();
+                    return Err(Error::parse(
+                        &mapping.source,
+                        format!(
+                            "map.{pname}[{k}]: no blendshape `{}` among the {} given ({})",
+                            term.shapes.join("` or `"),
+                            given.len(),
+                            if given.is_empty() {
+                                "none".to_string()
+                            } else {
+                                given.join(", ")
+                            }
+                        ),
+                    ));
+                }
+            }
+            if term.side == Side::Negative && parameters[pi].min >= 0.0 {
+                return Err(Error::parse(
+                    &mapping.source,
+                    format!(
+                        "map.{pname}[{k}]: side `negative` on `{pname}`, which never goes below 0"
+                    ),
+                ));
+            }
+        }
+        if resolved.is_empty() {
+            continue;
+        }
+        let has_pos = resolved.iter().any(|(t, _)| t.side == Side::Positive);
+        let has_neg = resolved.iter().any(|(t, _)| t.side == Side::Negative);
+        let sides = (has_pos as u32 + has_neg as u32).max(1) as f32;
+        dense.fill(Vec3::ZERO);
+        pos_side.fill(Vec3::ZERO);
+        neg_side.fill(Vec3::ZERO);
+        for (term, shape) in &resolved {
+            if !used.contains(&shape.name) {
+                used.push(shape.name.clone());
+            }
+            let w = term.weight * options.scale;
+            for (v, (p, q)) in shape.mesh.positions.iter().zip(&base.positions).enumerate() {
+                let d = (*p - *q) * w;
+                match term.side {
+                    Side::Both => dense[v] += d,
+                    Side::Positive => {
+                        dense[v] += d / sides;
+                        pos_side[v] += d;
+                    }
+                    Side::Negative => {
+                        dense[v] -= d / sides;
+                        neg_side[v] += d;
+                    }
+                }
+            }
+        }
+        if has_pos && has_neg {
+            let r = pos_side
+                .iter()
+                .zip(&neg_side)
+                .map(|(p, q)| ((*p + *q) * 0.5).abs().max_element())
+                .fold(0.0, f32::max);
+            report.two_sided_residual.push((pname.clone(), r));
+        }
+        for (mi, (mname, _, verts, _)) in sp.meshes.iter().enumerate() {
+            let mut vertices = Vec::new();
+            let mut deltas = Vec::new();
+            for (local, &v) in verts.iter().enumerate() {
+                let d = dense[v as usize];
+                if d.abs().max_element() > options.threshold_mm {
+                    vertices.push(local as u32);
+                    deltas.push(d);
+                }
+            }
+            if vertices.is_empty() {
+                continue;
+            }
+            let max = deltas.iter().map(|d: &Vec3| d.length()).fold(0.0, f32::max);
+            report
+                .fields
+                .push((pname.clone(), mname.clone(), vertices.len(), max));
+            displacements.push(DisplacementField {
+                name: pname.clone(),
+                param: pi,
+                mesh: mi,
+                vertices,
+                deltas,
+            });
+        }
+    }
+    report.shapes_used = used;
+    report.undriven = parameters
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !displacements.iter().any(|d| d.param == *i))
+        .map(|(_, p)| p.name.clone())
+        .collect();
+
+    // Landmarks, regions and the tongue, by OBJ vertex index.
+    let mut landmarks = Vec::new();
+    let mut regions = Vec::new();
+    let mut tongue = None;
+    if let Some(layout) = &options.layout {
+        let find = |v: u32| {
+            sp.meshes.iter().enumerate().find_map(|(mi, m)| {
+                m.3.get(v as usize)
+                    .filter(|&&l| l != NONE)
+                    .map(|&l| (mi, l))
+            })
+        };
+        for (name, v) in &layout.landmarks {
+            let (mesh, vertex) = find(*v).ok_or_else(|| {
+                Error::parse(
+                    &layout.source,
+                    format!("landmarks.{name}: vertex {v} is in no mesh"),
+                )
+            })?;
+            landmarks.push(Landmark {
+                name: name.clone(),
+                at: VertexRef { mesh, vertex },
+            });
+        }
+        for (name, ranges) in &layout.regions {
+            let mut mesh = None;
+            let mut vertices = Vec::new();
+            for r in ranges {
+                for v in r[0]..=r[1] {
+                    let (mi, l) = find(v).ok_or_else(|| {
+                        Error::parse(
+                            &layout.source,
+                            format!("regions.{name}: vertex {v} is in no mesh"),
+                        )
+                    })?;
+                    if *mesh.get_or_insert(mi) != mi {
+                        return Err(Error::parse(
+                            &layout.source,
+                            format!("regions.{name}: vertices lie in more than one mesh"),
+                        ));
+                    }
+                    vertices.push(l);
+                }
+            }
+            vertices.sort_unstable();
+            vertices.dedup();
+            if let Some(mesh) = mesh {
+                regions.push(Region {
+                    name: name.clone(),
+                    mesh,
+                    vertices,
+                });
+            }
+        }
+        if let Some((mname, v)) = &layout.tongue {
+            let (mesh, vertex) = find(*v).ok_or_else(|| {
+                Error::parse(&layout.source, format!("tongue: vertex {v} is in no mesh"))
+            })?;
+            if sp.meshes[mesh].0 != *mname {
+                return Err(Error::parse(
+                    &layout.source,
+                    format!(
+                        "tongue: vertex {v} is in mesh `{}`, not `{mname}`",
+                        sp.meshes[mesh].0
+                    ),
+                ));
+            }
+            tongue = Some(TongueInfo {
+                mesh,
+                root_vertex: vertex,
+            });
+        }
+    }
+    report.tongue = tongue.is_some();
+    let model = Model {
+        name: options.name.clone(),
+        parameters,
+        meshes,
+        displacements,
+        joints: Vec::new(),
+        landmarks,
+        regions,
+        markers: Vec::new(),
+        tongue,
+    };
+    model.validate()?;
+    Ok((model, report))
+}
+
+#[cfg(test)]
+mod tests;
