@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 
 use clap::Subcommand;
+use talkinghead::model::file::{read_glb, write_glb};
+use talkinghead::model::import::{import_files, BlendshapeMapping, ImportOptions, MeshLayout};
 use talkinghead::model::obj::pose_to_obj;
 use talkinghead::{Error, Model, Result};
 
@@ -14,6 +16,42 @@ pub enum ModelCmd {
         /// A model file (.glb); the built-in head when omitted.
         #[arg(long)]
         model: Option<PathBuf>,
+    },
+    /// Write a model (the built-in head, or --model) as a glTF 2.0 binary file (.glb).
+    Export {
+        /// Output file (.glb).
+        #[arg(long)]
+        out: PathBuf,
+        /// A model file (.glb) to re-export; the built-in head when omitted.
+        #[arg(long)]
+        model: Option<PathBuf>,
+    },
+    /// Import a head from an OBJ neutral mesh and blendshape OBJs (same topology) into a .glb.
+    Import {
+        /// The neutral mesh (.obj or .obj.xz).
+        #[arg(long)]
+        neutral: PathBuf,
+        /// Blendshape OBJs, or directories of them; a blendshape's name is its file name
+        /// without .obj/.obj.xz.
+        #[arg(long, num_args = 1.., required = true)]
+        shapes: Vec<PathBuf>,
+        /// Mapping from blendshape names to parameters (JSON); the shipped ARKit mapping
+        /// (data/arkit-mapping.json) when omitted.
+        #[arg(long)]
+        mapping: Option<PathBuf>,
+        /// Mesh layout (JSON: face/vertex ranges, landmarks, regions); split by OBJ groups when
+        /// omitted. data/ict-facekit-layout.json is the one for ICT FaceKit.
+        #[arg(long)]
+        layout: Option<PathBuf>,
+        /// Millimetres per OBJ unit (10 for centimetres, as ICT FaceKit).
+        #[arg(long, default_value_t = 1.0)]
+        scale: f32,
+        /// Model name.
+        #[arg(long, default_value = "imported head")]
+        name: String,
+        /// Output file (.glb).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Write the deformed meshes as OBJ, one group per mesh.
     Pose {
@@ -29,14 +67,11 @@ pub enum ModelCmd {
     },
 }
 
-/// Loads `path`, or builds the default head.
+/// Loads the model file `path` (.glb), or builds the default head.
 pub fn load_model(path: Option<&PathBuf>) -> Result<Model> {
     match path {
         None => Ok(Model::default_head()),
-        Some(p) => Err(Error::Invalid(format!(
-            "{}: model files are not supported yet",
-            p.display()
-        ))),
+        Some(p) => read_glb(p),
     }
 }
 
@@ -46,6 +81,45 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
         ModelCmd::Info { model } => {
             let model = load_model(model.as_ref())?;
             print!("{}", info_text(&model));
+            Ok(())
+        }
+        ModelCmd::Export { out, model } => {
+            let model = load_model(model.as_ref())?;
+            write_glb(&model, &out)?;
+            eprintln!(
+                "wrote {} ({} meshes, {} vertices, {} morph targets, {} joints)",
+                out.display(),
+                model.meshes.len(),
+                model.vertex_count(),
+                model.displacements.len(),
+                model.joints.len()
+            );
+            Ok(())
+        }
+        ModelCmd::Import {
+            neutral,
+            shapes,
+            mapping,
+            layout,
+            scale,
+            name,
+            out,
+        } => {
+            let mapping = match mapping {
+                Some(p) => BlendshapeMapping::read(&p)?,
+                None => BlendshapeMapping::arkit(),
+            };
+            let layout = layout.as_deref().map(MeshLayout::read).transpose()?;
+            let options = ImportOptions {
+                name,
+                scale,
+                layout,
+                ..ImportOptions::default()
+            };
+            let (model, report) = import_files(&neutral, &shapes, &mapping, &options)?;
+            write_glb(&model, &out)?;
+            eprint!("{report}");
+            eprintln!("wrote {}", out.display());
             Ok(())
         }
         ModelCmd::Pose { model, set, out } => {

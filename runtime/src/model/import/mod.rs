@@ -225,6 +225,26 @@ pub fn import_files(
             .flat_map(|(_, t)| t)
             .any(|t| t.shapes.iter().any(|s| s == name))
     };
+    let names: Vec<String> = files.iter().map(|f| shape_name(f)).collect();
+    for (pname, terms) in &mapping.terms {
+        for (k, term) in terms.iter().enumerate() {
+            if !term.optional && !term.shapes.iter().any(|s| names.contains(s)) {
+                return Err(Error::parse(
+                    &mapping.source,
+                    format!(
+                        "map.{pname}[{k}]: no blendshape `{}` among the {} files given ({})",
+                        term.shapes.join("` or `"),
+                        names.len(),
+                        if names.is_empty() {
+                            "none".to_string()
+                        } else {
+                            names.join(", ")
+                        }
+                    ),
+                ));
+            }
+        }
+    }
     let base = read_obj(neutral)?;
     let mut loaded = Vec::new();
     let mut unused = Vec::new();

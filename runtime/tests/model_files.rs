@@ -1,0 +1,194 @@
+//! The `talkinghead model` commands on model files: export, import, info and pose on .glb
+//! files, and bad input (truncated or malformed .glb and .obj, mismatched blendshape topology,
+//! unknown parameters in a mapping) giving an error that names the file, the place and the
+//! problem, with exit status 1 and no panic.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("model_files");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// Runs the tool; returns (success, stderr).
+fn run(args: &[&str]) -> (bool, String) {
+    let out = bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        !err.contains("panicked"),
+        "talkinghead {args:?} panicked:\n{err}"
+    );
+    assert!(
+        out.status.success() || out.status.code() == Some(1),
+        "{args:?}: {:?}\n{err}",
+        out.status
+    );
+    (out.status.success(), err)
+}
+
+fn fails_with(args: &[&str], needles: &[&str]) {
+    let (ok, err) = run(args);
+    assert!(!ok, "talkinghead {args:?} should fail");
+    for n in needles {
+        assert!(
+            err.contains(n),
+            "talkinghead {args:?}: expected `{n}` in:\n{err}"
+        );
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn export_then_info_and_pose_read_the_glb() {
+    let glb = tmp("default.glb");
+    let (ok, err) = run(&["model", "export", "--out", s(&glb)]);
+    assert!(ok, "{err}");
+    let again = tmp("again.glb");
+    let (ok, err) = run(&["model", "export", "--model", s(&glb), "--out", s(&again)]);
+    assert!(ok, "{err}");
+    assert_eq!(
+        std::fs::read(&glb).unwrap(),
+        std::fs::read(&again).unwrap(),
+        "re-export differs"
+    );
+    let out = bin()
+        .args(["model", "info", "--model", s(&glb)])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("jaw_open"));
+    let obj = tmp("default_open.obj");
+    let (ok, err) = run(&[
+        "model",
+        "pose",
+        "--model",
+        s(&glb),
+        "--set",
+        "jaw_open=1",
+        "--out",
+        s(&obj),
+    ]);
+    assert!(ok, "{err}");
+}
+
+#[test]
+fn malformed_model_files_name_the_file_and_the_place() {
+    let glb = tmp("good.glb");
+    assert!(run(&["model", "export", "--out", s(&glb)]).0);
+    let bytes = std::fs::read(&glb).unwrap();
+    let cut = tmp("cut.glb");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    fails_with(
+        &["model", "info", "--model", s(&cut)],
+        &["cut.glb", "GLB header", "truncated"],
+    );
+    let text = tmp("text.glb");
+    std::fs::write(&text, "this is not a model file at all").unwrap();
+    fails_with(
+        &[
+            "model",
+            "pose",
+            "--model",
+            s(&text),
+            "--out",
+            s(&tmp("x.obj")),
+        ],
+        &["text.glb", "magic"],
+    );
+    fails_with(
+        &["model", "info", "--model", s(&tmp("missing.glb"))],
+        &["missing.glb"],
+    );
+}
+
+const NEUTRAL: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+
+#[test]
+fn import_errors_name_the_file_and_the_problem() {
+    let neutral = tmp("neutral.obj");
+    std::fs::write(&neutral, NEUTRAL).unwrap();
+    let dir = tmp("shapes");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("open.obj"), NEUTRAL.replace("v 1 1 0", "v 1 2 0")).unwrap();
+    let mapping = tmp("mapping.json");
+    std::fs::write(
+        &mapping,
+        r#"{"format":"talkinghead-blendshape-mapping","version":1,"map":{"jaw_open":[{"shape":"open"}]}}"#,
+    )
+    .unwrap();
+    let out = tmp("imported.glb");
+    let base = [
+        "model",
+        "import",
+        "--neutral",
+        s(&neutral),
+        "--mapping",
+        s(&mapping),
+        "--out",
+        s(&out),
+        "--shapes",
+    ];
+    // Works, and poses.
+    let mut args = base.to_vec();
+    args.push(s(&dir));
+    let (ok, err) = run(&args);
+    assert!(ok, "{err}");
+    assert!(err.contains("jaw_open"), "{err}");
+    let (ok, err) = run(&[
+        "model",
+        "pose",
+        "--model",
+        s(&out),
+        "--set",
+        "jaw_open=1",
+        "--out",
+        s(&tmp("i.obj")),
+    ]);
+    assert!(ok, "{err}");
+    assert!(std::fs::read_to_string(tmp("i.obj"))
+        .unwrap()
+        .contains("v 1.00000 2.00000 0.00000"));
+    // Mismatched topology.
+    let bad = tmp("bad_shape");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::write(bad.join("open.obj"), "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n").unwrap();
+    let mut args = base.to_vec();
+    args.push(s(&bad));
+    fails_with(&args, &["open.obj", "3 vertices", "has 4"]);
+    // Malformed OBJ.
+    let broken = tmp("broken.obj");
+    std::fs::write(&broken, "v 0 0 0\nv 1 zero 0\n").unwrap();
+    let mut args = base.to_vec();
+    args[3] = s(&broken);
+    args.push(s(&dir));
+    fails_with(&args, &["broken.obj", "line 2", "`zero` is not a number"]);
+    // Unknown parameter in the mapping.
+    std::fs::write(
+        &mapping,
+        r#"{"format":"talkinghead-blendshape-mapping","version":1,"map":{"jaw_opn":[{"shape":"open"}]}}"#,
+    )
+    .unwrap();
+    let mut args = base.to_vec();
+    args.push(s(&dir));
+    fails_with(
+        &args,
+        &[
+            "mapping.json",
+            "map.jaw_opn",
+            "unknown parameter",
+            "jaw_open",
+        ],
+    );
+    // Malformed mapping JSON.
+    std::fs::write(&mapping, "{\"format\": ").unwrap();
+    fails_with(&args, &["mapping.json", "line 1"]);
+}
