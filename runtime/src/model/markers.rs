@@ -45,7 +45,7 @@ impl VirtualMarker {
         let a = DMat3::from_cols(v[1] - v[0], v[2] - v[0], e1);
         let det = a.determinant();
         let scale = (v[1] - v[0]).length() * (v[2] - v[0]).length();
-        if !(det.abs() > 1e-9 * scale.max(1e-12)) {
+        if det.is_nan() || det.abs() <= 1e-9 * scale.max(1e-12) {
             return Err(Error::Invalid(format!(
                 "virtual marker `{name}`: vertices {vertices:?} of mesh `{}` are collinear or their normal lies in their plane",
                 model.meshes[mesh].name

@@ -426,6 +426,10 @@ fn khronos_validator_accepts_the_default_head() {
         "default head round trip moved a vertex by {worst} mm"
     );
     let semantic = check_gltf_semantics(&head, 0..3);
+    println!(
+        "default head ({} vertices): round trip {worst:e} mm, read as plain glTF {semantic:e} mm\n{report}",
+        head.vertex_count()
+    );
     assert!(
         semantic < 1e-4,
         "default head: glTF skinning differs by {semantic} mm"
