@@ -684,7 +684,12 @@ pub fn from_glb(bytes: &[u8], file: &str) -> Result<Model> {
         let mut model_joint: Vec<Option<usize>> = vec![None; skin.joints.len()];
         for (k, ji) in x.joints.iter().enumerate() {
             if let Some(slot) = model_joint.get_mut(ji.skin_joint) {
-                *slot = Some(k);
+                if let Some(other) = slot.replace(k) {
+                    return Err(g.err(format!(
+                        "asset.extras.talkinghead.joints[{k}].skin_joint {} is also joints[{other}]'s",
+                        ji.skin_joint
+                    )));
+                }
             } else {
                 return Err(g.err(format!(
                     "asset.extras.talkinghead.joints[{k}].skin_joint {} is out of range: skin {skin_index} has {} joints",

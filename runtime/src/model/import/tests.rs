@@ -261,3 +261,43 @@ fn imports_the_ict_facekit_head() {
     back.deform(&p, &mut b);
     assert_eq!(a.positions, b.positions);
 }
+
+/// Truncated and corrupted OBJ input (plain and xz-compressed) is an error naming the file,
+/// never a panic.
+#[test]
+fn truncated_and_corrupted_objs_are_errors() {
+    let text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\nf 1/1/1 3/2/2 4/3/3\n";
+    for cut in 0..text.len() {
+        // Any prefix either parses or names the file and a line.
+        if let Err(e) = parse_obj(&text[..cut], "cut.obj") {
+            let e = e.to_string();
+            assert!(e.starts_with("cut.obj: line "), "{e}");
+        }
+    }
+    let e = parse_obj("v 0 0 0\nv 1 0 0\nf 1 2 9\n", "f.obj")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("line 3") && e.contains("out of range"), "{e}");
+    let xz = repo().join("../shared/data/ict_facekit_light/FaceXModel/jawOpen.obj.xz");
+    let bytes = std::fs::read(&xz).unwrap();
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/tmp-import-test");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("broken-{}.obj.xz", std::process::id()));
+    let mut s = 99u64;
+    for k in 0..6 {
+        let mut b = bytes[..bytes.len() * (k + 1) / 8].to_vec();
+        if k % 2 == 1 {
+            for _ in 0..8 {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let at = (s >> 33) as usize % b.len();
+                b[at] ^= (s >> 20) as u8 | 1;
+            }
+        }
+        std::fs::write(&path, &b).unwrap();
+        let e = read_obj(&path).unwrap_err().to_string();
+        assert!(e.contains("broken-") && e.contains("xz"), "{e}");
+    }
+    let _ = std::fs::remove_file(&path);
+}
