@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use glam::{DMat4, DVec3, Mat4, Vec3};
 
-use super::read::Glb;
+use super::document::Glb;
 use super::*;
 use crate::model::*;
 

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use super::*;
 use crate::model::obj::parse_obj;
+use crate::model::Material;
 
 const QUAD: &str = "g face\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\ng teeth\nv 0 0 -1\nv 1 0 -1\nv 0 1 -1\nf 5 6 7\n";
 
