@@ -94,21 +94,20 @@ pub fn build() -> Model {
             weights,
         }
     };
-    let jaw_weights = |tongue_scale: &dyn Fn(f32) -> f32| {
-        let tw: Vec<f32> = tongue_w
-            .iter()
-            .zip(&tongue.t)
-            .map(|(w, &t)| w * tongue_scale(t))
-            .collect();
-        vec![
-            weights(SKIN, &skin_w),
-            weights(CAVITY, &cavity_w),
-            weights(LOWER_TEETH, &lower_teeth_w),
-            weights(LOWER_GUM, &lower_gum_w),
-            weights(TONGUE, &tw),
-        ]
+    // One jaw joint: opening rotates the mandible about the condyles (with a little forward
+    // glide); lateral shift rotates it a little about a vertical axis and translates it;
+    // protrusion translates it.
+    let shift_rotation = Motion::Rotation {
+        param: pi("jaw_shift"),
+        pivot: JAW_PIVOT,
+        axis: Vec3::Y,
+        radians_per_unit: 0.03,
     };
-    // Opening rotates the mandible about the condyles (with a little forward glide).
+    let shift_translation = Motion::Translation {
+        param: pi("jaw_shift"),
+        mm_per_unit: Vec3::new(2.5, 0.0, 0.0),
+    };
+    let thrust_mm = Vec3::new(0.0, 0.0, 3.0);
     let jaw = Joint {
         name: "jaw".to_string(),
         motions: vec![
@@ -122,36 +121,39 @@ pub fn build() -> Model {
                 param: pi("jaw_open"),
                 mm_per_unit: Vec3::new(0.0, -1.0, 2.0),
             },
-        ],
-        weights: jaw_weights(&|_| 1.0),
-    };
-    // Lateral shift and protrusion move the mandible and the teeth fully, the tongue only
-    // partly: it is soft, keeps to the middle of the mouth between the upper molars, and its tip
-    // stays where it is while the lower incisors slide under it.
-    let shift = Joint {
-        name: "jaw_shift".to_string(),
-        motions: vec![
-            Motion::Rotation {
-                param: pi("jaw_shift"),
-                pivot: JAW_PIVOT,
-                axis: Vec3::Y,
-                radians_per_unit: 0.03,
-            },
+            shift_rotation,
+            shift_translation,
             Motion::Translation {
-                param: pi("jaw_shift"),
-                mm_per_unit: Vec3::new(2.5, 0.0, 0.0),
+                param: pi("jaw_thrust"),
+                mm_per_unit: thrust_mm,
             },
         ],
-        weights: jaw_weights(&|t| 0.8 - 0.5 * util::smoothstep(0.15, 0.4, t)),
+        weights: vec![
+            weights(SKIN, &skin_w),
+            weights(CAVITY, &cavity_w),
+            weights(LOWER_TEETH, &lower_teeth_w),
+            weights(LOWER_GUM, &lower_gum_w),
+            weights(TONGUE, &tongue_w),
+        ],
     };
-    let thrust = Joint {
-        name: "jaw_thrust".to_string(),
-        motions: vec![Motion::Translation {
-            param: pi("jaw_thrust"),
-            mm_per_unit: Vec3::new(0.0, 0.0, 3.0),
-        }],
-        weights: jaw_weights(&|_| 0.3),
-    };
+    // The tongue is soft: it follows the jaw's shift and protrusion only partly (its front more
+    // than its body, which keeps to the middle between the upper molars; its tip stays while the
+    // lower incisors slide under it). Displacement fields take back the rest of the motion.
+    let shift_unit = shift_translation.transform(1.0) * shift_rotation.transform(1.0);
+    let (shift_back, thrust_back): (Vec<Vec3>, Vec<Vec3>) = tongue
+        .mesh
+        .positions
+        .iter()
+        .zip(tongue.t.iter().zip(&tongue_w))
+        .map(|(&p, (&t, &w))| {
+            let follow_shift = 0.8 - 0.5 * util::smoothstep(0.15, 0.4, t);
+            let follow_thrust = 0.3;
+            (
+                -(shift_unit.transform_point3(p) - p) * (w * (1.0 - follow_shift)),
+                -thrust_mm * (w * (1.0 - follow_thrust)),
+            )
+        })
+        .unzip();
 
     // Displacement fields: lips on the skin and the cavity's lip rings, tongue components.
     let mut displacements = Vec::new();
@@ -207,6 +209,18 @@ pub fn build() -> Model {
     for (param, d) in tongue_params.iter().zip(&comps) {
         displacements.push(sparse(param, pi(param), TONGUE, d));
     }
+    displacements.push(sparse(
+        "tongue_follows_jaw_shift",
+        pi("jaw_shift"),
+        TONGUE,
+        &shift_back,
+    ));
+    displacements.push(sparse(
+        "tongue_follows_jaw_thrust",
+        pi("jaw_thrust"),
+        TONGUE,
+        &thrust_back,
+    ));
     displacements.retain(|d| !d.vertices.is_empty());
 
     // Landmarks and regions.
@@ -329,7 +343,7 @@ pub fn build() -> Model {
             parts::ears(),
         ],
         displacements,
-        joints: vec![jaw, shift, thrust],
+        joints: vec![jaw],
         landmarks,
         regions,
         markers: Vec::new(),
