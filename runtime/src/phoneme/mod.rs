@@ -1,0 +1,20 @@
+//! Phonemes: the IPA inventory with articulatory features, converters from other alphabets,
+//! label-file readers and the segment timeline they produce.
+//!
+//! Everything downstream (coarticulation, streaming) works on IPA [`Timeline`]s; times are
+//! seconds.
+
+pub mod inventory;
+pub mod json;
+mod lab;
+mod pho;
+pub mod polly;
+pub mod read;
+pub mod symbols;
+mod textgrid;
+pub mod timeline;
+
+pub use inventory::{lookup, split_ipa, Features, Manner, Phone, Place, PAUSE};
+pub use read::{read_bytes, read_file, Format, ReadOptions};
+pub use symbols::SymbolSet;
+pub use timeline::{Rejected, Segment, Timeline};

@@ -1,0 +1,201 @@
+//! Reading label files into a [`Timeline`]: format detection by extension, text decoding
+//! (UTF-8 with or without BOM, UTF-16 LE/BE as Praat writes it) and the conversion of labels
+//! to IPA.
+
+use std::path::Path;
+
+use super::symbols::SymbolSet;
+use super::timeline::{Segment, Timeline};
+use super::{json, lab, pho, polly, textgrid};
+use crate::error::{Error, Result};
+
+/// A label-file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Format {
+    /// MBROLA `.pho`: `phone duration_ms [position pitch]…` per line, SAMPA phones.
+    Pho,
+    /// HTK/HTS `.lab`: `start end label` per line (100 ns units or seconds).
+    Lab,
+    /// Praat TextGrid, long or short text format.
+    TextGrid,
+    /// Amazon Polly speech marks (JSON lines with `viseme` marks).
+    Polly,
+    /// The talkinghead JSON timeline.
+    Json,
+}
+
+impl Format {
+    /// The format for a file name's extension (`.pho`, `.lab`, `.TextGrid`, `.marks`/`.jsonl`
+    /// for Polly, `.json`), case-insensitively.
+    pub fn from_path(path: &Path) -> Option<Format> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        Format::from_name(&ext)
+    }
+
+    /// The format called `name` (`pho`, `lab`, `textgrid`, `polly`, `marks`, `jsonl`, `json`).
+    pub fn from_name(name: &str) -> Option<Format> {
+        Some(match name.to_ascii_lowercase().as_str() {
+            "pho" => Format::Pho,
+            "lab" | "htk" | "hts" => Format::Lab,
+            "textgrid" => Format::TextGrid,
+            "polly" | "marks" | "jsonl" => Format::Polly,
+            "json" => Format::Json,
+            _ => return None,
+        })
+    }
+}
+
+/// How to read a label file.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReadOptions {
+    /// The alphabet of the labels; `None` uses the format's own (SAMPA for `.pho`, auto for
+    /// `.lab` and TextGrid, IPA for JSON).
+    pub symbols: Option<SymbolSet>,
+    /// TextGrid tier to read; by default a tier called `phones`, `phone`, `phonemes`,
+    /// `phoneme`, `segments` or `MAU` (case-insensitive), else the first interval tier.
+    pub tier: Option<String>,
+}
+
+/// Reads a label file; the format comes from `format` or else from the extension.
+pub fn read_file(path: &Path, format: Option<Format>, options: &ReadOptions) -> Result<Timeline> {
+    let format = format.or_else(|| Format::from_path(path)).ok_or_else(|| {
+        Error::Invalid(format!(
+            "{}: unknown label-file extension (use .pho, .lab, .TextGrid, .marks or .json, or name the format)",
+            path.display()
+        ))
+    })?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    read_bytes(&path.display().to_string(), &bytes, format, options)
+}
+
+/// Reads label-file contents `bytes`; `name` names the input in errors.
+pub fn read_bytes(
+    name: &str,
+    bytes: &[u8],
+    format: Format,
+    options: &ReadOptions,
+) -> Result<Timeline> {
+    let text = decode_text(name, bytes)?;
+    let raw = match format {
+        Format::Pho => pho::parse(&text),
+        Format::Lab => lab::parse(&text),
+        Format::TextGrid => textgrid::parse(&text, options.tier.as_deref()),
+        Format::Polly => polly::parse(&text),
+        Format::Json => json::parse(&text),
+    }
+    .map_err(|m| Error::parse(name, m))?;
+    let default_set = match format {
+        Format::Pho => SymbolSet::XSampa,
+        Format::Json => raw.symbols.unwrap_or(SymbolSet::Ipa),
+        Format::Polly => SymbolSet::Ipa,
+        _ => SymbolSet::Auto,
+    };
+    let set = options.symbols.unwrap_or(default_set);
+    let mut timeline = Timeline::new();
+    for l in raw.labels {
+        let phones = set.to_ipa(&l.label);
+        let n = phones.len().max(1) as f64;
+        let step = (l.end - l.start) / n;
+        for (k, p) in phones.iter().enumerate() {
+            let start = l.start + step * k as f64;
+            let end = if k + 1 == phones.len() {
+                l.end
+            } else {
+                start + step
+            };
+            timeline
+                .push(Segment::new(p, start, end))
+                .map_err(|e| Error::parse(name, format!("line {}: {e}", l.line)))?;
+        }
+    }
+    Ok(timeline)
+}
+
+/// A label as a reader found it, before conversion to IPA.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct RawLabel {
+    pub label: String,
+    pub start: f64,
+    pub end: f64,
+    /// 1-based line of the label in the file.
+    pub line: usize,
+}
+
+/// What a reader returns: labels and, for formats that say so, their alphabet.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct RawLabels {
+    pub labels: Vec<RawLabel>,
+    pub symbols: Option<SymbolSet>,
+}
+
+/// Decodes text: UTF-16 (by BOM, or by NUL bytes in the first pair), else UTF-8 (BOM skipped).
+/// Invalid text is an error naming its line.
+pub fn decode_text(name: &str, bytes: &[u8]) -> Result<String> {
+    let utf16 = |le: bool, body: &[u8]| -> Result<String> {
+        if body.len() % 2 != 0 {
+            return Err(Error::parse(
+                name,
+                "UTF-16 text with an odd number of bytes",
+            ));
+        }
+        let units: Vec<u16> = body
+            .chunks_exact(2)
+            .map(|c| {
+                if le {
+                    u16::from_le_bytes([c[0], c[1]])
+                } else {
+                    u16::from_be_bytes([c[0], c[1]])
+                }
+            })
+            .collect();
+        let mut out = String::with_capacity(units.len());
+        let mut line = 1;
+        for ch in char::decode_utf16(units) {
+            match ch {
+                Ok(c) => {
+                    if c == '\n' {
+                        line += 1;
+                    }
+                    out.push(c);
+                }
+                Err(_) => {
+                    return Err(Error::parse(
+                        name,
+                        format!("line {line}: invalid UTF-16 (unpaired surrogate)"),
+                    ))
+                }
+            }
+        }
+        Ok(out)
+    };
+    match bytes {
+        [0xFF, 0xFE, rest @ ..] => utf16(true, rest),
+        [0xFE, 0xFF, rest @ ..] => utf16(false, rest),
+        [0, b, ..] if *b != 0 => utf16(false, bytes),
+        [a, 0, ..] if *a != 0 => utf16(true, bytes),
+        _ => {
+            let body = bytes.strip_prefix(&[0xEF, 0xBB, 0xBF]).unwrap_or(bytes);
+            match std::str::from_utf8(body) {
+                Ok(s) => Ok(s.to_string()),
+                Err(e) => {
+                    let line = 1 + body[..e.valid_up_to()]
+                        .iter()
+                        .filter(|&&b| b == b'\n')
+                        .count();
+                    Err(Error::parse(
+                        name,
+                        format!("line {line}: invalid UTF-8 (not UTF-8 or UTF-16 text)"),
+                    ))
+                }
+            }
+        }
+    }
+}
+
+/// Parses a finite number for a reader's error messages.
+pub(crate) fn number(s: &str, what: &str, line: usize) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("line {line}: {what} `{s}` is not a finite number")),
+    }
+}
