@@ -9,9 +9,11 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![warn(missing_docs)]
 
+pub mod coart;
 pub mod error;
 pub mod model;
 pub mod phoneme;
+pub mod track;
 
 pub use error::{Error, Result};
 pub use model::{Material, Mesh, Model, Parameter, Pose};

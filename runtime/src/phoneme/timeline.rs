@@ -80,7 +80,9 @@ impl std::fmt::Display for Rejected {
 ///    newer segment wins); a previous segment cut to nothing is removed.
 /// 4. A gap after the previous segment's end is filled with a pause; so is a gap between 0 and
 ///    the first segment's onset (when the onset is positive).
-/// 5. Consecutive pauses merge into one.
+///
+/// Only the last segment is ever changed by a later push (rule 3), which is what lets the
+/// streaming timeline finalise everything before it.
 pub fn push_segment(segs: &mut Vec<Segment>, seg: Segment) -> Result<(), Rejected> {
     if !(seg.start.is_finite() && seg.end.is_finite()) {
         return Err(Rejected::Malformed(format!(
@@ -114,22 +116,12 @@ pub fn push_segment(segs: &mut Vec<Segment>, seg: Segment) -> Result<(), Rejecte
                 }
             } else if seg.start > prev.end {
                 let gap = Segment::new(PAUSE, prev.end, seg.start);
-                push_merging(segs, gap);
+                segs.push(gap);
             }
         }
     }
-    push_merging(segs, seg);
-    Ok(())
-}
-
-fn push_merging(segs: &mut Vec<Segment>, seg: Segment) {
-    if let Some(prev) = segs.last_mut() {
-        if prev.is_pause() && seg.is_pause() && prev.end == seg.start {
-            prev.end = seg.end;
-            return;
-        }
-    }
     segs.push(seg);
+    Ok(())
 }
 
 /// A well-formed sequence of segments: ordered, contiguous from its first onset, no overlaps,
@@ -212,6 +204,6 @@ mod tests {
         assert_eq!(t.segments().last().unwrap().phone, "m");
         assert_eq!(t.segments().len(), 5);
         t.push(Segment::new("sil", 0.7, 0.8)).unwrap();
-        assert_eq!(t.segments().len(), 6, "gap pause and pause merge");
+        assert_eq!(t.segments().len(), 7, "a gap pause, then the pause");
     }
 }

@@ -1,0 +1,332 @@
+//! The embedded default mapping, authored from phonetics for the default head and covering
+//! every phone of the [inventory](crate::phoneme::inventory).
+//!
+//! Targets follow the phone's features: bilabials close the lips, labiodentals bring the lower
+//! lip to the upper teeth, dentals and alveolars raise (and advance) the tongue tip, postalveolars
+//! and palatals the blade and body, velars the dorsum, rounded vowels round the lips. Vowel jaw
+//! openings come from Maeda's measured vowel targets (`maeda_vtcalcs`, jaw column `j`, as
+//! `jaw_open = 0.3 − 0.2·j`) where a vowel has a counterpart there, else from the vowel height.
+//! Consonants dominate strongly only the parameters their place of articulation defines; over
+//! the others they are weak, so vowels coarticulate through them.
+
+use std::collections::BTreeMap;
+
+use super::mapping::{Bound, Constraint, Mapping, PhoneEntry, FORMAT, VERSION};
+use crate::model::ARTICULATORY_PARAMETERS;
+use crate::phoneme::inventory::{phone, Features, Manner, Place, INVENTORY, PAUSE};
+
+const JAW: usize = 0;
+const ROUND: usize = 3;
+const ULR: usize = 4;
+const LLD: usize = 5;
+const ULRET: usize = 6;
+const LLRET: usize = 7;
+const DORSUM: usize = 8;
+const BODY: usize = 9;
+const TIP: usize = 10;
+const ADV: usize = 11;
+const N: usize = ARTICULATORY_PARAMETERS.len();
+
+/// Dominance levels `(α, θ)`, θ in 1/s with exponent 1.
+const STRONG: (f32, f32) = (1.0, 30.0);
+const MEDIUM: (f32, f32) = (0.4, 30.0);
+const WEAK: (f32, f32) = (0.05, 40.0);
+const VOWEL: (f32, f32) = (0.5, 18.0);
+const REST: (f32, f32) = (0.6, 15.0);
+
+/// Maeda's vowel jaw values (`arcb.m`, in standard deviations) for the vowels with an IPA
+/// counterpart: iy ey eh ah aa ao oh uw iw ew oe.
+const MAEDA_JAW: [(&str, f32); 11] = [
+    ("i", 0.5),
+    ("e", 0.0),
+    ("ɛ", -1.0),
+    ("ʌ", -1.5),
+    ("ɑ", -1.5),
+    ("ɔ", -0.4),
+    ("o", -0.7),
+    ("u", 0.5),
+    ("y", 0.5),
+    ("ø", 0.0),
+    ("œ", -1.0),
+];
+
+struct Entry {
+    target: [f32; N],
+    dom: [(f32, f32); N],
+}
+
+impl Entry {
+    fn new(weak_jaw: f32) -> Entry {
+        let mut target = [0.0; N];
+        target[JAW] = weak_jaw;
+        Entry {
+            target,
+            dom: [WEAK; N],
+        }
+    }
+    fn set(&mut self, p: usize, value: f32, dom: (f32, f32)) {
+        self.target[p] = value;
+        self.dom[p] = dom;
+    }
+    fn into_phone_entry(self) -> PhoneEntry {
+        PhoneEntry {
+            target: self.target.to_vec(),
+            alpha: self.dom.iter().map(|d| d.0).collect(),
+            theta_before: self.dom.iter().map(|d| d.1).collect(),
+            theta_after: self.dom.iter().map(|d| d.1).collect(),
+            exponent: None,
+        }
+    }
+}
+
+fn vowel(ipa: &str, height: f32, backness: f32, rounded: bool, rhotic: bool) -> Entry {
+    let mut e = Entry::new(0.0);
+    e.dom = [VOWEL; N];
+    let jaw = MAEDA_JAW
+        .iter()
+        .find(|(v, _)| *v == ipa)
+        .map_or(0.12 + 0.5 * (1.0 - height), |(_, j)| 0.3 - 0.2 * j);
+    e.target[JAW] = jaw;
+    e.target[ROUND] = if rounded { 0.4 + 0.6 * height } else { 0.0 };
+    let open_lips = if rounded { 0.05 } else { 0.25 };
+    e.target[ULR] = open_lips;
+    e.target[LLD] = open_lips;
+    let front = 1.0 - backness;
+    e.target[BODY] = front * (1.4 * height - 0.6) - 0.3 * backness;
+    e.target[DORSUM] = backness * (1.3 * height - 0.4) + front * (0.3 * height - 0.2);
+    e.target[TIP] = -0.2;
+    e.target[ADV] = 0.3 * front - 0.3 * backness;
+    if rhotic {
+        e.target[TIP] = 0.5;
+        e.target[ADV] = -0.4;
+    }
+    // The jaw's lateral and forward motions are not used by speech sounds here.
+    e.dom[1] = WEAK;
+    e.dom[2] = WEAK;
+    e
+}
+
+fn consonant(place: Place, manner: Manner) -> Entry {
+    use Manner::*;
+    use Place::*;
+    let mut e = Entry::new(0.15);
+    let s = match manner {
+        Approximant | Lateral | Tap | Trill => MEDIUM,
+        _ => STRONG,
+    };
+    let fricative = matches!(manner, Fricative | Affricate | LateralFricative);
+    match place {
+        Bilabial => {
+            e.set(JAW, 0.05, s);
+            e.set(ULR, 0.0, s);
+            e.set(LLD, 0.0, s);
+            e.set(ULRET, 0.0, MEDIUM);
+            e.set(LLRET, 0.0, MEDIUM);
+        }
+        Labiodental => {
+            e.set(JAW, 0.08, s);
+            e.set(LLRET, 1.0, s);
+            e.set(LLD, 0.0, s);
+            e.set(ULR, 0.25, MEDIUM);
+        }
+        Dental => {
+            e.set(JAW, 0.12, s);
+            e.set(TIP, 0.5, s);
+            e.set(ADV, 1.0, s);
+        }
+        Alveolar => {
+            let jaw = if fricative { 0.04 } else { 0.08 };
+            e.set(JAW, jaw, s);
+            match manner {
+                Approximant => {
+                    e.set(TIP, 0.6, s);
+                    e.set(ADV, -0.3, s);
+                    e.set(ROUND, 0.3, MEDIUM);
+                }
+                Lateral => {
+                    e.set(JAW, 0.15, s);
+                    e.set(TIP, 1.0, STRONG);
+                    e.set(ADV, 0.3, STRONG);
+                }
+                _ => {
+                    e.set(TIP, 1.0, STRONG);
+                    e.set(ADV, 0.3, STRONG);
+                }
+            }
+        }
+        Postalveolar => {
+            e.set(JAW, 0.06, s);
+            e.set(TIP, 0.9, s);
+            e.set(ADV, 0.0, s);
+            e.set(BODY, 0.5, MEDIUM);
+            e.set(ROUND, 0.5, MEDIUM);
+        }
+        Retroflex => {
+            e.set(JAW, 0.08, s);
+            e.set(TIP, 1.0, STRONG);
+            e.set(ADV, -0.4, STRONG);
+        }
+        AlveoloPalatal => {
+            e.set(JAW, 0.06, s);
+            e.set(BODY, 1.0, s);
+            e.set(TIP, 0.5, MEDIUM);
+            e.set(ADV, 0.2, MEDIUM);
+        }
+        Palatal => {
+            e.set(JAW, if manner == Approximant { 0.12 } else { 0.1 }, s);
+            e.set(BODY, 1.0, STRONG);
+            e.set(TIP, -0.2, MEDIUM);
+        }
+        Velar => {
+            e.set(JAW, 0.1, s);
+            e.set(DORSUM, 1.0, STRONG);
+        }
+        LabialVelar => {
+            e.set(JAW, 0.1, MEDIUM);
+            let round = if fricative { 0.7 } else { 1.0 };
+            e.set(ROUND, round, STRONG);
+            e.set(DORSUM, if fricative { 0.7 } else { 0.8 }, STRONG);
+        }
+        Uvular => {
+            e.set(JAW, 0.2, MEDIUM);
+            e.set(DORSUM, 0.6, s);
+        }
+        Pharyngeal => {
+            e.set(JAW, 0.3, MEDIUM);
+            e.set(DORSUM, -0.5, s);
+        }
+        Glottal => {}
+    }
+    e
+}
+
+fn rest() -> PhoneEntry {
+    let e = Entry {
+        target: [0.0; N],
+        dom: [REST; N],
+    };
+    e.into_phone_entry()
+}
+
+fn entry_for(f: &Features, ipa: &str) -> Entry {
+    match *f {
+        Features::Vowel {
+            height,
+            backness,
+            rounded,
+            rhotic,
+        } => vowel(ipa, height, backness, rounded, rhotic),
+        Features::Diphthong { from, .. } => match phone(from) {
+            Some(p) => entry_for(&p.features, p.ipa),
+            None => Entry::new(0.2),
+        },
+        Features::Consonant { place, manner, .. } => consonant(place, manner),
+        Features::Pause => Entry {
+            target: [0.0; N],
+            dom: [REST; N],
+        },
+    }
+}
+
+fn bounds(list: &[(&str, Bound)]) -> BTreeMap<String, Bound> {
+    list.iter().map(|(k, b)| (k.to_string(), *b)).collect()
+}
+
+fn max(v: f32) -> Bound {
+    Bound {
+        max: Some(v),
+        ..Bound::default()
+    }
+}
+
+fn min(v: f32) -> Bound {
+    Bound {
+        min: Some(v),
+        ..Bound::default()
+    }
+}
+
+fn value(v: f32) -> Bound {
+    Bound {
+        value: Some(v),
+        ..Bound::default()
+    }
+}
+
+fn constraints() -> Vec<Constraint> {
+    let phones = |l: &[&str]| l.iter().map(|s| s.to_string()).collect();
+    vec![
+        Constraint {
+            name: "bilabial closure".into(),
+            phones: phones(&["p", "b", "m"]),
+            hold: 0.5,
+            ramp_s: 0.03,
+            params: bounds(&[
+                ("jaw_open", max(0.06)),
+                ("upper_lip_raise", value(0.0)),
+                ("lower_lip_depress", value(0.0)),
+                ("upper_lip_retract", max(0.0)),
+                ("lower_lip_retract", max(0.0)),
+            ]),
+        },
+        Constraint {
+            name: "labiodental contact".into(),
+            phones: phones(&["f", "v", "ɱ"]),
+            hold: 0.5,
+            ramp_s: 0.03,
+            params: bounds(&[
+                ("jaw_open", max(0.1)),
+                ("lower_lip_retract", min(1.0)),
+                ("lower_lip_depress", value(0.0)),
+            ]),
+        },
+        Constraint {
+            name: "alveolar constriction".into(),
+            phones: phones(&["t", "d", "n", "s", "z", "l", "ts", "dz", "ɬ", "ɮ"]),
+            hold: 0.5,
+            ramp_s: 0.03,
+            params: bounds(&[
+                ("jaw_open", max(0.06)),
+                ("tongue_tip_raise", min(1.0)),
+                ("tongue_tip_advance", value(0.3)),
+            ]),
+        },
+        Constraint {
+            name: "velar closure".into(),
+            phones: phones(&["k", "ɡ", "ŋ"]),
+            hold: 0.5,
+            ramp_s: 0.03,
+            params: bounds(&[("jaw_open", max(0.08)), ("tongue_dorsum_raise", min(1.0))]),
+        },
+    ]
+}
+
+/// The embedded default mapping: every phone of the inventory, the twelve articulatory
+/// parameters, exponent 1, threshold 0.001, and closure/contact constraints for bilabials,
+/// labiodentals, alveolars and velars.
+pub fn default_mapping() -> Mapping {
+    let mut phones = BTreeMap::new();
+    for p in INVENTORY {
+        if p.ipa == PAUSE {
+            continue;
+        }
+        phones.insert(
+            p.ipa.to_string(),
+            entry_for(&p.features, p.ipa).into_phone_entry(),
+        );
+    }
+    Mapping {
+        format: FORMAT.to_string(),
+        version: VERSION,
+        model: "talkinghead default head".to_string(),
+        parameters: ARTICULATORY_PARAMETERS
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        exponent: 1.0,
+        threshold: 0.001,
+        rest: rest(),
+        phones,
+        constraints: constraints(),
+    }
+}

@@ -1,0 +1,167 @@
+//! Tests of blending, constraints, fallbacks and streaming against batch.
+
+use super::*;
+use crate::phoneme::{Segment, Timeline};
+
+fn timeline(phones: &[(&str, f64)]) -> Timeline {
+    let mut t = Timeline::new();
+    let mut at = 0.0;
+    for (p, d) in phones {
+        t.push(Segment::new(p, at, at + d)).unwrap();
+        at += d;
+    }
+    t
+}
+
+fn names(m: &Mapping) -> Vec<&str> {
+    m.parameters.iter().map(String::as_str).collect()
+}
+
+/// A pseudo-random utterance of `n` phones (deterministic).
+fn random_timeline(n: usize, seed: u64) -> Timeline {
+    let phones = [
+        "a", "p", "i", "t", "u", "k", "m", "s", "aʊ", "f", "ɛ", "_", "l", "ɧ",
+    ];
+    let mut x = seed;
+    let mut segs = Vec::new();
+    for _ in 0..n {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let p = phones[(x >> 33) as usize % phones.len()];
+        let d = 0.04 + ((x >> 20) % 1000) as f64 * 1.6e-4;
+        segs.push((p, d));
+    }
+    timeline(&segs)
+}
+
+#[test]
+fn bilabial_centre_is_closed_and_vowels_coarticulate() {
+    let m = Mapping::default_mapping();
+    let ev = Evaluator::for_mapping(&m)
+        .unwrap()
+        .with_timeline(&timeline(&[
+            ("_", 0.2),
+            ("a", 0.15),
+            ("p", 0.1),
+            ("a", 0.15),
+            ("_", 0.2),
+        ]));
+    let mut y = vec![0.0; 12];
+    ev.eval(0.4, &mut y);
+    assert!(y[0] <= 0.06 + 1e-6, "jaw at /p/ {}", y[0]);
+    assert_eq!(y[4], 0.0);
+    assert_eq!(y[5], 0.0);
+    ev.eval(0.275, &mut y);
+    assert!(y[0] > 0.4, "jaw open in /a/: {}", y[0]);
+    // Far into a long pause the rest target holds exactly.
+    let ev = ev.with_timeline(&timeline(&[("a", 0.1), ("_", 3.0)]));
+    ev.eval(2.0, &mut y);
+    assert!(y.iter().all(|v| v.abs() < 1e-6), "{y:?}");
+    // Round vowels round the lips through a consonant with little lip dominance.
+    let ev = Evaluator::for_mapping(&m)
+        .unwrap()
+        .with_timeline(&timeline(&[("u", 0.12), ("t", 0.08), ("u", 0.12)]));
+    ev.eval(0.16, &mut y);
+    assert!(y[3] > 0.6, "lip rounding carries through /t/: {}", y[3]);
+    assert!(
+        ev.lookahead() > 0.2 && ev.lookahead() < 0.6,
+        "{}",
+        ev.lookahead()
+    );
+}
+
+#[test]
+fn output_maps_by_name_onto_any_parameters() {
+    let m = Mapping::default_mapping();
+    let ev = Evaluator::for_parameters(&m, &["blink", "jaw_open"], vec![0.5, 0.0])
+        .unwrap()
+        .with_timeline(&timeline(&[("a", 0.2)]));
+    let mut y = [0.0; 2];
+    ev.eval(0.1, &mut y);
+    assert_eq!(y[0], 0.5);
+    assert!(y[1] > 0.3);
+    assert_eq!(ev.unmapped().len(), 11);
+}
+
+#[test]
+fn unknown_symbols_fall_back_once() {
+    let mut m = Mapping::default_mapping();
+    m.phones.remove("ɫ");
+    let tl = timeline(&[
+        ("ɫ", 0.1),
+        ("Q#", 0.1),
+        ("Q#", 0.1),
+        ("tʰ", 0.1),
+        ("aː", 0.1),
+    ]);
+    let ev = Evaluator::for_mapping(&m).unwrap().with_timeline(&tl);
+    let f = ev.fallbacks();
+    assert_eq!(f.len(), 2, "{f:?}");
+    assert_eq!((f[0].symbol.as_str(), f[0].used.as_str()), ("ɫ", "l"));
+    assert_eq!((f[1].symbol.as_str(), f[1].used.as_str()), ("Q#", "_"));
+}
+
+#[test]
+fn streaming_equals_batch_with_eviction() {
+    let m = Mapping::default_mapping();
+    let tl = random_timeline(300, 7);
+    let batch = Evaluator::for_mapping(&m).unwrap().with_timeline(&tl);
+    for onset_only in [false, true] {
+        let mut s = Stream::for_parameters(&m, &names(&m), vec![0.0; 12]).unwrap();
+        let fps = 100.0;
+        let mut frame = 0usize;
+        let (mut a, mut b) = (vec![0.0; 12], vec![0.0; 12]);
+        let mut max_held = 0;
+        let mut check = |s: &mut Stream, upto: f64, frame: &mut usize| {
+            while (*frame as f64) / fps <= upto && (*frame as f64) / fps <= tl.end() + 0.5 {
+                let t = *frame as f64 / fps;
+                s.advance(t);
+                s.eval(t, &mut a);
+                batch.eval(t, &mut b);
+                assert_eq!(a, b, "frame {frame} at {t}, onset_only {onset_only}");
+                *frame += 1;
+            }
+        };
+        for seg in tl.segments() {
+            if onset_only {
+                s.push_onset(&seg.phone, seg.start).unwrap();
+            } else {
+                s.push(&seg.phone, seg.start, seg.duration()).unwrap();
+            }
+            let h = s.horizon();
+            check(&mut s, h, &mut frame);
+            max_held = max_held.max(s.held());
+        }
+        s.finish(Some(tl.end()));
+        check(&mut s, f64::INFINITY, &mut frame);
+        assert!(frame as f64 / fps > tl.end());
+        assert!(max_held < 120, "held {max_held} segments");
+    }
+}
+
+#[test]
+fn stream_memory_stays_flat_and_late_segments_are_rejected() {
+    let m = Mapping::default_mapping();
+    let mut s = Stream::for_parameters(&m, &names(&m), vec![0.0; 12]).unwrap();
+    let mut y = vec![0.0; 12];
+    let mut max_held = 0;
+    for i in 0..200_000 {
+        let t = i as f64 * 0.07;
+        s.push(["a", "p", "s", "i"][i % 4], t, 0.07).unwrap();
+        s.advance(t - 0.1);
+        s.eval(t - 0.1, &mut y);
+        max_held = max_held.max(s.held());
+    }
+    assert!(max_held < 150, "held {max_held}");
+    let last = 199_999.0 * 0.07;
+    assert!(matches!(
+        s.push("a", last - 1.0, 0.1),
+        Err(crate::phoneme::Rejected::OutOfOrder { .. })
+    ));
+    assert!(s.horizon() < last && s.horizon() > last - 1.0);
+    // An overlapping segment cuts the previous one.
+    s.push("m", last + 0.03, 0.05).unwrap();
+    s.finish(None);
+    assert_eq!(s.horizon(), f64::INFINITY);
+}
