@@ -1,1 +1,567 @@
+//! Training a mapping from parameter tracks and their phone labels (after Beskow's trainable
+//! coarticulation models): targets and dominance parameters are fitted by minimising the
+//! squared error of `y(t)` against the tracks, regularised towards the initial mapping, by
+//! Levenberg–Marquardt with analytic derivatives; part of the utterances is held out and the
+//! trained mapping is scored on them (RMSE and correlation per parameter).
+//!
+//! Unknowns per phone and parameter: the target `T`, `ln α`, `ln θ−`, `ln θ+` (the exponent
+//! stays). Parameters are independent of each other, so each is fitted on its own. The blend
+//! is fitted without the mapping's constraints (they are kept in the output and apply when
+//! scoring). Dominance is not truncated while fitting.
 
+use std::collections::HashMap;
+
+use super::compiled::{Compiled, Seg};
+use super::mapping::Mapping;
+use super::Evaluator;
+use crate::error::{Error, Result};
+use crate::phoneme::Timeline;
+use crate::track::Track;
+
+/// One utterance: its labels and its track (columns named after mapping parameters).
+#[derive(Debug, Clone)]
+pub struct Utterance {
+    /// Name (for reports), usually the file stem.
+    pub name: String,
+    /// Phone labels.
+    pub timeline: Timeline,
+    /// Measured (or fitted) parameter track.
+    pub track: Track,
+}
+
+/// Settings of [`train`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainOptions {
+    /// Every `holdout_every`-th utterance (1-based: the k-th, 2k-th, …) is held out; 0 holds
+    /// out none.
+    pub holdout_every: usize,
+    /// Weight of the squared distance of each unknown from its initial value, in units of one
+    /// frame's squared error.
+    pub regularisation: f64,
+    /// Levenberg–Marquardt iterations per parameter.
+    pub iterations: usize,
+    /// Fit dominance (α, θ±) as well as targets.
+    pub fit_dominance: bool,
+}
+
+impl Default for TrainOptions {
+    fn default() -> Self {
+        TrainOptions {
+            holdout_every: 5,
+            regularisation: 0.1,
+            iterations: 40,
+            fit_dominance: true,
+        }
+    }
+}
+
+/// Held-out scores of one parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamScore {
+    /// Parameter name.
+    pub name: String,
+    /// Root-mean-square error of the trained mapping on the held-out frames.
+    pub rmse: f64,
+    /// Pearson correlation of prediction and track on the held-out frames (NaN if constant).
+    pub correlation: f64,
+    /// RMSE of the initial mapping on the same frames.
+    pub rmse_initial: f64,
+    /// Number of held-out frames.
+    pub frames: usize,
+}
+
+/// What [`train`] returns.
+#[derive(Debug, Clone)]
+pub struct TrainReport {
+    /// The trained mapping.
+    pub mapping: Mapping,
+    /// Names of the held-out utterances.
+    pub held_out: Vec<String>,
+    /// Held-out scores, per fitted parameter.
+    pub scores: Vec<ParamScore>,
+    /// Training frames used.
+    pub training_frames: usize,
+}
+
+const LN_ALPHA: (f64, f64) = (-6.9, 2.3);
+const LN_THETA: (f64, f64) = (-0.7, 6.9);
+const TARGET: (f64, f64) = (-3.0, 3.0);
+
+struct Frame {
+    t: f64,
+    y: f64,
+    utt: usize,
+}
+
+/// Trains `initial` on `data` (see the module documentation).
+pub fn train(initial: &Mapping, data: &[Utterance], opts: &TrainOptions) -> Result<TrainReport> {
+    initial.validate().map_err(Error::Invalid)?;
+    if data.is_empty() {
+        return Err(Error::Invalid("no utterances to train on".into()));
+    }
+    let compiled = Compiled::new(initial);
+    let mut cache = HashMap::new();
+    let mut fallbacks = Vec::new();
+    let segs: Vec<Vec<Seg>> = data
+        .iter()
+        .map(|u| {
+            let mut out = Vec::new();
+            for s in u.timeline.segments() {
+                compiled.compile_segment(s, &mut cache, &mut fallbacks, &mut out);
+            }
+            out
+        })
+        .collect();
+    let held: Vec<bool> = (0..data.len())
+        .map(|i| opts.holdout_every > 0 && (i + 1) % opts.holdout_every == 0 && data.len() > 1)
+        .collect();
+    let mut mapping = initial.clone();
+    let mut training_frames = 0;
+    let mut fitted = Vec::new();
+    for (p, pname) in initial.parameters.iter().enumerate() {
+        let mut frames = Vec::new();
+        for (ui, u) in data.iter().enumerate() {
+            if held[ui] {
+                continue;
+            }
+            let Some(col) = u.track.column(pname) else {
+                continue;
+            };
+            for i in 0..u.track.len() {
+                let y = u.track.frame(i)[col];
+                if y.is_finite() {
+                    frames.push(Frame {
+                        t: u.track.time(i),
+                        y: f64::from(y),
+                        utt: ui,
+                    });
+                }
+            }
+        }
+        if frames.is_empty() {
+            continue;
+        }
+        training_frames = training_frames.max(frames.len());
+        fit_parameter(&compiled, &segs, &frames, p, opts, &mut mapping);
+        fitted.push(p);
+    }
+    if fitted.is_empty() {
+        return Err(Error::Invalid(
+            "no track has a column named after a mapping parameter".into(),
+        ));
+    }
+    let held_out: Vec<String> = data
+        .iter()
+        .zip(&held)
+        .filter(|(_, h)| **h)
+        .map(|(u, _)| u.name.clone())
+        .collect();
+    let scores = score(initial, &mapping, data, &held, &fitted)?;
+    Ok(TrainReport {
+        mapping,
+        held_out,
+        scores,
+        training_frames,
+    })
+}
+
+/// Slot layout: per compiled phone that occurs, 4 unknowns (T, ln α, ln θ−, ln θ+).
+fn fit_parameter(
+    compiled: &Compiled,
+    segs: &[Vec<Seg>],
+    frames: &[Frame],
+    p: usize,
+    opts: &TrainOptions,
+    mapping: &mut Mapping,
+) {
+    let mut slot_of: HashMap<u32, usize> = HashMap::new();
+    for f in frames {
+        for s in &segs[f.utt] {
+            let n = slot_of.len();
+            slot_of.entry(s.phone).or_insert(n);
+        }
+    }
+    let n = slot_of.len();
+    slot_of.entry(compiled.rest).or_insert(n);
+    let k = slot_of.len();
+    let nx = 4 * k;
+    let mut x = vec![0.0f64; nx];
+    for (&ph, &sl) in &slot_of {
+        let c = &compiled.phones[ph as usize];
+        x[4 * sl] = f64::from(c.target[p]);
+        x[4 * sl + 1] = f64::from(c.alpha[p]).ln();
+        x[4 * sl + 2] = f64::from(c.theta_b[p]).ln();
+        x[4 * sl + 3] = f64::from(c.theta_a[p]).ln();
+    }
+    let x0 = x.clone();
+    let rest_slot = slot_of[&compiled.rest];
+    let expo: Vec<f64> = {
+        let mut e = vec![1.0; k];
+        for (&ph, &sl) in &slot_of {
+            e[sl] = f64::from(compiled.phones[ph as usize].expo[p]);
+        }
+        e
+    };
+    let floor = f64::from(compiled.floor);
+    let reg = opts.regularisation.max(0.0);
+    let active = |i: usize| opts.fit_dominance || i % 4 == 0;
+
+    // Cost and (optionally) normal equations at x.
+    let eval = |x: &[f64], normal: Option<(&mut Vec<f64>, &mut Vec<f64>)>| -> f64 {
+        let mut cost = 0.0;
+        let mut row = vec![0.0f64; nx];
+        let mut touched: Vec<usize> = Vec::new();
+        let (mut a, mut g) = match normal {
+            Some((a, g)) => {
+                a.iter_mut().for_each(|v| *v = 0.0);
+                g.iter_mut().for_each(|v| *v = 0.0);
+                (Some(a), Some(g))
+            }
+            None => (None, None),
+        };
+        for f in frames {
+            let ss = &segs[f.utt];
+            let lo = ss.partition_point(|s| s.centre < f.t - 1.5);
+            let hi = lo + ss[lo..].partition_point(|s| s.centre <= f.t + 1.5);
+            let mut num = floor * x[4 * rest_slot];
+            let mut den = floor;
+            for s in &ss[lo..hi] {
+                let sl = slot_of[&s.phone];
+                let dt = f.t - s.centre;
+                let (th, _) = if dt < 0.0 {
+                    (x[4 * sl + 2], 2)
+                } else {
+                    (x[4 * sl + 3], 3)
+                };
+                let d = (x[4 * sl + 1] - th.exp() * dt.abs().powf(expo[sl])).exp();
+                num += d * x[4 * sl];
+                den += d;
+            }
+            let y = num / den;
+            let r = y - f.y;
+            cost += r * r;
+            let (Some(a), Some(g)) = (a.as_deref_mut(), g.as_deref_mut()) else {
+                continue;
+            };
+            for &i in &touched {
+                row[i] = 0.0;
+            }
+            touched.clear();
+            let mut add = |i: usize, v: f64, row: &mut Vec<f64>| {
+                if row[i] == 0.0 {
+                    touched.push(i);
+                }
+                row[i] += v;
+            };
+            add(4 * rest_slot, floor / den, &mut row);
+            for s in &ss[lo..hi] {
+                let sl = slot_of[&s.phone];
+                let dt = f.t - s.centre;
+                let side = if dt < 0.0 { 2 } else { 3 };
+                let th = x[4 * sl + side].exp();
+                let xa = dt.abs().powf(expo[sl]);
+                let d = (x[4 * sl + 1] - th * xa).exp();
+                let dy_dd = (x[4 * sl] - y) / den;
+                add(4 * sl, d / den, &mut row);
+                add(4 * sl + 1, dy_dd * d, &mut row);
+                add(4 * sl + side, dy_dd * d * (-th * xa), &mut row);
+            }
+            touched.retain(|&i| active(i));
+            for &i in &touched {
+                g[i] += row[i] * r;
+                for &j in &touched {
+                    a[i * nx + j] += row[i] * row[j];
+                }
+            }
+        }
+        for i in 0..nx {
+            let dx = x[i] - x0[i];
+            cost += reg * dx * dx;
+            if let (Some(a), Some(g)) = (a.as_deref_mut(), g.as_deref_mut()) {
+                if active(i) {
+                    a[i * nx + i] += reg;
+                    g[i] += reg * dx;
+                }
+            }
+        }
+        cost
+    };
+
+    let mut a = vec![0.0f64; nx * nx];
+    let mut g = vec![0.0f64; nx];
+    let mut mu = 1e-3;
+    let mut cost = eval(&x, Some((&mut a, &mut g)));
+    for _ in 0..opts.iterations {
+        let mut m = a.clone();
+        for i in 0..nx {
+            m[i * nx + i] += mu * a[i * nx + i].max(1e-9) + 1e-12;
+        }
+        let Some(step) = cholesky_solve(&m, &g, nx) else {
+            mu *= 10.0;
+            continue;
+        };
+        let mut trial = x.clone();
+        for i in 0..nx {
+            if !active(i) {
+                continue;
+            }
+            let (lo, hi) = match i % 4 {
+                0 => TARGET,
+                1 => LN_ALPHA,
+                _ => LN_THETA,
+            };
+            trial[i] = (x[i] - step[i]).clamp(lo, hi);
+        }
+        let c = eval(&trial, None);
+        if c < cost {
+            x = trial;
+            mu = (mu / 3.0).max(1e-9);
+            let prev = cost;
+            cost = eval(&x, Some((&mut a, &mut g)));
+            if prev - cost < 1e-12 * prev.max(1e-30) {
+                break;
+            }
+        } else {
+            mu *= 4.0;
+            if mu > 1e8 {
+                break;
+            }
+        }
+    }
+    for (&ph, &sl) in &slot_of {
+        let name = &compiled.names[ph as usize];
+        let e = if ph == compiled.rest {
+            &mut mapping.rest
+        } else {
+            match mapping.phones.get_mut(name) {
+                Some(e) => e,
+                None => continue,
+            }
+        };
+        e.target[p] = x[4 * sl] as f32;
+        e.alpha[p] = x[4 * sl + 1].exp() as f32;
+        e.theta_before[p] = x[4 * sl + 2].exp() as f32;
+        e.theta_after[p] = x[4 * sl + 3].exp() as f32;
+    }
+}
+
+/// Solves `m x = b` for symmetric positive definite `m` (n×n, row-major); `None` if it is not.
+fn cholesky_solve(m: &[f64], b: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut l = vec![0.0f64; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = m[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            if i == j {
+                if s <= 0.0 || !s.is_finite() {
+                    return None;
+                }
+                l[i * n + i] = s.sqrt();
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    let mut y = b.to_vec();
+    for i in 0..n {
+        for k in 0..i {
+            y[i] -= l[i * n + k] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        for k in i + 1..n {
+            y[i] -= l[k * n + i] * y[k];
+        }
+        y[i] /= l[i * n + i];
+    }
+    Some(y)
+}
+
+fn score(
+    initial: &Mapping,
+    trained: &Mapping,
+    data: &[Utterance],
+    held: &[bool],
+    fitted: &[usize],
+) -> Result<Vec<ParamScore>> {
+    let mut ev_new = Evaluator::for_mapping(trained)?;
+    let mut ev_old = Evaluator::for_mapping(initial)?;
+    let np = trained.parameters.len();
+    let mut acc: Vec<(Vec<f64>, Vec<f64>, f64)> = vec![(Vec::new(), Vec::new(), 0.0); np];
+    let (mut a, mut b) = (vec![0.0f32; np], vec![0.0f32; np]);
+    for (u, _) in data.iter().zip(held).filter(|(_, h)| **h) {
+        ev_new.set_timeline(&u.timeline);
+        ev_old.set_timeline(&u.timeline);
+        for i in 0..u.track.len() {
+            let t = u.track.time(i);
+            ev_new.eval(t, &mut a);
+            ev_old.eval(t, &mut b);
+            for &p in fitted {
+                let Some(col) = u.track.column(&trained.parameters[p]) else {
+                    continue;
+                };
+                let y = u.track.frame(i)[col];
+                if y.is_finite() {
+                    acc[p].0.push(f64::from(a[p]));
+                    acc[p].1.push(f64::from(y));
+                    acc[p].2 += f64::from(b[p] - y).powi(2);
+                }
+            }
+        }
+    }
+    Ok(fitted
+        .iter()
+        .map(|&p| {
+            let (pred, obs, old) = &acc[p];
+            let n = pred.len();
+            let rmse = |s: f64| {
+                if n == 0 {
+                    f64::NAN
+                } else {
+                    (s / n as f64).sqrt()
+                }
+            };
+            let se: f64 = pred.iter().zip(obs).map(|(a, b)| (a - b).powi(2)).sum();
+            ParamScore {
+                name: trained.parameters[p].clone(),
+                rmse: rmse(se),
+                correlation: pearson(pred, obs),
+                rmse_initial: rmse(*old),
+                frames: n,
+            }
+        })
+        .collect())
+}
+
+/// Pearson correlation of `a` and `b` (NaN when either is constant or empty).
+pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n == 0 {
+        return f64::NAN;
+    }
+    let ma = a[..n].iter().sum::<f64>() / n as f64;
+    let mb = b[..n].iter().sum::<f64>() / n as f64;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for i in 0..n {
+        let (x, y) = (a[i] - ma, b[i] - mb);
+        sab += x * y;
+        saa += x * x;
+        sbb += y * y;
+    }
+    if saa <= 0.0 || sbb <= 0.0 {
+        f64::NAN
+    } else {
+        sab / (saa * sbb).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phoneme::Segment;
+
+    /// Tracks made from a known mapping; training from the default recovers it.
+    #[test]
+    fn training_recovers_a_known_mapping() {
+        let mut truth = Mapping::default_mapping();
+        truth.constraints.clear();
+        let phones = ["a", "i", "u", "p", "t", "k", "s", "m", "e", "o"];
+        // Perturb targets and dominance of the phones used.
+        for (n, ph) in phones.iter().enumerate() {
+            let e = truth.phones.get_mut(*ph).unwrap();
+            for p in 0..12 {
+                e.target[p] += 0.15 * (((n * 7 + p * 3) % 5) as f32 - 2.0) / 2.0;
+                e.theta_before[p] *= 1.0 + 0.2 * (((n + p) % 3) as f32 - 1.0);
+            }
+        }
+        let mut initial = Mapping::default_mapping();
+        initial.constraints.clear();
+        let names: Vec<String> = truth.parameters.clone();
+        let mut ev = Evaluator::for_mapping(&truth).unwrap();
+        let mut x: u64 = 12345;
+        let mut data = Vec::new();
+        for u in 0..25 {
+            let mut tl = Timeline::new();
+            let mut at = 0.0;
+            tl.push(Segment::new("_", 0.0, 0.15)).unwrap();
+            at += 0.15;
+            for _ in 0..16 {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let ph = phones[(x >> 33) as usize % phones.len()];
+                let d = 0.06 + ((x >> 16) % 100) as f64 * 0.001;
+                tl.push(Segment::new(ph, at, at + d)).unwrap();
+                at += d;
+            }
+            tl.push(Segment::new("_", at, at + 0.15)).unwrap();
+            ev.set_timeline(&tl);
+            let mut track = Track::new(names.clone(), 100.0, 0.0).unwrap();
+            let mut y = vec![0.0; 12];
+            for i in 0..=(tl.end() * 100.0) as usize {
+                ev.eval(i as f64 / 100.0, &mut y);
+                track.push_frame(&y).unwrap();
+            }
+            data.push(Utterance {
+                name: format!("u{u}"),
+                timeline: tl,
+                track,
+            });
+        }
+        let opts = TrainOptions {
+            regularisation: 1e-4,
+            ..TrainOptions::default()
+        };
+        let report = train(&initial, &data, &opts).unwrap();
+        assert_eq!(report.held_out.len(), 5);
+        let moved = report
+            .scores
+            .iter()
+            .filter(|s| s.rmse_initial > 0.03)
+            .count();
+        assert!(
+            moved >= 8,
+            "the perturbation must matter: {:?}",
+            report.scores
+        );
+        for s in &report.scores {
+            assert!(s.rmse < 0.01, "{}: held-out RMSE {}", s.name, s.rmse);
+            assert!(
+                s.rmse < 0.3 * s.rmse_initial || s.rmse_initial < 0.01,
+                "{}: {} vs initial {}",
+                s.name,
+                s.rmse,
+                s.rmse_initial
+            );
+        }
+        // Strongly dominant targets are recovered.
+        let mut checked = 0;
+        for ph in phones {
+            let (t, r) = (&truth.phones[ph], &report.mapping.phones[ph]);
+            for p in 0..12 {
+                if t.alpha[p] >= 0.4 {
+                    checked += 1;
+                    assert!(
+                        (t.target[p] - r.target[p]).abs() < 0.05,
+                        "{ph} {}: {} vs {}",
+                        truth.parameters[p],
+                        r.target[p],
+                        t.target[p]
+                    );
+                }
+            }
+        }
+        assert!(checked > 50);
+    }
+
+    #[test]
+    fn cholesky_solves_a_known_system() {
+        let m = [4.0, 2.0, 2.0, 3.0];
+        let x = cholesky_solve(&m, &[2.0, 1.0], 2).unwrap();
+        assert!((x[0] - 0.5).abs() < 1e-12 && x[1].abs() < 1e-12);
+        assert!(cholesky_solve(&[1.0, 2.0, 2.0, 1.0], &[1.0, 1.0], 2).is_none());
+    }
+}
