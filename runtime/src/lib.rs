@@ -11,6 +11,7 @@
 
 pub mod coart;
 pub mod error;
+pub mod measures;
 pub mod model;
 pub mod phoneme;
 pub mod track;

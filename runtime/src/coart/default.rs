@@ -117,14 +117,14 @@ fn consonant(place: Place, manner: Manner) -> Entry {
     let fricative = matches!(manner, Fricative | Affricate | LateralFricative);
     match place {
         Bilabial => {
-            e.set(JAW, 0.05, s);
+            e.set(JAW, 0.0, s);
             e.set(ULR, 0.0, s);
             e.set(LLD, 0.0, s);
             e.set(ULRET, 0.0, MEDIUM);
             e.set(LLRET, 0.0, MEDIUM);
         }
         Labiodental => {
-            e.set(JAW, 0.08, s);
+            e.set(JAW, 0.03, s);
             e.set(LLRET, 1.0, s);
             e.set(LLD, 0.0, s);
             e.set(ULR, 0.25, MEDIUM);
@@ -262,7 +262,8 @@ fn constraints() -> Vec<Constraint> {
             hold: 0.5,
             ramp_s: 0.03,
             params: bounds(&[
-                ("jaw_open", max(0.06)),
+                ("jaw_open", max(0.0)),
+                ("lip_rounding", max(0.15)),
                 ("upper_lip_raise", value(0.0)),
                 ("lower_lip_depress", value(0.0)),
                 ("upper_lip_retract", max(0.0)),
@@ -275,7 +276,7 @@ fn constraints() -> Vec<Constraint> {
             hold: 0.5,
             ramp_s: 0.03,
             params: bounds(&[
-                ("jaw_open", max(0.1)),
+                ("jaw_open", max(0.04)),
                 ("lower_lip_retract", min(1.0)),
                 ("lower_lip_depress", value(0.0)),
             ]),

@@ -49,7 +49,7 @@ fn bilabial_centre_is_closed_and_vowels_coarticulate() {
         ]));
     let mut y = vec![0.0; 12];
     ev.eval(0.4, &mut y);
-    assert!(y[0] <= 0.06 + 1e-6, "jaw at /p/ {}", y[0]);
+    assert!(y[0] <= 1e-6, "jaw at /p/ {}", y[0]);
     assert_eq!(y[4], 0.0);
     assert_eq!(y[5], 0.0);
     ev.eval(0.275, &mut y);

@@ -1,0 +1,158 @@
+//! Control end to end on the default head: label files → coarticulation → deformation →
+//! articulatory measures (issue 3's "done when").
+
+use std::path::PathBuf;
+
+use talkinghead::coart::{Evaluator, Mapping, Stream};
+use talkinghead::measures::{MeasureSet, Measures};
+use talkinghead::phoneme::{read_file, ReadOptions, Timeline};
+use talkinghead::Model;
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/vcv")
+        .join(name)
+}
+
+struct Rig {
+    model: Model,
+    set: MeasureSet,
+    mapping: Mapping,
+}
+
+impl Rig {
+    fn new() -> Rig {
+        let model = Model::default_head();
+        let set = MeasureSet::new(&model);
+        Rig {
+            model,
+            set,
+            mapping: Mapping::default_mapping(),
+        }
+    }
+
+    fn measure(&self, tl: &Timeline, t: f64) -> (Vec<f32>, Measures) {
+        let ev = Evaluator::new(&self.mapping, &self.model)
+            .unwrap()
+            .with_timeline(tl);
+        let mut y = vec![0.0; self.model.parameters.len()];
+        ev.eval(t, &mut y);
+        let mut pose = self.model.rest_pose();
+        self.model.deform(&y, &mut pose);
+        (y, self.set.measure(&pose))
+    }
+}
+
+/// The middle of the consonant (third segment) and of the second vowel.
+fn centres(tl: &Timeline) -> (f64, f64) {
+    let s = tl.segments();
+    assert_eq!(s.len(), 5, "{s:?}");
+    (s[2].centre(), s[3].centre())
+}
+
+#[test]
+fn vcv_targets_are_reached_from_every_label_format() {
+    let rig = Rig::new();
+    for ext in ["pho", "lab", "TextGrid"] {
+        let read = |w: &str| {
+            read_file(&data(&format!("{w}.{ext}")), None, &ReadOptions::default()).unwrap()
+        };
+        for w in ["apa", "ama", "api", "apu"] {
+            let tl = read(w);
+            let (c, _) = centres(&tl);
+            let (_, m) = rig.measure(&tl, c);
+            assert!(
+                m.lip_aperture_mm <= 0.5,
+                "{w}.{ext}: lips {} mm",
+                m.lip_aperture_mm
+            );
+        }
+        // In the open vowel the same measures are far from contact.
+        let tl = read("apa");
+        let (_, v) = centres(&tl);
+        let (_, open) = rig.measure(&tl, v);
+        assert!(
+            open.lip_aperture_mm > 5.0 && open.incisor_gap_mm > 8.0,
+            "/a/: {open:?}"
+        );
+        assert!(open.lower_lip_teeth_mm > 3.0, "/a/: {open:?}");
+        assert!(open.tongue_tip_palate_mm > 4.0, "/a/: {open:?}");
+        assert!(open.tongue_dorsum_palate_mm > 3.5, "/a/: {open:?}");
+        let tl = read("afa");
+        let (c, _) = centres(&tl);
+        let (_, m) = rig.measure(&tl, c);
+        assert!(
+            m.lower_lip_teeth_mm <= 1.0,
+            "afa.{ext}: lower lip to teeth {} mm",
+            m.lower_lip_teeth_mm
+        );
+        let tl = read("asa");
+        let (c, _) = centres(&tl);
+        let (_, m) = rig.measure(&tl, c);
+        assert!(
+            m.tongue_tip_palate_mm <= 2.0,
+            "asa.{ext}: tip {} mm",
+            m.tongue_tip_palate_mm
+        );
+        let tl = read("aka");
+        let (c, _) = centres(&tl);
+        let (_, m) = rig.measure(&tl, c);
+        assert!(
+            m.tongue_dorsum_palate_mm <= 3.0,
+            "aka.{ext}: dorsum {} mm",
+            m.tongue_dorsum_palate_mm
+        );
+        let (_, vi) = centres(&read("api"));
+        let (_, mi) = rig.measure(&read("api"), vi);
+        let (_, vu) = centres(&read("apu"));
+        let (_, mu) = rig.measure(&read("apu"), vu);
+        assert!(
+            mu.lip_protrusion_mm > mi.lip_protrusion_mm + 1.0,
+            "{ext}: protrusion /u/ {} vs /i/ {}",
+            mu.lip_protrusion_mm,
+            mi.lip_protrusion_mm
+        );
+    }
+}
+
+#[test]
+fn the_three_formats_give_the_same_timeline() {
+    for w in ["apa", "ama", "afa", "asa", "aka", "api", "apu"] {
+        let get = |ext: &str| {
+            read_file(&data(&format!("{w}.{ext}")), None, &ReadOptions::default()).unwrap()
+        };
+        let (a, b, c) = (get("pho"), get("lab"), get("TextGrid"));
+        for (x, y) in [(&a, &b), (&a, &c)] {
+            assert_eq!(x.segments().len(), y.segments().len(), "{w}");
+            for (s, t) in x.segments().iter().zip(y.segments()) {
+                assert_eq!(s.phone, t.phone, "{w}");
+                assert!(
+                    (s.start - t.start).abs() < 1e-9 && (s.end - t.end).abs() < 1e-9,
+                    "{w}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn streaming_drives_the_model_like_batch() {
+    let rig = Rig::new();
+    let tl = read_file(&data("apu.lab"), None, &ReadOptions::default()).unwrap();
+    let batch = Evaluator::new(&rig.mapping, &rig.model)
+        .unwrap()
+        .with_timeline(&tl);
+    let mut s = Stream::new(&rig.mapping, &rig.model).unwrap();
+    for seg in tl.segments() {
+        s.push_onset(&seg.phone, seg.start).unwrap();
+    }
+    s.finish(Some(tl.end()));
+    let n = rig.model.parameters.len();
+    let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+    for i in 0..=42 {
+        let t = i as f64 / 60.0;
+        s.eval(t, &mut a);
+        batch.eval(t, &mut b);
+        assert_eq!(a, b, "frame {i}");
+    }
+}
