@@ -95,7 +95,7 @@ impl Compiled {
                 .constraints
                 .iter()
                 .enumerate()
-                .filter(|(_, c)| c.phones.iter().any(|p| *p == name))
+                .filter(|(_, c)| c.phones.contains(&name))
                 .map(|(i, _)| i)
                 .collect();
             index.entry(name.clone()).or_insert(phones.len() as u32);

@@ -191,13 +191,14 @@ pub(crate) fn parse(text: &str, tier_name: Option<&str>) -> Result<RawLabels, St
             tiers.swap_remove(pos)
         }
     };
-    let mut out = RawLabels::default();
-    out.labels = chosen
-        .intervals
-        .into_iter()
-        .filter(|l| l.end > l.start)
-        .collect();
-    Ok(out)
+    Ok(RawLabels {
+        labels: chosen
+            .intervals
+            .into_iter()
+            .filter(|l| l.end > l.start)
+            .collect(),
+        symbols: None,
+    })
 }
 
 #[cfg(test)]

@@ -3,12 +3,12 @@
 //! ```text
 //! # talkinghead-track 1
 //! # rate_hz 60
-//! time	jaw_open	lip_rounding	…
-//! 0.000000	0.12	0
-//! 0.016667	0.13	0
+//! time<TAB>jaw_open<TAB>lip_rounding<TAB>…
+//! 0.000000<TAB>0.12<TAB>0
+//! 0.016667<TAB>0.13<TAB>0
 //! ```
 //!
-//! Lines starting with `#` are comments; `# rate_hz R` gives the rate (when absent it comes from
+//! (`<TAB>` stands for a tab character.) Lines starting with `#` are comments; `# rate_hz R` gives the rate (when absent it comes from
 //! the first two times). The header row names the columns; the first must be `time` (seconds).
 //! Each time must equal `start + i / rate` within a tenth of a frame. Values are numbers; `nan`
 //! marks an absent value.

@@ -3,7 +3,11 @@
 //! Every subcommand lives in its own module; errors are printed with their cause and the process
 //! exits with status 1 (2 for usage errors, from clap). Nothing a user passes may panic.
 
+mod font;
 mod model_cmd;
+mod params_cmd;
+mod plot;
+mod train_cmd;
 
 use std::process::ExitCode;
 
@@ -25,12 +29,18 @@ enum Command {
     /// Inspect, export, import and pose models.
     #[command(subcommand)]
     Model(model_cmd::ModelCmd),
+    /// Turn phoneme labels into a coarticulated parameter track (with measures and a plot).
+    Params(params_cmd::ParamsArgs),
+    /// Fit a coarticulation mapping to parameter tracks and their labels.
+    Train(train_cmd::TrainArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd),
+        Command::Params(args) => params_cmd::run(args),
+        Command::Train(args) => train_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

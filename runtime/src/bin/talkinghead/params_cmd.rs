@@ -1,0 +1,244 @@
+//! `talkinghead params`: phoneme labels → coarticulated parameter track (and measures, plot).
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use talkinghead::coart::{Evaluator, Mapping};
+use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
+use talkinghead::phoneme::{read_file, Format, ReadOptions, SymbolSet, Timeline};
+use talkinghead::track::Track;
+use talkinghead::{Error, Model, Result};
+
+use crate::model_cmd::load_model;
+use crate::plot::{plot, Panel};
+
+/// Arguments of `params`.
+#[derive(Args)]
+pub struct ParamsArgs {
+    /// Label file: .pho, .lab, .TextGrid, .marks (Polly speech marks) or .json.
+    #[arg(long)]
+    phonemes: PathBuf,
+    /// Format of the label file when its extension does not say (pho, lab, textgrid, polly, json).
+    #[arg(long)]
+    label_format: Option<String>,
+    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak); the format's own by default.
+    #[arg(long)]
+    symbols: Option<String>,
+    /// TextGrid tier to read (default: `phones` or the first interval tier).
+    #[arg(long)]
+    tier: Option<String>,
+    /// Mapping file (JSON); the embedded default mapping when omitted.
+    #[arg(long)]
+    mapping: Option<PathBuf>,
+    /// Model file; the built-in head when omitted.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Frames a second.
+    #[arg(long, default_value_t = 60.0)]
+    fps: f64,
+    /// Add the articulatory measures (millimetres) of the deformed model to every frame.
+    #[arg(long)]
+    measures: bool,
+    /// Output file: .tsv (track), .csv or .json.
+    #[arg(long)]
+    out: PathBuf,
+    /// Output format when the extension does not say (tsv, csv, json).
+    #[arg(long)]
+    format: Option<String>,
+    /// Also draw the curves with the phone boundaries and labels into this PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Write the mapping used (JSON) to this file, e.g. to start editing the default.
+    #[arg(long)]
+    save_mapping: Option<PathBuf>,
+}
+
+/// Reads the mapping at `path`, or the embedded default.
+pub fn load_mapping(path: Option<&PathBuf>) -> Result<Mapping> {
+    match path {
+        Some(p) => Mapping::read(p),
+        None => Ok(Mapping::default_mapping()),
+    }
+}
+
+/// Reads a label file with the command-line options.
+pub fn read_labels(
+    path: &Path,
+    format: Option<&str>,
+    symbols: Option<&str>,
+    tier: Option<&str>,
+) -> Result<Timeline> {
+    let format = match format {
+        Some(f) => Some(
+            Format::from_name(f)
+                .ok_or_else(|| Error::Invalid(format!("unknown label format `{f}`")))?,
+        ),
+        None => None,
+    };
+    let symbols = match symbols {
+        Some(s) => Some(
+            SymbolSet::from_name(s)
+                .ok_or_else(|| Error::Invalid(format!("unknown symbol set `{s}`")))?,
+        ),
+        None => None,
+    };
+    read_file(
+        path,
+        format,
+        &ReadOptions {
+            symbols,
+            tier: tier.map(str::to_string),
+        },
+    )
+}
+
+/// Runs `params`.
+pub fn run(a: ParamsArgs) -> Result<()> {
+    if !(a.fps.is_finite() && a.fps > 0.0 && a.fps <= 10_000.0) {
+        return Err(Error::Invalid(format!(
+            "--fps {} must lie in (0, 10000]",
+            a.fps
+        )));
+    }
+    let timeline = read_labels(
+        &a.phonemes,
+        a.label_format.as_deref(),
+        a.symbols.as_deref(),
+        a.tier.as_deref(),
+    )?;
+    let mapping = load_mapping(a.mapping.as_ref())?;
+    if let Some(p) = &a.save_mapping {
+        std::fs::write(p, mapping.to_json()).map_err(|e| Error::io(p, e))?;
+    }
+    let model = load_model(a.model.as_ref())?;
+    let ev = Evaluator::new(&mapping, &model)?.with_timeline(&timeline);
+    for f in ev.fallbacks() {
+        eprintln!(
+            "talkinghead: note: `{}` is not in the mapping; using `{}`",
+            f.symbol, f.used
+        );
+    }
+    for p in ev.unmapped() {
+        eprintln!("talkinghead: note: the model has no parameter `{p}`; it is ignored");
+    }
+    let mut names: Vec<String> = model
+        .parameter_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let np = names.len();
+    if a.measures {
+        names.extend(MEASURE_NAMES.iter().map(|s| s.to_string()));
+    }
+    let mut track = Track::new(names, a.fps, 0.0)?;
+    let frames = (timeline.end() * a.fps + 1e-9).floor() as usize + 1;
+    let set = MeasureSet::new(&model);
+    let mut pose = model.rest_pose();
+    let mut frame = vec![0.0f32; track.names().len()];
+    for i in 0..frames {
+        let t = i as f64 / a.fps;
+        ev.eval(t, &mut frame[..np]);
+        if a.measures {
+            model.deform(&frame[..np], &mut pose);
+            frame[np..].copy_from_slice(&set.measure(&pose).values());
+        }
+        track.push_frame(&frame)?;
+    }
+    write_track(&track, &a.out, a.format.as_deref())?;
+    eprintln!(
+        "wrote {} ({} frames at {} fps, {} columns; look-ahead {:.3} s)",
+        a.out.display(),
+        track.len(),
+        a.fps,
+        track.names().len(),
+        ev.lookahead()
+    );
+    if let Some(png) = &a.plot {
+        let panels = panels(&track, &model, np);
+        plot(&track, &timeline, &panels, png)?;
+        eprintln!("wrote {}", png.display());
+    }
+    Ok(())
+}
+
+/// One panel a column: parameters over their valid range, measures over their data range.
+fn panels(track: &Track, model: &Model, np: usize) -> Vec<Panel> {
+    (0..track.names().len())
+        .map(|c| {
+            if c < np {
+                let p = &model.parameters[c];
+                Panel {
+                    column: c,
+                    lo: p.min,
+                    hi: p.max,
+                }
+            } else {
+                let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+                for i in 0..track.len() {
+                    let v = track.frame(i)[c];
+                    if v.is_finite() {
+                        lo = lo.min(v);
+                        hi = hi.max(v);
+                    }
+                }
+                if !lo.is_finite() {
+                    (lo, hi) = (0.0, 1.0);
+                }
+                Panel {
+                    column: c,
+                    lo: lo.min(0.0),
+                    hi: hi.max(lo + 1.0),
+                }
+            }
+        })
+        .collect()
+}
+
+fn write_track(track: &Track, path: &Path, format: Option<&str>) -> Result<()> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let fmt = format
+        .map(str::to_ascii_lowercase)
+        .or(ext)
+        .unwrap_or_default();
+    let text = match fmt.as_str() {
+        "tsv" => track.to_tsv(),
+        "csv" => {
+            let mut s = format!("time,{}\n", track.names().join(","));
+            for i in 0..track.len() {
+                s.push_str(&format!("{:.6}", track.time(i)));
+                for v in track.frame(i) {
+                    s.push_str(&format!(",{v}"));
+                }
+                s.push('\n');
+            }
+            s
+        }
+        "json" => {
+            let frames: Vec<serde_json::Value> = (0..track.len())
+                .map(|i| {
+                    let vals: Vec<serde_json::Value> = track
+                        .frame(i)
+                        .iter()
+                        .map(|v| {
+                            serde_json::Number::from_f64(f64::from(*v))
+                                .map_or(serde_json::Value::Null, serde_json::Value::Number)
+                        })
+                        .collect();
+                    serde_json::json!({"time": track.time(i), "values": vals})
+                })
+                .collect();
+            let v = serde_json::json!({"rate_hz": track.rate(), "names": track.names(), "frames": frames});
+            serde_json::to_string_pretty(&v).unwrap_or_default()
+        }
+        other => {
+            return Err(Error::Invalid(format!(
+                "{}: unknown output format `{other}` (use .tsv, .csv or .json, or --format)",
+                path.display()
+            )))
+        }
+    };
+    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
