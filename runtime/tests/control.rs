@@ -156,3 +156,71 @@ fn streaming_drives_the_model_like_batch() {
         assert_eq!(a, b, "frame {i}");
     }
 }
+
+#[test]
+fn cli_params_and_train() {
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    let dir = std::env::temp_dir().join(format!("th-control-{}", std::process::id()));
+    let (tracks, labels) = (dir.join("tracks"), dir.join("labels"));
+    std::fs::create_dir_all(&tracks).unwrap();
+    std::fs::create_dir_all(&labels).unwrap();
+    for w in ["apa", "ama", "afa", "asa", "aka", "api", "apu"] {
+        let lab = data(&format!("{w}.lab"));
+        std::fs::copy(&lab, labels.join(format!("{w}.lab"))).unwrap();
+        let mut cmd = std::process::Command::new(exe);
+        cmd.args(["params", "--phonemes"]).arg(&lab);
+        cmd.args(["--fps", "100", "--out"])
+            .arg(tracks.join(format!("{w}.tsv")));
+        if w == "apu" {
+            cmd.arg("--measures").arg("--plot").arg(dir.join("apu.png"));
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let png = std::fs::read(dir.join("apu.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let t = talkinghead::track::Track::read(&tracks.join("apu.tsv")).unwrap();
+    assert_eq!(t.names().len(), 12 + 7);
+    assert_eq!(t.len(), 71);
+    // The tracks came from the default mapping: training from it keeps the error near zero.
+    let out = std::process::Command::new(exe)
+        .args(["train", "--holdout-every", "3", "--tracks"])
+        .arg(&tracks)
+        .arg("--labels")
+        .arg(&labels)
+        .arg("--out")
+        .arg(dir.join("m.json"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("held out 2") && text.contains("jaw_open"),
+        "{text}"
+    );
+    let m = Mapping::read(&dir.join("m.json")).unwrap();
+    assert_eq!(m.parameters.len(), 12);
+    // Errors name the file and the line.
+    std::fs::write(dir.join("bad.lab"), "0 1000 a\n2000 1000 p\n").unwrap();
+    let out = std::process::Command::new(exe)
+        .args(["params", "--phonemes"])
+        .arg(dir.join("bad.lab"))
+        .arg("--out")
+        .arg(dir.join("x.tsv"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("bad.lab") && err.contains("line 2"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
