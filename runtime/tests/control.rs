@@ -224,3 +224,51 @@ fn cli_params_and_train() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The fuzz seeds and hand-made hostile inputs go through every reader without a panic, and
+/// what is accepted evaluates to finite values (the fuzz targets' property, as a test).
+#[test]
+fn fuzz_seeds_and_hostile_inputs() {
+    use talkinghead::phoneme::{read_bytes, Format};
+    let formats = [
+        Format::Pho,
+        Format::Lab,
+        Format::TextGrid,
+        Format::Polly,
+        Format::Json,
+    ];
+    let mut inputs: Vec<Vec<u8>> = Vec::new();
+    let seeds = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/labels");
+    for e in std::fs::read_dir(seeds).unwrap() {
+        let bytes = std::fs::read(e.unwrap().path()).unwrap();
+        inputs.push(bytes[1..].to_vec());
+    }
+    for s in [
+        "a 1e308\nb 1e308\n",
+        "0 1e-300 a\n",
+        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0 1 <exists> 99999999 \"IntervalTier\" \"x\" 0 1 99999999",
+        "{\"time\":1e308,\"type\":\"viseme\",\"value\":\"p\"}",
+        "{\"format\":\"talkinghead-timeline\",\"version\":1,\"segments\":[{\"phone\":\"a\",\"start\":-1e308,\"end\":1e308}]}",
+        "\u{feff}a 100\n",
+        "\"unterminated",
+    ] {
+        inputs.push(s.as_bytes().to_vec());
+    }
+    inputs.push(vec![0xFF, 0xFE, 0x00, 0xD8, 0x41, 0x00]);
+    inputs.push(vec![0xFE, 0xFF, 0x00]);
+    let ev = Evaluator::for_mapping(&Mapping::default_mapping()).unwrap();
+    let mut y = [0.0f32; 12];
+    for bytes in &inputs {
+        for n in [bytes.len(), bytes.len() / 2, bytes.len() / 3] {
+            for f in formats {
+                if let Ok(tl) = read_bytes("x", &bytes[..n], f, &ReadOptions::default()) {
+                    let ev = ev.clone().with_timeline(&tl);
+                    for s in tl.segments() {
+                        ev.eval(s.centre(), &mut y);
+                        assert!(y.iter().all(|v| v.is_finite()));
+                    }
+                }
+            }
+        }
+    }
+}

@@ -78,6 +78,11 @@ impl Stream {
 
     /// Pushes a segment with onset and duration (seconds).
     pub fn push(&mut self, phone: &str, onset: f64, duration: f64) -> Result<(), Rejected> {
+        if !(onset.is_finite() && duration.is_finite() && duration > 0.0) {
+            return Err(Rejected::Malformed(format!(
+                "segment `{phone}`: onset {onset} and duration {duration} must be finite, the duration positive"
+            )));
+        }
         self.check_open(onset)?;
         if let Some((p, o)) = self.open.take() {
             self.accept(Segment::new(&p, o, onset))?;

@@ -1,11 +1,16 @@
 //! Parameter trajectories: fixed-rate tracks of named values (the output of fitting, and an
 //! input the head can play instead of phonemes), their TSV files, resampling and slicing.
 
+mod player;
 mod tsv;
 
+pub use player::Player;
 pub use tsv::{read_tsv, FORMAT_LINE};
 
 use crate::error::{Error, Result};
+
+/// Most values (frames × columns) [`Track::resample`] will produce.
+pub const MAX_VALUES: usize = 100_000_000;
 
 /// A fixed-rate track: frame `i` is at `start + i / rate` seconds and holds one value per name.
 ///
@@ -150,7 +155,13 @@ impl Track {
             return Ok(out);
         }
         let span = self.end() - self.start;
-        let frames = (span * rate + 1e-9).floor() as usize + 1;
+        let frames_f = (span * rate + 1e-9).floor() + 1.0;
+        if frames_f.is_nan() || frames_f * self.names.len() as f64 > MAX_VALUES as f64 {
+            return Err(Error::Invalid(format!(
+                "resampling {span} s at {rate} Hz would make more than {MAX_VALUES} values"
+            )));
+        }
+        let frames = frames_f as usize;
         let mut buf = vec![0.0; self.names.len()];
         for i in 0..frames {
             self.sample(self.start + i as f64 / rate, &mut buf);
