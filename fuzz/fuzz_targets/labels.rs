@@ -28,8 +28,10 @@ fuzz_target!(|data: &[u8]| {
         }
         prev_end = Some(s.end);
     }
-    let ev = Evaluator::for_mapping(&Mapping::default_mapping())
-        .unwrap()
+    static EV: std::sync::OnceLock<Evaluator> = std::sync::OnceLock::new();
+    let ev = EV
+        .get_or_init(|| Evaluator::for_mapping(&Mapping::default_mapping()).unwrap())
+        .clone()
         .with_timeline(&tl);
     let mut y = [0.0f32; 12];
     for s in tl.segments().iter().take(64) {
