@@ -5,7 +5,10 @@
 //! program drives with phonemes or fitted trajectories, deforms at frame rate and renders
 //! offscreen.
 //!
-//! Start with [`Model::default_head`], deform it with [`Model::deform`] into a [`Pose`].
+//! Start with [`Model::default_head`], deform it with [`Model::deform`] into a [`Pose`]. Drive it
+//! from phonemes with a [`Timeline`] (read by [`phoneme::read_file`]) and an [`Evaluator`] over a
+//! [`Mapping`] (or live, with a [`Stream`]), or from a fitted [`Track`]; read articulatory
+//! [`Measures`] off a pose with a [`MeasureSet`].
 #![deny(unsafe_op_in_unsafe_fn)]
 #![warn(missing_docs)]
 
@@ -16,8 +19,12 @@ pub mod model;
 pub mod phoneme;
 pub mod track;
 
+pub use coart::{Evaluator, Mapping, Stream};
 pub use error::{Error, Result};
+pub use measures::{MeasureSet, Measures};
 pub use model::{Material, Mesh, Model, Parameter, Pose};
+pub use phoneme::{Segment, Timeline};
+pub use track::Track;
 
 /// The crate's version string.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
