@@ -91,6 +91,11 @@ pub fn read_bytes(
         _ => SymbolSet::Auto,
     };
     let set = options.symbols.unwrap_or(default_set);
+    let unit = if format == Format::Json {
+        "segment"
+    } else {
+        "line"
+    };
     let mut timeline = Timeline::new();
     for l in raw.labels {
         let phones = set.to_ipa(&l.label);
@@ -105,7 +110,7 @@ pub fn read_bytes(
             };
             timeline
                 .push(Segment::new(p, start, end))
-                .map_err(|e| Error::parse(name, format!("line {}: {e}", l.line)))?;
+                .map_err(|e| Error::parse(name, format!("{unit} {}: {e}", l.line)))?;
         }
     }
     Ok(timeline)
@@ -117,7 +122,7 @@ pub(crate) struct RawLabel {
     pub label: String,
     pub start: f64,
     pub end: f64,
-    /// 1-based line of the label in the file.
+    /// 1-based line of the label in the file (for JSON timelines, the segment number).
     pub line: usize,
 }
 
@@ -197,5 +202,48 @@ pub(crate) fn number(s: &str, what: &str, line: usize) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
         _ => Err(format!("line {line}: {what} `{s}` is not a finite number")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn utf16_and_errors_name_the_place() {
+        let text = "0 1000000 a\n1000000 2000000 p\n";
+        let mut be = vec![0xFE, 0xFF];
+        let mut le = vec![0xFF, 0xFE];
+        for u in text.encode_utf16() {
+            be.extend(u.to_be_bytes());
+            le.extend(u.to_le_bytes());
+        }
+        let o = ReadOptions::default();
+        let a = read_bytes("a.lab", &be, Format::Lab, &o).unwrap();
+        let b = read_bytes("a.lab", &le, Format::Lab, &o).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.segments().len(), 2);
+        let e = read_bytes("a.lab", b"0 1 a\n\xff\xfe", Format::Lab, &o).unwrap_err();
+        assert!(e.to_string().contains("a.lab: line 2"), "{e}");
+        // Out-of-order segments are reported at their line.
+        let e = read_bytes("b.lab", b"0 10 a\n20 30 p\n5 9 m\n", Format::Lab, &o).unwrap_err();
+        assert!(e.to_string().contains("b.lab: line 3"), "{e}");
+        let j = br#"{"format":"talkinghead-timeline","version":1,"segments":[{"phone":"a","start":1,"end":2},{"phone":"p","start":0.5,"end":3}]}"#;
+        let e = read_bytes("t.json", j, Format::Json, &o).unwrap_err();
+        assert!(e.to_string().contains("segment 2"), "{e}");
+        // Several phones in one label share its duration.
+        let x = read_bytes(
+            "c.lab",
+            b"0.0 0.3 tS{\n",
+            Format::Lab,
+            &ReadOptions {
+                symbols: Some(SymbolSet::XSampa),
+                tier: None,
+            },
+        )
+        .unwrap();
+        let p: Vec<_> = x.segments().iter().map(|s| s.phone.as_str()).collect();
+        assert_eq!(p, ["tʃ", "æ"]);
+        assert!((x.segments()[1].start - 0.15).abs() < 1e-12);
     }
 }
