@@ -165,3 +165,23 @@ fn stream_memory_stays_flat_and_late_segments_are_rejected() {
     s.finish(None);
     assert_eq!(s.horizon(), f64::INFINITY);
 }
+
+#[test]
+fn a_pushed_phone_shows_in_the_next_frame() {
+    let m = Mapping::default_mapping();
+    let mut s = Stream::for_parameters(&m, &names(&m), vec![0.0; 12]).unwrap();
+    s.push_onset("a", 0.0).unwrap();
+    s.push_onset("a", 0.1).unwrap();
+    let mut before = vec![0.0; 12];
+    s.eval(0.21, &mut before);
+    s.push_onset("p", 0.2).unwrap();
+    let mut after = vec![0.0; 12];
+    s.eval(0.21, &mut after);
+    assert!(after[0] < before[0] - 0.1, "{} vs {}", after[0], before[0]);
+    assert!(s.push("a", f64::NAN, 0.1).is_err());
+    assert!(s.push("a", 0.3, -1.0).is_err());
+    assert!(s.push_onset("a", f64::INFINITY).is_err());
+    // Nothing was lost by the rejected pushes: the open /p/ still closes the lips.
+    s.eval(0.21, &mut before);
+    assert_eq!(before, after);
+}
