@@ -95,7 +95,9 @@ impl Compiled {
                 .constraints
                 .iter()
                 .enumerate()
-                .filter(|(_, c)| c.phones.contains(&name))
+                .filter(|(_, c)| {
+                    c.phones.contains(&name) || super::mapping::class_matches(&name, &c.class)
+                })
                 .map(|(i, _)| i)
                 .collect();
             index.entry(name.clone()).or_insert(phones.len() as u32);

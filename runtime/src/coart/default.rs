@@ -260,6 +260,7 @@ fn constraints() -> Vec<Constraint> {
             name: "bilabial closure".into(),
             phones: phones(&["p", "b", "m"]),
             hold: 0.5,
+            class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
                 ("jaw_open", max(0.0)),
@@ -274,6 +275,7 @@ fn constraints() -> Vec<Constraint> {
             name: "labiodental contact".into(),
             phones: phones(&["f", "v", "ɱ"]),
             hold: 0.5,
+            class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
                 ("jaw_open", max(0.04)),
@@ -285,6 +287,7 @@ fn constraints() -> Vec<Constraint> {
             name: "alveolar constriction".into(),
             phones: phones(&["t", "d", "n", "s", "z", "l", "ts", "dz", "ɬ", "ɮ"]),
             hold: 0.5,
+            class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
                 ("jaw_open", max(0.06)),
@@ -296,6 +299,7 @@ fn constraints() -> Vec<Constraint> {
             name: "velar closure".into(),
             phones: phones(&["k", "ɡ", "ŋ"]),
             hold: 0.5,
+            class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[("jaw_open", max(0.08)), ("tongue_dorsum_raise", min(1.0))]),
         },

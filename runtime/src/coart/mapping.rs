@@ -33,6 +33,120 @@ pub const MAX_HOLD_S: f32 = 0.25;
 /// Longest constraint ramp, seconds.
 pub const MAX_RAMP_S: f32 = 0.25;
 
+/// Words of constraint classes: `vowel`, `consonant`, `rounded`, `unrounded`, `front`,
+/// `central`, `back`, `close`, `mid`, `open`, `voiced`, `voiceless`, `stop` (plosive or nasal),
+/// `obstruent` (plosive, fricative or affricate), the places and the manners.
+pub const CLASS_WORDS: &[&str] = &[
+    "vowel",
+    "consonant",
+    "rounded",
+    "unrounded",
+    "front",
+    "central",
+    "back",
+    "close",
+    "mid",
+    "open",
+    "voiced",
+    "voiceless",
+    "stop",
+    "obstruent",
+    "bilabial",
+    "labiodental",
+    "dental",
+    "alveolar",
+    "postalveolar",
+    "retroflex",
+    "alveolopalatal",
+    "palatal",
+    "velar",
+    "labialvelar",
+    "uvular",
+    "pharyngeal",
+    "glottal",
+    "plosive",
+    "nasal",
+    "trill",
+    "tap",
+    "fricative",
+    "lateral_fricative",
+    "affricate",
+    "approximant",
+    "lateral",
+];
+
+/// Whether the features of inventory phone `ipa` have every word of `class` (an empty class
+/// matches nothing). Diphthongs match as their first vowel.
+pub fn class_matches(ipa: &str, class: &[String]) -> bool {
+    use crate::phoneme::inventory::{phone, Features, Manner as M, Place as P};
+    let Some(p) = phone(ipa) else {
+        return false;
+    };
+    let f = match p.features {
+        Features::Diphthong { from, .. } => match phone(from) {
+            Some(q) => q.features,
+            None => return false,
+        },
+        f => f,
+    };
+    !class.is_empty()
+        && class.iter().all(|w| match f {
+            Features::Vowel {
+                height,
+                backness,
+                rounded,
+                ..
+            } => match w.as_str() {
+                "vowel" => true,
+                "rounded" => rounded,
+                "unrounded" => !rounded,
+                "front" => backness < 0.34,
+                "central" => (0.34..0.67).contains(&backness),
+                "back" => backness >= 0.67,
+                "close" => height > 0.75,
+                "mid" => (0.25..=0.75).contains(&height),
+                "open" => height < 0.25,
+                "voiced" => true,
+                _ => false,
+            },
+            Features::Consonant {
+                place,
+                manner,
+                voiced,
+            } => match w.as_str() {
+                "consonant" => true,
+                "voiced" => voiced,
+                "voiceless" => !voiced,
+                "stop" => matches!(manner, M::Plosive | M::Nasal),
+                "obstruent" => matches!(manner, M::Plosive | M::Fricative | M::Affricate),
+                "bilabial" => place == P::Bilabial,
+                "labiodental" => place == P::Labiodental,
+                "dental" => place == P::Dental,
+                "alveolar" => place == P::Alveolar,
+                "postalveolar" => place == P::Postalveolar,
+                "retroflex" => place == P::Retroflex,
+                "alveolopalatal" => place == P::AlveoloPalatal,
+                "palatal" => place == P::Palatal,
+                "velar" => place == P::Velar,
+                "labialvelar" => place == P::LabialVelar,
+                "uvular" => place == P::Uvular,
+                "pharyngeal" => place == P::Pharyngeal,
+                "glottal" => place == P::Glottal,
+                "plosive" => manner == M::Plosive,
+                "nasal" => manner == M::Nasal,
+                "trill" => manner == M::Trill,
+                "tap" => manner == M::Tap,
+                "fricative" => manner == M::Fricative,
+                "lateral_fricative" => manner == M::LateralFricative,
+                "affricate" => manner == M::Affricate,
+                "approximant" => manner == M::Approximant,
+                "lateral" => manner == M::Lateral,
+                _ => false,
+            },
+            _ => false,
+        })
+}
+
 /// Target and dominance of one phone (or of the rest), one value per mapping parameter.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -89,7 +203,12 @@ pub struct Constraint {
     /// What it is for (shown in reports).
     pub name: String,
     /// IPA phones it applies to (base symbols, as mapping keys).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub phones: Vec<String>,
+    /// A phone class it also applies to: the inventory phones whose features have every one
+    /// of these words (see [`class_matches`]), e.g. `["bilabial", "stop"]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub class: Vec<String>,
     /// Fraction of the segment, in [0, 1], centred on its centre, held at full weight.
     pub hold: f32,
     /// Ramp either side of the hold, seconds, in [0, [`MAX_RAMP_S`]].
@@ -197,6 +316,12 @@ impl Mapping {
         }
         for c in &self.constraints {
             let what = format!("constraint `{}`", c.name);
+            if let Some(w) = c.class.iter().find(|w| !CLASS_WORDS.contains(&w.as_str())) {
+                return Err(format!(
+                    "{what}: unknown class word `{w}` (known: {})",
+                    CLASS_WORDS.join(", ")
+                ));
+            }
             if !(0.0..=1.0).contains(&c.hold) {
                 return Err(format!("{what}: `hold` {} must lie in [0, 1]", c.hold));
             }
@@ -270,8 +395,27 @@ mod tests {
     }
 
     #[test]
+    fn classes_select_by_features() {
+        let c = |w: &[&str]| -> Vec<String> { w.iter().map(|s| s.to_string()).collect() };
+        assert!(class_matches("m", &c(&["bilabial", "stop"])));
+        assert!(!class_matches("β", &c(&["bilabial", "stop"])));
+        assert!(class_matches(
+            "u",
+            &c(&["vowel", "rounded", "back", "close"])
+        ));
+        assert!(class_matches("aʊ", &c(&["open", "front"])));
+        assert!(!class_matches("x", &[]));
+    }
+
+    #[test]
     fn errors_name_the_place() {
         let m = Mapping::default_mapping();
+        let mut bad = m.clone();
+        bad.constraints[0].class = vec!["labial".into()];
+        let e = Mapping::from_json("m.json", &bad.to_json())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown class word `labial`"), "{e}");
         let mut bad = m.clone();
         bad.phones.get_mut("p").unwrap().alpha[2] = -1.0;
         let e = Mapping::from_json("m.json", &bad.to_json())

@@ -185,3 +185,33 @@ fn a_pushed_phone_shows_in_the_next_frame() {
     s.eval(0.21, &mut before);
     assert_eq!(before, after);
 }
+
+#[test]
+fn class_constraints_apply_to_every_phone_of_the_class() {
+    let mut m = Mapping::default_mapping();
+    m.constraints = vec![Constraint {
+        name: "open back vowels".into(),
+        phones: Vec::new(),
+        class: vec!["vowel".into(), "back".into(), "open".into()],
+        hold: 0.5,
+        ramp_s: 0.02,
+        params: [(
+            "jaw_open".to_string(),
+            Bound {
+                max: Some(0.2),
+                ..Bound::default()
+            },
+        )]
+        .into(),
+    }];
+    let ev = Evaluator::for_mapping(&m)
+        .unwrap()
+        .with_timeline(&timeline(&[("a", 0.15), ("ɑː", 0.15), ("ɒ", 0.15)]));
+    let mut y = vec![0.0; 12];
+    ev.eval(0.075, &mut y);
+    assert!(y[0] > 0.3, "/a/ is front: {}", y[0]);
+    for t in [0.225, 0.375] {
+        ev.eval(t, &mut y);
+        assert!(y[0] <= 0.2 + 1e-6, "{t}: {}", y[0]);
+    }
+}
