@@ -124,7 +124,7 @@ fn consonant(place: Place, manner: Manner) -> Entry {
             e.set(LLRET, 0.0, MEDIUM);
         }
         Labiodental => {
-            e.set(JAW, 0.03, s);
+            e.set(JAW, 0.02, s);
             e.set(LLRET, 1.0, s);
             e.set(LLD, 0.0, s);
             e.set(ULR, 0.25, MEDIUM);
@@ -135,7 +135,7 @@ fn consonant(place: Place, manner: Manner) -> Entry {
             e.set(ADV, 1.0, s);
         }
         Alveolar => {
-            let jaw = if fricative { 0.04 } else { 0.08 };
+            let jaw = if fricative { 0.03 } else { 0.06 };
             e.set(JAW, jaw, s);
             match manner {
                 Approximant => {
@@ -264,7 +264,6 @@ fn constraints() -> Vec<Constraint> {
             ramp_s: 0.03,
             params: bounds(&[
                 ("jaw_open", max(0.0)),
-                ("lip_rounding", max(0.15)),
                 ("upper_lip_raise", value(0.0)),
                 ("lower_lip_depress", value(0.0)),
                 ("upper_lip_retract", max(0.0)),
@@ -278,7 +277,7 @@ fn constraints() -> Vec<Constraint> {
             class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
-                ("jaw_open", max(0.04)),
+                ("jaw_open", max(0.02)),
                 ("lower_lip_retract", min(1.0)),
                 ("lower_lip_depress", value(0.0)),
             ]),
@@ -290,7 +289,7 @@ fn constraints() -> Vec<Constraint> {
             class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
-                ("jaw_open", max(0.06)),
+                ("jaw_open", max(0.03)),
                 ("tongue_tip_raise", min(1.0)),
                 ("tongue_tip_advance", value(0.3)),
             ]),
@@ -301,7 +300,7 @@ fn constraints() -> Vec<Constraint> {
             hold: 0.5,
             class: Vec::new(),
             ramp_s: 0.03,
-            params: bounds(&[("jaw_open", max(0.08)), ("tongue_dorsum_raise", min(1.0))]),
+            params: bounds(&[("jaw_open", max(0.06)), ("tongue_dorsum_raise", min(1.0))]),
         },
     ]
 }
