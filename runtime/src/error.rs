@@ -38,6 +38,10 @@ pub enum Error {
     /// A model whose parts do not fit together (indices out of range, mismatched topology).
     #[error("invalid model: {0}")]
     Model(String),
+    /// The GPU (or software Vulkan) could not be used: no adapter, a device error, a lost device.
+    /// The message says what failed and, where it helps, what to install.
+    #[error("rendering: {0}")]
+    Render(String),
 }
 
 impl Error {

@@ -11,6 +11,7 @@
 
 pub mod error;
 pub mod model;
+pub mod render;
 
 pub use error::{Error, Result};
 pub use model::{Material, Mesh, Model, Parameter, Pose};

@@ -4,6 +4,8 @@
 //! exits with status 1 (2 for usage errors, from clap). Nothing a user passes may panic.
 
 mod model_cmd;
+mod progress;
+mod still_cmd;
 
 use std::process::ExitCode;
 
@@ -25,12 +27,15 @@ enum Command {
     /// Inspect, export, import and pose models.
     #[command(subcommand)]
     Model(model_cmd::ModelCmd),
+    /// Render one pose to a PNG file (offscreen, on the GPU or Mesa's software Vulkan).
+    Still(still_cmd::StillArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd),
+        Command::Still(args) => still_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,126 @@
+//! `talkinghead still`: render one pose to a PNG file.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use talkinghead::render::{
+    parse_color, parse_size, Camera, CutSide, Gpu, RenderSettings, Renderer, View,
+};
+use talkinghead::{Error, Result};
+
+use crate::model_cmd::load_model;
+use crate::progress;
+
+/// Arguments of `still`.
+#[derive(Args)]
+pub struct StillArgs {
+    /// A model file (.glb); the built-in head when omitted.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// A parameter value, NAME=VALUE; repeatable.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// front, profile, three-quarter, xray or cutaway; `all` renders every view to
+    /// OUT-<view>.png.
+    #[arg(long, default_value = "front")]
+    view: String,
+    /// Image size, WIDTHxHEIGHT (each up to 4096).
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// Background colour, #rrggbb.
+    #[arg(long, default_value = "#eceef2")]
+    background: String,
+    /// Samples per pixel (1 or 4).
+    #[arg(long, default_value_t = 4)]
+    samples: u32,
+    /// Which half the cut-away view keeps: right (face looking left) or left.
+    #[arg(long, default_value = "right")]
+    cut: String,
+    /// Camera azimuth in degrees (0 front, 90 the subject's left); the view's default if omitted.
+    #[arg(long, allow_negative_numbers = true)]
+    azimuth: Option<f32>,
+    /// Camera elevation in degrees; the view's default if omitted.
+    #[arg(long, allow_negative_numbers = true)]
+    elevation: Option<f32>,
+    /// Magnification after fitting the head into the image.
+    #[arg(long)]
+    zoom: Option<f32>,
+    /// Output PNG file.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn parse_cut(s: &str) -> Result<CutSide> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "right" => Ok(CutSide::Right),
+        "left" => Ok(CutSide::Left),
+        _ => Err(Error::Invalid(format!(
+            "cut side `{s}`: use `right` or `left`"
+        ))),
+    }
+}
+
+fn output_for(out: &Path, view: View, all: bool) -> PathBuf {
+    if !all {
+        return out.to_path_buf();
+    }
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "still".into());
+    out.with_file_name(format!("{stem}-{}.png", view.name()))
+}
+
+/// Runs `still`.
+pub fn run(a: StillArgs) -> Result<()> {
+    let all = a.view.trim() == "all";
+    let views: Vec<View> = if all {
+        View::ALL.to_vec()
+    } else {
+        vec![a.view.parse()?]
+    };
+    let (width, height) = parse_size(&a.size)?;
+    let background = parse_color(&a.background)?;
+    let cut = parse_cut(&a.cut)?;
+    let model = load_model(a.model.as_ref())?;
+    let params = model.params_from_settings(&a.set)?;
+    let mut pose = model.rest_pose();
+    model.deform(&params, &mut pose);
+    let gpu = Gpu::new()?;
+    let settings = RenderSettings {
+        width,
+        height,
+        samples: a.samples,
+        view: views[0],
+        cut,
+        background,
+        frames_in_flight: 1,
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(&gpu, &model, settings)?;
+    let bar = progress::bar(views.len() as u64, "rendering");
+    for view in views {
+        let camera =
+            (a.azimuth.is_some() || a.elevation.is_some() || a.zoom.is_some()).then(|| {
+                let d = Camera::for_view(view, cut);
+                Camera {
+                    azimuth_deg: a.azimuth.unwrap_or(d.azimuth_deg),
+                    elevation_deg: a.elevation.unwrap_or(d.elevation_deg),
+                    zoom: a.zoom.unwrap_or(d.zoom),
+                    ..d
+                }
+            });
+        renderer.set_view(view, camera)?;
+        let image = renderer.render_image(&pose)?;
+        let path = output_for(&a.out, view, all);
+        image.save_png(&path)?;
+        progress::println(&bar, &format!("wrote {}", path.display()));
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(())
+}

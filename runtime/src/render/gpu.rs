@@ -1,0 +1,186 @@
+//! The GPU context: instance, adapter, device and queue, with device errors captured.
+//!
+//! wgpu's default uncaptured-error handler panics; [`Gpu`] installs its own, which records the
+//! error so that the next operation returns it as [`Error::Render`]. Resource creation runs
+//! inside error scopes ([`Gpu::scoped`]) so that a failure names the step that caused it.
+
+use std::sync::{Arc, Mutex};
+
+use crate::error::{Error, Result};
+
+/// What to install when no adapter is found.
+pub const INSTALL_HINT: &str = "install a Vulkan driver: on Debian/Ubuntu `apt-get install \
+mesa-vulkan-drivers libvulkan1` (Mesa's software Vulkan, lavapipe, works without a GPU)";
+
+/// An open GPU device (a real GPU or Mesa's lavapipe), shareable between renderers.
+///
+/// Cloning is cheap (the handles are reference-counted).
+#[derive(Clone)]
+pub struct Gpu {
+    pub(crate) device: wgpu::Device,
+    pub(crate) queue: wgpu::Queue,
+    info: wgpu::AdapterInfo,
+    errors: Arc<Mutex<Vec<String>>>,
+}
+
+impl std::fmt::Debug for Gpu {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Gpu")
+            .field("adapter", &self.info.name)
+            .field("backend", &self.info.backend)
+            .finish()
+    }
+}
+
+/// Parses a backend list as `WGPU_BACKEND` spells it (`vulkan`, `gl`, `metal`, `dx12`,
+/// comma-separated). `None` when nothing in it is a known backend.
+pub fn parse_backends(list: &str) -> Option<wgpu::Backends> {
+    let b = wgpu::Backends::from_comma_list(list);
+    (!b.is_empty()).then_some(b)
+}
+
+impl Gpu {
+    /// Opens the default adapter: the backends named in `WGPU_BACKEND`, else Vulkan (which
+    /// includes lavapipe). Fails with [`Error::Render`] saying what to install when there is none.
+    pub fn new() -> Result<Gpu> {
+        let backends = match std::env::var("WGPU_BACKEND") {
+            Ok(list) => parse_backends(&list).ok_or_else(|| {
+                Error::Render(format!(
+                    "WGPU_BACKEND=`{list}` names no backend (try `vulkan`)"
+                ))
+            })?,
+            Err(_) => wgpu::Backends::VULKAN,
+        };
+        Gpu::with_backends(backends)
+    }
+
+    /// Opens an adapter from `backends` only. This build has the Vulkan backend; any other
+    /// set finds no adapter.
+    pub fn with_backends(backends: wgpu::Backends) -> Result<Gpu> {
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+        desc.backends = backends;
+        desc.flags = wgpu::InstanceFlags::from_build_config().with_env();
+        let instance = wgpu::Instance::new(desc);
+        let adapter =
+            pollster::block_on(
+                instance.request_adapter(&wgpu::RequestAdapterOptions {
+                    power_preference: wgpu::PowerPreference::from_env()
+                        .unwrap_or(wgpu::PowerPreference::HighPerformance),
+                    ..Default::default()
+                }),
+            )
+            .map_err(|e| {
+                Error::Render(format!(
+                    "no graphics adapter for backends {backends:?} ({e}); {INSTALL_HINT}"
+                ))
+            })?;
+        let info = adapter.get_info();
+        let limits = wgpu::Limits::default().using_resolution(adapter.limits());
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("talkinghead"),
+            required_limits: limits,
+            ..Default::default()
+        }))
+        .map_err(|e| {
+            Error::Render(format!(
+                "adapter `{}` ({:?}) refused a device: {e}",
+                info.name, info.backend
+            ))
+        })?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = Arc::clone(&errors);
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut v) = sink.lock() {
+                v.push(e.to_string());
+            }
+        }));
+        let lost = Arc::clone(&errors);
+        device.set_device_lost_callback(move |reason, message| {
+            if let Ok(mut v) = lost.lock() {
+                v.push(format!("device lost ({reason:?}): {message}"));
+            }
+        });
+        Ok(Gpu {
+            device,
+            queue,
+            info,
+            errors,
+        })
+    }
+
+    /// The adapter's name (`llvmpipe (LLVM 15.0.6, 256 bits)` on lavapipe).
+    pub fn adapter_name(&self) -> &str {
+        &self.info.name
+    }
+
+    /// The adapter's backend and driver, for reports (`Vulkan, llvmpipe, Mesa 22.3.6`).
+    pub fn adapter_summary(&self) -> String {
+        format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            self.info.name,
+            self.info.backend,
+            self.info.device_type,
+            self.info.driver,
+            self.info.driver_info
+        )
+    }
+
+    /// Runs `f` inside validation and out-of-memory error scopes; an error becomes
+    /// [`Error::Render`] naming `what`.
+    pub fn scoped<T>(&self, what: &str, f: impl FnOnce(&wgpu::Device) -> T) -> Result<T> {
+        let oom = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let validation = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let value = f(&self.device);
+        let v = pollster::block_on(validation.pop());
+        let o = pollster::block_on(oom.pop());
+        match v.or(o) {
+            Some(e) => Err(Error::Render(format!("{what}: {e}"))),
+            None => Ok(value),
+        }
+    }
+
+    /// Returns (and clears) the errors the uncaptured-error handler recorded since the last
+    /// check, as one [`Error::Render`] naming `what`.
+    pub fn check(&self, what: &str) -> Result<()> {
+        let mut v = match self.errors.lock() {
+            Ok(v) => v,
+            Err(p) => p.into_inner(),
+        };
+        if v.is_empty() {
+            return Ok(());
+        }
+        let msg = v.join("; ");
+        v.clear();
+        Err(Error::Render(format!("{what}: {msg}")))
+    }
+
+    /// Blocks until the device has finished `submission` (or all work, for `None`).
+    pub(crate) fn wait(&self, submission: Option<wgpu::SubmissionIndex>) -> Result<()> {
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: submission,
+                timeout: None,
+            })
+            .map_err(|e| Error::Render(format!("waiting for the device: {e}")))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_backend_that_is_not_built_in_gives_the_install_hint() {
+        let e = Gpu::with_backends(wgpu::Backends::METAL).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("mesa-vulkan-drivers"), "{msg}");
+        assert!(matches!(e, Error::Render(_)));
+    }
+
+    #[test]
+    fn backend_lists_parse() {
+        assert_eq!(parse_backends("vulkan"), Some(wgpu::Backends::VULKAN));
+        assert_eq!(parse_backends("nonsense"), None);
+    }
+}

@@ -1,0 +1,116 @@
+// talkinghead: skin-like shading for the head's meshes.
+//
+// Positions are millimetres in the head frame. Output is linear RGB; the target is sRGB, so
+// the hardware encodes it.
+
+struct Material {
+    // x: diffuse wrap (0 = Lambert), y: specular strength, z: shininess, w: rim strength
+    shading: vec4<f32>,
+    // rgb: flat colour of a cut through this material (cut-away view);
+    // w: 1 = back faces are cut surfaces, 0 = back faces are shaded two-sided
+    cut: vec4<f32>,
+    // x: subsurface tint strength, y: ambient occlusion factor (1 = none),
+    // z: 1 = translucent in the x-ray view, w: unused
+    extra: vec4<f32>,
+};
+
+struct Globals {
+    view_proj: mat4x4<f32>,
+    eye: vec4<f32>,
+    key_dir: vec4<f32>,   // towards the key light; w: intensity
+    fill_dir: vec4<f32>,  // towards the fill light; w: intensity
+    back_dir: vec4<f32>,  // towards the back (rim) light; w: intensity
+    clip: vec4<f32>,      // plane (n, d): fragments with dot(n, p) + d > 0 are cut away
+    // x: mode (0 opaque, 1 x-ray skin, 2 cut-away), y: x-ray base alpha, z: x-ray edge alpha,
+    // w: ambient intensity
+    params: vec4<f32>,
+    materials: array<Material, 8>,
+};
+
+@group(0) @binding(0) var<uniform> g: Globals;
+
+struct VsIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    @location(3) material: u32,
+};
+
+struct VsOut {
+    @builtin(position) clip_position: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    @location(3) @interpolate(flat) material: u32,
+};
+
+@vertex
+fn vs_main(v: VsIn) -> VsOut {
+    var o: VsOut;
+    o.clip_position = g.view_proj * vec4<f32>(v.position, 1.0);
+    o.world = v.position;
+    o.normal = v.normal;
+    o.color = v.color;
+    o.material = v.material;
+    return o;
+}
+
+fn wrap_diffuse(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {
+    return max((dot(n, l) + w) / (1.0 + w), 0.0);
+}
+
+fn shade(albedo: vec3<f32>, n: vec3<f32>, v: vec3<f32>, m: Material) -> vec3<f32> {
+    let wrap = m.shading.x;
+    let key_l = g.key_dir.xyz;
+    let fill_l = g.fill_dir.xyz;
+    let back_l = g.back_dir.xyz;
+    let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
+    let fill_c = vec3<f32>(0.80, 0.87, 1.0) * g.fill_dir.w;
+    let back_c = vec3<f32>(1.0, 0.95, 0.9) * g.back_dir.w;
+    let kd = wrap_diffuse(n, key_l, wrap);
+    let kd_plain = max(dot(n, key_l), 0.0);
+    let fd = wrap_diffuse(n, fill_l, wrap);
+    let bd = max(dot(n, back_l), 0.0);
+    // Hemisphere ambient: a cool sky above, a warm bounce below.
+    let hemi = mix(vec3<f32>(0.55, 0.45, 0.42), vec3<f32>(0.85, 0.9, 1.0), n.y * 0.5 + 0.5);
+    let ambient = hemi * g.params.w * m.extra.y;
+    // Subsurface hint: the wrapped light near the terminator is tinted red.
+    let sss = max(kd - kd_plain, 0.0) * m.extra.x * vec3<f32>(1.0, 0.25, 0.15);
+    var c = albedo * (kd * key_c + fd * fill_c + bd * back_c * 0.5 + ambient) + albedo * sss * key_c;
+    // Blinn-Phong specular, normalised so that shininess changes the size, not the energy.
+    let h = normalize(key_l + v);
+    let shin = m.shading.z;
+    let spec = pow(max(dot(n, h), 0.0), shin) * m.shading.y * (shin + 8.0) / 25.0;
+    c += spec * key_c * step(0.0, dot(n, key_l));
+    let hf = normalize(fill_l + v);
+    c += pow(max(dot(n, hf), 0.0), shin) * m.shading.y * 0.3 * fill_c;
+    // Rim: light grazing the silhouette.
+    let rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * m.shading.w;
+    c += rim * vec3<f32>(0.9, 0.92, 1.0);
+    return c;
+}
+
+@fragment
+fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let mode = g.params.x;
+    if mode > 1.5 && dot(g.clip.xyz, in.world) + g.clip.w > 0.0 {
+        discard;
+    }
+    let m = g.materials[in.material];
+    if mode > 1.5 && !front && m.cut.w > 0.5 {
+        return vec4<f32>(m.cut.rgb, 1.0);
+    }
+    var n = normalize(in.normal);
+    if !front {
+        n = -n;
+    }
+    let v = normalize(g.eye.xyz - in.world);
+    let c = shade(in.color, n, v, m);
+    var alpha = 1.0;
+    if mode > 0.5 && mode < 1.5 {
+        // X-ray skin: clear where it faces the camera, denser at grazing angles.
+        let facing = max(dot(n, v), 0.0);
+        alpha = mix(g.params.z, g.params.y, pow(facing, 1.5));
+    }
+    return vec4<f32>(c, alpha);
+}

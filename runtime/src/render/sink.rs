@@ -1,0 +1,605 @@
+//! Frame sinks: where rendered frames go (PNG still or sequence, Y4M, raw RGBA, MP4 through
+//! ffmpeg). Every sink takes RGBA rows with an explicit stride, as [`Renderer`] produces them.
+//!
+//! [`Renderer`]: super::Renderer
+
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+
+use super::image::write_png;
+use crate::error::{Error, Result};
+
+/// The shape and rate of a frame stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VideoFormat {
+    /// Width, pixels.
+    pub width: u32,
+    /// Height, pixels.
+    pub height: u32,
+    /// Frames per second, finite and positive.
+    pub fps: f64,
+}
+
+impl VideoFormat {
+    fn check(&self, rgba: &[u8], stride: usize) -> Result<()> {
+        let row = self.width as usize * 4;
+        let need = stride * (self.height as usize).saturating_sub(1) + row;
+        if stride < row || rgba.len() < need {
+            return Err(Error::Invalid(format!(
+                "{}x{} frame: {} bytes with stride {stride} is too short (need {need})",
+                self.width,
+                self.height,
+                rgba.len()
+            )));
+        }
+        Ok(())
+    }
+
+    /// The rate as a rational `(numerator, denominator)`: exact for whole numbers and the
+    /// NTSC rates (29.97, 59.94, 23.976), else to a thousandth.
+    pub fn rate(&self) -> (u64, u64) {
+        let f = self.fps;
+        if (f - f.round()).abs() < 1e-9 {
+            return (f.round() as u64, 1);
+        }
+        for base in [24.0, 30.0, 60.0] {
+            if (f - base * 1000.0 / 1001.0).abs() < 1e-3 {
+                return (base as u64 * 1000, 1001);
+            }
+        }
+        ((f * 1000.0).round() as u64, 1000)
+    }
+}
+
+/// Something that takes a stream of frames.
+pub trait FrameSink {
+    /// Takes one frame: RGBA rows of the sink's [`VideoFormat`], `stride` bytes apart.
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()>;
+    /// Flushes and closes the output (for MP4, waits for ffmpeg). Call once, at the end.
+    fn finish(&mut self) -> Result<()>;
+    /// Frames taken so far.
+    fn frames_written(&self) -> u64;
+}
+
+/// One PNG file: takes exactly one frame.
+#[derive(Debug)]
+pub struct PngStill {
+    path: PathBuf,
+    format: VideoFormat,
+    written: u64,
+}
+
+impl PngStill {
+    /// A sink that writes `path` (overwritten).
+    pub fn new(path: &Path, format: VideoFormat) -> PngStill {
+        PngStill {
+            path: path.to_path_buf(),
+            format,
+            written: 0,
+        }
+    }
+}
+
+impl FrameSink for PngStill {
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
+        self.format.check(rgba, stride)?;
+        if self.written > 0 {
+            return Err(Error::Invalid(format!(
+                "{}: a PNG file holds one frame; give a directory for a sequence",
+                self.path.display()
+            )));
+        }
+        write_png_file(&self.path, self.format, rgba, stride)?;
+        self.written = 1;
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<()> {
+        Ok(())
+    }
+    fn frames_written(&self) -> u64 {
+        self.written
+    }
+}
+
+fn write_png_file(path: &Path, f: VideoFormat, rgba: &[u8], stride: usize) -> Result<()> {
+    let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+    let mut w = BufWriter::new(file);
+    write_png(&mut w, f.width, f.height, rgba, stride)?;
+    w.flush().map_err(|e| Error::io(path, e))
+}
+
+/// A numbered PNG sequence `DIR/frame_00001.png`, `frame_00002.png`, … (first frame is 1).
+#[derive(Debug)]
+pub struct PngSequence {
+    dir: PathBuf,
+    format: VideoFormat,
+    written: u64,
+}
+
+impl PngSequence {
+    /// A sink that writes into `dir`, creating it if needed.
+    pub fn new(dir: &Path, format: VideoFormat) -> Result<PngSequence> {
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        Ok(PngSequence {
+            dir: dir.to_path_buf(),
+            format,
+            written: 0,
+        })
+    }
+
+    /// The file name of frame `index` (1-based): `frame_00001.png`.
+    pub fn file_name(index: u64) -> String {
+        format!("frame_{index:05}.png")
+    }
+}
+
+impl FrameSink for PngSequence {
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
+        self.format.check(rgba, stride)?;
+        let path = self.dir.join(Self::file_name(self.written + 1));
+        write_png_file(&path, self.format, rgba, stride)?;
+        self.written += 1;
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<()> {
+        Ok(())
+    }
+    fn frames_written(&self) -> u64 {
+        self.written
+    }
+}
+
+/// YUV4MPEG2 (`C420jpeg`, BT.601 limited range, chroma averaged over 2×2 pixels) to a file
+/// or standard output, for piping into ffmpeg or any encoder.
+pub struct Y4mSink {
+    out: Box<dyn Write>,
+    name: PathBuf,
+    format: VideoFormat,
+    written: u64,
+    planes: Vec<u8>,
+}
+
+impl std::fmt::Debug for Y4mSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Y4mSink")
+            .field("name", &self.name)
+            .field("format", &self.format)
+            .field("written", &self.written)
+            .finish()
+    }
+}
+
+impl Y4mSink {
+    /// A sink writing to `path`, or to standard output when `path` is `-`.
+    pub fn create(path: &Path, format: VideoFormat) -> Result<Y4mSink> {
+        let (out, name): (Box<dyn Write>, PathBuf) = if path == Path::new("-") {
+            (
+                Box::new(BufWriter::new(std::io::stdout())),
+                PathBuf::from("<stdout>"),
+            )
+        } else {
+            let f = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+            (Box::new(BufWriter::new(f)), path.to_path_buf())
+        };
+        Ok(Self::to_writer(out, name, format))
+    }
+
+    /// A sink writing to `out`; `name` names it in errors.
+    pub fn to_writer(out: Box<dyn Write>, name: PathBuf, format: VideoFormat) -> Y4mSink {
+        Y4mSink {
+            out,
+            name,
+            format,
+            written: 0,
+            planes: Vec::new(),
+        }
+    }
+
+    /// The stream header line.
+    pub fn header(format: VideoFormat) -> String {
+        let (n, d) = format.rate();
+        format!(
+            "YUV4MPEG2 W{} H{} F{n}:{d} Ip A1:1 C420jpeg XCOLORRANGE=LIMITED\n",
+            format.width, format.height
+        )
+    }
+}
+
+/// Converts RGBA rows to planar YUV 4:2:0 (BT.601, limited range) into `planes`
+/// (Y, then Cb, then Cr; chroma planes `ceil(w/2) × ceil(h/2)`).
+pub fn rgba_to_yuv420(w: u32, h: u32, rgba: &[u8], stride: usize, planes: &mut Vec<u8>) {
+    let (w, h) = (w as usize, h as usize);
+    let (cw, ch) = (w.div_ceil(2), h.div_ceil(2));
+    planes.clear();
+    planes.resize(w * h + 2 * cw * ch, 0);
+    let (y_plane, chroma) = planes.split_at_mut(w * h);
+    let (u_plane, v_plane) = chroma.split_at_mut(cw * ch);
+    for y in 0..h {
+        let row = &rgba[y * stride..y * stride + w * 4];
+        for (x, p) in row.chunks_exact(4).enumerate() {
+            let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+            y_plane[y * w + x] = (((66 * r + 129 * g + 25 * b + 128) >> 8) + 16) as u8;
+        }
+    }
+    for cy in 0..ch {
+        for cx in 0..cw {
+            let (mut r, mut g, mut b, mut n) = (0i32, 0i32, 0i32, 0i32);
+            for y in (2 * cy)..(2 * cy + 2).min(h) {
+                for x in (2 * cx)..(2 * cx + 2).min(w) {
+                    let i = y * stride + x * 4;
+                    r += rgba[i] as i32;
+                    g += rgba[i + 1] as i32;
+                    b += rgba[i + 2] as i32;
+                    n += 1;
+                }
+            }
+            let (r, g, b) = (r / n, g / n, b / n);
+            u_plane[cy * cw + cx] = (((-38 * r - 74 * g + 112 * b + 128) >> 8) + 128) as u8;
+            v_plane[cy * cw + cx] = (((112 * r - 94 * g - 18 * b + 128) >> 8) + 128) as u8;
+        }
+    }
+}
+
+impl FrameSink for Y4mSink {
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
+        self.format.check(rgba, stride)?;
+        let io = |e| Error::io(&self.name, e);
+        if self.written == 0 {
+            self.out
+                .write_all(Self::header(self.format).as_bytes())
+                .map_err(io)?;
+        }
+        rgba_to_yuv420(
+            self.format.width,
+            self.format.height,
+            rgba,
+            stride,
+            &mut self.planes,
+        );
+        self.out.write_all(b"FRAME\n").map_err(io)?;
+        self.out.write_all(&self.planes).map_err(io)?;
+        self.written += 1;
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.name, e))
+    }
+    fn frames_written(&self) -> u64 {
+        self.written
+    }
+}
+
+/// Raw RGBA frames, tightly packed, one after another, no header.
+pub struct RawSink {
+    out: Box<dyn Write>,
+    name: PathBuf,
+    format: VideoFormat,
+    written: u64,
+}
+
+impl std::fmt::Debug for RawSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RawSink").field("name", &self.name).finish()
+    }
+}
+
+impl RawSink {
+    /// A sink writing to `path`.
+    pub fn create(path: &Path, format: VideoFormat) -> Result<RawSink> {
+        let f = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+        Ok(RawSink {
+            out: Box::new(BufWriter::new(f)),
+            name: path.to_path_buf(),
+            format,
+            written: 0,
+        })
+    }
+}
+
+impl FrameSink for RawSink {
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
+        self.format.check(rgba, stride)?;
+        let row = self.format.width as usize * 4;
+        for y in 0..self.format.height as usize {
+            self.out
+                .write_all(&rgba[y * stride..y * stride + row])
+                .map_err(|e| Error::io(&self.name, e))?;
+        }
+        self.written += 1;
+        Ok(())
+    }
+    fn finish(&mut self) -> Result<()> {
+        self.out.flush().map_err(|e| Error::io(&self.name, e))
+    }
+    fn frames_written(&self) -> u64 {
+        self.written
+    }
+}
+
+/// The ffmpeg program [`Mp4Sink`] runs: `$TALKINGHEAD_FFMPEG`, else `ffmpeg` on the `PATH`.
+pub fn ffmpeg_program() -> PathBuf {
+    std::env::var_os("TALKINGHEAD_FFMPEG")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("ffmpeg"))
+}
+
+/// MP4 (H.264, yuv420p; AAC audio from a WAV file when given) through an `ffmpeg` subprocess
+/// that reads raw RGBA on its standard input. Odd sizes are padded by one pixel.
+#[derive(Debug)]
+pub struct Mp4Sink {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    path: PathBuf,
+    format: VideoFormat,
+    written: u64,
+    row: Vec<u8>,
+}
+
+impl Mp4Sink {
+    /// Starts ffmpeg writing `path` (overwritten), muxing `audio` (a WAV file) when given.
+    pub fn create(path: &Path, format: VideoFormat, audio: Option<&Path>) -> Result<Mp4Sink> {
+        Self::with_program(&ffmpeg_program(), path, format, audio)
+    }
+
+    /// Like [`Mp4Sink::create`] with an explicit ffmpeg executable.
+    pub fn with_program(
+        program: &Path,
+        path: &Path,
+        format: VideoFormat,
+        audio: Option<&Path>,
+    ) -> Result<Mp4Sink> {
+        if let Some(a) = audio {
+            if !a.is_file() {
+                return Err(Error::io(
+                    a,
+                    std::io::Error::new(std::io::ErrorKind::NotFound, "audio file not found"),
+                ));
+            }
+        }
+        let (n, d) = format.rate();
+        let mut cmd = Command::new(program);
+        cmd.args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y"])
+            .args(["-f", "rawvideo", "-pix_fmt", "rgba"])
+            .args(["-s", &format!("{}x{}", format.width, format.height)])
+            .args(["-framerate", &format!("{n}/{d}"), "-i", "pipe:0"]);
+        if let Some(a) = audio {
+            cmd.arg("-i")
+                .arg(a)
+                .args(["-map", "0:v:0", "-map", "1:a:0"]);
+        }
+        cmd.args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
+            .args(["-c:v", "libx264", "-preset", "veryfast", "-crf", "18"])
+            .args(["-pix_fmt", "yuv420p", "-movflags", "+faststart"]);
+        if audio.is_some() {
+            cmd.args(["-c:a", "aac", "-b:a", "160k"]);
+        }
+        cmd.arg(path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped());
+        let mut child = cmd.spawn().map_err(|e| {
+            if e.kind() == std::io::ErrorKind::NotFound {
+                Error::Invalid(format!(
+                    "{}: MP4 output needs ffmpeg, and `{}` was not found; install it \
+                     (`apt-get install ffmpeg`) or set TALKINGHEAD_FFMPEG, or write .y4m instead",
+                    path.display(),
+                    program.display()
+                ))
+            } else {
+                Error::io(program, e)
+            }
+        })?;
+        let stdin = child.stdin.take();
+        Ok(Mp4Sink {
+            child,
+            stdin,
+            path: path.to_path_buf(),
+            format,
+            written: 0,
+            row: Vec::new(),
+        })
+    }
+
+    fn ffmpeg_error(&mut self) -> Error {
+        let _ = self.stdin.take();
+        let status = self.child.wait();
+        let mut msg = String::new();
+        if let Some(mut e) = self.child.stderr.take() {
+            let _ = e.read_to_string(&mut msg);
+        }
+        let status = match status {
+            Ok(s) => s.to_string(),
+            Err(e) => e.to_string(),
+        };
+        Error::Invalid(format!(
+            "{}: ffmpeg failed ({status}): {}",
+            self.path.display(),
+            msg.trim()
+        ))
+    }
+}
+
+impl FrameSink for Mp4Sink {
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
+        self.format.check(rgba, stride)?;
+        let row = self.format.width as usize * 4;
+        let Some(stdin) = self.stdin.as_mut() else {
+            return Err(Error::Invalid(format!(
+                "{}: the video is already finished",
+                self.path.display()
+            )));
+        };
+        let mut failed = false;
+        if stride == row {
+            failed = stdin
+                .write_all(&rgba[..row * self.format.height as usize])
+                .is_err();
+        } else {
+            for y in 0..self.format.height as usize {
+                self.row.clear();
+                self.row
+                    .extend_from_slice(&rgba[y * stride..y * stride + row]);
+                if stdin.write_all(&self.row).is_err() {
+                    failed = true;
+                    break;
+                }
+            }
+        }
+        if failed {
+            return Err(self.ffmpeg_error());
+        }
+        self.written += 1;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        let Some(stdin) = self.stdin.take() else {
+            return Ok(());
+        };
+        drop(stdin);
+        let status = self.child.wait().map_err(|e| Error::io(&self.path, e))?;
+        if status.success() {
+            Ok(())
+        } else {
+            let mut msg = String::new();
+            if let Some(mut e) = self.child.stderr.take() {
+                let _ = e.read_to_string(&mut msg);
+            }
+            Err(Error::Invalid(format!(
+                "{}: ffmpeg failed ({status}): {}",
+                self.path.display(),
+                msg.trim()
+            )))
+        }
+    }
+
+    fn frames_written(&self) -> u64 {
+        self.written
+    }
+}
+
+impl Drop for Mp4Sink {
+    fn drop(&mut self) {
+        if self.stdin.take().is_some() {
+            let _ = self.child.wait();
+        }
+    }
+}
+
+/// Opens the sink an output name asks for: `-` is Y4M on standard output; `.y4m` a Y4M
+/// file; `.mp4` an MP4 through ffmpeg (with `audio` muxed in); `.rgba`/`.raw` raw frames;
+/// `.png` one still; anything else (an existing or new directory) a PNG sequence.
+pub fn open_sink(
+    out: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+) -> Result<Box<dyn FrameSink>> {
+    if !(format.fps.is_finite() && format.fps > 0.0) {
+        return Err(Error::Invalid(format!(
+            "frame rate {} must be a positive number",
+            format.fps
+        )));
+    }
+    if out == Path::new("-") {
+        return Ok(Box::new(Y4mSink::create(out, format)?));
+    }
+    let ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    Ok(match ext.as_deref() {
+        Some("y4m") => Box::new(Y4mSink::create(out, format)?),
+        Some("mp4") => Box::new(Mp4Sink::create(out, format, audio)?),
+        Some("rgba") | Some("raw") => Box::new(RawSink::create(out, format)?),
+        Some("png") => Box::new(PngStill::new(out, format)),
+        _ => Box::new(PngSequence::new(out, format)?),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fmt(w: u32, h: u32) -> VideoFormat {
+        VideoFormat {
+            width: w,
+            height: h,
+            fps: 25.0,
+        }
+    }
+
+    #[test]
+    fn yuv_of_white_black_and_red_is_bt601_limited() {
+        // 3x1 image with a padded stride: white, black, pure red.
+        let mut rgba = vec![0u8; 16];
+        rgba[..4].copy_from_slice(&[255, 255, 255, 255]);
+        rgba[4..8].copy_from_slice(&[0, 0, 0, 255]);
+        rgba[8..12].copy_from_slice(&[255, 0, 0, 255]);
+        let mut p = Vec::new();
+        rgba_to_yuv420(3, 1, &rgba, 16, &mut p);
+        assert_eq!(p.len(), 3 + 2 * 2);
+        assert_eq!(&p[..3], &[235, 16, 82]);
+        // First chroma sample averages white and black (grey): neutral chroma.
+        assert_eq!(p[3], 128);
+        assert_eq!(p[5], 128);
+        // Second one is pure red: Cb 90, Cr 240.
+        assert_eq!(p[4], 90);
+        assert_eq!(p[6], 240);
+    }
+
+    #[test]
+    fn y4m_stream_has_header_and_frames() {
+        let dir = std::env::temp_dir().join(format!("th_y4m_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.y4m");
+        let f = fmt(4, 2);
+        let mut s = Y4mSink::create(&path, f).unwrap();
+        let frame = vec![200u8; 4 * 2 * 4];
+        for _ in 0..3 {
+            s.write_frame(&frame, 16).unwrap();
+        }
+        s.finish().unwrap();
+        drop(s);
+        let bytes = std::fs::read(&path).unwrap();
+        let header = Y4mSink::header(f);
+        assert!(bytes.starts_with(header.as_bytes()));
+        assert!(header.contains("W4 H2 F25:1"));
+        assert_eq!(bytes.len(), header.len() + 3 * (6 + 8 + 2 + 2));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn short_frames_and_bad_rates_are_errors() {
+        let mut s = PngStill::new(Path::new("/nonexistent/x.png"), fmt(4, 4));
+        assert!(s.write_frame(&[0; 10], 16).is_err());
+        let e = open_sink(
+            Path::new("x.y4m"),
+            VideoFormat {
+                fps: 0.0,
+                ..fmt(4, 4)
+            },
+            None,
+        );
+        assert!(e.is_err());
+    }
+
+    #[test]
+    fn rates_are_rational() {
+        assert_eq!(fmt(1, 1).rate(), (25, 1));
+        let ntsc = VideoFormat {
+            fps: 30000.0 / 1001.0,
+            ..fmt(1, 1)
+        };
+        assert_eq!(ntsc.rate(), (30000, 1001));
+    }
+
+    #[test]
+    fn missing_ffmpeg_is_a_clear_error() {
+        let program = Path::new("/nonexistent/ffmpeg-for-test");
+        let e = Mp4Sink::with_program(program, Path::new("/tmp/th_never.mp4"), fmt(4, 4), None)
+            .unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("ffmpeg") && msg.contains("install"), "{msg}");
+    }
+}

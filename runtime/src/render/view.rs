@@ -1,0 +1,294 @@
+//! Views and camera framing.
+//!
+//! Cameras orbit the model's bounding box (head frame, millimetres: x to the subject's left,
+//! y up, z forward). Azimuth 0 puts the camera in front of the face, +90° on the subject's left
+//! (+x), which shows the profile facing the left edge of the image as phonetics figures do.
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::{Mat4, Vec3};
+
+use crate::error::{Error, Result};
+
+/// What to show: a camera direction and a way of drawing the skin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum View {
+    /// Opaque head from the front.
+    Front,
+    /// Opaque head from the subject's left, facing the left edge of the image.
+    Profile,
+    /// Opaque head from 35° to the subject's left and a little above.
+    ThreeQuarter,
+    /// Translucent skin and lips over opaque teeth, tongue, mouth cavity and eyes, from the
+    /// same angle as [`View::ThreeQuarter`] but further to the side.
+    Xray,
+    /// The head cut at the midsagittal plane x = 0, seen from the cut (see [`CutSide`]); cut
+    /// surfaces are drawn flat in a per-material section colour.
+    Cutaway,
+}
+
+impl View {
+    /// Every view, in the order of the CLI's help.
+    pub const ALL: [View; 5] = [
+        View::Front,
+        View::Profile,
+        View::ThreeQuarter,
+        View::Xray,
+        View::Cutaway,
+    ];
+
+    /// The name used on the command line (`front`, `profile`, `three-quarter`, `xray`, `cutaway`).
+    pub fn name(self) -> &'static str {
+        match self {
+            View::Front => "front",
+            View::Profile => "profile",
+            View::ThreeQuarter => "three-quarter",
+            View::Xray => "xray",
+            View::Cutaway => "cutaway",
+        }
+    }
+}
+
+impl fmt::Display for View {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for View {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<View> {
+        let key = s.trim().to_ascii_lowercase().replace('_', "-");
+        let alias = match key.as_str() {
+            "three-quarters" | "3/4" | "threequarter" => "three-quarter",
+            "x-ray" | "translucent" => "xray",
+            "cut" | "cut-away" | "midsagittal" | "sagittal" => "cutaway",
+            "side" => "profile",
+            k => k,
+        };
+        View::ALL
+            .into_iter()
+            .find(|v| v.name() == alias)
+            .ok_or_else(|| {
+                let names: Vec<&str> = View::ALL.iter().map(|v| v.name()).collect();
+                Error::Invalid(format!(
+                    "unknown view `{s}`; valid views: {}",
+                    names.join(", ")
+                ))
+            })
+    }
+}
+
+/// Which half of the head the cut-away view keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum CutSide {
+    /// Keep the subject's right half (x ≤ 0), seen from the left: the face looks to the left
+    /// of the image.
+    #[default]
+    Right,
+    /// Keep the subject's left half (x ≥ 0), seen from the right: the face looks to the right.
+    Left,
+}
+
+/// An axis-aligned box in the head frame, millimetres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Smallest corner.
+    pub min: Vec3,
+    /// Largest corner.
+    pub max: Vec3,
+}
+
+impl Bounds {
+    /// The box around `points`; `None` when there are none (or none finite).
+    pub fn of_points<'a>(points: impl IntoIterator<Item = &'a Vec3>) -> Option<Bounds> {
+        let mut b: Option<Bounds> = None;
+        for p in points.into_iter().filter(|p| p.is_finite()) {
+            b = Some(match b {
+                None => Bounds { min: *p, max: *p },
+                Some(b) => Bounds {
+                    min: b.min.min(*p),
+                    max: b.max.max(*p),
+                },
+            });
+        }
+        b
+    }
+
+    /// The centre, millimetres.
+    pub fn center(&self) -> Vec3 {
+        (self.min + self.max) * 0.5
+    }
+
+    /// The eight corners.
+    pub fn corners(&self) -> [Vec3; 8] {
+        let (a, b) = (self.min, self.max);
+        [
+            Vec3::new(a.x, a.y, a.z),
+            Vec3::new(b.x, a.y, a.z),
+            Vec3::new(a.x, b.y, a.z),
+            Vec3::new(b.x, b.y, a.z),
+            Vec3::new(a.x, a.y, b.z),
+            Vec3::new(b.x, a.y, b.z),
+            Vec3::new(a.x, b.y, b.z),
+            Vec3::new(b.x, b.y, b.z),
+        ]
+    }
+}
+
+/// A camera that frames a bounding box: direction by azimuth and elevation, a perspective
+/// field of view, and a margin. The distance is chosen so that the whole box fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Angle about the vertical axis, degrees: 0 in front (+z), 90 on the subject's left (+x).
+    pub azimuth_deg: f32,
+    /// Angle above the horizontal plane, degrees, in (−80, 80).
+    pub elevation_deg: f32,
+    /// Vertical field of view, degrees, in [1, 120].
+    pub fov_deg: f32,
+    /// Empty space around the box as a fraction of the image (0.05 = 5 % each side), in [0, 0.45].
+    pub margin: f32,
+    /// Magnification after fitting: 2 shows the central half. In [0.1, 20].
+    pub zoom: f32,
+    /// Moves the point looked at from the box's centre, millimetres in the head frame.
+    pub offset: Vec3,
+}
+
+impl Camera {
+    /// The camera a view uses by default.
+    pub fn for_view(view: View, cut: CutSide) -> Camera {
+        let base = Camera {
+            azimuth_deg: 0.0,
+            elevation_deg: 0.0,
+            fov_deg: 18.0,
+            margin: 0.06,
+            zoom: 1.0,
+            offset: Vec3::ZERO,
+        };
+        match view {
+            View::Front => Camera {
+                elevation_deg: 4.0,
+                ..base
+            },
+            View::Profile => Camera {
+                azimuth_deg: 90.0,
+                ..base
+            },
+            View::ThreeQuarter => Camera {
+                azimuth_deg: 35.0,
+                elevation_deg: 6.0,
+                ..base
+            },
+            View::Xray => Camera {
+                azimuth_deg: 55.0,
+                elevation_deg: 4.0,
+                ..base
+            },
+            View::Cutaway => Camera {
+                azimuth_deg: match cut {
+                    CutSide::Right => 90.0,
+                    CutSide::Left => -90.0,
+                },
+                ..base
+            },
+        }
+    }
+
+    /// Checks the ranges stated on the fields.
+    pub fn validate(&self) -> Result<()> {
+        let ok = self.azimuth_deg.is_finite()
+            && self.elevation_deg > -80.0
+            && self.elevation_deg < 80.0
+            && (1.0..=120.0).contains(&self.fov_deg)
+            && (0.0..=0.45).contains(&self.margin)
+            && (0.1..=20.0).contains(&self.zoom)
+            && self.offset.is_finite();
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::Invalid(format!("camera out of range: {self:?}")))
+        }
+    }
+
+    /// Unit vector from the target towards the camera.
+    pub fn backward(&self) -> Vec3 {
+        let (az, el) = (
+            self.azimuth_deg.to_radians(),
+            self.elevation_deg.to_radians(),
+        );
+        Vec3::new(az.sin() * el.cos(), el.sin(), az.cos() * el.cos())
+    }
+
+    /// The view-projection matrix (wgpu clip space, depth in [0, 1]) and the eye position in
+    /// millimetres, framing `bounds` in an image of aspect `width / height`.
+    pub fn matrices(&self, bounds: &Bounds, aspect: f32) -> (Mat4, Vec3) {
+        let back = self.backward();
+        let right = Vec3::Y.cross(back).normalize();
+        let up = back.cross(right);
+        let center = bounds.center();
+        let fill = 1.0 - 2.0 * self.margin;
+        let tan_y = (self.fov_deg.to_radians() * 0.5).tan() * fill;
+        let tan_x = tan_y * aspect;
+        let mut distance: f32 = 1.0;
+        let mut radius: f32 = 1.0;
+        for c in bounds.corners() {
+            let d = c - center;
+            let (x, y, z) = (d.dot(right), d.dot(up), d.dot(back));
+            distance = distance.max(z + x.abs() / tan_x).max(z + y.abs() / tan_y);
+            radius = radius.max(d.length());
+        }
+        let target = center + self.offset;
+        let eye = target + back * distance;
+        let near = (distance - radius * 1.2).max(distance * 0.05);
+        let far = distance + radius * 1.2;
+        let fov = 2.0 * ((self.fov_deg.to_radians() * 0.5).tan() / self.zoom).atan();
+        let proj = Mat4::perspective_rh(fov, aspect, near, far);
+        let view = Mat4::look_at_rh(eye, target, up);
+        (proj * view, eye)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn views_parse_by_name_and_alias() {
+        for v in View::ALL {
+            assert_eq!(v.name().parse::<View>().unwrap(), v);
+        }
+        assert_eq!("three_quarter".parse::<View>().unwrap(), View::ThreeQuarter);
+        let e = "top".parse::<View>().unwrap_err().to_string();
+        assert!(e.contains("top") && e.contains("cutaway"), "{e}");
+    }
+
+    #[test]
+    fn framing_puts_every_corner_inside_the_image() {
+        let b = Bounds {
+            min: Vec3::new(-80.0, -120.0, -100.0),
+            max: Vec3::new(80.0, 110.0, 110.0),
+        };
+        for v in View::ALL {
+            let cam = Camera::for_view(v, CutSide::Right);
+            let (m, eye) = cam.matrices(&b, 4.0 / 3.0);
+            assert!(eye.is_finite());
+            for c in b.corners() {
+                let p = m.project_point3(c);
+                assert!(p.x.abs() <= 1.0 && p.y.abs() <= 1.0, "{v}: {p}");
+                assert!(p.z > 0.0 && p.z < 1.0, "{v}: depth {}", p.z);
+            }
+        }
+    }
+
+    #[test]
+    fn profile_shows_the_face_on_the_left() {
+        let b = Bounds {
+            min: Vec3::splat(-50.0),
+            max: Vec3::splat(50.0),
+        };
+        let (m, _) = Camera::for_view(View::Profile, CutSide::Right).matrices(&b, 1.0);
+        let nose = m.project_point3(Vec3::new(0.0, 0.0, 50.0));
+        assert!(nose.x < -0.3, "{nose}");
+    }
+}

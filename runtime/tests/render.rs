@@ -1,0 +1,694 @@
+//! Rendering tests on the software Vulkan adapter (lavapipe): golden images of the default
+//! head, pixels that must (and must not) change, readback strides, frames in flight, sinks.
+//!
+//! Golden images live in `tests/golden/*.png`. A comparison passes when fewer than
+//! [`MAX_DIFFERENT_FRACTION`] of the pixels differ by more than [`CHANNEL_TOLERANCE`] in any
+//! channel. A missing reference fails, unless `TALKINGHEAD_UPDATE_GOLDEN=1`, which writes it
+//! (and rewrites any that differ). A failing comparison writes `NAME.actual.png` and
+//! `NAME.diff.png` into `target/golden-failures/`.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use talkinghead::model::{Joint, JointWeights, Motion};
+use talkinghead::render::{
+    dump, open_sink, CutSide, Gpu, Image, RenderSettings, Renderer, VideoFormat, View,
+};
+use talkinghead::{Material, Mesh, Model, Pose};
+
+/// Per-channel difference (of 255) that counts a pixel as different.
+const CHANNEL_TOLERANCE: u8 = 24;
+/// Largest fraction of different pixels a golden comparison accepts (0.5 %).
+const MAX_DIFFERENT_FRACTION: f64 = 0.005;
+
+fn gpu() -> Gpu {
+    Gpu::new().unwrap_or_else(|e| panic!("the render tests need a Vulkan adapter: {e}"))
+}
+
+fn manifest() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+// ---------------------------------------------------------------------------------------------
+// A small synthetic head: an ellipsoid of skin, a tongue, a block of teeth and a jaw joint.
+
+fn ellipsoid(name: &str, material: Material, c: Vec3, r: Vec3, n: u32) -> Mesh {
+    let (rings, segs) = (n, 2 * n);
+    let mut positions = Vec::new();
+    for i in 0..=rings {
+        let th = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..segs {
+            let ph = std::f32::consts::TAU * j as f32 / segs as f32;
+            let d = Vec3::new(th.sin() * ph.sin(), th.cos(), th.sin() * ph.cos());
+            positions.push(c + d * r);
+        }
+    }
+    let mut triangles = Vec::new();
+    for i in 0..rings {
+        for j in 0..segs {
+            let a = i * segs + j;
+            let b = i * segs + (j + 1) % segs;
+            let (c2, d2) = (a + segs, b + segs);
+            if i > 0 {
+                triangles.push([a, c2, b]);
+            }
+            if i + 1 < rings {
+                triangles.push([b, c2, d2]);
+            }
+        }
+    }
+    Mesh::new(name, material, positions, triangles)
+}
+
+fn synthetic_head() -> Model {
+    let mut model = Model::default_head();
+    model.meshes = vec![
+        ellipsoid(
+            "skin",
+            Material::Skin,
+            Vec3::ZERO,
+            Vec3::new(75.0, 100.0, 85.0),
+            32,
+        ),
+        ellipsoid(
+            "tongue",
+            Material::Tongue,
+            Vec3::new(0.0, -35.0, 30.0),
+            Vec3::new(22.0, 12.0, 35.0),
+            16,
+        ),
+        ellipsoid(
+            "teeth",
+            Material::Teeth,
+            Vec3::new(0.0, -20.0, 62.0),
+            Vec3::new(25.0, 6.0, 8.0),
+            12,
+        ),
+        ellipsoid(
+            "lip",
+            Material::Lips,
+            Vec3::new(0.0, -40.0, 82.0),
+            Vec3::new(22.0, 6.0, 6.0),
+            12,
+        ),
+    ];
+    // The jaw carries everything below y = -25 (lower face, tongue, lip) when `jaw_open` rises.
+    let jaw = model.param_index("jaw_open").unwrap();
+    let mut weights = Vec::new();
+    for (mi, mesh) in model.meshes.iter().enumerate() {
+        let vertices: Vec<u32> = (0..mesh.positions.len() as u32)
+            .filter(|&v| mesh.positions[v as usize].y < -25.0 || mi == 1)
+            .collect();
+        let w = vec![1.0; vertices.len()];
+        weights.push(JointWeights {
+            mesh: mi,
+            vertices,
+            weights: w,
+        });
+    }
+    model.joints = vec![Joint {
+        name: "jaw".into(),
+        motions: vec![Motion::Rotation {
+            param: jaw,
+            pivot: Vec3::new(0.0, -10.0, -30.0),
+            axis: Vec3::X,
+            radians_per_unit: 0.3,
+        }],
+        weights,
+    }];
+    model.validate().unwrap();
+    model
+}
+
+fn posed(model: &Model, settings: &[&str]) -> Pose {
+    let params = model.params_from_settings(settings).unwrap();
+    let mut pose = model.rest_pose();
+    model.deform(&params, &mut pose);
+    pose
+}
+
+fn settings(view: View, w: u32, h: u32) -> RenderSettings {
+    RenderSettings {
+        width: w,
+        height: h,
+        view,
+        ..Default::default()
+    }
+}
+
+fn out_dir() -> PathBuf {
+    let d = manifest().join("../target/render-test");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn synthetic_views_show_the_head_on_the_background() {
+    let gpu = gpu();
+    let model = synthetic_head();
+    let pose = posed(&model, &["jaw_open=0.5"]);
+    let mut r = Renderer::new(&gpu, &model, settings(View::Front, 160, 120)).unwrap();
+    let mut images = Vec::new();
+    for view in View::ALL {
+        r.set_view(view, None).unwrap();
+        let img = r.render_image(&pose).unwrap();
+        img.save_png(&out_dir().join(format!("synthetic-{view}.png")))
+            .unwrap();
+        let bg = [236, 238, 242, 255];
+        assert_eq!(img.pixel(0, 0).unwrap(), bg, "{view}: corner");
+        assert_ne!(img.pixel(80, 60).unwrap(), bg, "{view}: centre");
+        images.push(img);
+    }
+    for i in 0..images.len() {
+        for j in i + 1..images.len() {
+            assert_ne!(
+                images[i],
+                images[j],
+                "{} and {}",
+                View::ALL[i],
+                View::ALL[j]
+            );
+        }
+    }
+}
+
+#[test]
+fn padded_strides_and_frames_in_flight_give_the_same_pixels() {
+    let gpu = gpu();
+    let model = synthetic_head();
+    let (w, h) = (101u32, 37u32); // a row of 404 bytes: padded to 512 on the device
+    let mut r = Renderer::new(&gpu, &model, settings(View::ThreeQuarter, w, h)).unwrap();
+    let poses: Vec<Pose> = (0..5)
+        .map(|i| posed(&model, &[&format!("jaw_open={}", i as f32 * 0.25)]))
+        .collect();
+    let reference: Vec<Image> = poses.iter().map(|p| r.render_image(p).unwrap()).collect();
+    assert_ne!(reference[0], reference[4]);
+    // A caller buffer with 16 spare bytes a row, filled with a marker that must survive.
+    let stride = w as usize * 4 + 16;
+    let mut buf = vec![0xABu8; stride * h as usize];
+    let mut got = Vec::new();
+    let mut next = 0;
+    for p in &poses {
+        if r.in_flight() == r.settings().frames_in_flight {
+            assert!(r.receive(&mut buf, stride).unwrap());
+            got.push(buf.clone());
+        }
+        r.submit(p).unwrap();
+        next += 1;
+    }
+    assert_eq!(next, 5);
+    while r.receive(&mut buf, stride).unwrap() {
+        got.push(buf.clone());
+    }
+    assert_eq!(got.len(), 5);
+    for (g, want) in got.iter().zip(&reference) {
+        for y in 0..h as usize {
+            let row = &g[y * stride..y * stride + w as usize * 4];
+            assert_eq!(
+                row,
+                &want.rgba[y * w as usize * 4..(y + 1) * w as usize * 4]
+            );
+            assert!(g[y * stride + w as usize * 4..(y + 1) * stride]
+                .iter()
+                .all(|&b| b == 0xAB));
+        }
+    }
+}
+
+#[test]
+fn bad_sizes_buffers_and_poses_are_errors() {
+    let gpu = gpu();
+    let model = synthetic_head();
+    for (w, h, s) in [(0, 10, 4), (4097, 10, 4), (10, 10, 2)] {
+        let e = Renderer::new(
+            &gpu,
+            &model,
+            RenderSettings {
+                width: w,
+                height: h,
+                samples: s,
+                ..Default::default()
+            },
+        );
+        assert!(e.is_err(), "{w}x{h}x{s}");
+    }
+    let mut r = Renderer::new(&gpu, &model, settings(View::Front, 16, 16)).unwrap();
+    let pose = posed(&model, &[]);
+    assert!(r.render(&pose, &mut [0u8; 100], 64).is_err());
+    assert!(r.render(&pose, &mut vec![0u8; 16 * 64], 60).is_err());
+    let other = Model::default_head().rest_pose();
+    assert!(r.submit(&other).unwrap_err().to_string().contains("pose"));
+    for _ in 0..r.settings().frames_in_flight {
+        r.submit(&pose).unwrap();
+    }
+    assert!(r.submit(&pose).is_err(), "the ring is full");
+}
+
+#[test]
+fn the_largest_size_renders() {
+    let gpu = gpu();
+    let model = synthetic_head();
+    let s = RenderSettings {
+        width: 4096,
+        height: 4096,
+        samples: 1,
+        ..Default::default()
+    };
+    let mut r = Renderer::new(&gpu, &model, s).unwrap();
+    let img = r.render_image(&posed(&model, &[])).unwrap();
+    assert_eq!(img.rgba.len(), 4096 * 4096 * 4);
+    assert_ne!(img.pixel(2048, 2048), img.pixel(0, 0));
+}
+
+#[test]
+fn no_adapter_says_what_to_install() {
+    let e = Gpu::with_backends(wgpu::Backends::empty())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("mesa-vulkan-drivers"), "{e}");
+}
+
+fn y4m_frames(bytes: &[u8]) -> usize {
+    bytes.windows(6).filter(|w| w == b"FRAME\n").count()
+}
+
+#[test]
+fn dumps_write_every_frame_at_its_time() {
+    let gpu = gpu();
+    let model = synthetic_head();
+    let (w, h) = (64u32, 48u32);
+    let mut r = Renderer::new(&gpu, &model, settings(View::Profile, w, h)).unwrap();
+    let fmt = VideoFormat {
+        width: w,
+        height: h,
+        fps: 25.0,
+    };
+    let dir = out_dir().join("dump");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let jaw = model.param_index("jaw_open").unwrap();
+    let mut times = Vec::new();
+    let mut progress = Vec::new();
+
+    // Y4M: 10 frames, the jaw following t.
+    let y4m = dir.join("a.y4m");
+    let mut sink = open_sink(&y4m, fmt, None).unwrap();
+    let stats = dump(
+        &mut r,
+        &model,
+        10,
+        25.0,
+        |t, p| {
+            times.push(t);
+            p[jaw] = (t * 2.0) as f32;
+        },
+        sink.as_mut(),
+        &mut |n| progress.push(n),
+    )
+    .unwrap();
+    assert_eq!(stats.frames, 10);
+    assert_eq!(sink.frames_written(), 10);
+    assert_eq!(times, (0..10).map(|i| i as f64 / 25.0).collect::<Vec<_>>());
+    assert_eq!(progress, (1..=10).collect::<Vec<u64>>());
+    let bytes = std::fs::read(&y4m).unwrap();
+    assert!(bytes.starts_with(b"YUV4MPEG2 W64 H48 F25:1"));
+    assert_eq!(y4m_frames(&bytes), 10);
+
+    // PNG sequence: numbered from 1; frames differ as the jaw opens.
+    let seq = dir.join("seq");
+    let mut sink = open_sink(&seq, fmt, None).unwrap();
+    dump(
+        &mut r,
+        &model,
+        3,
+        25.0,
+        |t, p| p[jaw] = (t * 10.0) as f32,
+        sink.as_mut(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let a = Image::load_png(&seq.join("frame_00001.png")).unwrap();
+    let c = Image::load_png(&seq.join("frame_00003.png")).unwrap();
+    assert!(!seq.join("frame_00004.png").exists());
+    assert_eq!((a.width, a.height), (w, h));
+    assert_ne!(a, c);
+
+    // Raw RGBA: exactly frames × w × h × 4 bytes.
+    let raw = dir.join("a.rgba");
+    let mut sink = open_sink(&raw, fmt, None).unwrap();
+    dump(
+        &mut r,
+        &model,
+        4,
+        25.0,
+        |_, _| {},
+        sink.as_mut(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(std::fs::metadata(&raw).unwrap().len(), 4 * 64 * 48 * 4);
+
+    // A PNG still takes one frame and refuses a second.
+    let still = dir.join("one.png");
+    let mut sink = open_sink(&still, fmt, None).unwrap();
+    assert!(dump(
+        &mut r,
+        &model,
+        2,
+        25.0,
+        |_, _| {},
+        sink.as_mut(),
+        &mut |_| {}
+    )
+    .is_err());
+}
+
+fn ffprobe_frames(path: &Path) -> Option<(u64, bool)> {
+    let out = std::process::Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-count_frames",
+            "-show_entries",
+            "stream=codec_type,nb_read_frames",
+            "-of",
+            "csv=p=0",
+        ])
+        .arg(path)
+        .output()
+        .ok()?;
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let mut frames = None;
+    let mut audio = false;
+    for line in text.lines() {
+        let mut f = line.split(',');
+        match (f.next(), f.next()) {
+            (Some("video"), Some(n)) => frames = n.trim().parse().ok(),
+            (Some("audio"), _) => audio = true,
+            _ => {}
+        }
+    }
+    Some((frames?, audio))
+}
+
+fn write_wav(path: &Path, seconds: f64) {
+    let rate = 16000u32;
+    let n = (seconds * rate as f64) as u32;
+    let mut b = Vec::new();
+    b.extend_from_slice(b"RIFF");
+    b.extend_from_slice(&(36 + n * 2).to_le_bytes());
+    b.extend_from_slice(b"WAVEfmt ");
+    b.extend_from_slice(&16u32.to_le_bytes());
+    b.extend_from_slice(&1u16.to_le_bytes());
+    b.extend_from_slice(&1u16.to_le_bytes());
+    b.extend_from_slice(&rate.to_le_bytes());
+    b.extend_from_slice(&(rate * 2).to_le_bytes());
+    b.extend_from_slice(&2u16.to_le_bytes());
+    b.extend_from_slice(&16u16.to_le_bytes());
+    b.extend_from_slice(b"data");
+    b.extend_from_slice(&(n * 2).to_le_bytes());
+    for i in 0..n {
+        let s = ((i as f64 * 440.0 * std::f64::consts::TAU / rate as f64).sin() * 8000.0) as i16;
+        b.extend_from_slice(&s.to_le_bytes());
+    }
+    std::fs::write(path, b).unwrap();
+}
+
+#[test]
+fn mp4_through_ffmpeg_has_every_frame_and_the_audio() {
+    let gpu = gpu();
+    let model = synthetic_head();
+    let (w, h) = (65u32, 47u32); // odd: ffmpeg pads to even for yuv420p
+    let mut r = Renderer::new(&gpu, &model, settings(View::Front, w, h)).unwrap();
+    let fmt = VideoFormat {
+        width: w,
+        height: h,
+        fps: 30.0,
+    };
+    let dir = out_dir().join("mp4");
+    std::fs::create_dir_all(&dir).unwrap();
+    let wav = dir.join("tone.wav");
+    write_wav(&wav, 1.0);
+    let mp4 = dir.join("a.mp4");
+    let _ = std::fs::remove_file(&mp4);
+    let mut sink = open_sink(&mp4, fmt, Some(&wav)).unwrap();
+    dump(
+        &mut r,
+        &model,
+        30,
+        30.0,
+        |_, _| {},
+        sink.as_mut(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let (frames, audio) = ffprobe_frames(&mp4).expect("ffprobe reads the MP4");
+    assert_eq!(frames, 30);
+    assert!(audio, "the MP4 has an audio stream");
+    let e = open_sink(&dir.join("b.mp4"), fmt, Some(&dir.join("missing.wav")))
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("missing.wav"), "{e}");
+}
+
+#[test]
+fn cut_side_chooses_the_half() {
+    let gpu = gpu();
+    let model = synthetic_head();
+    let pose = posed(&model, &[]);
+    let mut right = Renderer::new(&gpu, &model, settings(View::Cutaway, 96, 96)).unwrap();
+    let s = RenderSettings {
+        cut: CutSide::Left,
+        ..settings(View::Cutaway, 96, 96)
+    };
+    let mut left = Renderer::new(&gpu, &model, s).unwrap();
+    let a = right.render_image(&pose).unwrap();
+    let b = left.render_image(&pose).unwrap();
+    // The synthetic head is symmetric: the two cuts are mirror images.
+    let mut mismatched = 0;
+    for y in 0..96 {
+        for x in 0..96 {
+            let (p, q) = (a.pixel(x, y).unwrap(), b.pixel(95 - x, y).unwrap());
+            if p.iter().zip(&q).any(|(u, v)| u.abs_diff(*v) > 40) {
+                mismatched += 1;
+            }
+        }
+    }
+    assert!(mismatched < 96 * 96 / 50, "{mismatched} pixels differ");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Golden images of the default head.
+
+fn diff_image(a: &Image, b: &Image) -> (usize, Image) {
+    let mut diff = Image {
+        width: a.width,
+        height: a.height,
+        rgba: vec![0; a.rgba.len()],
+    };
+    let mut different = 0;
+    for (i, (p, q)) in a
+        .rgba
+        .chunks_exact(4)
+        .zip(b.rgba.chunks_exact(4))
+        .enumerate()
+    {
+        let d = p
+            .iter()
+            .zip(q)
+            .map(|(u, v)| u.abs_diff(*v))
+            .max()
+            .unwrap_or(0);
+        let out = &mut diff.rgba[i * 4..i * 4 + 4];
+        if d > CHANNEL_TOLERANCE {
+            different += 1;
+            out.copy_from_slice(&[255, 0, 255, 255]);
+        } else {
+            let g = 255 - d * 8;
+            out.copy_from_slice(&[g / 2 + 64, g / 2 + 64, g / 2 + 64, 255]);
+        }
+    }
+    (different, diff)
+}
+
+/// Compares `actual` with `tests/golden/NAME.png` (see the module's doc for the rule).
+fn check_golden(name: &str, actual: &Image) {
+    let golden = manifest().join("tests/golden").join(format!("{name}.png"));
+    let update = std::env::var("TALKINGHEAD_UPDATE_GOLDEN").is_ok_and(|v| v == "1");
+    let failures = manifest().join("../target/golden-failures");
+    let reference = match Image::load_png(&golden) {
+        Ok(r) => r,
+        Err(e) => {
+            if update {
+                std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
+                actual.save_png(&golden).unwrap();
+                eprintln!("wrote {}", golden.display());
+                return;
+            }
+            std::fs::create_dir_all(&failures).unwrap();
+            actual
+                .save_png(&failures.join(format!("{name}.actual.png")))
+                .unwrap();
+            panic!(
+                "golden image {} is missing ({e}); the rendered image is in {}; \
+                 run with TALKINGHEAD_UPDATE_GOLDEN=1 to write it",
+                golden.display(),
+                failures.display()
+            );
+        }
+    };
+    let same_size = (reference.width, reference.height) == (actual.width, actual.height);
+    let (different, diff) = if same_size {
+        diff_image(&reference, actual)
+    } else {
+        (actual.rgba.len() / 4, actual.clone())
+    };
+    let total = (actual.width * actual.height) as usize;
+    let fraction = different as f64 / total as f64;
+    if fraction < MAX_DIFFERENT_FRACTION {
+        return;
+    }
+    if update {
+        actual.save_png(&golden).unwrap();
+        eprintln!(
+            "rewrote {} ({:.2} % of pixels differed)",
+            golden.display(),
+            fraction * 100.0
+        );
+        return;
+    }
+    std::fs::create_dir_all(&failures).unwrap();
+    actual
+        .save_png(&failures.join(format!("{name}.actual.png")))
+        .unwrap();
+    diff.save_png(&failures.join(format!("{name}.diff.png")))
+        .unwrap();
+    panic!(
+        "{name}: {different} of {total} pixels ({:.2} %) differ by more than {CHANNEL_TOLERANCE} \
+         from {} (at most {:.2} % may); actual and diff images are in {}",
+        fraction * 100.0,
+        golden.display(),
+        MAX_DIFFERENT_FRACTION * 100.0,
+        failures.display()
+    );
+}
+
+const GOLDEN_W: u32 = 320;
+const GOLDEN_H: u32 = 320;
+
+fn render_default(view: View, set: &[&str]) -> Image {
+    let model = Model::default_head();
+    assert!(!model.meshes.is_empty(), "the default head has no meshes");
+    let mut r = Renderer::new(&gpu(), &model, settings(view, GOLDEN_W, GOLDEN_H)).unwrap();
+    r.render_image(&posed(&model, set)).unwrap()
+}
+
+#[test]
+fn golden_neutral_front() {
+    check_golden("neutral_front", &render_default(View::Front, &[]));
+}
+
+#[test]
+fn golden_jaw_open_front() {
+    check_golden(
+        "jaw_open_front",
+        &render_default(View::Front, &["jaw_open=1"]),
+    );
+}
+
+#[test]
+fn golden_rounded_u_front() {
+    check_golden(
+        "rounding_u_front",
+        &render_default(View::Front, &["lip_rounding=1"]),
+    );
+}
+
+#[test]
+fn golden_neutral_profile() {
+    check_golden("neutral_profile", &render_default(View::Profile, &[]));
+}
+
+#[test]
+fn golden_xray() {
+    check_golden(
+        "xray_jaw_half_open",
+        &render_default(View::Xray, &["jaw_open=0.5"]),
+    );
+}
+
+#[test]
+fn golden_cutaway() {
+    check_golden(
+        "cutaway_tongue_raised",
+        &render_default(View::Cutaway, &["jaw_open=0.4", "tongue_dorsum_raise=0.8"]),
+    );
+}
+
+/// Fraction of pixels in the box around `center` (half-size `half`, pixels) that differ.
+fn changed_fraction(a: &Image, b: &Image, center: glam::Vec2, half: glam::Vec2) -> f64 {
+    let x0 = (center.x - half.x).max(0.0) as u32;
+    let x1 = ((center.x + half.x) as u32).min(a.width - 1);
+    let y0 = (center.y - half.y).max(0.0) as u32;
+    let y1 = ((center.y + half.y) as u32).min(a.height - 1);
+    let (mut n, mut changed) = (0, 0);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            n += 1;
+            let (p, q) = (a.pixel(x, y).unwrap(), b.pixel(x, y).unwrap());
+            if p.iter()
+                .zip(&q)
+                .any(|(u, v)| u.abs_diff(*v) > CHANNEL_TOLERANCE)
+            {
+                changed += 1;
+            }
+        }
+    }
+    changed as f64 / n.max(1) as f64
+}
+
+#[test]
+fn opening_the_jaw_changes_the_mouth_and_not_the_forehead() {
+    let model = Model::default_head();
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu, &model, settings(View::Front, 256, 256)).unwrap();
+    let closed = r.render_image(&posed(&model, &["jaw_open=0"])).unwrap();
+    let open = r.render_image(&posed(&model, &["jaw_open=1"])).unwrap();
+    let rest = model.rest_pose();
+    let at = |name: &str| {
+        let v = model
+            .landmark(name)
+            .unwrap_or_else(|| panic!("landmark {name}"));
+        model.position(&rest, v)
+    };
+    // The mouth: between the lips at the midline, as wide as the mouth corners.
+    let upper = r.project(at("upper_lip_outer_mid")).unwrap();
+    let lower = r.project(at("lower_lip_outer_mid")).unwrap();
+    let left = r.project(at("mouth_corner_left")).unwrap();
+    let right = r.project(at("mouth_corner_right")).unwrap();
+    let mouth = (upper + lower) * 0.5;
+    let half_w = (left.x - right.x).abs() * 0.5;
+    let mouth_change =
+        changed_fraction(&closed, &open, mouth, glam::Vec2::new(half_w, half_w * 0.5));
+    // The forehead: well above the bridge of the nose.
+    let nasion = at("nasion");
+    let nose = at("nose_tip");
+    let forehead = r.project(nasion + Vec3::Y * (nasion.y - nose.y)).unwrap();
+    let forehead_change = changed_fraction(
+        &closed,
+        &open,
+        forehead,
+        glam::Vec2::new(half_w, half_w * 0.4),
+    );
+    assert!(
+        mouth_change > 0.3,
+        "only {:.1} % of the mouth changed",
+        mouth_change * 100.0
+    );
+    assert_eq!(
+        forehead_change,
+        0.0,
+        "{:.2} % of the forehead changed",
+        forehead_change * 100.0
+    );
+}
