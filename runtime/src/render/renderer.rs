@@ -83,7 +83,7 @@ impl RenderSettings {
 }
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth16Unorm;
 const DYNAMIC_STRIDE: u64 = 24;
 const STATIC_STRIDE: u64 = 16;
 
@@ -258,27 +258,29 @@ impl Renderer {
                 label: Some("shader.wgsl"),
                 source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
             });
-            let make = |label, cull, blend, depth_write| {
-                pipeline(
-                    dev,
-                    &pl,
-                    &module,
-                    label,
-                    settings.samples,
+            let make = |label, fragment, cull, blend, depth_write| {
+                let kind = PipelineKind {
+                    fragment,
                     cull,
                     blend,
                     depth_write,
-                )
+                };
+                pipeline(dev, &pl, &module, label, settings.samples, kind)
             };
+            let xray_blend = wgpu::BlendState {
+                color: wgpu::BlendComponent {
+                    src_factor: wgpu::BlendFactor::SrcAlpha,
+                    dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                    operation: wgpu::BlendOperation::Add,
+                },
+                // Keeps the frame opaque: a = a_src + a_dst (1 - a_src).
+                alpha: wgpu::BlendComponent::OVER,
+            };
+            let back = Some(wgpu::Face::Back);
             let pipelines = Pipelines {
-                opaque: make("opaque", Some(wgpu::Face::Back), None, true),
-                xray_skin: make(
-                    "x-ray skin",
-                    Some(wgpu::Face::Back),
-                    Some(wgpu::BlendState::ALPHA_BLENDING),
-                    false,
-                ),
-                cut: make("cut-away", None, None, true),
+                opaque: make("opaque", "fs_main", back, None, true),
+                xray_skin: make("x-ray skin", "fs_main", back, Some(xray_blend), false),
+                cut: make("cut-away", "fs_cut", None, None, true),
             };
             (bind_group, pipelines)
         })?;
@@ -696,17 +698,27 @@ fn check_out(s: &RenderSettings, len: usize, stride: usize) -> Result<()> {
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
+struct PipelineKind {
+    fragment: &'static str,
+    cull: Option<wgpu::Face>,
+    blend: Option<wgpu::BlendState>,
+    depth_write: bool,
+}
+
 fn pipeline(
     dev: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     module: &wgpu::ShaderModule,
     label: &str,
     samples: u32,
-    cull: Option<wgpu::Face>,
-    blend: Option<wgpu::BlendState>,
-    depth_write: bool,
+    kind: PipelineKind,
 ) -> wgpu::RenderPipeline {
+    let PipelineKind {
+        fragment,
+        cull,
+        blend,
+        depth_write,
+    } = kind;
     let dynamic_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
     let static_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Uint32];
     dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
@@ -749,7 +761,7 @@ fn pipeline(
         },
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some("fs_main"),
+            entry_point: Some(fragment),
             compilation_options: Default::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: COLOR_FORMAT,

@@ -41,8 +41,44 @@ struct VsOut {
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) color: vec3<f32>,
-    @location(3) @interpolate(flat) material: u32,
+    // Albedo times the diffuse light arriving at the vertex (lit from its outward normal),
+    // per vertex: llvmpipe runs the fragment shader once per sample, so that stage is light.
+    @location(3) lit: vec3<f32>,
+    @location(4) @interpolate(flat) material: u32,
 };
+
+fn wrap_diffuse(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {
+    return max((dot(n, l) + w) / (1.0 + w), 0.0);
+}
+
+// Light that reaches a surface of normal n (times albedo gives the diffuse colour).
+fn diffuse_light(n: vec3<f32>, m: Material) -> vec3<f32> {
+    let wrap = m.shading.x;
+    let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
+    let fill_c = vec3<f32>(0.80, 0.87, 1.0) * g.fill_dir.w;
+    let back_c = vec3<f32>(1.0, 0.95, 0.9) * g.back_dir.w;
+    let kd = wrap_diffuse(n, g.key_dir.xyz, wrap);
+    let kd_plain = max(dot(n, g.key_dir.xyz), 0.0);
+    let fd = wrap_diffuse(n, g.fill_dir.xyz, wrap);
+    let bd = max(dot(n, g.back_dir.xyz), 0.0);
+    // Hemisphere ambient: a cool sky above, a warm bounce below.
+    let hemi = mix(vec3<f32>(0.55, 0.45, 0.42), vec3<f32>(0.85, 0.9, 1.0), n.y * 0.5 + 0.5);
+    let ambient = hemi * g.params.w * m.extra.y;
+    // Subsurface hint: the wrapped light near the terminator is tinted red.
+    let sss = max(kd - kd_plain, 0.0) * m.extra.x * vec3<f32>(1.0, 0.25, 0.15);
+    return kd * key_c + fd * fill_c + bd * back_c * 0.5 + ambient + sss * key_c;
+}
+
+// Specular highlight and rim light of a surface of unit normal n seen along unit v.
+fn gloss(n: vec3<f32>, v: vec3<f32>, m: Material) -> vec3<f32> {
+    let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
+    let h = normalize(g.key_dir.xyz + v);
+    let shin = m.shading.z;
+    // Blinn-Phong, normalised so that shininess changes the size, not the energy.
+    let spec = pow(max(dot(n, h), 0.0), shin) * m.shading.y * (shin + 8.0) / 25.0;
+    let r = 1.0 - max(dot(n, v), 0.0);
+    return spec * key_c + (r * r * r * m.shading.w) * vec3<f32>(0.9, 0.92, 1.0);
+}
 
 @vertex
 fn vs_main(v: VsIn) -> VsOut {
@@ -51,53 +87,36 @@ fn vs_main(v: VsIn) -> VsOut {
     o.world = v.position;
     o.normal = v.normal;
     o.color = v.color;
+    o.lit = v.color * diffuse_light(v.normal, g.materials[v.material]);
     o.material = v.material;
     return o;
 }
 
-fn wrap_diffuse(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {
-    return max((dot(n, l) + w) / (1.0 + w), 0.0);
-}
-
-fn shade(albedo: vec3<f32>, n: vec3<f32>, v: vec3<f32>, m: Material) -> vec3<f32> {
-    let wrap = m.shading.x;
-    let key_l = g.key_dir.xyz;
-    let fill_l = g.fill_dir.xyz;
-    let back_l = g.back_dir.xyz;
-    let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
-    let fill_c = vec3<f32>(0.80, 0.87, 1.0) * g.fill_dir.w;
-    let back_c = vec3<f32>(1.0, 0.95, 0.9) * g.back_dir.w;
-    let kd = wrap_diffuse(n, key_l, wrap);
-    let kd_plain = max(dot(n, key_l), 0.0);
-    let fd = wrap_diffuse(n, fill_l, wrap);
-    let bd = max(dot(n, back_l), 0.0);
-    // Hemisphere ambient: a cool sky above, a warm bounce below.
-    let hemi = mix(vec3<f32>(0.55, 0.45, 0.42), vec3<f32>(0.85, 0.9, 1.0), n.y * 0.5 + 0.5);
-    let ambient = hemi * g.params.w * m.extra.y;
-    // Subsurface hint: the wrapped light near the terminator is tinted red.
-    let sss = max(kd - kd_plain, 0.0) * m.extra.x * vec3<f32>(1.0, 0.25, 0.15);
-    var c = albedo * (kd * key_c + fd * fill_c + bd * back_c * 0.5 + ambient) + albedo * sss * key_c;
-    // Blinn-Phong specular, normalised so that shininess changes the size, not the energy.
-    let h = normalize(key_l + v);
-    let shin = m.shading.z;
-    let spec = pow(max(dot(n, h), 0.0), shin) * m.shading.y * (shin + 8.0) / 25.0;
-    c += spec * key_c * step(0.0, dot(n, key_l));
-    let hf = normalize(fill_l + v);
-    c += pow(max(dot(n, hf), 0.0), shin) * m.shading.y * 0.3 * fill_c;
-    // Rim: light grazing the silhouette.
-    let rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * m.shading.w;
-    c += rim * vec3<f32>(0.9, 0.92, 1.0);
-    return c;
-}
-
+// Opaque and x-ray views (back faces are culled).
 @fragment
-fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let mode = g.params.x;
-    if mode > 1.5 && dot(g.clip.xyz, in.world) + g.clip.w > 0.0 {
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let m = g.materials[in.material];
+    let n = normalize(in.normal);
+    let v = normalize(g.eye.xyz - in.world);
+    let c = in.lit + gloss(n, v, m);
+    var alpha = 1.0;
+    if g.params.x > 0.5 && m.extra.z > 0.5 {
+        // X-ray skin: clear where it faces the camera, denser at grazing angles.
+        let facing = max(dot(n, v), 0.0);
+        alpha = mix(g.params.z, g.params.y, facing * sqrt(facing));
+    }
+    return vec4<f32>(c, alpha);
+}
+
+// Cut-away view: the half between the camera and the plane is discarded; back faces seen
+// through the cut are the cut surface of a solid (flat colour) or a lining (lit two-sided).
+@fragment
+fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    if dot(g.clip.xyz, in.world) + g.clip.w > 0.0 {
         discard;
     }
     let m = g.materials[in.material];
-    if mode > 1.5 && !front && m.cut.w > 0.5 {
+    if !front && m.cut.w > 0.5 {
         return vec4<f32>(m.cut.rgb, 1.0);
     }
     var n = normalize(in.normal);
@@ -105,12 +124,5 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
         n = -n;
     }
     let v = normalize(g.eye.xyz - in.world);
-    let c = shade(in.color, n, v, m);
-    var alpha = 1.0;
-    if mode > 0.5 && mode < 1.5 {
-        // X-ray skin: clear where it faces the camera, denser at grazing angles.
-        let facing = max(dot(n, v), 0.0);
-        alpha = mix(g.params.z, g.params.y, pow(facing, 1.5));
-    }
-    return vec4<f32>(c, alpha);
+    return vec4<f32>(in.color * diffuse_light(n, m) + gloss(n, v, m), 1.0);
 }

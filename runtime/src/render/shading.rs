@@ -161,11 +161,11 @@ pub(crate) fn globals(
     let mut f: Vec<f32> = Vec::with_capacity(GLOBALS_SIZE / 4);
     f.extend_from_slice(&view_proj.to_cols_array());
     f.extend_from_slice(&[eye.x, eye.y, eye.z, 1.0]);
-    f.extend_from_slice(&[key.x, key.y, key.z, 1.05]);
-    f.extend_from_slice(&[fill.x, fill.y, fill.z, 0.35]);
-    f.extend_from_slice(&[rim.x, rim.y, rim.z, 0.35]);
+    f.extend_from_slice(&[key.x, key.y, key.z, 0.85]);
+    f.extend_from_slice(&[fill.x, fill.y, fill.z, 0.28]);
+    f.extend_from_slice(&[rim.x, rim.y, rim.z, 0.30]);
     f.extend_from_slice(&clip);
-    f.extend_from_slice(&[mode, XRAY_ALPHA.0, XRAY_ALPHA.1, 0.22]);
+    f.extend_from_slice(&[mode, XRAY_ALPHA.0, XRAY_ALPHA.1, 0.16]);
     for m in Material::ALL {
         let s = MaterialShading::of(m);
         f.extend_from_slice(&[s.wrap, s.specular, s.shininess, s.rim]);
