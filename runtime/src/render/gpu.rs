@@ -178,6 +178,28 @@ mod tests {
         assert!(matches!(e, Error::Render(_)));
     }
 
+    fn bad_buffer(dev: &wgpu::Device) -> wgpu::Buffer {
+        // MAP_READ may only be combined with COPY_DST: a validation error.
+        dev.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("invalid on purpose"),
+            size: 16,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::VERTEX,
+            mapped_at_creation: false,
+        })
+    }
+
+    #[test]
+    fn device_errors_become_errors_not_panics() {
+        let gpu = Gpu::new().expect("a Vulkan adapter (lavapipe) for the render tests");
+        let e = gpu.scoped("making a buffer", bad_buffer).unwrap_err();
+        assert!(e.to_string().contains("making a buffer"), "{e}");
+        // Outside a scope the error reaches our handler (wgpu's default would panic).
+        let _b = bad_buffer(&gpu.device);
+        let e = gpu.check("after a bad buffer").unwrap_err();
+        assert!(matches!(e, Error::Render(_)), "{e}");
+        assert!(gpu.check("again").is_ok(), "errors are reported once");
+    }
+
     #[test]
     fn backend_lists_parse() {
         assert_eq!(parse_backends("vulkan"), Some(wgpu::Backends::VULKAN));
