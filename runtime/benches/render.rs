@@ -3,6 +3,9 @@
 //!
 //! `cargo bench -p talkinghead --bench render` prints the adapter and, for 640×480 and
 //! 1280×720 with 1 and 4 samples per pixel, the median over batches of frames per second.
+//! On a shared machine wall-clock rates vary with the load, so it also prints the process's
+//! CPU time per frame (our thread and lavapipe's, from `/proc/self/stat` on Linux) and the
+//! rate that would give on two idle cores.
 
 use std::time::Instant;
 
@@ -11,6 +14,14 @@ use talkinghead::Model;
 
 const BATCHES: usize = 7;
 const FRAMES_PER_BATCH: usize = 60;
+
+/// CPU time of the whole process (all threads), seconds; `None` off Linux.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let fields: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -57,9 +68,11 @@ fn main() {
             let mut frame = vec![0u8; r.frame_len()];
             let depth = r.settings().frames_in_flight;
             let mut fps = Vec::new();
+            let mut cpu_per_frame = Vec::new();
             let mut i = 0usize;
             for batch in 0..=BATCHES {
                 let start = Instant::now();
+                let cpu0 = cpu_seconds();
                 for _ in 0..FRAMES_PER_BATCH {
                     if let Some(j) = jaw {
                         params[j] = 0.5 + 0.5 * (i as f32 * 0.2).sin();
@@ -75,6 +88,9 @@ fn main() {
                 // The first batch warms up (shader compilation, allocation).
                 if batch > 0 {
                     fps.push(FRAMES_PER_BATCH as f64 / start.elapsed().as_secs_f64());
+                    if let (Some(a), Some(b)) = (cpu0, cpu_seconds()) {
+                        cpu_per_frame.push((b - a) / FRAMES_PER_BATCH as f64);
+                    }
                 }
             }
             println!(
@@ -86,6 +102,14 @@ fn main() {
                 FRAMES_PER_BATCH,
                 depth
             );
+            if !cpu_per_frame.is_empty() {
+                let c = median(cpu_per_frame);
+                println!(
+                    "    CPU time {:.2} ms a frame (all threads): {:.0} frames/s on 2 idle cores",
+                    c * 1e3,
+                    2.0 / c
+                );
+            }
         }
     }
 }

@@ -36,4 +36,4 @@ pub use image::Image;
 pub use options::{parse_color, parse_size};
 pub use renderer::{RenderSettings, Renderer, MAX_SIZE};
 pub use sink::{open_sink, FrameSink, VideoFormat};
-pub use view::{Bounds, Camera, CutSide, View};
+pub use view::{Bounds, Camera, CutSide, Framing, View};

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use super::gpu::Gpu;
 use super::image::Image;
 use super::shading::{self, globals, material_index, MaterialShading, GLOBALS_SIZE};
-use super::view::{Bounds, Camera, CutSide, View};
+use super::view::{Bounds, Camera, CutSide, Framing, View};
 use crate::error::{Error, Result};
 use crate::model::{Material, Model, Pose};
 
@@ -91,7 +91,14 @@ struct Draw {
     indices: std::ops::Range<u32>,
     base_vertex: i32,
     material: Material,
+    /// Whether the mesh reaches the midsagittal plane (a vertex within
+    /// [`MIDLINE_REACH_MM`]): the cut-away view draws only those, so lateral parts (eyes,
+    /// ears) do not show through the cut.
+    on_midline: bool,
 }
+
+/// How close to x = 0 a mesh must come to be part of the cut-away view, millimetres.
+pub const MIDLINE_REACH_MM: f32 = 3.0;
 
 const PENDING: u8 = 0;
 const MAPPED: u8 = 1;
@@ -119,6 +126,7 @@ pub struct Renderer {
     gpu: Gpu,
     settings: RenderSettings,
     bounds: Bounds,
+    tract: Bounds,
     vertex_counts: Vec<usize>,
     draws: Vec<Draw>,
     dynamic: wgpu::Buffer,
@@ -156,11 +164,11 @@ impl Renderer {
     pub fn new(gpu: &Gpu, model: &Model, settings: RenderSettings) -> Result<Renderer> {
         settings.validate()?;
         let gpu = gpu.clone();
-        let bounds =
-            Bounds::of_points(model.meshes.iter().flat_map(|m| &m.positions)).unwrap_or(Bounds {
-                min: glam::Vec3::splat(-100.0),
-                max: glam::Vec3::splat(100.0),
-            });
+        let bounds = Bounds::head_of(model).unwrap_or(Bounds {
+            min: glam::Vec3::splat(-100.0),
+            max: glam::Vec3::splat(100.0),
+        });
+        let tract = Bounds::vocal_tract_of(model).unwrap_or(bounds);
         // Static per-vertex data (albedo, material) and indices, all meshes in one buffer.
         let mut statics = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
@@ -183,6 +191,7 @@ impl Renderer {
                 base_vertex: i32::try_from(base)
                     .map_err(|_| Error::Model("too many vertices to render".into()))?,
                 material: mesh.material,
+                on_midline: mesh.positions.iter().any(|p| p.x.abs() < MIDLINE_REACH_MM),
             });
             base += mesh.positions.len();
         }
@@ -344,6 +353,7 @@ impl Renderer {
             gpu,
             settings,
             bounds,
+            tract,
             vertex_counts: model.meshes.iter().map(|m| m.positions.len()).collect(),
             draws,
             dynamic,
@@ -376,9 +386,20 @@ impl Renderer {
         &self.gpu
     }
 
-    /// The box the camera frames: the model's rest meshes, millimetres.
-    pub fn bounds(&self) -> Bounds {
-        self.bounds
+    /// The box `framing` fits into the image (from the model's rest meshes), millimetres.
+    /// In the cut-away view only the kept half counts.
+    pub fn bounds(&self, framing: Framing) -> Bounds {
+        let mut b = match framing {
+            Framing::Head => self.bounds,
+            Framing::VocalTract => self.tract,
+        };
+        if self.settings.view == View::Cutaway {
+            match self.settings.cut {
+                CutSide::Right => b.max.x = b.max.x.min(0.0).max(b.min.x),
+                CutSide::Left => b.min.x = b.min.x.max(0.0).min(b.max.x),
+            }
+        }
+        b
     }
 
     /// Changes the view and camera for frames submitted from now on.
@@ -409,7 +430,7 @@ impl Renderer {
     pub fn project(&self, p: glam::Vec3) -> Option<glam::Vec2> {
         let cam = self.camera();
         let (w, h) = (self.settings.width as f32, self.settings.height as f32);
-        let (vp, _) = cam.matrices(&self.bounds, w / h);
+        let (vp, _) = cam.matrices(&self.bounds(cam.framing), w / h);
         let c = vp * p.extend(1.0);
         if c.w <= 0.0 {
             return None;
@@ -427,7 +448,7 @@ impl Renderer {
     fn write_globals(&mut self) {
         let cam = self.camera();
         let aspect = self.settings.width as f32 / self.settings.height as f32;
-        let (vp, eye) = cam.matrices(&self.bounds, aspect);
+        let (vp, eye) = cam.matrices(&self.bounds(cam.framing), aspect);
         let bytes = globals(self.settings.view, self.settings.cut, vp, eye, &cam);
         self.gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
     }
@@ -634,8 +655,7 @@ impl Renderer {
             }
             View::Cutaway => {
                 pass.set_pipeline(&self.pipelines.cut);
-                // Eyes sit off the midsagittal plane and are not part of a section figure.
-                for d in self.draws.iter().filter(|d| d.material != Material::Eye) {
+                for d in self.draws.iter().filter(|d| d.on_midline) {
                     pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
                 }
             }

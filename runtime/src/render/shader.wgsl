@@ -45,6 +45,9 @@ struct VsOut {
     // per vertex: llvmpipe runs the fragment shader once per sample, so that stage is light.
     @location(3) lit: vec3<f32>,
     @location(4) @interpolate(flat) material: u32,
+    // The material's specular strength, shininess, rim strength and x-ray translucency,
+    // passed flat so that the fragment stage does not index the material table.
+    @location(5) @interpolate(flat) surface: vec4<f32>,
 };
 
 fn wrap_diffuse(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {
@@ -69,15 +72,15 @@ fn diffuse_light(n: vec3<f32>, m: Material) -> vec3<f32> {
     return kd * key_c + fd * fill_c + bd * back_c * 0.5 + ambient + sss * key_c;
 }
 
-// Specular highlight and rim light of a surface of unit normal n seen along unit v.
-fn gloss(n: vec3<f32>, v: vec3<f32>, m: Material) -> vec3<f32> {
+// Specular highlight and rim light of a surface of unit normal n seen along unit v;
+// s = (specular strength, shininess, rim strength, _).
+fn gloss(n: vec3<f32>, v: vec3<f32>, s: vec4<f32>) -> vec3<f32> {
     let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
     let h = normalize(g.key_dir.xyz + v);
-    let shin = m.shading.z;
     // Blinn-Phong, normalised so that shininess changes the size, not the energy.
-    let spec = pow(max(dot(n, h), 0.0), shin) * m.shading.y * (shin + 8.0) / 25.0;
+    let spec = pow(max(dot(n, h), 0.0), s.y) * s.x * (s.y + 8.0) / 25.0;
     let r = 1.0 - max(dot(n, v), 0.0);
-    return spec * key_c + (r * r * r * m.shading.w) * vec3<f32>(0.9, 0.92, 1.0);
+    return spec * key_c + (r * r * r * s.z) * vec3<f32>(0.9, 0.92, 1.0);
 }
 
 @vertex
@@ -87,7 +90,9 @@ fn vs_main(v: VsIn) -> VsOut {
     o.world = v.position;
     o.normal = v.normal;
     o.color = v.color;
-    o.lit = v.color * diffuse_light(v.normal, g.materials[v.material]);
+    let m = g.materials[v.material];
+    o.lit = v.color * diffuse_light(v.normal, m);
+    o.surface = vec4<f32>(m.shading.y, m.shading.z, m.shading.w, m.extra.z);
     o.material = v.material;
     return o;
 }
@@ -95,12 +100,11 @@ fn vs_main(v: VsIn) -> VsOut {
 // Opaque and x-ray views (back faces are culled).
 @fragment
 fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
-    let m = g.materials[in.material];
     let n = normalize(in.normal);
     let v = normalize(g.eye.xyz - in.world);
-    let c = in.lit + gloss(n, v, m);
+    let c = in.lit + gloss(n, v, in.surface);
     var alpha = 1.0;
-    if g.params.x > 0.5 && m.extra.z > 0.5 {
+    if g.params.x > 0.5 && in.surface.w > 0.5 {
         // X-ray skin: clear where it faces the camera, denser at grazing angles.
         let facing = max(dot(n, v), 0.0);
         alpha = mix(g.params.z, g.params.y, facing * sqrt(facing));
@@ -112,7 +116,8 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
 // through the cut are the cut surface of a solid (flat colour) or a lining (lit two-sided).
 @fragment
 fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    if dot(g.clip.xyz, in.world) + g.clip.w > 0.0 {
+    let side = dot(g.clip.xyz, in.world) + g.clip.w;
+    if side > 0.0 {
         discard;
     }
     let m = g.materials[in.material];
@@ -124,5 +129,8 @@ fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f3
         n = -n;
     }
     let v = normalize(g.eye.xyz - in.world);
-    return vec4<f32>(in.color * diffuse_light(n, m) + gloss(n, v, m), 1.0);
+    // Depth cue: surfaces further behind the cut are darker, so the section reads as the
+    // nearest layer and the mouth cavity as a hollow.
+    let cue = mix(1.0, 0.45, smoothstep(0.0, 35.0, -side));
+    return vec4<f32>((in.color * diffuse_light(n, m) + gloss(n, v, in.surface)) * cue, 1.0);
 }

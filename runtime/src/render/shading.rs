@@ -38,7 +38,7 @@ impl MaterialShading {
             rim: 0.06,
             subsurface: 0.55,
             ambient: 1.0,
-            cut_color: [0.80, 0.52, 0.45],
+            cut_color: [0.86, 0.66, 0.56],
             cut_back_faces: true,
             translucent: true,
         };
@@ -47,7 +47,7 @@ impl MaterialShading {
             Material::Lips => MaterialShading {
                 specular: 0.22,
                 shininess: 40.0,
-                cut_color: [0.62, 0.25, 0.25],
+                cut_color: [0.60, 0.16, 0.18],
                 ..skin
             },
             Material::Teeth => MaterialShading {
@@ -66,7 +66,7 @@ impl MaterialShading {
                 shininess: 40.0,
                 rim: 0.0,
                 ambient: 0.8,
-                cut_color: [0.70, 0.28, 0.32],
+                cut_color: [0.66, 0.20, 0.26],
                 translucent: false,
                 ..skin
             },
@@ -77,7 +77,7 @@ impl MaterialShading {
                 rim: 0.04,
                 subsurface: 0.35,
                 ambient: 0.9,
-                cut_color: [0.78, 0.30, 0.34],
+                cut_color: [0.55, 0.07, 0.10],
                 cut_back_faces: true,
                 translucent: false,
             },

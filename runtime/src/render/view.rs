@@ -10,6 +10,7 @@ use std::str::FromStr;
 use glam::{Mat4, Vec3};
 
 use crate::error::{Error, Result};
+use crate::model::Model;
 
 /// What to show: a camera direction and a way of drawing the skin.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -116,6 +117,40 @@ impl Bounds {
         b
     }
 
+    /// The box a camera frames for `model`: its rest meshes, cut below the chin (when the
+    /// model has a `chin` landmark) at 30 % of the chin-to-crown height so that the neck does
+    /// not shrink the face. `None` for a model without vertices.
+    pub fn head_of(model: &Model) -> Option<Bounds> {
+        let mut b = Bounds::of_points(model.meshes.iter().flat_map(|m| &m.positions))?;
+        if let Some(chin) = model.landmark("chin") {
+            let y = model.meshes[chin.mesh].positions[chin.vertex as usize].y;
+            b.min.y = b.min.y.max(y - 0.3 * (b.max.y - y));
+        }
+        Some(b)
+    }
+
+    /// The box of the vocal tract of `model`: its mouth cavity, tongue, teeth and gums, with
+    /// the nose tip, nasion and chin landmarks where present, padded by 12 mm. `None` when the
+    /// model has none of these.
+    pub fn vocal_tract_of(model: &Model) -> Option<Bounds> {
+        use crate::model::Material::{Cavity, Gums, Teeth, Tongue};
+        let inner = model
+            .meshes
+            .iter()
+            .filter(|m| matches!(m.material, Cavity | Tongue | Teeth | Gums))
+            .flat_map(|m| &m.positions);
+        let marks: Vec<Vec3> = ["nose_tip", "nasion", "chin"]
+            .iter()
+            .filter_map(|n| model.landmark(n))
+            .map(|v| model.meshes[v.mesh].positions[v.vertex as usize])
+            .collect();
+        let b = Bounds::of_points(inner.chain(&marks))?;
+        Some(Bounds {
+            min: b.min - Vec3::splat(12.0),
+            max: b.max + Vec3::splat(12.0),
+        })
+    }
+
     /// The centre, millimetres.
     pub fn center(&self) -> Vec3 {
         (self.min + self.max) * 0.5
@@ -137,10 +172,23 @@ impl Bounds {
     }
 }
 
+/// What a camera fits into the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Framing {
+    /// The whole head down to the top of the neck ([`Bounds::head_of`]).
+    #[default]
+    Head,
+    /// The face and the vocal tract, from the nasion to below the tongue root
+    /// ([`Bounds::vocal_tract_of`]); the head's box for a model without inner parts.
+    VocalTract,
+}
+
 /// A camera that frames a bounding box: direction by azimuth and elevation, a perspective
 /// field of view, and a margin. The distance is chosen so that the whole box fits.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
+    /// Which box to fit.
+    pub framing: Framing,
     /// Angle about the vertical axis, degrees: 0 in front (+z), 90 on the subject's left (+x).
     pub azimuth_deg: f32,
     /// Angle above the horizontal plane, degrees, in (−80, 80).
@@ -159,6 +207,7 @@ impl Camera {
     /// The camera a view uses by default.
     pub fn for_view(view: View, cut: CutSide) -> Camera {
         let base = Camera {
+            framing: Framing::Head,
             azimuth_deg: 0.0,
             elevation_deg: 0.0,
             fov_deg: 18.0,
@@ -186,6 +235,7 @@ impl Camera {
                 ..base
             },
             View::Cutaway => Camera {
+                framing: Framing::VocalTract,
                 azimuth_deg: match cut {
                     CutSide::Right => 90.0,
                     CutSide::Left => -90.0,
