@@ -61,7 +61,17 @@ fn ellipsoid(name: &str, material: Material, c: Vec3, r: Vec3, n: u32) -> Mesh {
 }
 
 fn synthetic_head() -> Model {
-    let mut model = Model::default_head();
+    let mut model = Model {
+        name: "synthetic".into(),
+        parameters: talkinghead::model::standard_parameters(),
+        meshes: Vec::new(),
+        displacements: Vec::new(),
+        joints: Vec::new(),
+        landmarks: Vec::new(),
+        regions: Vec::new(),
+        markers: Vec::new(),
+        tongue: None,
+    };
     model.meshes = vec![
         ellipsoid(
             "skin",
@@ -236,7 +246,12 @@ fn bad_sizes_buffers_and_poses_are_errors() {
     let pose = posed(&model, &[]);
     assert!(r.render(&pose, &mut [0u8; 100], 64).is_err());
     assert!(r.render(&pose, &mut vec![0u8; 16 * 64], 60).is_err());
-    let other = Model::default_head().rest_pose();
+    let other = Model {
+        meshes: Vec::new(),
+        joints: Vec::new(),
+        ..model.clone()
+    }
+    .rest_pose();
     assert!(r.submit(&other).unwrap_err().to_string().contains("pose"));
     for _ in 0..r.settings().frames_in_flight {
         r.submit(&pose).unwrap();

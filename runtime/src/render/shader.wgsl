@@ -10,7 +10,7 @@ struct Material {
     // w: 1 = back faces are cut surfaces, 0 = back faces are shaded two-sided
     cut: vec4<f32>,
     // x: subsurface tint strength, y: ambient occlusion factor (1 = none),
-    // z: 1 = translucent in the x-ray view, w: unused
+    // z: 1 = translucent in the x-ray view, w: brightness factor in the x-ray view
     extra: vec4<f32>,
 };
 
@@ -92,6 +92,9 @@ fn vs_main(v: VsIn) -> VsOut {
     o.color = v.color;
     let m = g.materials[v.material];
     o.lit = v.color * diffuse_light(v.normal, m);
+    if g.params.x > 0.5 && g.params.x < 1.5 {
+        o.lit *= m.extra.w;
+    }
     o.surface = vec4<f32>(m.shading.y, m.shading.z, m.shading.w, m.extra.z);
     o.material = v.material;
     return o;

@@ -26,13 +26,15 @@ pub struct MaterialShading {
     pub cut_back_faces: bool,
     /// Whether the x-ray view draws it translucent.
     pub translucent: bool,
+    /// Brightness factor in the x-ray view (darker linings make the tongue stand out).
+    pub xray_brightness: f32,
 }
 
 impl MaterialShading {
     /// The built-in shading of `material`.
     pub fn of(material: Material) -> MaterialShading {
         let skin = MaterialShading {
-            wrap: 0.5,
+            wrap: 0.4,
             specular: 0.10,
             shininess: 24.0,
             rim: 0.06,
@@ -41,6 +43,7 @@ impl MaterialShading {
             cut_color: [0.86, 0.66, 0.56],
             cut_back_faces: true,
             translucent: true,
+            xray_brightness: 1.0,
         };
         match material {
             Material::Skin => skin,
@@ -60,6 +63,7 @@ impl MaterialShading {
                 cut_color: [0.95, 0.93, 0.86],
                 cut_back_faces: true,
                 translucent: false,
+                xray_brightness: 1.1,
             },
             Material::Gums => MaterialShading {
                 specular: 0.25,
@@ -80,6 +84,7 @@ impl MaterialShading {
                 cut_color: [0.55, 0.07, 0.10],
                 cut_back_faces: true,
                 translucent: false,
+                xray_brightness: 1.25,
             },
             Material::Eye => MaterialShading {
                 wrap: 0.2,
@@ -91,6 +96,7 @@ impl MaterialShading {
                 cut_color: [0.9, 0.9, 0.88],
                 cut_back_faces: true,
                 translucent: false,
+                xray_brightness: 1.0,
             },
             Material::Cavity => MaterialShading {
                 wrap: 0.5,
@@ -102,6 +108,7 @@ impl MaterialShading {
                 cut_color: [0.55, 0.18, 0.20],
                 cut_back_faces: false,
                 translucent: false,
+                xray_brightness: 0.45,
             },
             Material::Other => MaterialShading {
                 wrap: 0.3,
@@ -113,6 +120,7 @@ impl MaterialShading {
                 cut_color: [0.5, 0.5, 0.5],
                 cut_back_faces: true,
                 translucent: false,
+                xray_brightness: 1.0,
             },
         }
     }
@@ -145,7 +153,7 @@ pub(crate) fn globals(
     let up = back.cross(right);
     // Lights fixed to the camera: key from above on the camera's left, fill from the right,
     // a back light behind the head for the silhouette.
-    let key = (-0.55 * right + 0.65 * up + 0.75 * back).normalize();
+    let key = (-0.75 * right + 0.6 * up + 0.6 * back).normalize();
     let fill = (0.8 * right + 0.05 * up + 0.6 * back).normalize();
     let rim = (0.3 * right + 0.5 * up - 0.8 * back).normalize();
     let mode = match view {
@@ -161,11 +169,11 @@ pub(crate) fn globals(
     let mut f: Vec<f32> = Vec::with_capacity(GLOBALS_SIZE / 4);
     f.extend_from_slice(&view_proj.to_cols_array());
     f.extend_from_slice(&[eye.x, eye.y, eye.z, 1.0]);
-    f.extend_from_slice(&[key.x, key.y, key.z, 0.85]);
-    f.extend_from_slice(&[fill.x, fill.y, fill.z, 0.28]);
+    f.extend_from_slice(&[key.x, key.y, key.z, 1.0]);
+    f.extend_from_slice(&[fill.x, fill.y, fill.z, 0.2]);
     f.extend_from_slice(&[rim.x, rim.y, rim.z, 0.30]);
     f.extend_from_slice(&clip);
-    f.extend_from_slice(&[mode, XRAY_ALPHA.0, XRAY_ALPHA.1, 0.16]);
+    f.extend_from_slice(&[mode, XRAY_ALPHA.0, XRAY_ALPHA.1, 0.12]);
     for m in Material::ALL {
         let s = MaterialShading::of(m);
         f.extend_from_slice(&[s.wrap, s.specular, s.shininess, s.rim]);
@@ -175,7 +183,7 @@ pub(crate) fn globals(
             s.subsurface,
             s.ambient,
             if s.translucent { 1.0 } else { 0.0 },
-            0.0,
+            s.xray_brightness,
         ]);
     }
     debug_assert_eq!(f.len() * 4, GLOBALS_SIZE);

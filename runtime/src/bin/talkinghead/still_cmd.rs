@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use talkinghead::render::{
-    parse_color, parse_size, Camera, CutSide, Gpu, RenderSettings, Renderer, View,
+    parse_color, parse_size, Camera, CutSide, Framing, Gpu, RenderSettings, Renderer, View,
 };
 use talkinghead::{Error, Result};
 
@@ -45,6 +45,10 @@ pub struct StillArgs {
     /// Magnification after fitting the head into the image.
     #[arg(long)]
     zoom: Option<f32>,
+    /// What the camera fits into the image: `head` or `vocal-tract`; the view's default if
+    /// omitted (the cut-away frames the vocal tract, the others the head).
+    #[arg(long)]
+    framing: Option<String>,
     /// Output PNG file.
     #[arg(long)]
     out: PathBuf,
@@ -56,6 +60,16 @@ fn parse_cut(s: &str) -> Result<CutSide> {
         "left" => Ok(CutSide::Left),
         _ => Err(Error::Invalid(format!(
             "cut side `{s}`: use `right` or `left`"
+        ))),
+    }
+}
+
+fn parse_framing(s: &str) -> Result<Framing> {
+    match s.trim().to_ascii_lowercase().replace('_', "-").as_str() {
+        "head" => Ok(Framing::Head),
+        "vocal-tract" | "tract" | "mouth" => Ok(Framing::VocalTract),
+        _ => Err(Error::Invalid(format!(
+            "framing `{s}`: use `head` or `vocal-tract`"
         ))),
     }
 }
@@ -82,6 +96,7 @@ pub fn run(a: StillArgs) -> Result<()> {
     let (width, height) = parse_size(&a.size)?;
     let background = parse_color(&a.background)?;
     let cut = parse_cut(&a.cut)?;
+    let framing = a.framing.as_deref().map(parse_framing).transpose()?;
     let model = load_model(a.model.as_ref())?;
     let params = model.params_from_settings(&a.set)?;
     let mut pose = model.rest_pose();
@@ -100,16 +115,17 @@ pub fn run(a: StillArgs) -> Result<()> {
     let mut renderer = Renderer::new(&gpu, &model, settings)?;
     let bar = progress::bar(views.len() as u64, "rendering");
     for view in views {
-        let camera =
-            (a.azimuth.is_some() || a.elevation.is_some() || a.zoom.is_some()).then(|| {
-                let d = Camera::for_view(view, cut);
-                Camera {
-                    azimuth_deg: a.azimuth.unwrap_or(d.azimuth_deg),
-                    elevation_deg: a.elevation.unwrap_or(d.elevation_deg),
-                    zoom: a.zoom.unwrap_or(d.zoom),
-                    ..d
-                }
-            });
+        let custom = a.azimuth.is_some() || a.elevation.is_some() || a.zoom.is_some();
+        let camera = (custom || framing.is_some()).then(|| {
+            let d = Camera::for_view(view, cut);
+            Camera {
+                framing: framing.unwrap_or(d.framing),
+                azimuth_deg: a.azimuth.unwrap_or(d.azimuth_deg),
+                elevation_deg: a.elevation.unwrap_or(d.elevation_deg),
+                zoom: a.zoom.unwrap_or(d.zoom),
+                ..d
+            }
+        });
         renderer.set_view(view, camera)?;
         let image = renderer.render_image(&pose)?;
         let path = output_for(&a.out, view, all);
