@@ -38,6 +38,17 @@ pub enum Error {
     /// A model whose parts do not fit together (indices out of range, mismatched topology).
     #[error("invalid model: {0}")]
     Model(String),
+    /// The GPU (or software Vulkan) could not be used: no adapter, a device error, a lost device.
+    /// The message says what failed and, where it helps, what to install.
+    #[error("rendering: {0}")]
+    Render(String),
+    /// No usable audio output device, or the device failed while playing.
+    #[error("audio: {0}")]
+    Audio(String),
+    /// The text-to-speech engine could not be loaded or failed; the message says how to
+    /// install it where that helps.
+    #[error("text-to-speech: {0}")]
+    Tts(String),
 }
 
 impl Error {

@@ -6,7 +6,11 @@
 mod font;
 mod model_cmd;
 mod params_cmd;
+mod play_cmd;
 mod plot;
+mod progress;
+mod say_cmd;
+mod still_cmd;
 mod train_cmd;
 
 use std::process::ExitCode;
@@ -26,6 +30,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Speak a sentence: eSpeak NG audio, coarticulated articulation, rendered video with the audio.
+    Say(say_cmd::SayArgs),
+    /// Play speech live on the audio clock (TEXT, or --phonemes FILE --audio WAV), rendering each frame for the presented sample.
+    Play(play_cmd::PlayArgs),
     /// Inspect, export, import and pose models.
     #[command(subcommand)]
     Model(model_cmd::ModelCmd),
@@ -33,14 +41,19 @@ enum Command {
     Params(params_cmd::ParamsArgs),
     /// Fit a coarticulation mapping to parameter tracks and their labels.
     Train(train_cmd::TrainArgs),
+    /// Render one pose to a PNG file (offscreen, on the GPU or Mesa's software Vulkan).
+    Still(still_cmd::StillArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Say(args) => say_cmd::run(args),
+        Command::Play(args) => play_cmd::run(args),
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Params(args) => params_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),
+        Command::Still(args) => still_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,346 @@
+//! `talkinghead play`: live playback on the audio clock. The audio goes to the sound card
+//! (cpal) and every frame is rendered for the sample the device is presenting; with no audio
+//! device it says so and runs on a virtual clock. Frames go to a sink; the A/V offset, the
+//! event-to-frame latency and the look-ahead are reported at the end.
+
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use talkinghead::audio::{Audio, Clock, OffsetReport, Playback, VirtualClock};
+use talkinghead::coart::Stream;
+use talkinghead::render::{open_sink, Gpu, RenderSettings, Renderer, VideoFormat};
+use talkinghead::tts::{Espeak, EventTiming, Feeder, PhonemeEvent};
+use talkinghead::{Error, Result};
+
+use crate::model_cmd::load_model;
+use crate::params_cmd::{load_mapping, read_labels};
+use crate::say_cmd::check_fps;
+
+/// Arguments of `play`.
+#[derive(Args)]
+pub struct PlayArgs {
+    /// Text to speak with eSpeak NG (streamed: frames start before synthesis ends).
+    #[arg(required_unless_present = "phonemes", conflicts_with = "phonemes")]
+    text: Option<String>,
+    /// A label file (.pho, .lab, .TextGrid, .marks, .json) to play with --audio.
+    #[arg(long, requires = "audio")]
+    phonemes: Option<PathBuf>,
+    /// The WAV file the labels belong to (t = 0 at its first sample).
+    #[arg(long, requires = "phonemes")]
+    audio: Option<PathBuf>,
+    /// eSpeak NG voice (language or name).
+    #[arg(long, default_value = "sv")]
+    voice: String,
+    /// front, profile, three-quarter, xray or cutaway.
+    #[arg(long, default_value = "front")]
+    view: String,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// Frames a second (the render loop's tick).
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Samples per pixel (1 or 4).
+    #[arg(long, default_value_t = 4)]
+    samples: u32,
+    /// Mapping file (JSON); the embedded default when omitted.
+    #[arg(long)]
+    mapping: Option<PathBuf>,
+    /// Model file (.glb); the built-in head when omitted.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Where the rendered frames go: FILE.y4m, FILE.mp4 (no audio) or a directory of PNGs.
+    #[arg(long)]
+    out: PathBuf,
+    /// Added to the presented audio time before rendering, milliseconds: positive makes the
+    /// lips lead the sound.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    av_offset_ms: f64,
+    /// Path of the eSpeak NG library.
+    #[arg(long)]
+    espeak_lib: Option<PathBuf>,
+    /// Never open the audio device; run on the virtual clock.
+    #[arg(long)]
+    no_audio: bool,
+}
+
+enum Source {
+    Tts(mpsc::Receiver<Result<(Vec<i16>, Vec<PhonemeEvent>)>>),
+    Done,
+}
+
+enum AnyClock {
+    Device(Playback),
+    Virtual(Option<VirtualClock>, f64),
+}
+
+impl AnyClock {
+    fn time(&self) -> f64 {
+        match self {
+            AnyClock::Device(p) => p.time(),
+            AnyClock::Virtual(Some(c), _) => c.time(),
+            AnyClock::Virtual(None, off) => *off,
+        }
+    }
+}
+
+/// Runs `play`.
+pub fn run(a: PlayArgs) -> Result<()> {
+    check_fps(a.fps)?;
+    if !a.av_offset_ms.is_finite() || a.av_offset_ms.abs() > 10_000.0 {
+        return Err(Error::Invalid(format!(
+            "--av-offset-ms {} must lie in [-10000, 10000]",
+            a.av_offset_ms
+        )));
+    }
+    let offset = a.av_offset_ms / 1e3;
+    let (width, height) = talkinghead::render::parse_size(&a.size)?;
+    let view = a.view.parse()?;
+    let model = load_model(a.model.as_ref())?;
+    let mapping = load_mapping(a.mapping.as_ref())?;
+    let mut stream = Stream::new(&mapping, &model)?;
+    let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
+    let lookahead = stream.lookahead();
+
+    // The source: a TTS thread streaming chunks, or a label file with its WAV.
+    let (rate, mut source, mut pending_audio, mut duration): (u32, Source, Vec<f32>, f64);
+    match (&a.text, &a.phonemes, &a.audio) {
+        (Some(text), _, _) => {
+            let (tx, rx) = mpsc::channel();
+            let (rate_tx, rate_rx) = mpsc::channel();
+            let (text, voice, lib) = (text.clone(), a.voice.clone(), a.espeak_lib.clone());
+            std::thread::spawn(move || {
+                let r = (|| {
+                    let mut e = Espeak::lock(lib.as_deref())?;
+                    e.set_voice(&voice)?;
+                    let _ = rate_tx.send(Ok(e.sample_rate()));
+                    e.synthesize_with(&text, &mut |s, ev| {
+                        tx.send(Ok((s.to_vec(), ev.to_vec()))).is_ok()
+                    })
+                })();
+                if let Err(err) = r {
+                    let m = err.to_string();
+                    let _ = rate_tx.send(Err(Error::Tts(m.clone())));
+                    let _ = tx.send(Err(Error::Tts(m)));
+                }
+            });
+            rate = rate_rx
+                .recv()
+                .map_err(|_| Error::Tts("the synthesis thread ended early".into()))??;
+            source = Source::Tts(rx);
+            pending_audio = Vec::new();
+            duration = f64::INFINITY;
+        }
+        (None, Some(labels), Some(wav)) => {
+            let timeline = read_labels(labels, None, None, None)?;
+            let audio = Audio::read(wav)?;
+            for s in timeline.segments() {
+                if let Err(r) = stream.push(&s.phone, s.start, s.duration()) {
+                    eprintln!(
+                        "talkinghead: note: {}: segment `{}` skipped: {r}",
+                        labels.display(),
+                        s.phone
+                    );
+                }
+            }
+            stream.finish(Some(audio.duration()));
+            rate = audio.rate;
+            duration = audio.duration();
+            pending_audio = audio.mono();
+            source = Source::Done;
+        }
+        _ => {
+            return Err(Error::Invalid(
+                "give TEXT, or --phonemes FILE with --audio WAV".into(),
+            ))
+        }
+    }
+
+    let mut clock = if a.no_audio {
+        eprintln!("talkinghead: --no-audio: running on a virtual clock");
+        AnyClock::Virtual(None, offset)
+    } else {
+        match Playback::open(rate, offset) {
+            Ok(p) => {
+                eprintln!("talkinghead: playing on {}", p.device());
+                AnyClock::Device(p)
+            }
+            Err(e) => {
+                eprintln!("talkinghead: {e}");
+                AnyClock::Virtual(None, offset)
+            }
+        }
+    };
+
+    let gpu = Gpu::new()?;
+    let settings = RenderSettings {
+        width,
+        height,
+        samples: a.samples,
+        view,
+        frames_in_flight: 1,
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(&gpu, &model, settings)?;
+    let mut sink = open_sink(
+        &a.out,
+        VideoFormat {
+            width,
+            height,
+            fps: a.fps,
+        },
+        None,
+    )?;
+    let stride = width as usize * 4;
+    let mut rgba = vec![0u8; renderer.frame_len()];
+    let neutral = model.neutral_values();
+    let mut values = neutral.clone();
+    let mut pose = model.rest_pose();
+
+    let mut pushed_frames = 0usize;
+    let mut waiting: Vec<(Instant, f64)> = Vec::new(); // (arrival, audio time of the event)
+    let mut latencies: Vec<f64> = Vec::new();
+    let mut leads: Vec<f64> = Vec::new();
+    let mut report = OffsetReport::default();
+    let mut render_s = 0.0f64; // running estimate of the time from eval to a finished frame
+    let mut started = false;
+    let mut ticks = 0u64;
+    let mut dropped = 0u64;
+    let mut tick0 = Instant::now();
+    let period = 1.0 / a.fps;
+    loop {
+        // Take what the TTS has produced.
+        if let Source::Tts(rx) = &source {
+            loop {
+                match rx.try_recv() {
+                    Ok(Ok((pcm, events))) => {
+                        let now = Instant::now();
+                        pending_audio.extend(pcm.iter().map(|&s| f32::from(s) / 32768.0));
+                        for e in events {
+                            let at = if started { clock.time() } else { offset };
+                            leads.push(e.time - at);
+                            match feeder.push(&mut stream, &e.ipa, e.time) {
+                                Ok(_) => waiting.push((now, e.time)),
+                                Err(r) => {
+                                    eprintln!("talkinghead: note: phoneme `{}` skipped: {r}", e.ipa)
+                                }
+                            }
+                        }
+                    }
+                    Ok(Err(e)) => return Err(e),
+                    Err(mpsc::TryRecvError::Empty) => break,
+                    Err(mpsc::TryRecvError::Disconnected) => {
+                        duration = (pushed_frames + pending_audio.len()) as f64 / f64::from(rate);
+                        feeder.finish(&mut stream, duration);
+                        source = Source::Done;
+                        break;
+                    }
+                }
+            }
+        }
+        if !pending_audio.is_empty() {
+            if let AnyClock::Device(p) = &clock {
+                p.push(&pending_audio);
+            }
+            pushed_frames += pending_audio.len();
+            pending_audio.clear();
+        }
+        let buffered = pushed_frames as f64 / f64::from(rate);
+        if !started {
+            // Start once the timeline has its look-ahead of context (or the source is done).
+            if buffered < lookahead + 0.1 && !matches!(source, Source::Done) {
+                std::thread::sleep(Duration::from_millis(2));
+                continue;
+            }
+            match &mut clock {
+                AnyClock::Device(p) => p.play()?,
+                AnyClock::Virtual(c, off) => *c = Some(VirtualClock::start(*off)),
+            }
+            started = true;
+            tick0 = Instant::now();
+        }
+        let target = tick0 + Duration::from_secs_f64(ticks as f64 * period);
+        let now = Instant::now();
+        if target > now {
+            std::thread::sleep(target - now);
+        } else {
+            let behind = ((now - target).as_secs_f64() / period).floor() as u64;
+            dropped += behind;
+            ticks += behind;
+        }
+        ticks += 1;
+        let eval_at = Instant::now();
+        // Render for the sample that will be presented when this frame is ready.
+        let t = clock.time() + render_s;
+        let audio_t = t - offset;
+        if matches!(source, Source::Done) && audio_t >= duration {
+            break;
+        }
+        stream.advance(t - lookahead.max(0.0) - 1.0);
+        values.copy_from_slice(&neutral);
+        stream.eval(t, &mut values);
+        model.deform(&values, &mut pose);
+        renderer.render(&pose, &mut rgba, stride)?;
+        sink.write_frame(&rgba, stride)?;
+        let done = Instant::now();
+        report.add(t, clock.time());
+        let took = (done - eval_at).as_secs_f64();
+        render_s = if report.frames <= 1 {
+            took
+        } else {
+            0.8 * render_s + 0.2 * took
+        };
+        waiting.retain(|(arr, _)| {
+            if *arr <= eval_at {
+                latencies.push((done - *arr).as_secs_f64());
+                false
+            } else {
+                true
+            }
+        });
+        if let AnyClock::Device(p) = &clock {
+            if let Some(e) = p.error() {
+                return Err(Error::Audio(format!("{}: {e}", p.device())));
+            }
+        }
+    }
+    if let AnyClock::Device(p) = &clock {
+        let until = Instant::now() + Duration::from_secs(2);
+        while !p.drained() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    sink.finish()?;
+    eprintln!(
+        "played {:.3} s on the {} clock: {} frames to {} ({} ticks dropped)",
+        duration,
+        if matches!(clock, AnyClock::Device(_)) {
+            "audio-device"
+        } else {
+            "virtual"
+        },
+        sink.frames_written(),
+        a.out.display(),
+        dropped
+    );
+    eprintln!("{report}");
+    if !latencies.is_empty() {
+        latencies.sort_by(f64::total_cmp);
+        leads.sort_by(f64::total_cmp);
+        eprintln!(
+            "phoneme event -> first frame rendered with it: median {:.1} ms, largest {:.1} ms over {} events; \
+             events arrived {:.0}..{:.0} ms ahead of their audio being presented; look-ahead the timeline needs: {:.0} ms",
+            latencies[latencies.len() / 2] * 1e3,
+            latencies[latencies.len() - 1] * 1e3,
+            latencies.len(),
+            leads.first().copied().unwrap_or(0.0) * 1e3,
+            leads.last().copied().unwrap_or(0.0) * 1e3,
+            lookahead * 1e3
+        );
+    } else {
+        eprintln!("look-ahead the timeline needs: {:.0} ms", lookahead * 1e3);
+    }
+    Ok(())
+}

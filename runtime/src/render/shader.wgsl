@@ -1,0 +1,139 @@
+// talkinghead: skin-like shading for the head's meshes.
+//
+// Positions are millimetres in the head frame. Output is linear RGB; the target is sRGB, so
+// the hardware encodes it.
+
+struct Material {
+    // x: diffuse wrap (0 = Lambert), y: specular strength, z: shininess, w: rim strength
+    shading: vec4<f32>,
+    // rgb: flat colour of a cut through this material (cut-away view);
+    // w: 1 = back faces are cut surfaces, 0 = back faces are shaded two-sided
+    cut: vec4<f32>,
+    // x: subsurface tint strength, y: ambient occlusion factor (1 = none),
+    // z: 1 = translucent in the x-ray view, w: brightness factor in the x-ray view
+    extra: vec4<f32>,
+};
+
+struct Globals {
+    view_proj: mat4x4<f32>,
+    eye: vec4<f32>,
+    key_dir: vec4<f32>,   // towards the key light; w: intensity
+    fill_dir: vec4<f32>,  // towards the fill light; w: intensity
+    back_dir: vec4<f32>,  // towards the back (rim) light; w: intensity
+    clip: vec4<f32>,      // plane (n, d): fragments with dot(n, p) + d > 0 are cut away
+    // x: mode (0 opaque, 1 x-ray skin, 2 cut-away), y: x-ray base alpha, z: x-ray edge alpha,
+    // w: ambient intensity
+    params: vec4<f32>,
+    materials: array<Material, 8>,
+};
+
+@group(0) @binding(0) var<uniform> g: Globals;
+
+struct VsIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    @location(3) material: u32,
+};
+
+struct VsOut {
+    @builtin(position) clip_position: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) color: vec3<f32>,
+    // Albedo times the diffuse light arriving at the vertex (lit from its outward normal),
+    // per vertex: llvmpipe runs the fragment shader once per sample, so that stage is light.
+    @location(3) lit: vec3<f32>,
+    @location(4) @interpolate(flat) material: u32,
+    // The material's specular strength, shininess, rim strength and x-ray translucency,
+    // passed flat so that the fragment stage does not index the material table.
+    @location(5) @interpolate(flat) surface: vec4<f32>,
+};
+
+fn wrap_diffuse(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {
+    return max((dot(n, l) + w) / (1.0 + w), 0.0);
+}
+
+// Light that reaches a surface of normal n (times albedo gives the diffuse colour).
+fn diffuse_light(n: vec3<f32>, m: Material) -> vec3<f32> {
+    let wrap = m.shading.x;
+    let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
+    let fill_c = vec3<f32>(0.80, 0.87, 1.0) * g.fill_dir.w;
+    let back_c = vec3<f32>(1.0, 0.95, 0.9) * g.back_dir.w;
+    let kd = wrap_diffuse(n, g.key_dir.xyz, wrap);
+    let kd_plain = max(dot(n, g.key_dir.xyz), 0.0);
+    let fd = wrap_diffuse(n, g.fill_dir.xyz, wrap);
+    let bd = max(dot(n, g.back_dir.xyz), 0.0);
+    // Hemisphere ambient: a cool sky above, a warm bounce below.
+    let hemi = mix(vec3<f32>(0.55, 0.45, 0.42), vec3<f32>(0.85, 0.9, 1.0), n.y * 0.5 + 0.5);
+    let ambient = hemi * g.params.w * m.extra.y;
+    // Subsurface hint: the wrapped light near the terminator is tinted red.
+    let sss = max(kd - kd_plain, 0.0) * m.extra.x * vec3<f32>(1.0, 0.25, 0.15);
+    return kd * key_c + fd * fill_c + bd * back_c * 0.5 + ambient + sss * key_c;
+}
+
+// Specular highlight and rim light of a surface of unit normal n seen along unit v;
+// s = (specular strength, shininess, rim strength, _).
+fn gloss(n: vec3<f32>, v: vec3<f32>, s: vec4<f32>) -> vec3<f32> {
+    let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
+    let h = normalize(g.key_dir.xyz + v);
+    // Blinn-Phong, normalised so that shininess changes the size, not the energy.
+    let spec = pow(max(dot(n, h), 0.0), s.y) * s.x * (s.y + 8.0) / 25.0;
+    let r = 1.0 - max(dot(n, v), 0.0);
+    return spec * key_c + (r * r * r * s.z) * vec3<f32>(0.9, 0.92, 1.0);
+}
+
+@vertex
+fn vs_main(v: VsIn) -> VsOut {
+    var o: VsOut;
+    o.clip_position = g.view_proj * vec4<f32>(v.position, 1.0);
+    o.world = v.position;
+    o.normal = v.normal;
+    o.color = v.color;
+    let m = g.materials[v.material];
+    o.lit = v.color * diffuse_light(v.normal, m);
+    if g.params.x > 0.5 && g.params.x < 1.5 {
+        o.lit *= m.extra.w;
+    }
+    o.surface = vec4<f32>(m.shading.y, m.shading.z, m.shading.w, m.extra.z);
+    o.material = v.material;
+    return o;
+}
+
+// Opaque and x-ray views (back faces are culled).
+@fragment
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    let n = normalize(in.normal);
+    let v = normalize(g.eye.xyz - in.world);
+    let c = in.lit + gloss(n, v, in.surface);
+    var alpha = 1.0;
+    if g.params.x > 0.5 && in.surface.w > 0.5 {
+        // X-ray skin: clear where it faces the camera, denser at grazing angles.
+        let facing = max(dot(n, v), 0.0);
+        alpha = mix(g.params.z, g.params.y, facing * sqrt(facing));
+    }
+    return vec4<f32>(c, alpha);
+}
+
+// Cut-away view: the half between the camera and the plane is discarded; back faces seen
+// through the cut are the cut surface of a solid (flat colour) or a lining (lit two-sided).
+@fragment
+fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let side = dot(g.clip.xyz, in.world) + g.clip.w;
+    if side > 0.0 {
+        discard;
+    }
+    let m = g.materials[in.material];
+    if !front && m.cut.w > 0.5 {
+        return vec4<f32>(m.cut.rgb, 1.0);
+    }
+    var n = normalize(in.normal);
+    if !front {
+        n = -n;
+    }
+    let v = normalize(g.eye.xyz - in.world);
+    // Depth cue: surfaces further behind the cut are darker, so the section reads as the
+    // nearest layer and the mouth cavity as a hollow.
+    let cue = mix(1.0, 0.45, smoothstep(0.0, 35.0, -side));
+    return vec4<f32>((in.color * diffuse_light(n, m) + gloss(n, v, in.surface)) * cue, 1.0);
+}

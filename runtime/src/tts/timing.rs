@@ -1,0 +1,149 @@
+//! Where a TTS's phoneme events sit relative to what the listener hears, and the feeder that
+//! turns events into timeline segments with that correction.
+//!
+//! Measured on eSpeak NG 1.51 (voices `sv` and `en`, 22 050 Hz; see `runtime/tests/sync.rs`):
+//! the event of a voiceless stop (/p t k/) comes at its **release**, after the silent closure
+//! (35–45 ms of silence before each /p/ of "Pappa packar mamma", "Peter pratar", "Peter put
+//! the paper"); a voiced stop's event (/b d ɡ/, English) comes at the **start** of its voiced
+//! closure; a nasal's event at the start of its murmur. So the feeder moves a voiceless stop's
+//! segment back to cover the closure, `[event − closure, event]`, and starts the next phone at
+//! the release; every other class keeps its event time as its onset.
+
+use crate::coart::Stream;
+use crate::phoneme::inventory::{lookup, Features, Manner};
+use crate::phoneme::{Rejected, PAUSE};
+
+/// Per-class timing offsets of an engine's events (seconds).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EventTiming {
+    /// Closure length assumed before a voiceless stop's release-aligned event, seconds (the
+    /// stop's segment becomes `[event − this, event]`); 0 keeps the event as the onset.
+    pub voiceless_stop_closure_s: f64,
+}
+
+impl EventTiming {
+    /// eSpeak NG 1.51's timing (see the module documentation): 40 ms closures.
+    pub const ESPEAK_NG: EventTiming = EventTiming {
+        voiceless_stop_closure_s: 0.040,
+    };
+    /// No correction: every event time is the onset.
+    pub const NONE: EventTiming = EventTiming {
+        voiceless_stop_closure_s: 0.0,
+    };
+}
+
+impl Default for EventTiming {
+    fn default() -> Self {
+        EventTiming::ESPEAK_NG
+    }
+}
+
+/// Whether `ipa` names a voiceless oral stop.
+pub fn is_voiceless_stop(ipa: &str) -> bool {
+    matches!(
+        lookup(ipa).map(|l| l.phone.features),
+        Some(Features::Consonant {
+            manner: Manner::Plosive,
+            voiced: false,
+            ..
+        })
+    )
+}
+
+/// Feeds phoneme events, in order, into a [`Stream`] with an [`EventTiming`] correction.
+#[derive(Debug, Clone)]
+pub struct Feeder {
+    timing: EventTiming,
+    last_onset: f64,
+    release: Option<f64>,
+    pushed: usize,
+}
+
+impl Feeder {
+    /// A feeder with `timing`.
+    pub fn new(timing: EventTiming) -> Feeder {
+        Feeder {
+            timing,
+            last_onset: f64::NEG_INFINITY,
+            release: None,
+            pushed: 0,
+        }
+    }
+
+    /// Pushes the event of `ipa` (empty for a pause) at `time` seconds; returns the onset the
+    /// segment got.
+    pub fn push(&mut self, stream: &mut Stream, ipa: &str, time: f64) -> Result<f64, Rejected> {
+        let phone = if ipa.trim().is_empty() { PAUSE } else { ipa };
+        let closure = self.timing.voiceless_stop_closure_s;
+        let onset = if closure > 0.0 && is_voiceless_stop(phone) {
+            // The closure must not reach back over the previous phone's onset.
+            let onset = (time - closure).max(self.last_onset + 0.005).min(time);
+            if time > onset {
+                stream.push(phone, onset, time - onset)?;
+            } else {
+                stream.push_onset(phone, onset)?;
+            }
+            self.release = Some(time);
+            onset
+        } else {
+            let onset = self
+                .release
+                .take()
+                .map_or(time, |r| r.min(time))
+                .max(self.last_onset);
+            stream.push_onset(phone, onset)?;
+            onset
+        };
+        self.last_onset = onset;
+        self.pushed += 1;
+        Ok(onset)
+    }
+
+    /// Ends the stream at `end` seconds (the audio's end).
+    pub fn finish(&mut self, stream: &mut Stream, end: f64) {
+        if let Some(r) = self.release.take() {
+            if r < end {
+                let _ = stream.push_onset(PAUSE, r.max(self.last_onset));
+            }
+        }
+        stream.finish(Some(end));
+    }
+
+    /// Events pushed.
+    pub fn pushed(&self) -> usize {
+        self.pushed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coart::Mapping;
+
+    #[test]
+    fn voiceless_stops_cover_their_closure() {
+        assert!(is_voiceless_stop("p") && is_voiceless_stop("kː"));
+        assert!(!is_voiceless_stop("b") && !is_voiceless_stop("m") && !is_voiceless_stop("a"));
+        let m = Mapping::default_mapping();
+        let names: Vec<&str> = m.parameters.iter().map(String::as_str).collect();
+        let mut s = Stream::for_parameters(&m, &names, vec![0.0; names.len()]).unwrap();
+        let mut f = Feeder::new(EventTiming::ESPEAK_NG);
+        assert_eq!(f.push(&mut s, "a", 0.0).unwrap(), 0.0);
+        assert!((f.push(&mut s, "p", 0.2).unwrap() - 0.16).abs() < 1e-12);
+        // The vowel after the stop starts at the release, not at its own (later) event.
+        assert!((f.push(&mut s, "a", 0.233).unwrap() - 0.2).abs() < 1e-12);
+        // A stop right after an onset cannot reach back over it.
+        assert!((f.push(&mut s, "t", 0.21).unwrap() - 0.205).abs() < 1e-12);
+        f.finish(&mut s, 0.4);
+        assert_eq!(f.pushed(), 4);
+        let ji = m.parameters.iter().position(|p| p == "jaw_open").unwrap();
+        let mut y = vec![0.0; names.len()];
+        s.eval(0.18, &mut y); // middle of the /p/ closure: jaw closed by the constraint
+        assert!(y[ji] <= 1e-6, "{}", y[ji]);
+        let none = EventTiming::NONE;
+        let mut s2 = Stream::for_parameters(&m, &names, vec![0.0; names.len()]).unwrap();
+        let mut f2 = Feeder::new(none);
+        f2.push(&mut s2, "a", 0.0).unwrap();
+        assert_eq!(f2.push(&mut s2, "p", 0.2).unwrap(), 0.2);
+    }
+}
