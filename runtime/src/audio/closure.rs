@@ -48,7 +48,8 @@ pub struct Closure {
     pub start: f64,
     /// End (centre of its last closed window).
     pub end: f64,
-    /// Whether the whole closure is near silence (total level 45 dB under the reference):
+    /// Whether the closure is near silence (three quarters of its windows 45 dB under the
+    /// reference level):
     /// a voiceless stop's closure or a pause.
     pub silent: bool,
 }
@@ -105,11 +106,13 @@ pub fn find_closures(samples: &[f32], rate: u32, o: &ClosureOptions) -> Vec<Clos
             continue;
         }
         let mut j = k;
-        let mut silent = true;
+        let mut quiet = 0usize;
         while j < lv.len() && closed(&lv[j]) {
-            silent &= lv[j].1 < total_ref - 45.0;
+            quiet += usize::from(lv[j].1 < total_ref - 45.0);
             j += 1;
         }
+        // Windows straddling the edges see the neighbours: most of the run decides.
+        let silent = quiet * 4 >= (j - k) * 3;
         let c = Closure {
             start: lv[k].0,
             end: lv[j - 1].0,

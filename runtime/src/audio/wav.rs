@@ -155,10 +155,17 @@ impl Audio {
 
 fn wav_error(path: &Path, e: hound::Error) -> Error {
     match e {
-        hound::Error::IoError(io) if io.kind() == std::io::ErrorKind::UnexpectedEof => {
-            Error::parse(path, format!("truncated WAV file: {io}"))
+        hound::Error::IoError(io)
+            if matches!(
+                io.kind(),
+                std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied
+            ) =>
+        {
+            Error::io(path, io)
         }
-        hound::Error::IoError(io) => Error::io(path, io),
+        hound::Error::IoError(io) => {
+            Error::parse(path, format!("truncated or unreadable WAV data: {io}"))
+        }
         hound::Error::FormatError(m) => Error::parse(path, format!("not a valid WAV file: {m}")),
         hound::Error::Unsupported => Error::parse(path, "unsupported WAV feature or encoding"),
         other => Error::parse(path, other.to_string()),

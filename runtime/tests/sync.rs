@@ -1,0 +1,255 @@
+//! Audio–articulation sync, checked end to end against the audio itself: eSpeak NG speaks
+//! sentences with bilabials, the closures are found in its audio (silence before a /p b/
+//! release, the voice bar of a /b/, the murmur of an /m/), and the default head's lips must be
+//! closed (aperture ≤ 0.5 mm) within one frame of the middle of each closure. Also: the `say`
+//! command's frame count equals the audio's duration × fps (±1), and where eSpeak NG puts a
+//! stop's event relative to its closure is measured and printed.
+//!
+//! eSpeak NG must be installed (scripts/install-deps.sh does it in CI): these tests fail, they
+//! do not skip, without it.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use talkinghead::audio::{find_closures, Audio, Closure, ClosureOptions};
+use talkinghead::measures::MeasureSet;
+use talkinghead::phoneme::inventory::{lookup, Features, Manner, Place};
+use talkinghead::tts::{speak, Espeak, EventTiming, Utterance};
+use talkinghead::{Mapping, Model};
+
+const FPS: f64 = 60.0;
+const CLOSED_MM: f32 = 0.5;
+
+fn head() -> &'static Model {
+    use std::sync::OnceLock;
+    static HEAD: OnceLock<Model> = OnceLock::new();
+    HEAD.get_or_init(Model::default_head)
+}
+
+fn utter(voice: &str, text: &str, timing: EventTiming) -> Utterance {
+    let mut e = Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
+    e.set_voice(voice).expect("voice");
+    speak(&mut e, text, &Mapping::default_mapping(), head(), timing).expect("speak")
+}
+
+/// (manner is a stop, voiced) of a bilabial stop or nasal.
+fn bilabial(ipa: &str) -> Option<(bool, bool)> {
+    match lookup(ipa)?.phone.features {
+        Features::Consonant {
+            place: Place::Bilabial,
+            manner,
+            voiced,
+        } if matches!(manner, Manner::Plosive | Manner::Nasal) => {
+            Some((manner == Manner::Plosive, voiced))
+        }
+        _ => None,
+    }
+}
+
+struct Found {
+    ipa: String,
+    event: f64,
+    closure: Closure,
+}
+
+/// Each bilabial event with its acoustic closure: for a voiceless stop the closure that ends
+/// at (just before) its release-aligned event; otherwise the closure overlapping the event's
+/// segment most (between this event and the next).
+fn bilabial_closures(u: &Utterance) -> Vec<Found> {
+    let x = u.audio.mono();
+    let closures = find_closures(&x, u.audio.rate, &ClosureOptions::default());
+    let mut out = Vec::new();
+    for (i, e) in u.events.iter().enumerate() {
+        let Some((stop, voiced)) = bilabial(&e.ipa) else {
+            continue;
+        };
+        let next = u.events.get(i + 1).map_or(u.audio.duration(), |n| n.time);
+        let prev = if i > 0 { u.events[i - 1].time } else { 0.0 };
+        let found = if stop && !voiced {
+            closures
+                .iter()
+                .filter(|c| c.end <= e.time + 0.012 && c.end >= e.time - 0.03 && c.end > prev)
+                .max_by(|a, b| a.end.total_cmp(&b.end))
+                .copied()
+        } else {
+            closures
+                .iter()
+                .map(|c| (c, c.end.min(next) - c.start.max(e.time - 0.01)))
+                .filter(|(_, overlap)| *overlap > 0.0)
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(c, _)| *c)
+        };
+        let closure = found.unwrap_or_else(|| {
+            panic!(
+                "no acoustic closure found for /{}/ at {:.3} s; closures: {closures:?}",
+                e.ipa, e.time
+            )
+        });
+        // Clip to this phone's neighbourhood (a pause before the utterance is not a closure).
+        let closure = Closure {
+            start: closure.start.max(prev).max(closure.end - 0.15),
+            ..closure
+        };
+        out.push(Found {
+            ipa: e.ipa.clone(),
+            event: e.time,
+            closure,
+        });
+    }
+    out
+}
+
+fn aperture(u: &Utterance, t: f64) -> f32 {
+    let model = head();
+    let set = MeasureSet::new(model);
+    let mut v = model.neutral_values();
+    u.stream.eval(t, &mut v);
+    let mut pose = model.rest_pose();
+    model.deform(&v, &mut pose);
+    set.measure(&pose).lip_aperture_mm
+}
+
+/// The smallest aperture over the frames within one frame of `t`.
+fn closed_within_a_frame(u: &Utterance, t: f64) -> f32 {
+    let k = (t * FPS).round() as i64;
+    (k - 1..=k + 1)
+        .filter(|&i| i >= 0 && ((i as f64 / FPS) - t).abs() <= 1.0 / FPS + 1e-9)
+        .map(|i| aperture(u, i as f64 / FPS))
+        .fold(f32::INFINITY, f32::min)
+}
+
+fn check(voice: &str, text: &str) -> usize {
+    let u = utter(voice, text, EventTiming::ESPEAK_NG);
+    let found = bilabial_closures(&u);
+    assert!(!found.is_empty(), "{text}: no bilabials");
+    let mut failures = Vec::new();
+    for f in &found {
+        let mid = f.closure.middle();
+        let at_mid = aperture(&u, mid);
+        let best = closed_within_a_frame(&u, mid);
+        println!(
+            "{voice} {text:?}: /{}/ event {:.3} s, closure {:.3}–{:.3} s ({}), event − closure end {:+.0} ms, \
+             − closure start {:+.0} ms; aperture at the middle {at_mid:.2} mm, best within a frame {best:.2} mm",
+            f.ipa,
+            f.event,
+            f.closure.start,
+            f.closure.end,
+            if f.closure.silent { "silent" } else { "voiced" },
+            (f.event - f.closure.end) * 1e3,
+            (f.event - f.closure.start) * 1e3,
+        );
+        if best > CLOSED_MM {
+            failures.push(format!("/{}/ at {:.3} s: {best:.2} mm", f.ipa, mid));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{voice} {text:?}: lips open at closures: {failures:?}"
+    );
+    found.len()
+}
+
+#[test]
+fn lips_close_at_the_acoustic_closures_swedish() {
+    assert_eq!(check("sv", "Pappa packar mamma"), 5);
+    assert_eq!(check("sv", "Peter pratar"), 2);
+}
+
+#[test]
+fn lips_close_at_the_acoustic_closures_english() {
+    assert!(check("en", "Peter put the paper by the bin, Bob") >= 7);
+}
+
+/// Without the closure correction the articulation follows eSpeak's release-aligned /p/
+/// events, and the lips are still open in the middle of some /p/ closures: the test above
+/// would fail, so it measures something.
+#[test]
+fn raw_event_times_miss_the_closures() {
+    let u = utter("sv", "Pappa packar mamma", EventTiming::NONE);
+    let corrected = utter("sv", "Pappa packar mamma", EventTiming::ESPEAK_NG);
+    let found = bilabial_closures(&corrected);
+    let open: Vec<f32> = found
+        .iter()
+        .filter(|f| f.ipa.starts_with('p'))
+        .map(|f| aperture(&u, f.closure.middle()))
+        .collect();
+    println!("raw timing, aperture at the /p/ closure middles: {open:?}");
+    assert!(open.iter().any(|&a| a > CLOSED_MM), "{open:?}");
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("th-sync-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d.join(name)
+}
+
+/// `talkinghead say` end to end: Y4M frames, the WAV beside them, the track of measures.
+#[test]
+fn say_writes_frames_for_the_whole_audio_and_the_track_agrees() {
+    let out = tmp("peter.y4m");
+    let track = tmp("peter.tsv");
+    let fps = 30.0;
+    let status = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args([
+            "say",
+            "Peter pratar",
+            "--voice",
+            "sv",
+            "--size",
+            "96x72",
+            "--samples",
+            "1",
+        ])
+        .args(["--fps", "30", "--out"])
+        .arg(&out)
+        .arg("--track-out")
+        .arg(&track)
+        .status()
+        .expect("run talkinghead");
+    assert!(status.success());
+    let wav = Audio::read(&out.with_extension("wav")).expect("WAV beside the video");
+    let y4m = std::fs::read(&out).expect("y4m");
+    let frames = y4m.windows(6).filter(|w| w == b"FRAME\n").count() as f64;
+    let expect = wav.duration() * fps;
+    assert!(
+        (frames - expect).abs() <= 1.0,
+        "{frames} frames for {expect:.2}"
+    );
+    let tsv = std::fs::read_to_string(&track).expect("track");
+    let header = tsv.lines().find(|l| !l.starts_with('#')).expect("header");
+    let col = header
+        .split('\t')
+        .position(|c| c == "lip_aperture_mm")
+        .expect("aperture column");
+    let apertures: Vec<f32> = tsv
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .filter_map(|l| l.split('\t').nth(col)?.parse().ok())
+        .collect();
+    assert!((apertures.len() as f64 - frames).abs() < 0.5);
+    assert!(
+        apertures.iter().any(|&a| a <= CLOSED_MM),
+        "lips never close"
+    );
+    assert!(apertures.iter().any(|&a| a > 3.0), "lips never open");
+}
+
+/// A missing engine library is an error naming the fix, not a crash.
+#[test]
+fn missing_espeak_library_is_a_clear_cli_error() {
+    let out = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args([
+            "say",
+            "hej",
+            "--espeak-lib",
+            "/nonexistent/libespeak-ng.so.1",
+            "--out",
+        ])
+        .arg(tmp("x.y4m"))
+        .output()
+        .expect("run talkinghead");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("apt-get install libespeak-ng1"), "{err}");
+}
