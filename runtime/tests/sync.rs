@@ -253,3 +253,35 @@ fn missing_espeak_library_is_a_clear_cli_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("apt-get install libespeak-ng1"), "{err}");
 }
+
+/// `talkinghead play` with no audio device (here and in CI): it says so, runs on the virtual
+/// clock, writes frames and reports the A/V offset and the streaming latency.
+#[test]
+fn play_runs_on_the_virtual_clock_and_reports() {
+    let out = tmp("play.y4m");
+    let o = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args([
+            "play",
+            "Peter pratar",
+            "--voice",
+            "sv",
+            "--size",
+            "96x72",
+            "--samples",
+            "1",
+        ])
+        .args(["--fps", "30", "--tts-realtime", "--out"])
+        .arg(&out)
+        .output()
+        .expect("run talkinghead");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("A/V offset over"), "{err}");
+    assert!(err.contains("look-ahead the timeline needs"), "{err}");
+    if err.contains("virtual clock") {
+        // The virtual clock runs in real time: about one frame a tick for the whole audio.
+        let y4m = std::fs::read(&out).expect("y4m");
+        let frames = y4m.windows(6).filter(|w| w == b"FRAME\n").count();
+        assert!((10..=32).contains(&frames), "{frames} frames\n{err}");
+    }
+}

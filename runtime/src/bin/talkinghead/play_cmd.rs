@@ -64,6 +64,10 @@ pub struct PlayArgs {
     /// Never open the audio device; run on the virtual clock.
     #[arg(long)]
     no_audio: bool,
+    /// Deliver the TTS's buffers no faster than real time, as a live (network or dialogue
+    /// system) TTS streams them, so that events keep arriving while the head plays.
+    #[arg(long)]
+    tts_realtime: bool,
 }
 
 enum Source {
@@ -111,12 +115,24 @@ pub fn run(a: PlayArgs) -> Result<()> {
             let (tx, rx) = mpsc::channel();
             let (rate_tx, rate_rx) = mpsc::channel();
             let (text, voice, lib) = (text.clone(), a.voice.clone(), a.espeak_lib.clone());
+            let realtime = a.tts_realtime;
             std::thread::spawn(move || {
                 let r = (|| {
                     let mut e = Espeak::lock(lib.as_deref())?;
                     e.set_voice(&voice)?;
+                    let rate = f64::from(e.sample_rate());
                     let _ = rate_tx.send(Ok(e.sample_rate()));
+                    let t0 = Instant::now();
+                    let mut produced = 0usize;
                     e.synthesize_with(&text, &mut |s, ev| {
+                        if realtime {
+                            // A buffer is released once the audio before it would have played.
+                            let due = t0 + Duration::from_secs_f64(produced as f64 / rate);
+                            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                                std::thread::sleep(wait);
+                            }
+                        }
+                        produced += s.len();
                         tx.send(Ok((s.to_vec(), ev.to_vec()))).is_ok()
                     })
                 })();
@@ -168,7 +184,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
                 AnyClock::Device(p)
             }
             Err(e) => {
-                eprintln!("talkinghead: {e}");
+                eprintln!("talkinghead: {e}; running on a virtual clock");
                 AnyClock::Virtual(None, offset)
             }
         }
@@ -199,12 +215,21 @@ pub fn run(a: PlayArgs) -> Result<()> {
     let mut values = neutral.clone();
     let mut pose = model.rest_pose();
 
+    // Warm up (pipelines, first submissions) so the first timed frame is a typical one.
+    let mut render_s = 0.0f64; // running estimate of the time from eval to a finished frame
+    for _ in 0..3 {
+        let w = Instant::now();
+        model.deform(&neutral, &mut pose);
+        renderer.render(&pose, &mut rgba, stride)?;
+        render_s = w.elapsed().as_secs_f64();
+    }
+
     let mut pushed_frames = 0usize;
     let mut waiting: Vec<(Instant, f64)> = Vec::new(); // (arrival, audio time of the event)
     let mut latencies: Vec<f64> = Vec::new();
     let mut leads: Vec<f64> = Vec::new();
+    let mut early = 0usize; // events that arrived before the clock started
     let mut report = OffsetReport::default();
-    let mut render_s = 0.0f64; // running estimate of the time from eval to a finished frame
     let mut started = false;
     let mut ticks = 0u64;
     let mut dropped = 0u64;
@@ -219,10 +244,12 @@ pub fn run(a: PlayArgs) -> Result<()> {
                         let now = Instant::now();
                         pending_audio.extend(pcm.iter().map(|&s| f32::from(s) / 32768.0));
                         for e in events {
-                            let at = if started { clock.time() } else { offset };
-                            leads.push(e.time - at);
+                            if started {
+                                leads.push(e.time + offset - clock.time());
+                            }
                             match feeder.push(&mut stream, &e.ipa, e.time) {
-                                Ok(_) => waiting.push((now, e.time)),
+                                Ok(_) if started => waiting.push((now, e.time)),
+                                Ok(_) => early += 1,
                                 Err(r) => {
                                     eprintln!("talkinghead: note: phoneme `{}` skipped: {r}", e.ipa)
                                 }
@@ -330,17 +357,24 @@ pub fn run(a: PlayArgs) -> Result<()> {
         latencies.sort_by(f64::total_cmp);
         leads.sort_by(f64::total_cmp);
         eprintln!(
-            "phoneme event -> first frame rendered with it: median {:.1} ms, largest {:.1} ms over {} events; \
-             events arrived {:.0}..{:.0} ms ahead of their audio being presented; look-ahead the timeline needs: {:.0} ms",
+            "phoneme event -> first frame rendered with it: median {:.1} ms, largest {:.1} ms over {} events ({} more arrived before playback); \
+             those arrived {:.0}..{:.0} ms ahead of their audio being presented; look-ahead the timeline needs: {:.0} ms",
             latencies[latencies.len() / 2] * 1e3,
             latencies[latencies.len() - 1] * 1e3,
             latencies.len(),
+            early,
             leads.first().copied().unwrap_or(0.0) * 1e3,
             leads.last().copied().unwrap_or(0.0) * 1e3,
             lookahead * 1e3
         );
-    } else {
+    } else if early == 0 {
         eprintln!("look-ahead the timeline needs: {:.0} ms", lookahead * 1e3);
+    } else {
+        eprintln!(
+            "all {early} phoneme events arrived before playback started (the TTS ran ahead; \
+             --tts-realtime streams it); look-ahead the timeline needs: {:.0} ms",
+            lookahead * 1e3
+        );
     }
     Ok(())
 }

@@ -1,0 +1,77 @@
+//! `talkinghead say` as a user runs it: text → eSpeak NG → articulation → 640×480 video, to
+//! Y4M and to MP4 (ffmpeg, with the audio), at 60 and 30 fps, as a real-time factor (audio
+//! seconds per wall-clock second; targets ≥ 2 at 60 fps and ≥ 4 at 30 fps on two cores
+//! without a GPU, i.e. on lavapipe: `WGPU_BACKEND=vulkan`).
+//!
+//! `cargo bench -p talkinghead --bench say` runs the `talkinghead` binary (startup, model,
+//! GPU set-up, synthesis, rendering, encoding: the whole command) `RUNS` times per case and
+//! prints the median. On a shared machine the wall clock varies with the load, so it also
+//! prints the children's CPU time (the command, lavapipe's threads, ffmpeg) and the factor that
+//! CPU time would give on two idle cores with both busy (an upper bound).
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+const RUNS: usize = 3;
+const TEXT: &str = "Katten lekte med ett nystan medan pappa packade väskan och mamma målade köket.";
+
+/// CPU time of this process's waited-for children (user + system), seconds; `None` off Linux.
+fn children_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let f: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
+    let ticks: f64 = f.get(13)?.parse::<f64>().ok()? + f.get(14)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let dir = std::env::temp_dir().join(format!("th-bench-say-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    println!("say {TEXT:?} (voice sv) at 640x480, 4x MSAA; median of {RUNS} runs");
+    println!("format  fps  audio_s  wall_s  realtime_x  cpu_s  realtime_x_bound_2_idle_cores");
+    for ext in ["y4m", "mp4"] {
+        for fps in [60, 30] {
+            let out: PathBuf = dir.join(format!("say{fps}.{ext}"));
+            let mut walls = Vec::new();
+            let mut cpus = Vec::new();
+            for _ in 0..RUNS {
+                let cpu0 = children_cpu_seconds();
+                let t0 = Instant::now();
+                let st = Command::new(exe)
+                    .args(["say", TEXT, "--voice", "sv", "--size", "640x480", "--fps"])
+                    .arg(fps.to_string())
+                    .arg("--out")
+                    .arg(&out)
+                    .stderr(std::process::Stdio::null())
+                    .status()
+                    .expect("run talkinghead");
+                walls.push(t0.elapsed().as_secs_f64());
+                assert!(st.success(), "talkinghead say failed");
+                if let (Some(a), Some(b)) = (cpu0, children_cpu_seconds()) {
+                    cpus.push(b - a);
+                }
+            }
+            let audio = talkinghead::audio::Audio::read(&out.with_extension("wav"))
+                .expect("the WAV beside the video")
+                .duration();
+            let wall = median(walls);
+            let (cpu, idle2) = if cpus.is_empty() {
+                (f64::NAN, f64::NAN)
+            } else {
+                let c = median(cpus);
+                (c, audio / (c / 2.0).max(1e-9))
+            };
+            println!(
+                "{ext:6}  {fps:3}  {audio:7.2}  {wall:6.2}  {:10.2}  {cpu:5.2}  {idle2:10.2}",
+                audio / wall
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
