@@ -285,3 +285,20 @@ fn play_runs_on_the_virtual_clock_and_reports() {
         assert!((10..=32).contains(&frames), "{frames} frames\n{err}");
     }
 }
+
+#[test]
+fn voices_by_language_and_name_and_unknown_ones_fail() {
+    let mut e = Espeak::lock(None).expect("eSpeak NG");
+    let voices = e.voices();
+    for lang in ["sv", "en", "en-us"] {
+        assert!(
+            voices.iter().any(|v| v.languages.iter().any(|l| l == lang)),
+            "{lang} not installed"
+        );
+        e.set_voice(lang).expect(lang);
+    }
+    e.set_voice("Swedish").expect("by name");
+    let m = e.set_voice("klingon").unwrap_err().to_string();
+    assert!(m.contains("klingon") && m.contains("sv"), "{m}");
+    assert_eq!(e.sample_rate(), 22050);
+}

@@ -220,9 +220,23 @@ impl Espeak {
     pub fn set_voice(&mut self, voice: &str) -> Result<()> {
         let c = CString::new(voice.trim())
             .map_err(|_| Error::Invalid(format!("voice `{voice}` contains a NUL byte")))?;
+        // eSpeak falls back to a default voice for names it does not know: check first.
+        let want = voice.trim().to_ascii_lowercase();
+        let voices = self.voices();
+        let by_name = voices.iter().any(|v| {
+            v.name.to_ascii_lowercase() == want
+                || v.identifier == want
+                || v.identifier.rsplit('/').next() == Some(want.as_str())
+        });
+        let by_language = voices.iter().any(|v| {
+            v.languages.iter().any(|l| {
+                let l = l.to_ascii_lowercase();
+                l == want || l.starts_with(&format!("{want}-"))
+            })
+        });
         let api = self.api();
         // SAFETY: `c` is a valid NUL-terminated string for the duration of the call.
-        if unsafe { (api.set_voice_by_name)(c.as_ptr()) } == EE_OK {
+        if by_name && unsafe { (api.set_voice_by_name)(c.as_ptr()) } == EE_OK {
             return Ok(());
         }
         let mut spec = EspeakVoice {
@@ -238,11 +252,10 @@ impl Espeak {
         };
         // SAFETY: `spec` is a valid espeak_VOICE whose strings outlive the call; eSpeak only
         // reads it.
-        if unsafe { (api.set_voice_by_properties)(&mut spec) } == EE_OK {
+        if by_language && unsafe { (api.set_voice_by_properties)(&mut spec) } == EE_OK {
             return Ok(());
         }
-        let mut langs: Vec<String> = self
-            .voices()
+        let mut langs: Vec<String> = voices
             .into_iter()
             .filter_map(|v| v.languages.into_iter().next())
             .collect();
