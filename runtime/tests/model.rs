@@ -474,3 +474,74 @@ fn virtual_marker_follows_a_rigidly_moved_surface() {
         "marker at {got}, rigid motion says {expected}"
     );
 }
+
+#[test]
+fn incremental_normals_equal_full_recomputation() {
+    let m = head();
+    let mut pose = m.rest_pose();
+    let params = m
+        .params_from_settings(&[
+            "jaw_open=0.7",
+            "lip_rounding=0.5",
+            "tongue_tip_raise=0.8",
+            "jaw_shift=-0.4",
+        ])
+        .unwrap();
+    m.deform(&params, &mut pose);
+    for (mi, mesh) in m.meshes.iter().enumerate() {
+        let mut full = vec![Vec3::ZERO; mesh.positions.len()];
+        talkinghead::model::compute_normals(&pose.positions[mi], &mesh.triangles, &mut full);
+        let worst = full
+            .iter()
+            .zip(&pose.normals[mi])
+            .map(|(a, b)| (*a - *b).length())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst < 1e-5,
+            "mesh {}: normals differ by {worst}",
+            mesh.name
+        );
+    }
+}
+
+/// Counts allocations on this test binary's threads, to check that deforming a frame allocates
+/// nothing.
+mod alloc_count {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    pub struct Counting;
+    thread_local! {
+        pub static COUNT: Cell<usize> = const { Cell::new(0) };
+    }
+    // SAFETY: forwards to the system allocator; only counts.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+            // SAFETY: same contract as the caller's.
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            // SAFETY: same contract as the caller's.
+            unsafe { System.dealloc(ptr, layout) }
+        }
+    }
+    #[global_allocator]
+    static A: Counting = Counting;
+}
+
+#[test]
+fn deforming_a_frame_allocates_nothing() {
+    let m = head();
+    let mut pose = m.rest_pose();
+    let params = m
+        .params_from_settings(&["jaw_open=0.5", "lip_rounding=1", "tongue_dorsum_raise=0.7"])
+        .unwrap();
+    m.deform(&params, &mut pose);
+    let before = alloc_count::COUNT.with(|c| c.get());
+    for _ in 0..10 {
+        m.deform(&params, &mut pose);
+    }
+    let after = alloc_count::COUNT.with(|c| c.get());
+    assert_eq!(after, before, "deform allocated {} times", after - before);
+}

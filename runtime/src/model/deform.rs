@@ -126,6 +126,83 @@ pub struct Pose {
     pub normals: Vec<Vec<Vec3>>,
     joint_transforms: Vec<Affine3A>,
     displaced: Vec<Vec<Vec3>>,
+    normal_plans: Vec<NormalPlan>,
+}
+
+/// Which normals of a mesh can change, and the triangles that determine them: the vertices of
+/// every triangle that touches a vertex some deformer moves, and every triangle touching those.
+/// Other normals keep their rest values.
+#[derive(Debug, Clone, PartialEq)]
+struct NormalPlan {
+    vertices: Vec<u32>,
+    triangles: Vec<[u32; 3]>,
+    planned: Vec<bool>,
+}
+
+impl NormalPlan {
+    fn for_mesh(model: &Model, mi: usize) -> NormalPlan {
+        let mesh = &model.meshes[mi];
+        let n = mesh.positions.len();
+        let mut moving = vec![false; n];
+        for f in model.displacements.iter().filter(|f| f.mesh == mi) {
+            for &v in &f.vertices {
+                moving[v as usize] = true;
+            }
+        }
+        for w in model
+            .joints
+            .iter()
+            .flat_map(|j| &j.weights)
+            .filter(|w| w.mesh == mi)
+        {
+            for &v in &w.vertices {
+                moving[v as usize] = true;
+            }
+        }
+        let mut affected = vec![false; n];
+        for t in &mesh.triangles {
+            if t.iter().any(|&v| moving[v as usize]) {
+                for &v in t {
+                    affected[v as usize] = true;
+                }
+            }
+        }
+        NormalPlan {
+            vertices: (0..n as u32).filter(|&v| affected[v as usize]).collect(),
+            triangles: mesh
+                .triangles
+                .iter()
+                .filter(|t| t.iter().any(|&v| affected[v as usize]))
+                .copied()
+                .collect(),
+            planned: affected,
+        }
+    }
+
+    /// Recomputes the planned normals (area-weighted, like [`compute_normals`]).
+    fn apply(&self, positions: &[Vec3], normals: &mut [Vec3]) {
+        for &v in &self.vertices {
+            normals[v as usize] = Vec3::ZERO;
+        }
+        for tri in &self.triangles {
+            let [a, b, c] = [tri[0] as usize, tri[1] as usize, tri[2] as usize];
+            let nrm = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+            for v in [a, b, c] {
+                if self.planned[v] {
+                    normals[v] += nrm;
+                }
+            }
+        }
+        for &v in &self.vertices {
+            let n = &mut normals[v as usize];
+            let len2 = n.length_squared();
+            *n = if len2 > 0.0 {
+                *n / len2.sqrt()
+            } else {
+                Vec3::Z
+            };
+        }
+    }
 }
 
 impl Pose {
@@ -140,6 +217,9 @@ impl Pose {
                 .collect(),
             joint_transforms: vec![Affine3A::IDENTITY; model.joints.len()],
             displaced: model.meshes.iter().map(|m| m.positions.clone()).collect(),
+            normal_plans: (0..model.meshes.len())
+                .map(|mi| NormalPlan::for_mesh(model, mi))
+                .collect(),
         }
     }
 }
@@ -149,7 +229,10 @@ impl Model {
     pub fn rest_pose(&self) -> Pose {
         let mut pose = Pose::for_model(self);
         let neutral = self.neutral_values();
-        self.deform(&neutral, &mut pose);
+        self.deform_positions(&neutral, &mut pose);
+        for (mi, mesh) in self.meshes.iter().enumerate() {
+            compute_normals(&pose.positions[mi], &mesh.triangles, &mut pose.normals[mi]);
+        }
         pose
     }
 
@@ -160,8 +243,10 @@ impl Model {
     /// `pose` must come from [`Model::rest_pose`] of this model.
     pub fn deform(&self, params: &[f32], pose: &mut Pose) {
         self.deform_positions(params, pose);
-        for (mi, mesh) in self.meshes.iter().enumerate() {
-            compute_normals(&pose.positions[mi], &mesh.triangles, &mut pose.normals[mi]);
+        // Only normals that a deformer can change are recomputed; the rest keep their rest
+        // values (identical to recomputing them, since their triangles never move).
+        for (mi, plan) in pose.normal_plans.iter().enumerate() {
+            plan.apply(&pose.positions[mi], &mut pose.normals[mi]);
         }
     }
 

@@ -358,12 +358,16 @@ pub fn build() -> Model {
     model
 }
 
-/// A sparse displacement field from a dense per-vertex list (zero deltas dropped).
+/// Displacements smaller than this (millimetres per unit) are left out of the sparse fields:
+/// invisible, and they would make every deformer touch the whole head.
+const SPARSE_MM: f32 = 0.005;
+
+/// A sparse displacement field from a dense per-vertex list (negligible deltas dropped).
 fn sparse(name: &str, param: usize, mesh: usize, dense: &[Vec3]) -> DisplacementField {
     let (vertices, deltas): (Vec<u32>, Vec<Vec3>) = dense
         .iter()
         .enumerate()
-        .filter(|(_, d)| d.length_squared() > 1e-8)
+        .filter(|(_, d)| d.length_squared() > SPARSE_MM * SPARSE_MM)
         .map(|(i, &d)| (i as u32, d))
         .unzip();
     DisplacementField {
