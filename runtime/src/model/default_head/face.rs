@@ -321,19 +321,10 @@ pub fn lip_amount(x: f32, y: f32, _z: f32) -> f32 {
 
 /// Hair coverage (0..1) at a point of the head outline.
 pub fn hair_amount(x: f32, y: f32, z: f32) -> f32 {
-    // Hairline: high on the forehead, down over the temples, low at the nape.
-    let ax = x.abs();
-    let front = z > -60.0;
-    let line = if front {
-        lerp(122.0, 92.0, smoothstep(20.0, 62.0, ax))
-    } else {
-        lerp(92.0, -8.0, smoothstep(-90.0, -150.0, z))
-    };
-    let above_ear = if (-110.0..-55.0).contains(&z) && ax > 55.0 {
-        95.0
-    } else {
-        -1000.0
-    };
-    let line = line.max(above_ear);
-    smoothstep(line - 2.0, line + 3.0, y)
+    // The hairline by the angle around the head's vertical axis: high on the forehead, over the
+    // temples, above the ears, down behind them to the nape.
+    let angle = x.abs().atan2(z + 80.0);
+    #[rustfmt::skip]
+    let line = curve(&[(0.0, 121.0), (0.45, 114.0), (0.85, 99.0), (1.3, 88.0), (1.75, 84.0), (2.15, 52.0), (2.6, 8.0), (3.2, -6.0)], angle);
+    smoothstep(line - 4.0, line + 4.0, y)
 }

@@ -93,42 +93,48 @@ pub fn build() -> Skin {
     // Rows: crown to chin (with features), then under the chin, then the neck.
     let mut rows: Vec<Row> = ys.iter().map(|&y| face::head_row(y)).collect();
     let chin = face::head_row(-36.0);
-    let neck = |y_front: f32, y_back: f32| Row {
-        y_front,
-        y_side: lerp(y_front, y_back, 0.5),
-        y_back,
-        z_front: -22.0,
-        z_back: -124.0,
-        width: lerp(53.0, 49.0, smoothstep(-60.0, -120.0, y_front)),
-        widest: 0.5,
-        n_front: 2.0,
-        features: false,
-    };
-    let neck_top = neck(-64.0, -30.0);
-    let under = 7;
-    for k in 1..=under {
-        let t = k as f32 / (under + 1) as f32;
-        // The front travels under the chin (a quarter curve), the back straight down.
-        let a = t * std::f32::consts::FRAC_PI_2;
-        let y_front = chin.y_front
-            - (neck_top.y_front - chin.y_front).abs() * (1.0 - a.cos()) * 0.55
-            - (neck_top.y_front - chin.y_front).abs() * 0.45 * t;
-        let z_front = lerp(chin.z_front, neck_top.z_front, a.sin().powf(1.3));
-        rows.push(Row {
+    // The neck: slightly wider and more forward towards the shoulders.
+    let neck = |y_front: f32, y_back: f32| {
+        let down = smoothstep(-68.0, -150.0, y_front);
+        Row {
             y_front,
-            y_side: lerp(chin.y_side, neck_top.y_side, t),
-            y_back: lerp(chin.y_back, neck_top.y_back, t),
-            z_front,
-            z_back: lerp(chin.z_back, neck_top.z_back, t),
-            width: lerp(chin.width, neck_top.width, smoothstep(0.0, 1.0, t)),
-            widest: lerp(chin.widest, neck_top.widest, t),
+            y_side: lerp(y_front, y_back, 0.5),
+            y_back,
+            z_front: lerp(-17.0, -9.0, down),
+            z_back: lerp(-124.0, -118.0, down),
+            width: lerp(50.0, 55.0, down),
+            widest: 0.5,
             n_front: 2.0,
             features: false,
+        }
+    };
+    let neck_top = neck(-70.0, -50.0);
+    // Under the chin: the front follows a curve from the chin down and back to the throat
+    // (a quadratic Bézier in the midsagittal plane), the sides and the back blend linearly.
+    let under = 8;
+    let (a_y, a_z) = (chin.y_front, chin.z_front);
+    let (c_y, c_z) = (-49.0, a_z - 3.0);
+    let (b_y, b_z) = (neck_top.y_front, neck_top.z_front);
+    for k in 1..=under {
+        let t = k as f32 / (under + 1) as f32;
+        let bez = |p0: f32, p1: f32, p2: f32| {
+            (1.0 - t) * (1.0 - t) * p0 + 2.0 * t * (1.0 - t) * p1 + t * t * p2
+        };
+        rows.push(Row {
+            y_front: bez(a_y, c_y, b_y),
+            y_side: lerp(chin.y_side, neck_top.y_side, t),
+            y_back: lerp(chin.y_back, neck_top.y_back, t),
+            z_front: bez(a_z, c_z, b_z),
+            z_back: lerp(chin.z_back, neck_top.z_back, t),
+            width: lerp(chin.width, neck_top.width, smoothstep(0.2, 1.0, t)),
+            widest: lerp(chin.widest, neck_top.widest, t),
+            n_front: lerp(chin.n_front, 2.0, t),
+            features: true,
         });
     }
     for k in 0..7 {
         let t = k as f32 / 6.0;
-        rows.push(neck(lerp(-64.0, -150.0, t), lerp(-30.0, -150.0, t)));
+        rows.push(neck(lerp(-70.0, -150.0, t), lerp(-50.0, -150.0, t)));
     }
 
     let mouth_row = ys.iter().position(|&y| y == 0.0).expect("a row at y = 0");
