@@ -192,3 +192,55 @@ fn import_errors_name_the_file_and_the_problem() {
     std::fs::write(&mapping, "{\"format\": ").unwrap();
     fails_with(&args, &["mapping.json", "line 1"]);
 }
+
+#[test]
+fn bad_settings_in_pose_are_clear_errors() {
+    let out = tmp("bad.obj");
+    fails_with(
+        &["model", "pose", "--set", "jaw_opne=1", "--out", s(&out)],
+        &[
+            "unknown parameter `jaw_opne`",
+            "jaw_open",
+            "tongue_tip_advance",
+        ],
+    );
+    for bad in ["jaw_open=NaN", "jaw_open=inf", "jaw_open=-inf"] {
+        fails_with(
+            &["model", "pose", "--set", bad, "--out", s(&out)],
+            &["finite"],
+        );
+    }
+    fails_with(
+        &["model", "pose", "--set", "jaw_open", "--out", s(&out)],
+        &["NAME=VALUE"],
+    );
+    fails_with(
+        &["model", "pose", "--set", "jaw_open=wide", "--out", s(&out)],
+        &["not a number"],
+    );
+    assert!(!out.exists(), "nothing is written on bad input");
+    // A good pose writes one OBJ group per mesh.
+    let good = tmp("open.obj");
+    let (ok, err) = run(&[
+        "model",
+        "pose",
+        "--set",
+        "jaw_open=1",
+        "--set",
+        "lip_rounding=0.5",
+        "--out",
+        s(&good),
+    ]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&good).unwrap();
+    for g in [
+        "g skin",
+        "g cavity",
+        "g upper_teeth",
+        "g lower_teeth",
+        "g tongue",
+        "g eyes",
+    ] {
+        assert!(text.contains(g), "missing `{g}`");
+    }
+}
