@@ -82,7 +82,7 @@ fn vcv_targets_are_reached_from_every_label_format() {
         let (c, _) = centres(&tl);
         let (_, m) = rig.measure(&tl, c);
         assert!(
-            m.lower_lip_teeth_mm <= 1.5,
+            m.lower_lip_teeth_mm <= 1.0,
             "afa.{ext}: lower lip to teeth {} mm",
             m.lower_lip_teeth_mm
         );

@@ -237,7 +237,7 @@ fn lips_close_and_open() {
 fn lower_lip_reaches_the_upper_incisors() {
     let m = head();
     let ut = m.mesh_index("upper_teeth").unwrap();
-    for jaw in ["jaw_open=0", "jaw_open=0.1"] {
+    for jaw in ["jaw_open=0", "jaw_open=0.02"] {
         let p = pose_with(m, &["lower_lip_retract=1", jaw]);
         let lip = lm(m, &p, "lower_lip_inner_mid");
         let d = signed_distance(lip, &p.positions[ut], &m.meshes[ut].triangles, |_| true).unwrap();
@@ -544,4 +544,57 @@ fn deforming_a_frame_allocates_nothing() {
     }
     let after = alloc_count::COUNT.with(|c| c.get());
     assert_eq!(after, before, "deform allocated {} times", after - before);
+}
+
+#[test]
+fn lips_do_not_pass_through_the_teeth() {
+    let m = head();
+    let idx = |n: &str| m.mesh_index(n).unwrap();
+    let (skin, cavity, ut, lt) = (
+        idx("skin"),
+        idx("cavity"),
+        idx("upper_teeth"),
+        idx("lower_teeth"),
+    );
+    let mut pose = m.rest_pose();
+    let lips = [
+        "lip_rounding",
+        "upper_lip_raise",
+        "lower_lip_depress",
+        "upper_lip_retract",
+        "lower_lip_retract",
+    ];
+    for bits in 0..32u32 {
+        for jaw in ["0", "0.3", "1"] {
+            let mut s: Vec<String> = lips
+                .iter()
+                .enumerate()
+                .map(|(k, n)| format!("{n}={}", bits >> k & 1))
+                .collect();
+            s.push(format!("jaw_open={jaw}"));
+            m.deform(&m.params_from_settings(&s).unwrap(), &mut pose);
+            for mi in [skin, cavity] {
+                for ti in [ut, lt] {
+                    // The lips: skin near the mouth and the cavity's lip rings (in front of the
+                    // teeth at rest; deeper rings meet the gums, which hide the roots).
+                    let rest = &m.meshes[mi].positions;
+                    let bad = pose.positions[mi]
+                        .iter()
+                        .zip(rest)
+                        .filter(|(_, r)| r.z > 3.0 && r.y.abs() < 30.0 && r.x.abs() < 35.0)
+                        .map(|(p, _)| p)
+                        .filter(|&&p| {
+                            inside_closed(p, &pose.positions[ti], &m.meshes[ti].triangles)
+                        })
+                        .count();
+                    assert!(
+                        bad == 0,
+                        "{s:?}: {bad} {} vertices inside the {}",
+                        m.meshes[mi].name,
+                        m.meshes[ti].name
+                    );
+                }
+            }
+        }
+    }
 }

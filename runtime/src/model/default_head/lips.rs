@@ -90,7 +90,7 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
                 * (1.0 - smoothstep(3.0, 18.0, -p.y))
                 * smoothstep(-40.0, -5.0, p.z);
             // Back and a little down, under the upper lip, to the upper incisors' edge.
-            Vec3::new(0.0, -1.0, -8.5) * f
+            Vec3::new(0.0, -1.2, -9.3) * f
         }
         _ => Vec3::ZERO,
     }
