@@ -75,3 +75,88 @@ impl VirtualMarker {
         v1 + (v2 - v1) * s + (v3 - v1) * t + e1.normalize_or_zero() * u
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{standard_parameters, Joint, JointWeights, Material, Mesh, Motion};
+    use glam::Vec3;
+
+    /// A one-triangle model whose triangle a joint rotates and translates rigidly.
+    fn rigid_triangle() -> Model {
+        let mesh = Mesh::new(
+            "plate",
+            Material::Other,
+            vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(10.0, 0.0, 0.0),
+                Vec3::new(0.0, 8.0, 0.0),
+            ],
+            vec![[0, 1, 2]],
+        );
+        Model {
+            name: "plate".into(),
+            parameters: standard_parameters(),
+            meshes: vec![mesh],
+            displacements: Vec::new(),
+            joints: vec![Joint {
+                name: "j".into(),
+                motions: vec![
+                    Motion::Rotation {
+                        param: 0,
+                        pivot: Vec3::new(3.0, -20.0, 5.0),
+                        axis: Vec3::new(1.0, 2.0, 2.0).normalize(),
+                        radians_per_unit: 0.9,
+                    },
+                    Motion::Translation {
+                        param: 1,
+                        mm_per_unit: Vec3::new(4.0, -1.0, 7.0),
+                    },
+                ],
+                weights: vec![JointWeights {
+                    mesh: 0,
+                    vertices: vec![0, 1, 2],
+                    weights: vec![1.0; 3],
+                }],
+            }],
+            landmarks: Vec::new(),
+            regions: Vec::new(),
+            markers: Vec::new(),
+            tongue: None,
+        }
+    }
+
+    #[test]
+    fn a_marker_follows_a_rigidly_moved_triangle_exactly() {
+        let m = rigid_triangle();
+        m.validate().unwrap();
+        let rest = m.rest_pose();
+        for p in [
+            Vec3::new(2.0, 3.0, 4.0),
+            Vec3::new(-5.0, 12.0, -3.0),
+            Vec3::new(1.0, 1.0, 0.0),
+        ] {
+            let mk = VirtualMarker::fit("q", &m, &rest, 0, [0, 1, 2], p).unwrap();
+            assert!((mk.position(&rest) - p).length() < 1e-4);
+            let mut pose = m.rest_pose();
+            let mut params = m.neutral_values();
+            params[0] = 0.8;
+            params[1] = -0.6;
+            m.deform(&params, &mut pose);
+            let expected = m.joints[0].transform(&pose.params).transform_point3(p);
+            assert!(
+                (mk.position(&pose) - expected).length() < 1e-3,
+                "{} vs {expected}",
+                mk.position(&pose)
+            );
+        }
+    }
+
+    #[test]
+    fn collinear_vertices_are_an_error() {
+        let mut m = rigid_triangle();
+        m.meshes[0].positions[2] = Vec3::new(20.0, 0.0, 0.0);
+        let rest = m.rest_pose();
+        assert!(VirtualMarker::fit("q", &m, &rest, 0, [0, 1, 2], Vec3::ONE).is_err());
+    }
+}

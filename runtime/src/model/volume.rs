@@ -113,3 +113,79 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod icosphere_tests {
+    use super::*;
+
+    /// The regular icosahedron with circumradius 1 and its subdivisions projected to the sphere.
+    fn icosphere(level: u32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let t = (1.0 + 5.0f32.sqrt()) / 2.0;
+        let mut p: Vec<Vec3> = [
+            (-1.0, t, 0.0),
+            (1.0, t, 0.0),
+            (-1.0, -t, 0.0),
+            (1.0, -t, 0.0),
+            (0.0, -1.0, t),
+            (0.0, 1.0, t),
+            (0.0, -1.0, -t),
+            (0.0, 1.0, -t),
+            (t, 0.0, -1.0),
+            (t, 0.0, 1.0),
+            (-t, 0.0, -1.0),
+            (-t, 0.0, 1.0),
+        ]
+        .iter()
+        .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+        .collect();
+        #[rustfmt::skip]
+        let mut f: Vec<[u32; 3]> = vec![
+            [0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+            [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+            [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1],
+        ];
+        for _ in 0..level {
+            let mut mid = std::collections::HashMap::new();
+            let mut m = |a: u32, b: u32, p: &mut Vec<Vec3>| -> u32 {
+                *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                    p.push(((p[a as usize] + p[b as usize]) / 2.0).normalize());
+                    (p.len() - 1) as u32
+                })
+            };
+            let mut g = Vec::new();
+            for [a, b, c] in f {
+                let (ab, bc, ca) = (m(a, b, &mut p), m(b, c, &mut p), m(c, a, &mut p));
+                g.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+            }
+            f = g;
+        }
+        (p, f)
+    }
+
+    #[test]
+    fn icosahedron_volume_is_exact() {
+        let (p, f) = icosphere(0);
+        let edge = (p[0] - p[11]).length() as f64;
+        let exact = 5.0 / 12.0 * (3.0 + 5.0f64.sqrt()) * edge.powi(3);
+        for v0 in [Vec3::ZERO, p[3], Vec3::new(5.0, -2.0, 1.0)] {
+            let v = signed_volume(&p, &f, v0);
+            assert!((v - exact).abs() < 1e-5, "{v} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn icospheres_converge_to_the_sphere() {
+        let sphere = 4.0 / 3.0 * std::f64::consts::PI;
+        let mut last = 0.0;
+        for level in 0..4 {
+            let (p, f) = icosphere(level);
+            let v = signed_volume(&p, &f, p[0]);
+            assert!(v > last && v < sphere, "level {level}: {v}");
+            last = v;
+        }
+        assert!(
+            (sphere - last) / sphere < 0.01,
+            "level 3: {last} vs {sphere}"
+        );
+    }
+}
