@@ -89,6 +89,15 @@ pub fn midline_base(y: f32) -> f32 {
     )
 }
 
+/// The large-scale face profile: z of the face's front by height, without the midline's detail
+/// (philtrum, nose base, brow), which [`feature_offset`] adds near the midline only — applied to
+/// the whole row, that detail would run across the cheeks as ridges.
+pub fn face_plane(y: f32) -> f32 {
+    #[rustfmt::skip]
+    let z = curve(&[(-36.0, 5.5), (-12.0, 7.5), (10.0, 10.0), (30.0, 8.0), (60.0, 4.5), (86.0, 8.0), (112.0, 3.0)], y);
+    z
+}
+
 /// The base row (outline without features) at height `y`, for the rows above the chin.
 pub fn head_row(y: f32) -> Row {
     let (cw, cf, cb) = cranium(y);
@@ -109,9 +118,9 @@ pub fn head_row(y: f32) -> Row {
         )
     };
     let z_front = if y > 112.0 {
-        lerp(midline_base(112.0), cf, smoothstep(112.0, 140.0, y)).min(3.0)
+        lerp(face_plane(112.0), cf, smoothstep(112.0, 140.0, y)).min(3.0)
     } else {
-        midline_base(y)
+        face_plane(y)
     };
     let z_back = if y > 40.0 {
         cb
@@ -242,7 +251,23 @@ pub fn feature_offset(x: f32, y: f32, base_z: f32) -> f32 {
         + 0.4 * gauss(ax, 4.0, 1.5) * gauss(y, 11.5, 3.0);
     // Mouth corners sink in a little.
     let corners = -2.0 * gauss(ax, MOUTH_HALF_WIDTH, 4.0) * gauss(y, 0.0, 3.0);
-    let mut z = nose + alae + nostril + brow + cheekbone + cheek + chin + lips + philtrum + corners;
+    // The midline profile's detail over the large-scale face plane, near the midline only.
+    let profile = if y <= 112.0 {
+        (midline_base(y) - face_plane(y)) * gauss(ax, 0.0, 22.0)
+    } else {
+        0.0
+    };
+    let mut z = nose
+        + alae
+        + nostril
+        + brow
+        + cheekbone
+        + cheek
+        + chin
+        + lips
+        + philtrum
+        + corners
+        + profile;
     // Eyes: a socket, eyelids lying on the eyeball, and the fissure behind it.
     let [ex, ey, ez] = EYE_CENTRE;
     let (dx, dy) = (ax - ex, y - ey);
