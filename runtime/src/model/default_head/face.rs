@@ -89,6 +89,15 @@ pub fn midline_base(y: f32) -> f32 {
     )
 }
 
+/// The large-scale face profile: z of the face's front by height, without the midline's detail
+/// (philtrum, nose base, brow), which [`feature_offset`] adds near the midline only — applied to
+/// the whole row, that detail would run across the cheeks as ridges.
+pub fn face_plane(y: f32) -> f32 {
+    #[rustfmt::skip]
+    let z = curve(&[(-36.0, 5.5), (-12.0, 7.5), (10.0, 10.0), (30.0, 8.0), (60.0, 4.5), (86.0, 8.0), (112.0, 3.0)], y);
+    z
+}
+
 /// The base row (outline without features) at height `y`, for the rows above the chin.
 pub fn head_row(y: f32) -> Row {
     let (cw, cf, cb) = cranium(y);
@@ -109,9 +118,9 @@ pub fn head_row(y: f32) -> Row {
         )
     };
     let z_front = if y > 112.0 {
-        lerp(midline_base(112.0), cf, smoothstep(112.0, 140.0, y)).min(3.0)
+        lerp(face_plane(112.0), cf, smoothstep(112.0, 140.0, y)).min(3.0)
     } else {
-        midline_base(y)
+        face_plane(y)
     };
     let z_back = if y > 40.0 {
         cb
@@ -242,7 +251,23 @@ pub fn feature_offset(x: f32, y: f32, base_z: f32) -> f32 {
         + 0.4 * gauss(ax, 4.0, 1.5) * gauss(y, 11.5, 3.0);
     // Mouth corners sink in a little.
     let corners = -2.0 * gauss(ax, MOUTH_HALF_WIDTH, 4.0) * gauss(y, 0.0, 3.0);
-    let mut z = nose + alae + nostril + brow + cheekbone + cheek + chin + lips + philtrum + corners;
+    // The midline profile's detail over the large-scale face plane, near the midline only.
+    let profile = if y <= 112.0 {
+        (midline_base(y) - face_plane(y)) * gauss(ax, 0.0, 22.0)
+    } else {
+        0.0
+    };
+    let mut z = nose
+        + alae
+        + nostril
+        + brow
+        + cheekbone
+        + cheek
+        + chin
+        + lips
+        + philtrum
+        + corners
+        + profile;
     // Eyes: a socket, eyelids lying on the eyeball, and the fissure behind it.
     let [ex, ey, ez] = EYE_CENTRE;
     let (dx, dy) = (ax - ex, y - ey);
@@ -321,19 +346,10 @@ pub fn lip_amount(x: f32, y: f32, _z: f32) -> f32 {
 
 /// Hair coverage (0..1) at a point of the head outline.
 pub fn hair_amount(x: f32, y: f32, z: f32) -> f32 {
-    // Hairline: high on the forehead, down over the temples, low at the nape.
-    let ax = x.abs();
-    let front = z > -60.0;
-    let line = if front {
-        lerp(122.0, 92.0, smoothstep(20.0, 62.0, ax))
-    } else {
-        lerp(92.0, -8.0, smoothstep(-90.0, -150.0, z))
-    };
-    let above_ear = if (-110.0..-55.0).contains(&z) && ax > 55.0 {
-        95.0
-    } else {
-        -1000.0
-    };
-    let line = line.max(above_ear);
-    smoothstep(line - 2.0, line + 3.0, y)
+    // The hairline by the angle around the head's vertical axis: high on the forehead, over the
+    // temples, above the ears, down behind them to the nape.
+    let angle = x.abs().atan2(z + 80.0);
+    #[rustfmt::skip]
+    let line = curve(&[(0.0, 121.0), (0.45, 114.0), (0.85, 99.0), (1.3, 88.0), (1.75, 84.0), (2.15, 52.0), (2.6, 8.0), (3.2, -6.0)], angle);
+    smoothstep(line - 4.0, line + 4.0, y)
 }
