@@ -25,6 +25,7 @@ pub mod dump;
 pub mod gpu;
 pub mod image;
 pub mod options;
+mod pipelines;
 pub mod renderer;
 pub mod shading;
 pub mod sink;

@@ -7,7 +7,8 @@ use std::sync::Arc;
 
 use super::gpu::Gpu;
 use super::image::Image;
-use super::shading::{self, globals, material_index, MaterialShading, GLOBALS_SIZE};
+use super::pipelines::{Pipelines, COLOR_FORMAT, CUT_DEPTH_FORMAT, DEPTH_FORMAT, DYNAMIC_STRIDE};
+use super::shading::{self, globals, material_index, CutStyle, MaterialShading, GLOBALS_SIZE};
 use super::view::{Bounds, Camera, CutSide, Framing, View};
 use crate::error::{Error, Result};
 use crate::model::{Material, Model, Pose};
@@ -82,11 +83,6 @@ impl RenderSettings {
     }
 }
 
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth16Unorm;
-const DYNAMIC_STRIDE: u64 = 24;
-const STATIC_STRIDE: u64 = 16;
-
 struct Draw {
     indices: std::ops::Range<u32>,
     base_vertex: i32,
@@ -95,6 +91,8 @@ struct Draw {
     /// [`MIDLINE_REACH_MM`]): the cut-away view draws only those, so lateral parts (eyes,
     /// ears) do not show through the cut.
     on_midline: bool,
+    /// Whether the cut-away view caps it (a closed solid: tongue, teeth, gums).
+    solid: bool,
 }
 
 /// How close to x = 0 a mesh must come to be part of the cut-away view, millimetres.
@@ -108,12 +106,6 @@ struct Slot {
     buffer: wgpu::Buffer,
     state: Arc<AtomicU8>,
     submission: Option<wgpu::SubmissionIndex>,
-}
-
-struct Pipelines {
-    opaque: wgpu::RenderPipeline,
-    xray_skin: wgpu::RenderPipeline,
-    cut: wgpu::RenderPipeline,
 }
 
 /// Renders poses of one model offscreen and reads the pixels back.
@@ -139,6 +131,8 @@ pub struct Renderer {
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
     depth: wgpu::TextureView,
+    cut_depth: Option<wgpu::TextureView>,
+    cap_box: Bounds,
     padded_row: u32,
     slots: Vec<Slot>,
     in_flight: VecDeque<usize>,
@@ -169,6 +163,13 @@ impl Renderer {
             max: glam::Vec3::splat(100.0),
         });
         let tract = Bounds::vocal_tract_of(model).unwrap_or(bounds);
+        // The cap quad must cover every solid however it is deformed: all rest meshes, padded.
+        let cap_box = Bounds::of_points(model.meshes.iter().flat_map(|m| &m.positions))
+            .map(|b| Bounds {
+                min: b.min - glam::Vec3::splat(60.0),
+                max: b.max + glam::Vec3::splat(60.0),
+            })
+            .unwrap_or(bounds);
         // Static per-vertex data (albedo, material) and indices, all meshes in one buffer.
         let mut statics = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
@@ -192,6 +193,7 @@ impl Renderer {
                     .map_err(|_| Error::Model("too many vertices to render".into()))?,
                 material: mesh.material,
                 on_midline: mesh.positions.iter().any(|p| p.x.abs() < MIDLINE_REACH_MM),
+                solid: MaterialShading::of(mesh.material).cut == CutStyle::Solid,
             });
             base += mesh.positions.len();
         }
@@ -263,34 +265,7 @@ impl Renderer {
                 bind_group_layouts: &[Some(&layout)],
                 immediate_size: 0,
             });
-            let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("shader.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
-            });
-            let make = |label, fragment, cull, blend, depth_write| {
-                let kind = PipelineKind {
-                    fragment,
-                    cull,
-                    blend,
-                    depth_write,
-                };
-                pipeline(dev, &pl, &module, label, settings.samples, kind)
-            };
-            let xray_blend = wgpu::BlendState {
-                color: wgpu::BlendComponent {
-                    src_factor: wgpu::BlendFactor::SrcAlpha,
-                    dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-                    operation: wgpu::BlendOperation::Add,
-                },
-                // Keeps the frame opaque: a = a_src + a_dst (1 - a_src).
-                alpha: wgpu::BlendComponent::OVER,
-            };
-            let back = Some(wgpu::Face::Back);
-            let pipelines = Pipelines {
-                opaque: make("opaque", "fs_main", back, None, true),
-                xray_skin: make("x-ray skin", "fs_main", back, Some(xray_blend), false),
-                cut: make("cut-away", "fs_cut", None, None, true),
-            };
+            let pipelines = Pipelines::new(dev, &pl, settings.samples);
             (bind_group, pipelines)
         })?;
 
@@ -366,12 +341,15 @@ impl Renderer {
             resolve,
             resolve_view,
             depth,
+            cut_depth: None,
+            cap_box,
             padded_row,
             slots,
             in_flight: VecDeque::new(),
             scratch: Vec::with_capacity(vertex_count * DYNAMIC_STRIDE as usize),
         };
         r.write_globals();
+        r.ensure_cut_depth()?;
         r.gpu.check("creating the renderer")?;
         Ok(r)
     }
@@ -410,6 +388,35 @@ impl Renderer {
         self.settings.view = view;
         self.settings.camera = camera;
         self.write_globals();
+        self.ensure_cut_depth()
+    }
+
+    /// Makes the depth-stencil target of the cut-away view when that view is in force.
+    fn ensure_cut_depth(&mut self) -> Result<()> {
+        if self.settings.view != View::Cutaway || self.cut_depth.is_some() {
+            return Ok(());
+        }
+        let s = &self.settings;
+        let view = self
+            .gpu
+            .scoped("creating the cut-away depth-stencil target", |dev| {
+                dev.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("depth-stencil (cut-away)"),
+                    size: wgpu::Extent3d {
+                        width: s.width,
+                        height: s.height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: s.samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: CUT_DEPTH_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+            })?;
+        self.cut_depth = Some(view);
         Ok(())
     }
 
@@ -449,7 +456,14 @@ impl Renderer {
         let cam = self.camera();
         let aspect = self.settings.width as f32 / self.settings.height as f32;
         let (vp, eye) = cam.matrices(&self.bounds(cam.framing), aspect);
-        let bytes = globals(self.settings.view, self.settings.cut, vp, eye, &cam);
+        let bytes = globals(
+            self.settings.view,
+            self.settings.cut,
+            vp,
+            eye,
+            &cam,
+            &self.cap_box,
+        );
         self.gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
     }
 
@@ -606,6 +620,16 @@ impl Renderer {
             Some(m) => (m, Some(&self.resolve_view), wgpu::StoreOp::Discard),
             None => (&self.resolve_view, None, wgpu::StoreOp::Store),
         };
+        let (depth, stencil_ops) = match (&self.cut_depth, self.settings.view) {
+            (Some(d), View::Cutaway) => (
+                d,
+                Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+            ),
+            _ => (&self.depth, None),
+        };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("head"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -623,12 +647,12 @@ impl Renderer {
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.depth,
+                view: depth,
                 depth_ops: Some(wgpu::Operations {
                     load: wgpu::LoadOp::Clear(1.0),
                     store: wgpu::StoreOp::Discard,
                 }),
-                stencil_ops: None,
+                stencil_ops,
             }),
             timestamp_writes: None,
             occlusion_query_set: None,
@@ -657,6 +681,14 @@ impl Renderer {
                 pass.set_pipeline(&self.pipelines.cut);
                 for d in self.draws.iter().filter(|d| d.on_midline) {
                     pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                }
+                pass.set_stencil_reference(1);
+                for d in self.draws.iter().filter(|d| d.on_midline && d.solid) {
+                    pass.set_pipeline(&self.pipelines.cut_stencil);
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    pass.set_pipeline(&self.pipelines.cap);
+                    let m = material_index(d.material);
+                    pass.draw(0..6, m..m + 1);
                 }
             }
             _ => {
@@ -716,80 +748,4 @@ fn check_out(s: &RenderSettings, len: usize, stride: usize) -> Result<()> {
         )));
     }
     Ok(())
-}
-
-struct PipelineKind {
-    fragment: &'static str,
-    cull: Option<wgpu::Face>,
-    blend: Option<wgpu::BlendState>,
-    depth_write: bool,
-}
-
-fn pipeline(
-    dev: &wgpu::Device,
-    layout: &wgpu::PipelineLayout,
-    module: &wgpu::ShaderModule,
-    label: &str,
-    samples: u32,
-    kind: PipelineKind,
-) -> wgpu::RenderPipeline {
-    let PipelineKind {
-        fragment,
-        cull,
-        blend,
-        depth_write,
-    } = kind;
-    let dynamic_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-    let static_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Uint32];
-    dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(label),
-        layout: Some(layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_main"),
-            compilation_options: Default::default(),
-            buffers: &[
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: DYNAMIC_STRIDE,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &dynamic_attrs,
-                }),
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: STATIC_STRIDE,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &static_attrs,
-                }),
-            ],
-        },
-        primitive: wgpu::PrimitiveState {
-            topology: wgpu::PrimitiveTopology::TriangleList,
-            front_face: wgpu::FrontFace::Ccw,
-            cull_mode: cull,
-            ..Default::default()
-        },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(depth_write),
-            depth_compare: Some(wgpu::CompareFunction::LessEqual),
-            stencil: Default::default(),
-            bias: Default::default(),
-        }),
-        multisample: wgpu::MultisampleState {
-            count: samples,
-            mask: !0,
-            alpha_to_coverage_enabled: false,
-        },
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(fragment),
-            compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState {
-                format: COLOR_FORMAT,
-                blend,
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
 }

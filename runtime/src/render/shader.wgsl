@@ -6,8 +6,9 @@
 struct Material {
     // x: diffuse wrap (0 = Lambert), y: specular strength, z: shininess, w: rim strength
     shading: vec4<f32>,
-    // rgb: flat colour of a cut through this material (cut-away view);
-    // w: 1 = back faces are cut surfaces, 0 = back faces are shaded two-sided
+    // rgb: flat colour of a cut through this material (cut-away view); w: what its back faces
+    // are there: 0 = the inside of a lining (shaded two-sided), 1 = the cut of a shell (flat,
+    // at their own depth), 2 = the cut of a solid (flat, at the depth of the cutting plane)
     cut: vec4<f32>,
     // x: subsurface tint strength, y: ambient occlusion factor (1 = none),
     // z: 1 = translucent in the x-ray view, w: brightness factor in the x-ray view
@@ -24,6 +25,9 @@ struct Globals {
     // x: mode (0 opaque, 1 x-ray skin, 2 cut-away), y: x-ray base alpha, z: x-ray edge alpha,
     // w: ambient intensity
     params: vec4<f32>,
+    // Corners of the box the cut-away's cap quad spans on the cutting plane (millimetres).
+    cap_min: vec4<f32>,
+    cap_max: vec4<f32>,
     materials: array<Material, 8>,
 };
 
@@ -116,7 +120,9 @@ fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
 }
 
 // Cut-away view: the half between the camera and the plane is discarded; back faces seen
-// through the cut are the cut surface of a solid (flat colour) or a lining (lit two-sided).
+// through the cut are the cut surface of a solid or shell (flat colour) or a lining (lit
+// two-sided). Solids are then capped on the plane (fs_stencil, vs_cap, fs_cap), so that their
+// section hides what lies behind it, as in a sectional drawing.
 @fragment
 fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     let side = dot(g.clip.xyz, in.world) + g.clip.w;
@@ -136,4 +142,39 @@ fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f3
     // nearest layer and the mouth cavity as a hollow.
     let cue = mix(1.0, 0.45, smoothstep(0.0, 35.0, -side));
     return vec4<f32>((in.color * diffuse_light(n, m) + gloss(n, v, in.surface)) * cue, 1.0);
+}
+
+// Counts a solid's layers behind the plane in the stencil (colour writes are off).
+@fragment
+fn fs_stencil(in: VsOut) -> @location(0) vec4<f32> {
+    if dot(g.clip.xyz, in.world) + g.clip.w > 0.0 {
+        discard;
+    }
+    return vec4<f32>(0.0);
+}
+
+struct CapOut {
+    @builtin(position) clip_position: vec4<f32>,
+    @location(0) @interpolate(flat) material: u32,
+};
+
+// A quad on the cutting plane x = x0 over the cap box; the instance index is the material.
+@vertex
+fn vs_cap(@builtin(vertex_index) i: u32, @builtin(instance_index) material: u32) -> CapOut {
+    let corner = array<vec2<f32>, 6>(
+        vec2<f32>(0.0, 0.0), vec2<f32>(1.0, 0.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(0.0, 0.0), vec2<f32>(1.0, 1.0), vec2<f32>(0.0, 1.0),
+    )[i];
+    let x0 = -g.clip.w / g.clip.x;
+    let y = mix(g.cap_min.y, g.cap_max.y, corner.x);
+    let z = mix(g.cap_min.z, g.cap_max.z, corner.y);
+    var o: CapOut;
+    o.clip_position = g.view_proj * vec4<f32>(x0, y, z, 1.0);
+    o.material = material;
+    return o;
+}
+
+@fragment
+fn fs_cap(in: CapOut) -> @location(0) vec4<f32> {
+    return vec4<f32>(g.materials[in.material].cut.rgb, 1.0);
 }

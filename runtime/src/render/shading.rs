@@ -2,8 +2,21 @@
 
 use glam::{Mat4, Vec3};
 
-use super::view::{Camera, CutSide, View};
+use super::view::{Bounds, Camera, CutSide, View};
 use crate::model::Material;
+
+/// How the cut-away view draws the back faces of a material seen through the cut.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CutStyle {
+    /// A lining (the mouth cavity): its inside is shaded like a surface, two-sided.
+    Lining,
+    /// A shell (the skin): a flat section colour at the depth of the faces themselves, so that
+    /// the parts inside the shell stay visible in front of it.
+    Shell,
+    /// A solid (tongue, teeth): a flat section colour moved onto the cutting plane, so that it
+    /// hides what lies behind the section.
+    Solid,
+}
 
 /// Shading constants of one material (see `shader.wgsl`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,8 +35,8 @@ pub struct MaterialShading {
     pub ambient: f32,
     /// Linear-RGB colour of a cut through the material in the cut-away view.
     pub cut_color: [f32; 3],
-    /// Whether back faces are drawn as a flat cut (closed solids) or shaded two-sided (linings).
-    pub cut_back_faces: bool,
+    /// What the cut-away view makes of the back faces it sees through the cut.
+    pub cut: CutStyle,
     /// Whether the x-ray view draws it translucent.
     pub translucent: bool,
     /// Brightness factor in the x-ray view (darker linings make the tongue stand out).
@@ -41,7 +54,7 @@ impl MaterialShading {
             subsurface: 0.55,
             ambient: 1.0,
             cut_color: [0.86, 0.66, 0.56],
-            cut_back_faces: true,
+            cut: CutStyle::Shell,
             translucent: true,
             xray_brightness: 1.0,
         };
@@ -61,7 +74,7 @@ impl MaterialShading {
                 subsurface: 0.0,
                 ambient: 0.9,
                 cut_color: [0.95, 0.93, 0.86],
-                cut_back_faces: true,
+                cut: CutStyle::Solid,
                 translucent: false,
                 xray_brightness: 1.1,
             },
@@ -71,6 +84,7 @@ impl MaterialShading {
                 rim: 0.0,
                 ambient: 0.8,
                 cut_color: [0.66, 0.20, 0.26],
+                cut: CutStyle::Solid,
                 translucent: false,
                 ..skin
             },
@@ -82,7 +96,7 @@ impl MaterialShading {
                 subsurface: 0.35,
                 ambient: 0.9,
                 cut_color: [0.55, 0.07, 0.10],
-                cut_back_faces: true,
+                cut: CutStyle::Solid,
                 translucent: false,
                 xray_brightness: 1.25,
             },
@@ -94,7 +108,7 @@ impl MaterialShading {
                 subsurface: 0.0,
                 ambient: 0.9,
                 cut_color: [0.9, 0.9, 0.88],
-                cut_back_faces: true,
+                cut: CutStyle::Solid,
                 translucent: false,
                 xray_brightness: 1.0,
             },
@@ -106,7 +120,7 @@ impl MaterialShading {
                 subsurface: 0.2,
                 ambient: 0.55,
                 cut_color: [0.55, 0.18, 0.20],
-                cut_back_faces: false,
+                cut: CutStyle::Lining,
                 translucent: false,
                 xray_brightness: 0.45,
             },
@@ -118,7 +132,7 @@ impl MaterialShading {
                 subsurface: 0.0,
                 ambient: 1.0,
                 cut_color: [0.5, 0.5, 0.5],
-                cut_back_faces: true,
+                cut: CutStyle::Solid,
                 translucent: false,
                 xray_brightness: 1.0,
             },
@@ -135,18 +149,20 @@ pub(crate) fn material_index(material: Material) -> u32 {
 }
 
 /// Byte size of the uniform block.
-pub(crate) const GLOBALS_SIZE: usize = 64 + 6 * 16 + 8 * 48;
+pub(crate) const GLOBALS_SIZE: usize = 64 + 8 * 16 + 8 * 48;
 
 /// X-ray skin opacity where it faces the camera and at grazing angles.
 const XRAY_ALPHA: (f32, f32) = (0.18, 0.75);
 
-/// Packs the uniform block for `view` seen through `camera`.
+/// Packs the uniform block for `view` seen through `camera`; `cap` is the box the
+/// cut-away's cap quad spans.
 pub(crate) fn globals(
     view: View,
     cut: CutSide,
     view_proj: Mat4,
     eye: Vec3,
     camera: &Camera,
+    cap: &Bounds,
 ) -> Vec<u8> {
     let back = camera.backward();
     let right = Vec3::Y.cross(back).normalize();
@@ -174,11 +190,18 @@ pub(crate) fn globals(
     f.extend_from_slice(&[rim.x, rim.y, rim.z, 0.30]);
     f.extend_from_slice(&clip);
     f.extend_from_slice(&[mode, XRAY_ALPHA.0, XRAY_ALPHA.1, 0.12]);
+    f.extend_from_slice(&cap.min.extend(0.0).to_array());
+    f.extend_from_slice(&cap.max.extend(0.0).to_array());
     for m in Material::ALL {
         let s = MaterialShading::of(m);
         f.extend_from_slice(&[s.wrap, s.specular, s.shininess, s.rim]);
         let c = s.cut_color;
-        f.extend_from_slice(&[c[0], c[1], c[2], if s.cut_back_faces { 1.0 } else { 0.0 }]);
+        let style = match s.cut {
+            CutStyle::Lining => 0.0,
+            CutStyle::Shell => 1.0,
+            CutStyle::Solid => 2.0,
+        };
+        f.extend_from_slice(&[c[0], c[1], c[2], style]);
         f.extend_from_slice(&[
             s.subsurface,
             s.ambient,
