@@ -707,3 +707,60 @@ fn opening_the_jaw_changes_the_mouth_and_not_the_forehead() {
         forehead_change * 100.0
     );
 }
+
+#[test]
+fn the_still_command_writes_a_png_and_rejects_bad_input() {
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    let out = out_dir().join("cli-still.png");
+    let _ = std::fs::remove_file(&out);
+    let run = |args: &[&str]| std::process::Command::new(exe).args(args).output().unwrap();
+    let o = run(&[
+        "still",
+        "--set",
+        "jaw_open=0.5",
+        "--view",
+        "profile",
+        "--size",
+        "64x48",
+        "--background",
+        "#102030",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = Image::load_png(&out).unwrap();
+    assert_eq!((img.width, img.height), (64, 48));
+    assert_eq!(img.pixel(0, 0).unwrap(), [0x10, 0x20, 0x30, 255]);
+    for (args, needle) in [
+        (
+            &["still", "--view", "top", "--out", "x.png"][..],
+            "unknown view `top`",
+        ),
+        (
+            &["still", "--size", "0x10", "--out", "x.png"][..],
+            "WIDTHxHEIGHT",
+        ),
+        (
+            &["still", "--set", "nope=1", "--out", "x.png"][..],
+            "unknown parameter `nope`",
+        ),
+        (
+            &["still", "--background", "#12", "--out", "x.png"][..],
+            "#rrggbb",
+        ),
+    ] {
+        let o = run(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    // No adapter for the backend asked for: a clear error that says what to install.
+    let o = std::process::Command::new(exe)
+        .args(["still", "--out", "x.png"])
+        .env("WGPU_BACKEND", "metal")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("mesa-vulkan-drivers"), "{err}");
+}
