@@ -2,7 +2,7 @@
 //!
 //! Open a [`Gpu`] (a real GPU, or Mesa's software Vulkan where there is none), make a
 //! [`Renderer`] for a model with [`RenderSettings`], and render [`Pose`]s into caller buffers
-//! or [`Image`]s. [`dump`] renders a timed sequence into a [`FrameSink`] ([`open_sink`] picks
+//! or [`Image`]s. [`dump()`] renders a timed sequence into a [`FrameSink`] ([`open_sink`] picks
 //! PNG, Y4M, raw RGBA or MP4 from the output's name).
 //!
 //! ```no_run
