@@ -7,6 +7,9 @@
 
 pub mod default_head;
 pub mod deform;
+pub mod file;
+pub mod geometry;
+pub mod import;
 pub mod markers;
 pub mod mesh;
 pub mod obj;

@@ -3,9 +3,13 @@
 //! Every subcommand lives in its own module; errors are printed with their cause and the process
 //! exits with status 1 (2 for usage errors, from clap). Nothing a user passes may panic.
 
+mod font;
 mod model_cmd;
+mod params_cmd;
+mod plot;
 mod progress;
 mod still_cmd;
+mod train_cmd;
 
 use std::process::ExitCode;
 
@@ -29,6 +33,10 @@ enum Command {
     Model(model_cmd::ModelCmd),
     /// Render one pose to a PNG file (offscreen, on the GPU or Mesa's software Vulkan).
     Still(still_cmd::StillArgs),
+    /// Turn phoneme labels into a coarticulated parameter track (with measures and a plot).
+    Params(params_cmd::ParamsArgs),
+    /// Fit a coarticulation mapping to parameter tracks and their labels.
+    Train(train_cmd::TrainArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +44,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Still(args) => still_cmd::run(args),
+        Command::Params(args) => params_cmd::run(args),
+        Command::Train(args) => train_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

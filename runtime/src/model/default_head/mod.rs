@@ -24,7 +24,7 @@ use super::{
 /// The jaw's rotation axis passes through the condyles at this point (parallel to x).
 pub const JAW_PIVOT: Vec3 = Vec3::new(0.0, 28.0, -78.0);
 /// Jaw rotation for `jaw_open = 1`, radians (gives an incisor gap of about 20 mm).
-pub const JAW_OPEN_RADIANS: f32 = 0.28;
+pub const JAW_OPEN_RADIANS: f32 = 0.25;
 
 const SKIN: usize = 0;
 const CAVITY: usize = 1;
@@ -94,6 +94,20 @@ pub fn build() -> Model {
             weights,
         }
     };
+    // One jaw joint: opening rotates the mandible about the condyles (with a little forward
+    // glide); lateral shift rotates it a little about a vertical axis and translates it;
+    // protrusion translates it.
+    let shift_rotation = Motion::Rotation {
+        param: pi("jaw_shift"),
+        pivot: JAW_PIVOT,
+        axis: Vec3::Y,
+        radians_per_unit: 0.03,
+    };
+    let shift_translation = Motion::Translation {
+        param: pi("jaw_shift"),
+        mm_per_unit: Vec3::new(2.5, 0.0, 0.0),
+    };
+    let thrust_mm = Vec3::new(0.0, 0.0, 3.0);
     let jaw = Joint {
         name: "jaw".to_string(),
         motions: vec![
@@ -107,19 +121,11 @@ pub fn build() -> Model {
                 param: pi("jaw_open"),
                 mm_per_unit: Vec3::new(0.0, -1.0, 2.0),
             },
-            Motion::Rotation {
-                param: pi("jaw_shift"),
-                pivot: JAW_PIVOT,
-                axis: Vec3::Y,
-                radians_per_unit: 0.035,
-            },
-            Motion::Translation {
-                param: pi("jaw_shift"),
-                mm_per_unit: Vec3::new(4.0, 0.0, 0.0),
-            },
+            shift_rotation,
+            shift_translation,
             Motion::Translation {
                 param: pi("jaw_thrust"),
-                mm_per_unit: Vec3::new(0.0, 0.0, 4.0),
+                mm_per_unit: thrust_mm,
             },
         ],
         weights: vec![
@@ -130,6 +136,24 @@ pub fn build() -> Model {
             weights(TONGUE, &tongue_w),
         ],
     };
+    // The tongue is soft: it follows the jaw's shift and protrusion only partly (its front more
+    // than its body, which keeps to the middle between the upper molars; its tip stays while the
+    // lower incisors slide under it). Displacement fields take back the rest of the motion.
+    let shift_unit = shift_translation.transform(1.0) * shift_rotation.transform(1.0);
+    let (shift_back, thrust_back): (Vec<Vec3>, Vec<Vec3>) = tongue
+        .mesh
+        .positions
+        .iter()
+        .zip(tongue.t.iter().zip(&tongue_w))
+        .map(|(&p, (&t, &w))| {
+            let follow_shift = 0.8 - 0.5 * util::smoothstep(0.15, 0.4, t);
+            let follow_thrust = 0.3;
+            (
+                -(shift_unit.transform_point3(p) - p) * (w * (1.0 - follow_shift)),
+                -thrust_mm * (w * (1.0 - follow_thrust)),
+            )
+        })
+        .unzip();
 
     // Displacement fields: lips on the skin and the cavity's lip rings, tongue components.
     let mut displacements = Vec::new();
@@ -175,24 +199,28 @@ pub fn build() -> Model {
         displacements.push(sparse(&format!("{name}_skin"), p, SKIN, &skin_d));
         displacements.push(sparse(&format!("{name}_cavity"), p, CAVITY, &cav_d));
     }
-    let comps: Vec<[Vec3; 4]> = tongue
-        .t
-        .iter()
-        .zip(&tongue.mesh.positions)
-        .map(|(&t, &p)| tongue::components(t, p))
-        .collect();
-    for (k, param) in [
+    let comps = tongue::components(&tongue);
+    let tongue_params = [
         "tongue_dorsum_raise",
         "tongue_body_raise",
         "tongue_tip_raise",
         "tongue_tip_advance",
-    ]
-    .iter()
-    .enumerate()
-    {
-        let d: Vec<Vec3> = comps.iter().map(|c| c[k]).collect();
-        displacements.push(sparse(param, pi(param), TONGUE, &d));
+    ];
+    for (param, d) in tongue_params.iter().zip(&comps) {
+        displacements.push(sparse(param, pi(param), TONGUE, d));
     }
+    displacements.push(sparse(
+        "tongue_follows_jaw_shift",
+        pi("jaw_shift"),
+        TONGUE,
+        &shift_back,
+    ));
+    displacements.push(sparse(
+        "tongue_follows_jaw_thrust",
+        pi("jaw_thrust"),
+        TONGUE,
+        &thrust_back,
+    ));
     displacements.retain(|d| !d.vertices.is_empty());
 
     // Landmarks and regions.
