@@ -764,3 +764,101 @@ fn the_still_command_writes_a_png_and_rejects_bad_input() {
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("mesa-vulkan-drivers"), "{err}");
 }
+
+#[test]
+fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    let dir = out_dir().join("cli-render");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(exe).args(args).output().unwrap();
+        assert!(
+            o.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    // "apa" as MBROLA labels: 0.7 s, so 18 frames at 25 fps (t = 0, 0.04, …, 0.68).
+    let pho = dir.join("apa.pho");
+    std::fs::write(&pho, "_ 100\na 200\np 100\na 200\n_ 100\n").unwrap();
+    let y4m = dir.join("apa.y4m");
+    run(&[
+        "render",
+        "--phonemes",
+        &s(&pho),
+        "--fps",
+        "25",
+        "--size",
+        "48x32",
+        "--out",
+        &s(&y4m),
+    ]);
+    assert_eq!(y4m_frames(&std::fs::read(&y4m).unwrap()), 18);
+    // A track of 12 frames at 30 fps lasts 0.4 s: 10 frames at 25 fps.
+    let names = vec!["jaw_open".to_string(), "lip_rounding".to_string()];
+    let mut track = talkinghead::Track::new(names, 30.0, 0.0).unwrap();
+    for i in 0..12 {
+        track.push_frame(&[i as f32 / 11.0, 0.5]).unwrap();
+    }
+    let tsv = dir.join("t.tsv");
+    track.write(&tsv).unwrap();
+    let seq = dir.join("seq");
+    run(&[
+        "render",
+        "--track",
+        &s(&tsv),
+        "--fps",
+        "25",
+        "--size",
+        "48x32",
+        "--view",
+        "profile",
+        "--out",
+        &s(&seq),
+    ]);
+    assert!(seq.join("frame_00010.png").exists() && !seq.join("frame_00011.png").exists());
+    let first = Image::load_png(&seq.join("frame_00001.png")).unwrap();
+    let last = Image::load_png(&seq.join("frame_00010.png")).unwrap();
+    assert_ne!(first, last, "the jaw opens along the track");
+    // With a 1.2 s WAV the video lasts as long as the audio: 30 frames at 25 fps, with sound.
+    let wav = dir.join("a.wav");
+    write_wav(&wav, 1.2);
+    let mp4 = dir.join("apa.mp4");
+    run(&[
+        "render",
+        "--phonemes",
+        &s(&pho),
+        "--audio",
+        &s(&wav),
+        "--fps",
+        "25",
+        "--size",
+        "48x32",
+        "--view",
+        "cutaway",
+        "--out",
+        &s(&mp4),
+    ]);
+    assert_eq!(ffprobe_frames(&mp4), Some((30, true)));
+    // A file that is not a WAV is named in a clear error.
+    let o = std::process::Command::new(exe)
+        .args([
+            "render",
+            "--phonemes",
+            &s(&pho),
+            "--audio",
+            &s(&pho),
+            "--out",
+            &s(&y4m),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("apa.pho") && err.contains("RIFF/WAVE"),
+        "{err}"
+    );
+}

@@ -8,6 +8,7 @@ mod model_cmd;
 mod params_cmd;
 mod plot;
 mod progress;
+mod render_cmd;
 mod still_cmd;
 mod train_cmd;
 
@@ -31,6 +32,8 @@ enum Command {
     /// Inspect, export, import and pose models.
     #[command(subcommand)]
     Model(model_cmd::ModelCmd),
+    /// Render phoneme labels or a parameter track to frames (PNG sequence, Y4M, raw RGBA, MP4).
+    Render(render_cmd::RenderArgs),
     /// Render one pose to a PNG file (offscreen, on the GPU or Mesa's software Vulkan).
     Still(still_cmd::StillArgs),
     /// Turn phoneme labels into a coarticulated parameter track (with measures and a plot).
@@ -43,6 +46,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(cmd) => model_cmd::run(cmd),
+        Command::Render(args) => render_cmd::run(args),
         Command::Still(args) => still_cmd::run(args),
         Command::Params(args) => params_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),

@@ -54,7 +54,8 @@ pub struct StillArgs {
     out: PathBuf,
 }
 
-fn parse_cut(s: &str) -> Result<CutSide> {
+/// Parses `right` or `left` (the half the cut-away view keeps).
+pub fn parse_cut(s: &str) -> Result<CutSide> {
     match s.trim().to_ascii_lowercase().as_str() {
         "right" => Ok(CutSide::Right),
         "left" => Ok(CutSide::Left),

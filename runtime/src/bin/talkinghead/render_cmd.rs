@@ -1,0 +1,221 @@
+//! `talkinghead render`: phoneme labels or a parameter track to frames (PNG sequence, Y4M,
+//! raw RGBA or MP4), frame `i` at `t = i / fps`, as long as the audio, labels or track last.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use talkinghead::coart::Evaluator;
+use talkinghead::render::{
+    dump, frame_count, open_sink, parse_color, parse_size, Gpu, RenderSettings, Renderer,
+    VideoFormat, View,
+};
+use talkinghead::track::{Player, Track};
+use talkinghead::{Error, Result};
+
+use crate::model_cmd::load_model;
+use crate::params_cmd::{load_mapping, read_labels};
+use crate::progress;
+use crate::still_cmd::parse_cut;
+
+/// Arguments of `render`.
+#[derive(Args)]
+pub struct RenderArgs {
+    /// Label file (.pho, .lab, .TextGrid, .marks, .json), blended with the mapping.
+    #[arg(long, required_unless_present = "track", conflicts_with = "track")]
+    phonemes: Option<PathBuf>,
+    /// Parameter track (.tsv), columns named after the model's parameters.
+    #[arg(long)]
+    track: Option<PathBuf>,
+    /// Format of the label file when its extension does not say (pho, lab, textgrid, polly, json).
+    #[arg(long)]
+    label_format: Option<String>,
+    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak).
+    #[arg(long)]
+    symbols: Option<String>,
+    /// TextGrid tier to read.
+    #[arg(long)]
+    tier: Option<String>,
+    /// A WAV file: muxed into an MP4, and the video lasts at least as long as it.
+    #[arg(long)]
+    audio: Option<PathBuf>,
+    /// Mapping file (JSON); the embedded default mapping when omitted.
+    #[arg(long)]
+    mapping: Option<PathBuf>,
+    /// A model file (.glb); the built-in head when omitted.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// front, profile, three-quarter, xray or cutaway.
+    #[arg(long, default_value = "front")]
+    view: String,
+    /// Image size, WIDTHxHEIGHT (each up to 4096).
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// Frames a second.
+    #[arg(long, default_value_t = 60.0)]
+    fps: f64,
+    /// Background colour, #rrggbb.
+    #[arg(long, default_value = "#eceef2")]
+    background: String,
+    /// Samples per pixel (1 or 4).
+    #[arg(long, default_value_t = 4)]
+    samples: u32,
+    /// Which half the cut-away view keeps: right or left.
+    #[arg(long, default_value = "right")]
+    cut: String,
+    /// A directory (PNG sequence frame_00001.png …), FILE.y4m, `-` (Y4M on standard output),
+    /// FILE.mp4 (through ffmpeg) or FILE.rgba (raw frames).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Duration of a PCM WAV file in seconds, from its header (`fmt ` byte rate, `data` size).
+pub fn wav_duration(path: &Path) -> Result<f64> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bad = |m: &str| Error::parse(path, m.to_string());
+    if bytes.len() < 12 || &bytes[..4] != b"RIFF" || &bytes[8..12] != b"WAVE" {
+        return Err(bad("not a RIFF/WAVE file"));
+    }
+    let u32_at = |i: usize| -> Option<u32> {
+        bytes
+            .get(i..i + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    };
+    let (mut pos, mut byte_rate, mut data) = (12usize, None, None);
+    while pos + 8 <= bytes.len() {
+        let id = &bytes[pos..pos + 4];
+        let size = u32_at(pos + 4).unwrap_or(0) as usize;
+        match id {
+            b"fmt " => {
+                byte_rate = u32_at(pos + 16).filter(|&r| r > 0);
+                if byte_rate.is_none() {
+                    return Err(bad(&format!("`fmt ` chunk at byte {pos} has no byte rate")));
+                }
+            }
+            b"data" => data = Some(size.min(bytes.len() - pos - 8)),
+            _ => {}
+        }
+        pos += 8 + size + (size & 1);
+    }
+    match (byte_rate, data) {
+        (Some(r), Some(d)) => Ok(d as f64 / r as f64),
+        (None, _) => Err(bad("no `fmt ` chunk")),
+        (_, None) => Err(bad("no `data` chunk")),
+    }
+}
+
+/// Runs `render`.
+pub fn run(a: RenderArgs) -> Result<()> {
+    if !(a.fps.is_finite() && a.fps > 0.0 && a.fps <= 1000.0) {
+        return Err(Error::Invalid(format!(
+            "--fps {} must lie in (0, 1000]",
+            a.fps
+        )));
+    }
+    let view: View = a.view.parse()?;
+    let (width, height) = parse_size(&a.size)?;
+    let background = parse_color(&a.background)?;
+    let cut = parse_cut(&a.cut)?;
+    let model = load_model(a.model.as_ref())?;
+    // The source of parameters, and how long it lasts.
+    enum Source {
+        Labels(Box<Evaluator>),
+        Track(Player),
+    }
+    let (source, mut duration) = match (&a.phonemes, &a.track) {
+        (Some(labels), _) => {
+            let timeline = read_labels(
+                labels,
+                a.label_format.as_deref(),
+                a.symbols.as_deref(),
+                a.tier.as_deref(),
+            )?;
+            let mapping = load_mapping(a.mapping.as_ref())?;
+            let ev = Evaluator::new(&mapping, &model)?.with_timeline(&timeline);
+            for f in ev.fallbacks() {
+                eprintln!(
+                    "talkinghead: note: `{}` is not in the mapping; using `{}`",
+                    f.symbol, f.used
+                );
+            }
+            (Source::Labels(Box::new(ev)), timeline.end())
+        }
+        (None, Some(path)) => {
+            let track = Track::read(path)?;
+            let d = track.start() + track.len() as f64 / track.rate();
+            let player = Player::new(track, &model);
+            if player.undriven() == model.parameters.len() {
+                return Err(Error::Invalid(format!(
+                    "{}: no column is named after a parameter of the model",
+                    path.display()
+                )));
+            }
+            (Source::Track(player), d)
+        }
+        (None, None) => {
+            return Err(Error::Invalid(
+                "give --phonemes FILE or --track FILE".into(),
+            ));
+        }
+    };
+    if let Some(wav) = &a.audio {
+        duration = duration.max(wav_duration(wav)?);
+    }
+    let frames = frame_count(duration, a.fps);
+    if frames == 0 {
+        return Err(Error::Invalid(
+            "the input lasts no time: nothing to render".into(),
+        ));
+    }
+    let gpu = Gpu::new()?;
+    let settings = RenderSettings {
+        width,
+        height,
+        samples: a.samples,
+        view,
+        cut,
+        background,
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(&gpu, &model, settings)?;
+    let format = VideoFormat {
+        width,
+        height,
+        fps: a.fps,
+    };
+    let mut sink = open_sink(&a.out, format, a.audio.as_deref())?;
+    let bar = progress::bar(frames, "rendering");
+    let params = |t: f64, p: &mut [f32]| match &source {
+        Source::Labels(ev) => ev.eval(t, p),
+        Source::Track(player) => player.sample(t, p),
+    };
+    let stats = dump(
+        &mut renderer,
+        &model,
+        frames,
+        a.fps,
+        params,
+        sink.as_mut(),
+        &mut |_| {
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+        },
+    )?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let shown = if a.out == Path::new("-") {
+        "standard output".to_string()
+    } else {
+        a.out.display().to_string()
+    };
+    eprintln!(
+        "wrote {shown} ({} frames at {} fps, {:.1} s; {:.1} frames/s on {})",
+        stats.frames,
+        a.fps,
+        stats.frames as f64 / a.fps,
+        stats.frames_per_second(),
+        gpu.adapter_name()
+    );
+    Ok(())
+}
