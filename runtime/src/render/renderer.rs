@@ -749,3 +749,31 @@ fn check_out(s: &RenderSettings, len: usize, stride: usize) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn send<T: Send>() {}
+
+    #[test]
+    fn renderers_and_gpus_move_between_threads() {
+        // The C ABI runs one head per thread; each owns its renderer.
+        send::<Renderer>();
+        send::<Gpu>();
+    }
+
+    #[test]
+    fn settings_are_checked() {
+        assert!(RenderSettings::default().validate().is_ok());
+        let bad = RenderSettings {
+            frames_in_flight: 0,
+            ..Default::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("frames in flight"));
+    }
+}
