@@ -1,13 +1,10 @@
 //! The offscreen renderer: colour and depth targets, multisampling, per-frame upload of the
 //! deformed meshes, and a ring of readback buffers so that several frames are in flight.
 
-use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU8, Ordering};
-use std::sync::Arc;
-
 use super::gpu::Gpu;
 use super::image::Image;
 use super::pipelines::{Pipelines, COLOR_FORMAT, CUT_DEPTH_FORMAT, DEPTH_FORMAT, DYNAMIC_STRIDE};
+use super::readback::Readback;
 use super::shading::{self, globals, material_index, CutStyle, MaterialShading, GLOBALS_SIZE};
 use super::view::{Bounds, Camera, CutSide, Framing, View};
 use crate::error::{Error, Result};
@@ -16,8 +13,7 @@ use crate::model::{Material, Model, Pose};
 /// Largest width or height a renderer accepts, pixels.
 pub const MAX_SIZE: u32 = 4096;
 
-/// Rows of a readback buffer are padded to this many bytes (wgpu's copy alignment).
-pub const ROW_ALIGNMENT: u32 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+pub use super::readback::ROW_ALIGNMENT;
 
 /// How to render: image size, multisampling, view, camera, background, frames in flight.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,16 +94,6 @@ struct Draw {
 /// How close to x = 0 a mesh must come to be part of the cut-away view, millimetres.
 pub const MIDLINE_REACH_MM: f32 = 3.0;
 
-const PENDING: u8 = 0;
-const MAPPED: u8 = 1;
-const FAILED: u8 = 2;
-
-struct Slot {
-    buffer: wgpu::Buffer,
-    state: Arc<AtomicU8>,
-    submission: Option<wgpu::SubmissionIndex>,
-}
-
 /// Renders poses of one model offscreen and reads the pixels back.
 ///
 /// Frames are RGBA, 8 bits per channel, sRGB-encoded, rows top to bottom. Use
@@ -133,9 +119,7 @@ pub struct Renderer {
     depth: wgpu::TextureView,
     cut_depth: Option<wgpu::TextureView>,
     cap_box: Bounds,
-    padded_row: u32,
-    slots: Vec<Slot>,
-    in_flight: VecDeque<usize>,
+    readback: Readback,
     scratch: Vec<u8>,
 }
 
@@ -144,7 +128,7 @@ impl std::fmt::Debug for Renderer {
         f.debug_struct("Renderer")
             .field("gpu", &self.gpu)
             .field("settings", &self.settings)
-            .field("in_flight", &self.in_flight.len())
+            .field("in_flight", &self.readback.in_flight())
             .finish()
     }
 }
@@ -270,8 +254,7 @@ impl Renderer {
         })?;
 
         let (w, h) = (settings.width, settings.height);
-        let padded_row = (w * 4).next_multiple_of(ROW_ALIGNMENT);
-        let (msaa, resolve, resolve_view, depth, slots) =
+        let (msaa, resolve, resolve_view, depth, readback) =
             gpu.scoped("creating the render targets", |dev| {
                 let extent = wgpu::Extent3d {
                     width: w,
@@ -308,20 +291,9 @@ impl Renderer {
                 });
                 let depth = texture("depth", DEPTH_FORMAT, settings.samples, attach)
                     .create_view(&Default::default());
-                let slots = (0..settings.frames_in_flight)
-                    .map(|i| Slot {
-                        buffer: dev.create_buffer(&wgpu::BufferDescriptor {
-                            label: Some(&format!("readback {i}")),
-                            size: padded_row as u64 * h as u64,
-                            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                            mapped_at_creation: false,
-                        }),
-                        state: Arc::new(AtomicU8::new(PENDING)),
-                        submission: None,
-                    })
-                    .collect::<Vec<_>>();
+                let readback = Readback::new(dev, w, h, settings.frames_in_flight);
                 let resolve_view = resolve.create_view(&Default::default());
-                (msaa, resolve, resolve_view, depth, slots)
+                (msaa, resolve, resolve_view, depth, readback)
             })?;
 
         let mut r = Renderer {
@@ -343,9 +315,7 @@ impl Renderer {
             depth,
             cut_depth: None,
             cap_box,
-            padded_row,
-            slots,
-            in_flight: VecDeque::new(),
+            readback,
             scratch: Vec::with_capacity(vertex_count * DYNAMIC_STRIDE as usize),
         };
         r.write_globals();
@@ -474,7 +444,7 @@ impl Renderer {
 
     /// Frames submitted and not yet received.
     pub fn in_flight(&self) -> usize {
-        self.in_flight.len()
+        self.readback.in_flight()
     }
 
     /// Renders `pose` and reads it into `out`, whose rows are `stride` bytes apart
@@ -482,9 +452,7 @@ impl Renderer {
     /// use [`Renderer::submit`]/[`Renderer::receive`] to keep them.
     pub fn render(&mut self, pose: &Pose, out: &mut [u8], stride: usize) -> Result<()> {
         check_out(&self.settings, out.len(), stride)?;
-        while !self.in_flight.is_empty() {
-            self.receive_into(None)?;
-        }
+        while self.readback.receive(&self.gpu, None)? {}
         self.submit(pose)?;
         self.receive(out, stride).map(|_| ())
     }
@@ -505,15 +473,12 @@ impl Renderer {
     /// [`RenderSettings::frames_in_flight`] frames are waiting to be received.
     pub fn submit(&mut self, pose: &Pose) -> Result<()> {
         self.check_pose(pose)?;
-        if self.in_flight.len() >= self.slots.len() {
+        let Some(slot) = self.readback.free() else {
             return Err(Error::Invalid(format!(
                 "{} frames are in flight: receive one before submitting another",
-                self.in_flight.len()
+                self.readback.in_flight()
             )));
-        }
-        let slot = (0..self.slots.len())
-            .find(|i| !self.in_flight.contains(i))
-            .unwrap_or(0);
+        };
         self.scratch.clear();
         for (pos, nor) in pose.positions.iter().zip(&pose.normals) {
             for (p, n) in pos.iter().zip(nor) {
@@ -541,10 +506,10 @@ impl Renderer {
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &self.slots[slot].buffer,
+                buffer: self.readback.buffer(slot),
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(self.padded_row),
+                    bytes_per_row: Some(self.readback.padded_row()),
                     rows_per_image: Some(h),
                 },
             },
@@ -555,17 +520,7 @@ impl Renderer {
             },
         );
         let index = self.gpu.queue.submit([encoder.finish()]);
-        let s = &mut self.slots[slot];
-        s.state.store(PENDING, Ordering::SeqCst);
-        let state = Arc::clone(&s.state);
-        s.buffer.slice(..).map_async(
-            wgpu::MapMode::Read,
-            move |r: Result<(), wgpu::BufferAsyncError>| {
-                state.store(if r.is_ok() { MAPPED } else { FAILED }, Ordering::SeqCst);
-            },
-        );
-        s.submission = Some(index);
-        self.in_flight.push_back(slot);
+        self.readback.submitted(slot, index);
         self.gpu.check("rendering a frame")
     }
 
@@ -573,45 +528,7 @@ impl Renderer {
     /// apart, `stride >= width * 4`). Returns `false` when no frame was in flight.
     pub fn receive(&mut self, out: &mut [u8], stride: usize) -> Result<bool> {
         check_out(&self.settings, out.len(), stride)?;
-        self.receive_into(Some((out, stride)))
-    }
-
-    fn receive_into(&mut self, out: Option<(&mut [u8], usize)>) -> Result<bool> {
-        let Some(&slot) = self.in_flight.front() else {
-            return Ok(false);
-        };
-        let s = &self.slots[slot];
-        if s.state.load(Ordering::SeqCst) == PENDING {
-            self.gpu.wait(s.submission.clone())?;
-        }
-        // The callback runs inside poll; give it a few more polls if the wait raced it.
-        for _ in 0..1000 {
-            if s.state.load(Ordering::SeqCst) != PENDING {
-                break;
-            }
-            self.gpu.wait(None)?;
-        }
-        self.in_flight.pop_front();
-        self.gpu.check("reading a frame back")?;
-        match s.state.load(Ordering::SeqCst) {
-            MAPPED => {}
-            FAILED => return Err(Error::Render("mapping the readback buffer failed".into())),
-            _ => return Err(Error::Render("the device never finished the frame".into())),
-        }
-        if let Some((out, stride)) = out {
-            let row = self.settings.width as usize * 4;
-            let padded = self.padded_row as usize;
-            let view = s
-                .buffer
-                .slice(..)
-                .get_mapped_range()
-                .map_err(|e| Error::Render(format!("reading the frame: {e}")))?;
-            for (y, src) in view.chunks_exact(padded).enumerate() {
-                out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
-            }
-        }
-        s.buffer.unmap();
-        Ok(true)
+        self.readback.receive(&self.gpu, Some((out, stride)))
     }
 
     fn encode_pass(&self, encoder: &mut wgpu::CommandEncoder) {

@@ -1,0 +1,132 @@
+//! The ring of readback buffers: each frame is copied into a free buffer, mapped
+//! asynchronously once its submission completes, and read back in submission order, so that
+//! several frames are in flight while the CPU prepares the next.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::Arc;
+
+use super::gpu::Gpu;
+use crate::error::{Error, Result};
+
+/// Rows of a readback buffer are padded to this many bytes (wgpu's copy alignment).
+pub const ROW_ALIGNMENT: u32 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+
+const PENDING: u8 = 0;
+const MAPPED: u8 = 1;
+const FAILED: u8 = 2;
+
+struct Slot {
+    buffer: wgpu::Buffer,
+    state: Arc<AtomicU8>,
+    submission: Option<wgpu::SubmissionIndex>,
+}
+
+/// Readback buffers for `width × height` RGBA frames with rows padded to [`ROW_ALIGNMENT`].
+pub(crate) struct Readback {
+    slots: Vec<Slot>,
+    in_flight: VecDeque<usize>,
+    width: u32,
+    padded_row: u32,
+}
+
+impl Readback {
+    /// `count` buffers for frames of `width × height` pixels.
+    pub fn new(dev: &wgpu::Device, width: u32, height: u32, count: usize) -> Readback {
+        let padded_row = (width * 4).next_multiple_of(ROW_ALIGNMENT);
+        let slots = (0..count)
+            .map(|i| Slot {
+                buffer: dev.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(&format!("readback {i}")),
+                    size: padded_row as u64 * height as u64,
+                    usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                    mapped_at_creation: false,
+                }),
+                state: Arc::new(AtomicU8::new(PENDING)),
+                submission: None,
+            })
+            .collect();
+        Readback {
+            slots,
+            in_flight: VecDeque::new(),
+            width,
+            padded_row,
+        }
+    }
+
+    /// Bytes per row on the device side.
+    pub fn padded_row(&self) -> u32 {
+        self.padded_row
+    }
+
+    /// Frames submitted and not yet received.
+    pub fn in_flight(&self) -> usize {
+        self.in_flight.len()
+    }
+
+    /// A buffer that no frame in flight uses, or `None` when all are in flight.
+    pub fn free(&self) -> Option<usize> {
+        (0..self.slots.len()).find(|i| !self.in_flight.contains(i))
+    }
+
+    /// Buffer `slot` (from [`Readback::free`]).
+    pub fn buffer(&self, slot: usize) -> &wgpu::Buffer {
+        &self.slots[slot].buffer
+    }
+
+    /// Records that buffer `slot` receives the frame of `submission`, and asks for it to be
+    /// mapped when the device is done.
+    pub fn submitted(&mut self, slot: usize, submission: wgpu::SubmissionIndex) {
+        let s = &mut self.slots[slot];
+        s.state.store(PENDING, Ordering::SeqCst);
+        let state = Arc::clone(&s.state);
+        s.buffer.slice(..).map_async(
+            wgpu::MapMode::Read,
+            move |r: Result<(), wgpu::BufferAsyncError>| {
+                state.store(if r.is_ok() { MAPPED } else { FAILED }, Ordering::SeqCst);
+            },
+        );
+        s.submission = Some(submission);
+        self.in_flight.push_back(slot);
+    }
+
+    /// Waits for the oldest frame in flight and copies it into `out` (rows `stride` bytes
+    /// apart; the caller has checked the size) or drops it. `false` when none was in flight.
+    pub fn receive(&mut self, gpu: &Gpu, out: Option<(&mut [u8], usize)>) -> Result<bool> {
+        let Some(&slot) = self.in_flight.front() else {
+            return Ok(false);
+        };
+        let s = &self.slots[slot];
+        if s.state.load(Ordering::SeqCst) == PENDING {
+            gpu.wait(s.submission.clone())?;
+        }
+        // The callback runs inside poll; give it a few more polls if the wait raced it.
+        for _ in 0..1000 {
+            if s.state.load(Ordering::SeqCst) != PENDING {
+                break;
+            }
+            gpu.wait(None)?;
+        }
+        self.in_flight.pop_front();
+        gpu.check("reading a frame back")?;
+        match s.state.load(Ordering::SeqCst) {
+            MAPPED => {}
+            FAILED => return Err(Error::Render("mapping the readback buffer failed".into())),
+            _ => return Err(Error::Render("the device never finished the frame".into())),
+        }
+        if let Some((out, stride)) = out {
+            let row = self.width as usize * 4;
+            let padded = self.padded_row as usize;
+            let view = s
+                .buffer
+                .slice(..)
+                .get_mapped_range()
+                .map_err(|e| Error::Render(format!("reading the frame: {e}")))?;
+            for (y, src) in view.chunks_exact(padded).enumerate() {
+                out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
+            }
+        }
+        s.buffer.unmap();
+        Ok(true)
+    }
+}
