@@ -10,6 +10,7 @@ mod play_cmd;
 mod plot;
 mod progress;
 mod say_cmd;
+mod render_cmd;
 mod still_cmd;
 mod train_cmd;
 
@@ -37,12 +38,14 @@ enum Command {
     /// Inspect, export, import and pose models.
     #[command(subcommand)]
     Model(model_cmd::ModelCmd),
+    /// Render phoneme labels or a parameter track to frames (PNG sequence, Y4M, raw RGBA, MP4).
+    Render(render_cmd::RenderArgs),
+    /// Render one pose to a PNG file (offscreen, on the GPU or Mesa's software Vulkan).
+    Still(still_cmd::StillArgs),
     /// Turn phoneme labels into a coarticulated parameter track (with measures and a plot).
     Params(params_cmd::ParamsArgs),
     /// Fit a coarticulation mapping to parameter tracks and their labels.
     Train(train_cmd::TrainArgs),
-    /// Render one pose to a PNG file (offscreen, on the GPU or Mesa's software Vulkan).
-    Still(still_cmd::StillArgs),
 }
 
 fn main() -> ExitCode {
@@ -54,6 +57,7 @@ fn main() -> ExitCode {
         Command::Params(args) => params_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),
         Command::Still(args) => still_cmd::run(args),
+        Command::Render(args) => render_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
