@@ -33,10 +33,21 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("th-bench-say-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let exe = env!("CARGO_BIN_EXE_talkinghead");
-    println!("say {TEXT:?} (voice sv) at 640x480, 4x MSAA; median of {RUNS} runs");
-    println!("format  fps  audio_s  wall_s  realtime_x  cpu_s  realtime_x_bound_2_idle_cores");
-    for ext in ["y4m", "mp4"] {
-        for fps in [60, 30] {
+    println!("say {TEXT:?} (voice sv) at 640x480; median of {RUNS} runs");
+    println!(
+        "format  msaa  fps  audio_s  wall_s  realtime_x  cpu_s  realtime_x_bound_2_idle_cores"
+    );
+    let cases = [
+        ("y4m", 4, 60),
+        ("y4m", 4, 30),
+        ("mp4", 4, 60),
+        ("mp4", 4, 30),
+        ("y4m", 1, 60),
+        ("y4m", 1, 30),
+        ("mp4", 1, 60),
+    ];
+    for (ext, msaa, fps) in cases {
+        {
             let out: PathBuf = dir.join(format!("say{fps}.{ext}"));
             let mut walls = Vec::new();
             let mut cpus = Vec::new();
@@ -44,7 +55,17 @@ fn main() {
                 let cpu0 = children_cpu_seconds();
                 let t0 = Instant::now();
                 let st = Command::new(exe)
-                    .args(["say", TEXT, "--voice", "sv", "--size", "640x480", "--fps"])
+                    .args([
+                        "say",
+                        TEXT,
+                        "--voice",
+                        "sv",
+                        "--size",
+                        "640x480",
+                        "--samples",
+                    ])
+                    .arg(msaa.to_string())
+                    .arg("--fps")
                     .arg(fps.to_string())
                     .arg("--out")
                     .arg(&out)
@@ -68,7 +89,7 @@ fn main() {
                 (c, audio / (c / 2.0).max(1e-9))
             };
             println!(
-                "{ext:6}  {fps:3}  {audio:7.2}  {wall:6.2}  {:10.2}  {cpu:5.2}  {idle2:10.2}",
+                "{ext:6}  {msaa:4}  {fps:3}  {audio:7.2}  {wall:6.2}  {:10.2}  {cpu:5.2}  {idle2:10.2}",
                 audio / wall
             );
         }

@@ -298,7 +298,7 @@ fn voices_by_language_and_name_and_unknown_ones_fail() {
         e.set_voice(lang).expect(lang);
     }
     e.set_voice("Swedish").expect("by name");
-    let m = e.set_voice("klingon").unwrap_err().to_string();
-    assert!(m.contains("klingon") && m.contains("sv"), "{m}");
+    let m = e.set_voice("no-such-voice").unwrap_err().to_string();
+    assert!(m.contains("no-such-voice") && m.contains("sv"), "{m}");
     assert_eq!(e.sample_rate(), 22050);
 }

@@ -9,8 +9,8 @@ mod params_cmd;
 mod play_cmd;
 mod plot;
 mod progress;
-mod say_cmd;
 mod render_cmd;
+mod say_cmd;
 mod still_cmd;
 mod train_cmd;
 
