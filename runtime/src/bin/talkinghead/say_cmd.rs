@@ -66,7 +66,9 @@ pub fn wav_path(out: &Path) -> PathBuf {
         .map(str::to_ascii_lowercase)
         .as_deref()
     {
-        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") => out.with_extension("wav"),
+        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") | Some("png") => {
+            out.with_extension("wav")
+        }
         _ => out.join("audio.wav"),
     }
 }
