@@ -154,10 +154,17 @@ impl Clock for Playback {
         };
         drop(s);
         let now = self.stream.now();
-        let dt = now.as_nanos() as f64 * 1e-9 - at.as_nanos() as f64 * 1e-9;
-        let presented = (pos + dt * rate).clamp(0.0, end.max(0.0));
-        presented / rate + self.offset_s
+        presented_frame(pos, at, end, now, rate) / rate + self.offset_s
     }
+}
+
+/// The source frame presented at `now`, given that source frame `pos` is presented at `at` and
+/// the last callback wrote up to source frame `end`: `pos + (now − at) · rate`, in [0, end].
+/// `now` is usually before `at` (the callback runs one output latency ahead), which gives a
+/// frame of the previous buffer.
+fn presented_frame(pos: f64, at: StreamInstant, end: f64, now: StreamInstant, rate: f64) -> f64 {
+    let dt = (now.as_nanos() as f64 - at.as_nanos() as f64) * 1e-9;
+    (pos + dt * rate).clamp(0.0, end.max(0.0))
 }
 
 fn build<T>(
@@ -210,6 +217,38 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn presented_frame_is_the_callback_position_shifted_by_the_latency() {
+        let at = StreamInstant::from_millis(1_000); // first frame of the buffer plays at 1 s
+        let rate = 22050.0;
+        // 20 ms before that instant, the listener hears 20 ms before the buffer's first frame.
+        let before = presented_frame(44100.0, at, 45000.0, StreamInstant::from_millis(980), rate);
+        assert!((before - (44100.0 - 441.0)).abs() < 1e-6, "{before}");
+        let after = presented_frame(
+            44100.0,
+            at,
+            45000.0,
+            StreamInstant::from_millis(1_010),
+            rate,
+        );
+        assert!((after - (44100.0 + 220.5)).abs() < 1e-6, "{after}");
+        // Never past what was written (an underrun holds the clock), never negative.
+        assert_eq!(
+            presented_frame(
+                44100.0,
+                at,
+                44200.0,
+                StreamInstant::from_millis(2_000),
+                rate
+            ),
+            44200.0
+        );
+        assert_eq!(
+            presented_frame(10.0, at, 500.0, StreamInstant::from_millis(0), rate),
+            0.0
+        );
+    }
 
     /// Here (and in CI) there is no sound card: opening must fail cleanly with a message.
     #[test]
