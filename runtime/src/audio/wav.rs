@@ -80,7 +80,15 @@ impl Audio {
 
     /// Reads a WAV file: integer PCM of 8, 16, 24 or 32 bits, or 32-bit float.
     pub fn read(path: &Path) -> Result<Audio> {
-        let reader = hound::WavReader::open(path).map_err(|e| wav_error(path, e))?;
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Audio::from_bytes(path, &bytes)
+    }
+
+    /// Decodes a WAV file held in memory; `name` names it in errors.
+    pub fn from_bytes(name: &Path, bytes: &[u8]) -> Result<Audio> {
+        let path = name;
+        let reader =
+            hound::WavReader::new(std::io::Cursor::new(bytes)).map_err(|e| wav_error(path, e))?;
         let spec = reader.spec();
         if spec.channels == 0 || spec.sample_rate == 0 {
             return Err(Error::parse(
@@ -248,6 +256,17 @@ mod tests {
         std::fs::write(&p, b"RIFF\x10\0\0\0WAVEjunkjunk").unwrap();
         let e = Audio::read(&p).unwrap_err().to_string();
         assert!(e.contains("bad.wav") && e.contains("WAV"), "{e}");
+        for cut in [0, 8, 12, 20, 36, 44, 45] {
+            let mut ok = Vec::new();
+            let a = Audio::new(8000, 2, vec![0.25; 8]).unwrap();
+            a.write(&p, WavFormat::Int16).unwrap();
+            ok.extend(std::fs::read(&p).unwrap());
+            let n = cut.min(ok.len());
+            let e = Audio::from_bytes(Path::new("cut.wav"), &ok[..n])
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("cut.wav: "), "{cut}: {e}");
+        }
         let e = Audio::read(&tmp("missing.wav")).unwrap_err().to_string();
         assert!(e.contains("missing.wav"), "{e}");
         assert!(Audio::new(0, 1, vec![]).is_err());
