@@ -416,6 +416,11 @@ fn event_name(id: &EventId) -> String {
     String::from_utf8_lossy(&bytes[..n]).into_owned()
 }
 
+/// eSpeak's synthesis callback.
+///
+/// # Safety
+/// Called by eSpeak only, during `espeak_Synth` on the thread of [`Espeak::synthesize_with`],
+/// with `n` samples at `wav` (or NULL) and an event list terminated by type 0 (or NULL).
 unsafe extern "C" fn synth_callback(
     wav: *mut c_short,
     n: c_int,
