@@ -17,6 +17,7 @@ pub mod error;
 pub mod measures;
 pub mod model;
 pub mod phoneme;
+pub mod render;
 pub mod track;
 
 pub use coart::{Evaluator, Mapping, Stream};

@@ -1,0 +1,696 @@
+//! The offscreen renderer: colour and depth targets, multisampling, per-frame upload of the
+//! deformed meshes, and a ring of readback buffers so that several frames are in flight.
+
+use super::gpu::Gpu;
+use super::image::Image;
+use super::pipelines::{Pipelines, COLOR_FORMAT, CUT_DEPTH_FORMAT, DEPTH_FORMAT, DYNAMIC_STRIDE};
+use super::readback::Readback;
+use super::shading::{self, globals, material_index, CutStyle, MaterialShading, GLOBALS_SIZE};
+use super::view::{Bounds, Camera, CutSide, Framing, View};
+use crate::error::{Error, Result};
+use crate::model::{Material, Model, Pose};
+
+/// Largest width or height a renderer accepts, pixels.
+pub const MAX_SIZE: u32 = 4096;
+
+pub use super::readback::ROW_ALIGNMENT;
+
+/// How to render: image size, multisampling, view, camera, background, frames in flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderSettings {
+    /// Width in pixels, 1 ..= [`MAX_SIZE`].
+    pub width: u32,
+    /// Height in pixels, 1 ..= [`MAX_SIZE`].
+    pub height: u32,
+    /// Samples per pixel: 1 or 4.
+    pub samples: u32,
+    /// What to show.
+    pub view: View,
+    /// The camera; `None` uses the view's default ([`Camera::for_view`]) fitted to the model.
+    pub camera: Option<Camera>,
+    /// Which half the cut-away view keeps.
+    pub cut: CutSide,
+    /// Background colour, sRGB bytes.
+    pub background: [u8; 3],
+    /// Readback buffers, 1 ..= 8: how many frames may be submitted before one is received.
+    pub frames_in_flight: usize,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        RenderSettings {
+            width: 640,
+            height: 480,
+            samples: 4,
+            view: View::Front,
+            camera: None,
+            cut: CutSide::Right,
+            background: [236, 238, 242],
+            frames_in_flight: 3,
+        }
+    }
+}
+
+impl RenderSettings {
+    /// Checks the ranges stated on the fields.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=MAX_SIZE).contains(&self.width) || !(1..=MAX_SIZE).contains(&self.height) {
+            return Err(Error::Invalid(format!(
+                "image size {}x{}: width and height must be in 1..={MAX_SIZE}",
+                self.width, self.height
+            )));
+        }
+        if self.samples != 1 && self.samples != 4 {
+            return Err(Error::Invalid(format!(
+                "{} samples per pixel: use 1 or 4",
+                self.samples
+            )));
+        }
+        if !(1..=8).contains(&self.frames_in_flight) {
+            return Err(Error::Invalid(format!(
+                "{} frames in flight: use 1 to 8",
+                self.frames_in_flight
+            )));
+        }
+        if let Some(c) = &self.camera {
+            c.validate()?;
+        }
+        Ok(())
+    }
+}
+
+struct Draw {
+    indices: std::ops::Range<u32>,
+    base_vertex: i32,
+    material: Material,
+    /// Whether the mesh reaches the midsagittal plane (a vertex within
+    /// [`MIDLINE_REACH_MM`]): the cut-away view draws only those, so lateral parts (eyes,
+    /// ears) do not show through the cut.
+    on_midline: bool,
+    /// Whether the cut-away view caps it (a closed solid: tongue, teeth, gums).
+    solid: bool,
+}
+
+/// How close to x = 0 a mesh must come to be part of the cut-away view, millimetres.
+pub const MIDLINE_REACH_MM: f32 = 3.0;
+
+/// Renders poses of one model offscreen and reads the pixels back.
+///
+/// Frames are RGBA, 8 bits per channel, sRGB-encoded, rows top to bottom. Use
+/// [`Renderer::render`] for one frame, or [`Renderer::submit`] and [`Renderer::receive`] to
+/// keep up to [`RenderSettings::frames_in_flight`] frames on the device while the CPU deforms
+/// the next one.
+pub struct Renderer {
+    gpu: Gpu,
+    settings: RenderSettings,
+    bounds: Bounds,
+    tract: Bounds,
+    vertex_counts: Vec<usize>,
+    draws: Vec<Draw>,
+    dynamic: wgpu::Buffer,
+    statics: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    uniforms: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    pipelines: Pipelines,
+    msaa: Option<wgpu::TextureView>,
+    resolve: wgpu::Texture,
+    resolve_view: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    cut_depth: Option<wgpu::TextureView>,
+    cap_box: Bounds,
+    readback: Readback,
+    scratch: Vec<u8>,
+}
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer")
+            .field("gpu", &self.gpu)
+            .field("settings", &self.settings)
+            .field("in_flight", &self.readback.in_flight())
+            .finish()
+    }
+}
+
+fn to_bytes<T: Copy, const N: usize>(items: &[T], f: impl Fn(&T) -> [u8; N]) -> Vec<u8> {
+    items.iter().flat_map(f).collect()
+}
+
+impl Renderer {
+    /// A renderer for `model` with `settings`, on `gpu`.
+    pub fn new(gpu: &Gpu, model: &Model, settings: RenderSettings) -> Result<Renderer> {
+        settings.validate()?;
+        let gpu = gpu.clone();
+        let bounds = Bounds::head_of(model).unwrap_or(Bounds {
+            min: glam::Vec3::splat(-100.0),
+            max: glam::Vec3::splat(100.0),
+        });
+        let tract = Bounds::vocal_tract_of(model).unwrap_or(bounds);
+        // The cap quad must cover every solid however it is deformed: all rest meshes, padded.
+        let cap_box = Bounds::of_points(model.meshes.iter().flat_map(|m| &m.positions))
+            .map(|b| Bounds {
+                min: b.min - glam::Vec3::splat(60.0),
+                max: b.max + glam::Vec3::splat(60.0),
+            })
+            .unwrap_or(bounds);
+        // Static per-vertex data (albedo, material) and indices, all meshes in one buffer.
+        let mut statics = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        let mut draws = Vec::new();
+        let mut base = 0usize;
+        for mesh in &model.meshes {
+            mesh.validate().map_err(Error::Model)?;
+            let mat = material_index(mesh.material);
+            for v in 0..mesh.positions.len() {
+                let c = mesh.albedo(v);
+                for x in c {
+                    statics.extend_from_slice(&x.to_le_bytes());
+                }
+                statics.extend_from_slice(&mat.to_le_bytes());
+            }
+            let first = indices.len() as u32;
+            indices.extend(mesh.triangles.iter().flatten());
+            draws.push(Draw {
+                indices: first..indices.len() as u32,
+                base_vertex: i32::try_from(base)
+                    .map_err(|_| Error::Model("too many vertices to render".into()))?,
+                material: mesh.material,
+                on_midline: mesh.positions.iter().any(|p| p.x.abs() < MIDLINE_REACH_MM),
+                solid: MaterialShading::of(mesh.material).cut == CutStyle::Solid,
+            });
+            base += mesh.positions.len();
+        }
+        let vertex_count = base;
+        let dev = &gpu.device;
+        let buffer = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: size.max(16).next_multiple_of(4),
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let (dynamic, statics_buf, index_buf, uniforms) = gpu.scoped("creating buffers", |_| {
+            let copy = wgpu::BufferUsages::COPY_DST;
+            (
+                buffer(
+                    "positions+normals",
+                    vertex_count as u64 * DYNAMIC_STRIDE,
+                    wgpu::BufferUsages::VERTEX | copy,
+                ),
+                buffer(
+                    "albedo+material",
+                    statics.len() as u64,
+                    wgpu::BufferUsages::VERTEX | copy,
+                ),
+                buffer(
+                    "indices",
+                    indices.len() as u64 * 4,
+                    wgpu::BufferUsages::INDEX | copy,
+                ),
+                buffer(
+                    "globals",
+                    GLOBALS_SIZE as u64,
+                    wgpu::BufferUsages::UNIFORM | copy,
+                ),
+            )
+        })?;
+        gpu.queue.write_buffer(&statics_buf, 0, &statics);
+        let index_bytes = to_bytes(&indices, |i| i.to_le_bytes());
+        if !index_bytes.is_empty() {
+            gpu.queue.write_buffer(&index_buf, 0, &pad4(index_bytes));
+        }
+
+        let (bind_group, pipelines) = gpu.scoped("creating the render pipelines", |dev| {
+            let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("globals"),
+                entries: &[wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                }],
+            });
+            let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("globals"),
+                layout: &layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                }],
+            });
+            let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("head"),
+                bind_group_layouts: &[Some(&layout)],
+                immediate_size: 0,
+            });
+            let pipelines = Pipelines::new(dev, &pl, settings.samples);
+            (bind_group, pipelines)
+        })?;
+
+        let (w, h) = (settings.width, settings.height);
+        let (msaa, resolve, resolve_view, depth, readback) =
+            gpu.scoped("creating the render targets", |dev| {
+                let extent = wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                };
+                let texture = |label, format, samples, usage| {
+                    dev.create_texture(&wgpu::TextureDescriptor {
+                        label: Some(label),
+                        size: extent,
+                        mip_level_count: 1,
+                        sample_count: samples,
+                        dimension: wgpu::TextureDimension::D2,
+                        format,
+                        usage,
+                        view_formats: &[],
+                    })
+                };
+                let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+                let resolve = texture(
+                    "colour",
+                    COLOR_FORMAT,
+                    1,
+                    attach | wgpu::TextureUsages::COPY_SRC,
+                );
+                let msaa = (settings.samples > 1).then(|| {
+                    texture(
+                        "colour (multisampled)",
+                        COLOR_FORMAT,
+                        settings.samples,
+                        attach,
+                    )
+                    .create_view(&Default::default())
+                });
+                let depth = texture("depth", DEPTH_FORMAT, settings.samples, attach)
+                    .create_view(&Default::default());
+                let readback = Readback::new(dev, w, h, settings.frames_in_flight);
+                let resolve_view = resolve.create_view(&Default::default());
+                (msaa, resolve, resolve_view, depth, readback)
+            })?;
+
+        let mut r = Renderer {
+            gpu,
+            settings,
+            bounds,
+            tract,
+            vertex_counts: model.meshes.iter().map(|m| m.positions.len()).collect(),
+            draws,
+            dynamic,
+            statics: statics_buf,
+            indices: index_buf,
+            uniforms,
+            bind_group,
+            pipelines,
+            msaa,
+            resolve,
+            resolve_view,
+            depth,
+            cut_depth: None,
+            cap_box,
+            readback,
+            scratch: Vec::with_capacity(vertex_count * DYNAMIC_STRIDE as usize),
+        };
+        r.write_globals();
+        r.ensure_cut_depth()?;
+        r.gpu.check("creating the renderer")?;
+        Ok(r)
+    }
+
+    /// The settings in force.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.settings
+    }
+
+    /// The GPU this renderer draws on.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    /// The box `framing` fits into the image (from the model's rest meshes), millimetres.
+    /// In the cut-away view only the kept half counts.
+    pub fn bounds(&self, framing: Framing) -> Bounds {
+        let mut b = match framing {
+            Framing::Head => self.bounds,
+            Framing::VocalTract => self.tract,
+        };
+        if self.settings.view == View::Cutaway {
+            match self.settings.cut {
+                CutSide::Right => b.max.x = b.max.x.min(0.0).max(b.min.x),
+                CutSide::Left => b.min.x = b.min.x.max(0.0).min(b.max.x),
+            }
+        }
+        b
+    }
+
+    /// Changes the view and camera for frames submitted from now on.
+    pub fn set_view(&mut self, view: View, camera: Option<Camera>) -> Result<()> {
+        if let Some(c) = &camera {
+            c.validate()?;
+        }
+        self.settings.view = view;
+        self.settings.camera = camera;
+        self.write_globals();
+        self.ensure_cut_depth()
+    }
+
+    /// Makes the depth-stencil target of the cut-away view when that view is in force.
+    fn ensure_cut_depth(&mut self) -> Result<()> {
+        if self.settings.view != View::Cutaway || self.cut_depth.is_some() {
+            return Ok(());
+        }
+        let s = &self.settings;
+        let view = self
+            .gpu
+            .scoped("creating the cut-away depth-stencil target", |dev| {
+                dev.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("depth-stencil (cut-away)"),
+                    size: wgpu::Extent3d {
+                        width: s.width,
+                        height: s.height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: s.samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: CUT_DEPTH_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+            })?;
+        self.cut_depth = Some(view);
+        Ok(())
+    }
+
+    /// Changes the background colour (sRGB bytes) for frames submitted from now on.
+    pub fn set_background(&mut self, rgb: [u8; 3]) {
+        self.settings.background = rgb;
+    }
+
+    /// The camera in force: the explicit one, or the view's default.
+    pub fn camera(&self) -> Camera {
+        self.settings
+            .camera
+            .unwrap_or_else(|| Camera::for_view(self.settings.view, self.settings.cut))
+    }
+
+    /// Where the head-frame point `p` (millimetres) lands in the image, in pixels from the
+    /// top-left corner; `None` when it is behind the camera or outside the image.
+    pub fn project(&self, p: glam::Vec3) -> Option<glam::Vec2> {
+        let cam = self.camera();
+        let (w, h) = (self.settings.width as f32, self.settings.height as f32);
+        let (vp, _) = cam.matrices(&self.bounds(cam.framing), w / h);
+        let c = vp * p.extend(1.0);
+        if c.w <= 0.0 {
+            return None;
+        }
+        let ndc = c.truncate() / c.w;
+        if ndc.x.abs() > 1.0 || ndc.y.abs() > 1.0 {
+            return None;
+        }
+        Some(glam::Vec2::new(
+            (ndc.x + 1.0) * 0.5 * w,
+            (1.0 - ndc.y) * 0.5 * h,
+        ))
+    }
+
+    fn write_globals(&mut self) {
+        let cam = self.camera();
+        let aspect = self.settings.width as f32 / self.settings.height as f32;
+        let (vp, eye) = cam.matrices(&self.bounds(cam.framing), aspect);
+        let bytes = globals(
+            self.settings.view,
+            self.settings.cut,
+            vp,
+            eye,
+            &cam,
+            &self.cap_box,
+        );
+        self.gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
+    }
+
+    /// Bytes of one tightly packed frame: `width * height * 4`.
+    pub fn frame_len(&self) -> usize {
+        self.settings.width as usize * self.settings.height as usize * 4
+    }
+
+    /// Frames submitted and not yet received.
+    pub fn in_flight(&self) -> usize {
+        self.readback.in_flight()
+    }
+
+    /// Renders `pose` and reads it into `out`, whose rows are `stride` bytes apart
+    /// (`stride >= width * 4`). Waits for the frames already in flight first and drops them;
+    /// use [`Renderer::submit`]/[`Renderer::receive`] to keep them.
+    pub fn render(&mut self, pose: &Pose, out: &mut [u8], stride: usize) -> Result<()> {
+        check_out(&self.settings, out.len(), stride)?;
+        while self.readback.receive(&self.gpu, None)? {}
+        self.submit(pose)?;
+        self.receive(out, stride).map(|_| ())
+    }
+
+    /// Renders `pose` into a new [`Image`].
+    pub fn render_image(&mut self, pose: &Pose) -> Result<Image> {
+        let mut rgba = vec![0u8; self.frame_len()];
+        let stride = self.settings.width as usize * 4;
+        self.render(pose, &mut rgba, stride)?;
+        Ok(Image {
+            width: self.settings.width,
+            height: self.settings.height,
+            rgba,
+        })
+    }
+
+    /// Uploads `pose` and queues its frame. Fails with [`Error::Invalid`] when
+    /// [`RenderSettings::frames_in_flight`] frames are waiting to be received.
+    pub fn submit(&mut self, pose: &Pose) -> Result<()> {
+        self.check_pose(pose)?;
+        let Some(slot) = self.readback.free() else {
+            return Err(Error::Invalid(format!(
+                "{} frames are in flight: receive one before submitting another",
+                self.readback.in_flight()
+            )));
+        };
+        self.scratch.clear();
+        for (pos, nor) in pose.positions.iter().zip(&pose.normals) {
+            for (p, n) in pos.iter().zip(nor) {
+                for x in [p.x, p.y, p.z, n.x, n.y, n.z] {
+                    self.scratch.extend_from_slice(&x.to_le_bytes());
+                }
+            }
+        }
+        if !self.scratch.is_empty() {
+            self.gpu.queue.write_buffer(&self.dynamic, 0, &self.scratch);
+        }
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
+        self.encode_pass(&mut encoder);
+        let (w, h) = (self.settings.width, self.settings.height);
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.resolve,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: self.readback.buffer(slot),
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(self.readback.padded_row()),
+                    rows_per_image: Some(h),
+                },
+            },
+            wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+        );
+        let index = self.gpu.queue.submit([encoder.finish()]);
+        self.readback.submitted(slot, index);
+        self.gpu.check("rendering a frame")
+    }
+
+    /// Waits for the oldest frame in flight and copies it into `out` (rows `stride` bytes
+    /// apart, `stride >= width * 4`). Returns `false` when no frame was in flight.
+    pub fn receive(&mut self, out: &mut [u8], stride: usize) -> Result<bool> {
+        check_out(&self.settings, out.len(), stride)?;
+        self.readback.receive(&self.gpu, Some((out, stride)))
+    }
+
+    fn encode_pass(&self, encoder: &mut wgpu::CommandEncoder) {
+        let bg = self.settings.background.map(shading::srgb_to_linear);
+        let (view, resolve_target, store) = match &self.msaa {
+            Some(m) => (m, Some(&self.resolve_view), wgpu::StoreOp::Discard),
+            None => (&self.resolve_view, None, wgpu::StoreOp::Store),
+        };
+        let (depth, stencil_ops) = match (&self.cut_depth, self.settings.view) {
+            (Some(d), View::Cutaway) => (
+                d,
+                Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+            ),
+            _ => (&self.depth, None),
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("head"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: bg[0],
+                        g: bg[1],
+                        b: bg[2],
+                        a: 1.0,
+                    }),
+                    store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if self.draws.is_empty() {
+            return;
+        }
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_vertex_buffer(0, self.dynamic.slice(..));
+        pass.set_vertex_buffer(1, self.statics.slice(..));
+        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+        let translucent = |d: &Draw| MaterialShading::of(d.material).translucent;
+        match self.settings.view {
+            View::Xray => {
+                pass.set_pipeline(&self.pipelines.opaque);
+                for d in self.draws.iter().filter(|d| !translucent(d)) {
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                }
+                pass.set_pipeline(&self.pipelines.xray_skin);
+                for d in self.draws.iter().filter(|d| translucent(d)) {
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                }
+            }
+            View::Cutaway => {
+                pass.set_pipeline(&self.pipelines.cut);
+                for d in self.draws.iter().filter(|d| d.on_midline) {
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                }
+                pass.set_stencil_reference(1);
+                for d in self.draws.iter().filter(|d| d.on_midline && d.solid) {
+                    pass.set_pipeline(&self.pipelines.cut_stencil);
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    pass.set_pipeline(&self.pipelines.cap);
+                    let m = material_index(d.material);
+                    pass.draw(0..6, m..m + 1);
+                }
+            }
+            _ => {
+                pass.set_pipeline(&self.pipelines.opaque);
+                for d in &self.draws {
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                }
+            }
+        }
+    }
+
+    fn check_pose(&self, pose: &Pose) -> Result<()> {
+        let ok = pose.positions.len() == self.vertex_counts.len()
+            && pose.normals.len() == self.vertex_counts.len()
+            && pose
+                .positions
+                .iter()
+                .zip(&pose.normals)
+                .zip(&self.vertex_counts)
+                .all(|((p, n), &c)| p.len() == c && n.len() == c);
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::Invalid(
+                "the pose does not belong to the renderer's model (mesh or vertex counts differ)"
+                    .into(),
+            ))
+        }
+    }
+}
+
+impl Drop for Renderer {
+    fn drop(&mut self) {
+        // Let the device finish what reads our buffers; errors no longer matter here.
+        let _ = self.gpu.wait(None);
+    }
+}
+
+fn pad4(mut bytes: Vec<u8>) -> Vec<u8> {
+    bytes.resize(bytes.len().next_multiple_of(4), 0);
+    bytes
+}
+
+fn check_out(s: &RenderSettings, len: usize, stride: usize) -> Result<()> {
+    let row = s.width as usize * 4;
+    if stride < row {
+        return Err(Error::Invalid(format!(
+            "stride {stride} is less than a row of {row} bytes ({} pixels)",
+            s.width
+        )));
+    }
+    let need = stride * (s.height as usize - 1) + row;
+    if len < need {
+        return Err(Error::Invalid(format!(
+            "frame buffer of {len} bytes is too small: {}x{} with stride {stride} needs {need}",
+            s.width, s.height
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn send<T: Send>() {}
+
+    #[test]
+    fn renderers_and_gpus_move_between_threads() {
+        // The C ABI runs one head per thread; each owns its renderer.
+        send::<Renderer>();
+        send::<Gpu>();
+    }
+
+    #[test]
+    fn settings_are_checked() {
+        assert!(RenderSettings::default().validate().is_ok());
+        let bad = RenderSettings {
+            frames_in_flight: 0,
+            ..Default::default()
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("frames in flight"));
+    }
+}
