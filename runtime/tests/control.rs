@@ -1,0 +1,274 @@
+//! Control end to end on the default head: label files → coarticulation → deformation →
+//! articulatory measures (issue 3's "done when").
+
+use std::path::PathBuf;
+
+use talkinghead::coart::{Evaluator, Mapping, Stream};
+use talkinghead::measures::{MeasureSet, Measures};
+use talkinghead::phoneme::{read_file, ReadOptions, Timeline};
+use talkinghead::Model;
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/vcv")
+        .join(name)
+}
+
+struct Rig {
+    model: Model,
+    set: MeasureSet,
+    mapping: Mapping,
+}
+
+impl Rig {
+    fn new() -> Rig {
+        let model = Model::default_head();
+        let set = MeasureSet::new(&model);
+        Rig {
+            model,
+            set,
+            mapping: Mapping::default_mapping(),
+        }
+    }
+
+    fn measure(&self, tl: &Timeline, t: f64) -> (Vec<f32>, Measures) {
+        let ev = Evaluator::new(&self.mapping, &self.model)
+            .unwrap()
+            .with_timeline(tl);
+        let mut y = vec![0.0; self.model.parameters.len()];
+        ev.eval(t, &mut y);
+        let mut pose = self.model.rest_pose();
+        self.model.deform(&y, &mut pose);
+        (y, self.set.measure(&pose))
+    }
+}
+
+/// The middle of the consonant (third segment) and of the second vowel.
+fn centres(tl: &Timeline) -> (f64, f64) {
+    let s = tl.segments();
+    assert_eq!(s.len(), 5, "{s:?}");
+    (s[2].centre(), s[3].centre())
+}
+
+#[test]
+fn vcv_targets_are_reached_from_every_label_format() {
+    let rig = Rig::new();
+    for ext in ["pho", "lab", "TextGrid"] {
+        let read = |w: &str| {
+            read_file(&data(&format!("{w}.{ext}")), None, &ReadOptions::default()).unwrap()
+        };
+        for w in ["apa", "ama", "api", "apu"] {
+            let tl = read(w);
+            let (c, _) = centres(&tl);
+            let (_, m) = rig.measure(&tl, c);
+            assert!(
+                m.lip_aperture_mm <= 0.5,
+                "{w}.{ext}: lips {} mm",
+                m.lip_aperture_mm
+            );
+        }
+        // In the open vowel the same measures are far from contact.
+        let tl = read("apa");
+        let (_, v) = centres(&tl);
+        let (_, open) = rig.measure(&tl, v);
+        assert!(
+            open.lip_aperture_mm > 5.0 && open.incisor_gap_mm > 8.0,
+            "/a/: {open:?}"
+        );
+        assert!(open.lower_lip_teeth_mm > 3.0, "/a/: {open:?}");
+        assert!(open.tongue_tip_palate_mm > 4.0, "/a/: {open:?}");
+        assert!(open.tongue_dorsum_palate_mm > 3.5, "/a/: {open:?}");
+        let tl = read("afa");
+        let (c, _) = centres(&tl);
+        let (_, m) = rig.measure(&tl, c);
+        assert!(
+            m.lower_lip_teeth_mm <= 1.5,
+            "afa.{ext}: lower lip to teeth {} mm",
+            m.lower_lip_teeth_mm
+        );
+        let tl = read("asa");
+        let (c, _) = centres(&tl);
+        let (_, m) = rig.measure(&tl, c);
+        assert!(
+            m.tongue_tip_palate_mm <= 2.0,
+            "asa.{ext}: tip {} mm",
+            m.tongue_tip_palate_mm
+        );
+        let tl = read("aka");
+        let (c, _) = centres(&tl);
+        let (_, m) = rig.measure(&tl, c);
+        assert!(
+            m.tongue_dorsum_palate_mm <= 3.0,
+            "aka.{ext}: dorsum {} mm",
+            m.tongue_dorsum_palate_mm
+        );
+        let (_, vi) = centres(&read("api"));
+        let (_, mi) = rig.measure(&read("api"), vi);
+        let (_, vu) = centres(&read("apu"));
+        let (_, mu) = rig.measure(&read("apu"), vu);
+        assert!(
+            mu.lip_protrusion_mm > mi.lip_protrusion_mm + 1.0,
+            "{ext}: protrusion /u/ {} vs /i/ {}",
+            mu.lip_protrusion_mm,
+            mi.lip_protrusion_mm
+        );
+    }
+}
+
+#[test]
+fn the_three_formats_give_the_same_timeline() {
+    for w in ["apa", "ama", "afa", "asa", "aka", "api", "apu"] {
+        let get = |ext: &str| {
+            read_file(&data(&format!("{w}.{ext}")), None, &ReadOptions::default()).unwrap()
+        };
+        let (a, b, c) = (get("pho"), get("lab"), get("TextGrid"));
+        for (x, y) in [(&a, &b), (&a, &c)] {
+            assert_eq!(x.segments().len(), y.segments().len(), "{w}");
+            for (s, t) in x.segments().iter().zip(y.segments()) {
+                assert_eq!(s.phone, t.phone, "{w}");
+                assert!(
+                    (s.start - t.start).abs() < 1e-9 && (s.end - t.end).abs() < 1e-9,
+                    "{w}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn streaming_drives_the_model_like_batch() {
+    let rig = Rig::new();
+    let tl = read_file(&data("apu.lab"), None, &ReadOptions::default()).unwrap();
+    let batch = Evaluator::new(&rig.mapping, &rig.model)
+        .unwrap()
+        .with_timeline(&tl);
+    let mut s = Stream::new(&rig.mapping, &rig.model).unwrap();
+    for seg in tl.segments() {
+        s.push_onset(&seg.phone, seg.start).unwrap();
+    }
+    s.finish(Some(tl.end()));
+    let n = rig.model.parameters.len();
+    let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+    for i in 0..=42 {
+        let t = i as f64 / 60.0;
+        s.eval(t, &mut a);
+        batch.eval(t, &mut b);
+        assert_eq!(a, b, "frame {i}");
+    }
+}
+
+#[test]
+fn cli_params_and_train() {
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    let dir = std::env::temp_dir().join(format!("th-control-{}", std::process::id()));
+    let (tracks, labels) = (dir.join("tracks"), dir.join("labels"));
+    std::fs::create_dir_all(&tracks).unwrap();
+    std::fs::create_dir_all(&labels).unwrap();
+    for w in ["apa", "ama", "afa", "asa", "aka", "api", "apu"] {
+        let lab = data(&format!("{w}.lab"));
+        std::fs::copy(&lab, labels.join(format!("{w}.lab"))).unwrap();
+        let mut cmd = std::process::Command::new(exe);
+        cmd.args(["params", "--phonemes"]).arg(&lab);
+        cmd.args(["--fps", "100", "--out"])
+            .arg(tracks.join(format!("{w}.tsv")));
+        if w == "apu" {
+            cmd.arg("--measures").arg("--plot").arg(dir.join("apu.png"));
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let png = std::fs::read(dir.join("apu.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let t = talkinghead::track::Track::read(&tracks.join("apu.tsv")).unwrap();
+    assert_eq!(t.names().len(), 12 + 7);
+    assert_eq!(t.len(), 71);
+    // The tracks came from the default mapping: training from it keeps the error near zero.
+    let out = std::process::Command::new(exe)
+        .args(["train", "--holdout-every", "3", "--tracks"])
+        .arg(&tracks)
+        .arg("--labels")
+        .arg(&labels)
+        .arg("--out")
+        .arg(dir.join("m.json"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("held out 2") && text.contains("jaw_open"),
+        "{text}"
+    );
+    let m = Mapping::read(&dir.join("m.json")).unwrap();
+    assert_eq!(m.parameters.len(), 12);
+    // Errors name the file and the line.
+    std::fs::write(dir.join("bad.lab"), "0 1000 a\n2000 1000 p\n").unwrap();
+    let out = std::process::Command::new(exe)
+        .args(["params", "--phonemes"])
+        .arg(dir.join("bad.lab"))
+        .arg("--out")
+        .arg(dir.join("x.tsv"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("bad.lab") && err.contains("line 2"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The fuzz seeds and hand-made hostile inputs go through every reader without a panic, and
+/// what is accepted evaluates to finite values (the fuzz targets' property, as a test).
+#[test]
+fn fuzz_seeds_and_hostile_inputs() {
+    use talkinghead::phoneme::{read_bytes, Format};
+    let formats = [
+        Format::Pho,
+        Format::Lab,
+        Format::TextGrid,
+        Format::Polly,
+        Format::Json,
+    ];
+    let mut inputs: Vec<Vec<u8>> = Vec::new();
+    let seeds = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fuzz/corpus/labels");
+    for e in std::fs::read_dir(seeds).unwrap() {
+        let bytes = std::fs::read(e.unwrap().path()).unwrap();
+        inputs.push(bytes[1..].to_vec());
+    }
+    for s in [
+        "a 1e308\nb 1e308\n",
+        "0 1e-300 a\n",
+        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n0 1 <exists> 99999999 \"IntervalTier\" \"x\" 0 1 99999999",
+        "{\"time\":1e308,\"type\":\"viseme\",\"value\":\"p\"}",
+        "{\"format\":\"talkinghead-timeline\",\"version\":1,\"segments\":[{\"phone\":\"a\",\"start\":-1e308,\"end\":1e308}]}",
+        "\u{feff}a 100\n",
+        "\"unterminated",
+    ] {
+        inputs.push(s.as_bytes().to_vec());
+    }
+    inputs.push(vec![0xFF, 0xFE, 0x00, 0xD8, 0x41, 0x00]);
+    inputs.push(vec![0xFE, 0xFF, 0x00]);
+    let ev = Evaluator::for_mapping(&Mapping::default_mapping()).unwrap();
+    let mut y = [0.0f32; 12];
+    for bytes in &inputs {
+        for n in [bytes.len(), bytes.len() / 2, bytes.len() / 3] {
+            for f in formats {
+                if let Ok(tl) = read_bytes("x", &bytes[..n], f, &ReadOptions::default()) {
+                    let ev = ev.clone().with_timeline(&tl);
+                    for s in tl.segments() {
+                        ev.eval(s.centre(), &mut y);
+                        assert!(y.iter().all(|v| v.is_finite()));
+                    }
+                }
+            }
+        }
+    }
+}
