@@ -12,8 +12,10 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod coart;
 pub mod error;
+pub mod fit;
 pub mod measures;
 pub mod model;
 pub mod phoneme;

@@ -3,6 +3,7 @@
 //! Every subcommand lives in its own module; errors are printed with their cause and the process
 //! exits with status 1 (2 for usage errors, from clap). Nothing a user passes may panic.
 
+mod fit_cmd;
 mod font;
 mod model_cmd;
 mod params_cmd;
@@ -33,6 +34,12 @@ enum Command {
     Params(params_cmd::ParamsArgs),
     /// Fit a coarticulation mapping to parameter tracks and their labels.
     Train(train_cmd::TrainArgs),
+    /// Simulate a speaker's marker and EMA recordings of the paper's corpora.
+    Simulate(fit_cmd::SimulateArgs),
+    /// Fit the model to marker and/or EMA recordings (sections 4.1-4.3).
+    Resynth(fit_cmd::ResynthArgs),
+    /// Face-tongue correlation (section 5, Table 1).
+    Correlate(fit_cmd::CorrelateArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +48,9 @@ fn main() -> ExitCode {
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Params(args) => params_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),
+        Command::Simulate(a) => fit_cmd::simulate_cmd(a),
+        Command::Resynth(a) => fit_cmd::resynth_cmd(a),
+        Command::Correlate(a) => fit_cmd::correlate_cmd(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

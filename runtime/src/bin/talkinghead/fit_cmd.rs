@@ -1,0 +1,356 @@
+//! `talkinghead simulate`, `resynth` and `correlate`: the paper's pipeline (sections 4–5).
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use talkinghead::analysis::{format_table, table_row};
+use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words, Utterance};
+use talkinghead::fit::pipeline::{accuracy, correlation_rows, resynthesise, Recording, Session};
+use talkinghead::fit::simulate::{simulate, Speaker, COILS};
+use talkinghead::fit::{Distance, EmaRecording, MarkerRecording, Weights};
+use talkinghead::phoneme::{read_file, ReadOptions};
+use talkinghead::track::Track;
+use talkinghead::{Error, Model, Result};
+
+/// Which corpus to simulate.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum CorpusArg {
+    /// VCV and VCCV words.
+    Vcv,
+    /// CVC words.
+    Cvc,
+    /// Everyday sentences.
+    Sentences,
+    /// All three.
+    All,
+}
+
+/// Arguments of `simulate`.
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// Corpus.
+    #[arg(long, value_enum)]
+    corpus: CorpusArg,
+    /// Output folder (created).
+    #[arg(long)]
+    out: PathBuf,
+    /// Random seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// At most this many utterances per corpus (0: all); [apa] is always included.
+    #[arg(long, default_value_t = 0)]
+    max: usize,
+}
+
+fn io(path: &Path, source: std::io::Error) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Runs `simulate`.
+pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
+    std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
+    let mut utts: Vec<Utterance> = Vec::new();
+    let limit = |mut v: Vec<Utterance>| {
+        if a.max > 0 {
+            v.truncate(a.max);
+        }
+        v
+    };
+    let vcv = vcv_words();
+    let apa = vcv.iter().find(|u| u.name == "vcv_apa").cloned();
+    if matches!(a.corpus, CorpusArg::Vcv | CorpusArg::All) {
+        utts.extend(limit(vcv));
+    }
+    if matches!(a.corpus, CorpusArg::Cvc | CorpusArg::All) {
+        utts.extend(limit(cvc_words()));
+    }
+    if matches!(a.corpus, CorpusArg::Sentences | CorpusArg::All) {
+        utts.extend(limit(sentences()?));
+    }
+    if let Some(apa) = apa {
+        if !utts.iter().any(|u| u.name == apa.name) {
+            utts.insert(0, apa);
+        }
+    }
+    let speaker = Speaker::new(Model::default_head())?;
+    let mut manifest = String::from("utterance\tcorpus\ttext\n");
+    for (i, u) in utts.iter().enumerate() {
+        let sim = simulate(
+            &speaker,
+            u,
+            a.seed.wrapping_mul(1000).wrapping_add(i as u64),
+        )?;
+        let base = a.out.join(&u.name);
+        sim.markers.write(&base.with_extension("markers.tsv"))?;
+        sim.ema.write(&base.with_extension("ema.tsv"))?;
+        sim.truth.write(&base.with_extension("truth.tsv"))?;
+        sim.inner.write(&base.with_extension("inner.tsv"))?;
+        let lp = base.with_extension("json");
+        std::fs::write(&lp, talkinghead::phoneme::json::to_json(&sim.labels))
+            .map_err(|e| io(&lp, e))?;
+        manifest.push_str(&format!("{}\t{}\t{}\n", u.name, u.corpus.name(), u.text));
+    }
+    let mp = a.out.join("manifest.tsv");
+    std::fs::write(&mp, manifest).map_err(|e| io(&mp, e))?;
+    eprintln!(
+        "simulated {} utterances into {} (markers 60 Hz, coils {} at 200 Hz)",
+        utts.len(),
+        a.out.display(),
+        COILS.join(", ")
+    );
+    Ok(())
+}
+
+/// Arguments of `resynth`.
+#[derive(Args)]
+pub struct ResynthArgs {
+    /// Marker recording (QTM TSV); repeat for several utterances.
+    #[arg(long)]
+    markers: Vec<PathBuf>,
+    /// EMA recording (TSV); repeat, in the order of the labels.
+    #[arg(long)]
+    ema: Vec<PathBuf>,
+    /// Phone labels (.lab, .TextGrid, .pho, .json); one per utterance.
+    #[arg(long)]
+    labels: Vec<PathBuf>,
+    /// A simulated session (its manifest.tsv) instead of single files; truth is compared.
+    #[arg(long)]
+    dir: Option<PathBuf>,
+    /// Audio (accepted for the side-by-side render of the rendering issue; not used here).
+    #[arg(long)]
+    audio: Option<PathBuf>,
+    /// Use squared distances in eq. 8.
+    #[arg(long)]
+    squared: bool,
+    /// Ignore the markers (fit from EMA alone).
+    #[arg(long)]
+    ema_only: bool,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+struct Loaded {
+    recs: Vec<Recording>,
+    truth: Vec<Track>,
+    inner: Vec<Option<MarkerRecording>>,
+}
+
+fn read_manifest(dir: &Path, with_markers: bool) -> Result<Loaded> {
+    let mp = dir.join("manifest.tsv");
+    let text = std::fs::read_to_string(&mp).map_err(|e| io(&mp, e))?;
+    let mut l = Loaded {
+        recs: Vec::new(),
+        truth: Vec::new(),
+        inner: Vec::new(),
+    };
+    for (li, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split('\t').collect();
+        if f.len() < 2 {
+            return Err(Error::Parse {
+                path: mp.clone(),
+                message: format!("line {}: expected utterance and corpus", li + 1),
+            });
+        }
+        let base = dir.join(f[0]);
+        let labels = read_file(&base.with_extension("json"), None, &ReadOptions::default())?;
+        l.recs.push(Recording {
+            name: f[0].to_string(),
+            corpus: f[1].to_string(),
+            markers: if with_markers {
+                Some(MarkerRecording::read(&base.with_extension("markers.tsv"))?)
+            } else {
+                None
+            },
+            ema: Some(EmaRecording::read(&base.with_extension("ema.tsv"))?),
+            labels,
+        });
+        let tp = base.with_extension("truth.tsv");
+        l.truth.push(if tp.exists() {
+            Track::read(&tp)?
+        } else {
+            Track::new(vec![], 60.0, 0.0)?
+        });
+        let ip = base.with_extension("inner.tsv");
+        l.inner.push(if ip.exists() && with_markers {
+            Some(MarkerRecording::read(&ip)?)
+        } else {
+            None
+        });
+    }
+    Ok(l)
+}
+
+fn stem(p: &Path) -> String {
+    let s = p
+        .file_name()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    s.split('.').next().unwrap_or("utterance").to_string()
+}
+
+/// Runs `resynth`.
+pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
+    let loaded = if let Some(dir) = &a.dir {
+        read_manifest(dir, !a.ema_only)?
+    } else {
+        if a.labels.is_empty() {
+            return Err(Error::Invalid(
+                "give --labels (one per utterance) or --dir".into(),
+            ));
+        }
+        let n = a.labels.len();
+        if (!a.markers.is_empty() && a.markers.len() != n)
+            || (!a.ema.is_empty() && a.ema.len() != n)
+        {
+            return Err(Error::Invalid(
+                "give as many --markers and --ema files as --labels files".into(),
+            ));
+        }
+        if a.markers.is_empty() && a.ema.is_empty() {
+            return Err(Error::Invalid("give --markers, --ema or both".into()));
+        }
+        let mut recs = Vec::new();
+        for i in 0..n {
+            recs.push(Recording {
+                name: stem(&a.labels[i]),
+                corpus: "all".into(),
+                markers: match a.markers.get(i) {
+                    Some(p) if !a.ema_only => Some(MarkerRecording::read(p)?),
+                    _ => None,
+                },
+                ema: a.ema.get(i).map(|p| EmaRecording::read(p)).transpose()?,
+                labels: read_file(&a.labels[i], None, &ReadOptions::default())?,
+            });
+        }
+        Loaded {
+            truth: vec![Track::new(vec![], 60.0, 0.0)?; n],
+            inner: vec![None; n],
+            recs,
+        }
+    };
+    if let Some(audio) = &a.audio {
+        if !audio.exists() {
+            return Err(Error::Invalid(format!(
+                "{}: no such audio file",
+                audio.display()
+            )));
+        }
+    }
+    std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
+    let weights = Weights {
+        distance: if a.squared {
+            Distance::Squared
+        } else {
+            Distance::Euclidean
+        },
+        ..Weights::default()
+    };
+    let model = Model::default_head();
+    let mut last = 0;
+    let res = resynthesise(&model, &loaded.recs, weights, |done, total| {
+        let pct = done * 100 / total.max(1);
+        if pct != last || done == total {
+            last = pct;
+            let bar = "#".repeat(pct / 4) + &" ".repeat(25 - pct / 4);
+            eprint!("\rfitting [{bar}] {pct:3}% ({done}/{total} frames)");
+            let _ = std::io::stderr().flush();
+        }
+    })?;
+    eprintln!();
+    let frames: usize = res.fitted.iter().map(|f| f.frames_fitted).sum();
+    for (r, f) in loaded.recs.iter().zip(&res.fitted) {
+        let base = a.out.join(&r.name);
+        f.track.write(&base.with_extension("track.tsv"))?;
+        let mut s = String::from("time\tresidual_mm\tmarker_residual_mm\n");
+        for (i, (x, m)) in f.residual.iter().zip(&f.marker_residual).enumerate() {
+            s.push_str(&format!("{:.5}\t{x:.4}\t{m:.4}\n", i as f64 / 60.0));
+        }
+        let rp = base.with_extension("residual.tsv");
+        std::fs::write(&rp, s).map_err(|e| io(&rp, e))?;
+    }
+    println!(
+        "reference: {} at {:.3} s; model scale {:.4}; ICP RMS {:.2} mm; {} virtual markers",
+        loaded.recs[res.session.reference.0].name,
+        res.session.reference.1,
+        res.session.scale,
+        res.session.icp_rms,
+        res.markers.len()
+    );
+    if let Some(il) = &res.inner_lip {
+        println!(
+            "inner lips: {} bilabial training frames, lip thickness mu = {:.2} mm",
+            il.bilabial_frames,
+            il.mu.length()
+        );
+    }
+    println!(
+        "fitted {frames} frames in {:.2} s: {:.0} frames/s (one core)",
+        res.fit_seconds,
+        frames as f64 / res.fit_seconds.max(1e-9)
+    );
+    if loaded.truth.iter().any(|t| !t.is_empty()) {
+        let acc = accuracy(&res, &loaded.recs, &loaded.truth, &loaded.inner);
+        for (n, c) in &acc.per_parameter {
+            println!("  correlation {n:<22} {c:.3}");
+        }
+        println!(
+            "parameter correlation: face {:.3}, tongue {:.3}; mean marker residual {:.3} mm ({:.2} x the 0.5 mm noise sigma, {:.2} x its expected 3D norm 0.80 mm); inner-lip error {:.2} mm",
+            acc.face,
+            acc.tongue,
+            acc.marker_residual,
+            acc.marker_residual / 0.5,
+            acc.marker_residual / (0.5 * (8.0f64 / std::f64::consts::PI).sqrt()),
+            acc.inner_lip_error
+        );
+    }
+    Ok(())
+}
+
+/// Arguments of `correlate`.
+#[derive(Args)]
+pub struct CorrelateArgs {
+    /// A session folder with manifest.tsv (utterance, corpus) and the recordings.
+    #[arg(long)]
+    dir: PathBuf,
+}
+
+/// Runs `correlate`.
+pub fn correlate_cmd(a: CorrelateArgs) -> Result<()> {
+    let loaded = read_manifest(&a.dir, true)?;
+    let model = Model::default_head();
+    let session = Session::align(&model, &loaded.recs)?;
+    let mut corpora: Vec<String> = Vec::new();
+    for r in &loaded.recs {
+        if !corpora.contains(&r.corpus) {
+            corpora.push(r.corpus.clone());
+        }
+    }
+    let mut all = (Vec::new(), Vec::new());
+    let mut rows = Vec::new();
+    let coils: Vec<String> = talkinghead::fit::pipeline::CORRELATION_COILS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for c in &corpora {
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
+        for r in loaded.recs.iter().filter(|r| &r.corpus == c) {
+            let p = session.prepare(r)?;
+            let (x, y) = correlation_rows(&p);
+            xs.extend(x);
+            ys.extend(y);
+        }
+        all.0.extend(xs.iter().cloned());
+        all.1.extend(ys.iter().cloned());
+        rows.push(table_row(c, &xs, &ys, &coils)?);
+    }
+    if corpora.len() > 1 {
+        rows.push(table_row("all", &all.0, &all.1, &coils)?);
+    }
+    print!("{}", format_table(&rows));
+    Ok(())
+}

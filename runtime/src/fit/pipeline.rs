@@ -1,0 +1,803 @@
+//! The whole pipeline over a session of utterances: pre-processing into the model's frame
+//! (section 4.1), inner-lip estimation (4.2), virtual markers at the reference frame and the
+//! per-frame fit (4.3), and the data of the correlation analysis (5).
+
+use glam::DVec3;
+
+use super::innerlip::InnerLipEstimator;
+use super::objective::{Objective, Target, Weights};
+use super::optimiser::{Optimiser, Settings};
+use super::preprocess::{self, Midsagittal, Similarity};
+use super::recording::{EmaRecording, MarkerRecording};
+use super::simulate::{MARKER_RATE, OUTER_LIP};
+use super::sparse::SparseModel;
+use crate::coart::{Evaluator, Mapping};
+use crate::error::{Error, Result};
+use crate::model::{Model, VirtualMarker};
+use crate::phoneme::{Features, Place, Timeline};
+use crate::track::Track;
+
+/// One utterance's recordings.
+#[derive(Debug, Clone)]
+pub struct Recording {
+    /// Name.
+    pub name: String,
+    /// Corpus name (for the correlation table).
+    pub corpus: String,
+    /// Markers, if recorded.
+    pub markers: Option<MarkerRecording>,
+    /// EMA, if recorded.
+    pub ema: Option<EmaRecording>,
+    /// Phone labels.
+    pub labels: Timeline,
+}
+
+/// One utterance in the model's frame at the marker rate (60 Hz without markers).
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// Point names (face markers, then `inner_upper`, `inner_lower` when estimated, then coils).
+    pub names: Vec<String>,
+    /// Which points are midsagittal coils.
+    pub planar: Vec<bool>,
+    /// `points[i][k]`: point `k` at frame `i`, model frame, mm.
+    pub points: Vec<Vec<Option<DVec3>>>,
+    /// Frames outside silent pauses.
+    pub speech: Vec<bool>,
+    /// Frames labelled bilabial.
+    pub bilabial: Vec<bool>,
+}
+
+/// The session's alignment: what maps every utterance into the model's frame.
+#[derive(Debug, Clone)]
+pub struct Session {
+    /// The model, scaled to the speaker (the paper scales the model).
+    pub model: Model,
+    /// The model scale applied.
+    pub scale: f64,
+    /// The reference parameters (the coarticulation mapping at the reference time).
+    pub y_ref: Vec<f64>,
+    /// Reference utterance index and its reference time, s.
+    pub reference: (usize, f64),
+    /// Head-mount reference positions (raw, at the reference frame) and marker names.
+    pub mount: Vec<(String, DVec3)>,
+    /// Data (head-normalised) → model frame.
+    pub to_model: Similarity,
+    /// EMA → model midsagittal plane.
+    pub ema_place: Option<Midsagittal>,
+    /// RMS distance of the ICP at the reference frame, mm.
+    pub icp_rms: f64,
+}
+
+fn is_bilabial(phone: &str) -> bool {
+    crate::phoneme::lookup(phone).is_some_and(|l| {
+        matches!(
+            l.phone.features,
+            Features::Consonant {
+                place: Place::Bilabial,
+                ..
+            }
+        )
+    })
+}
+
+fn base(phone: &str) -> String {
+    phone.replace('ː', "")
+}
+
+/// The reference frame: the middle of the [p] of [apa] (else of the first bilabial between
+/// vowels, else of the first bilabial).
+pub fn find_reference(recs: &[Recording]) -> Result<(usize, f64)> {
+    for (ri, r) in recs.iter().enumerate() {
+        let s = r.labels.segments();
+        for w in s.windows(3) {
+            if base(&w[0].phone) == "a" && base(&w[1].phone) == "p" && base(&w[2].phone) == "a" {
+                return Ok((ri, w[1].centre()));
+            }
+        }
+    }
+    for (ri, r) in recs.iter().enumerate() {
+        if let Some(s) = r.labels.segments().iter().find(|s| is_bilabial(&s.phone)) {
+            return Ok((ri, s.centre()));
+        }
+    }
+    Err(Error::Invalid(
+        "no reference frame: no utterance has a bilabial ([apa] is preferred)".into(),
+    ))
+}
+
+fn scale_model(model: &Model, k: f32) -> Model {
+    let mut m = model.clone();
+    for mesh in &mut m.meshes {
+        for p in &mut mesh.positions {
+            *p *= k;
+        }
+    }
+    for f in &mut m.displacements {
+        for d in &mut f.deltas {
+            *d *= k;
+        }
+    }
+    for j in &mut m.joints {
+        for mo in &mut j.motions {
+            match mo {
+                crate::model::Motion::Rotation { pivot, .. } => *pivot *= k,
+                crate::model::Motion::Translation { mm_per_unit, .. } => *mm_per_unit *= k,
+            }
+        }
+    }
+    m
+}
+
+fn frame_at(rate: f64, t: f64) -> usize {
+    (t * rate).round().max(0.0) as usize
+}
+
+impl Session {
+    /// Aligns a session: the reference frame, head-mount reference, similarity ICP and EMA
+    /// placement.
+    pub fn align(model: &Model, recs: &[Recording]) -> Result<Session> {
+        let (ri, t_ref) = find_reference(recs)?;
+        let mut eval = Evaluator::new(&Mapping::default_mapping(), model)?;
+        eval.set_timeline(&recs[ri].labels);
+        let mut yf = vec![0.0f32; model.parameters.len()];
+        eval.eval(t_ref, &mut yf);
+        let y_ref: Vec<f64> = yf.iter().map(|&v| f64::from(v)).collect();
+        let mut pose = model.rest_pose();
+        model.deform(&yf, &mut pose);
+        let mut session = Session {
+            model: model.clone(),
+            scale: 1.0,
+            y_ref,
+            reference: (ri, t_ref),
+            mount: Vec::new(),
+            to_model: Similarity::IDENTITY,
+            ema_place: None,
+            icp_rms: 0.0,
+        };
+        if let Some(mk) = &recs[ri].markers {
+            let fi = frame_at(mk.rate, t_ref).min(mk.frames.len().saturating_sub(1));
+            let row = mk
+                .frames
+                .get(fi)
+                .ok_or_else(|| Error::Invalid(format!("{}: no marker frames", recs[ri].name)))?;
+            for (k, n) in mk.names.iter().enumerate() {
+                if n.starts_with("mount") {
+                    let p = row[k].ok_or_else(|| {
+                        Error::Invalid(format!(
+                            "{}: head-mount marker `{n}` missing at the reference frame",
+                            recs[ri].name
+                        ))
+                    })?;
+                    session.mount.push((n.clone(), p));
+                }
+            }
+            if session.mount.len() < 3 {
+                return Err(Error::Invalid(format!(
+                    "{}: at least three head-mount markers (names starting with `mount`) are needed",
+                    recs[ri].name
+                )));
+            }
+            // Similarity ICP of the face markers onto the skin at the reference pose, started
+            // from the markers named after landmarks.
+            let skin = model
+                .mesh_index("skin")
+                .ok_or_else(|| Error::Model("the model has no `skin` mesh".into()))?;
+            let (mut from, mut to, mut pts) = (Vec::new(), Vec::new(), Vec::new());
+            for (k, n) in mk.names.iter().enumerate() {
+                let Some(p) = row[k] else { continue };
+                if n.starts_with("mount") {
+                    continue;
+                }
+                pts.push(p);
+                if let Some(at) = model.landmark(n) {
+                    let v = model.position(&pose, at).as_dvec3();
+                    let nrm = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
+                    from.push(p);
+                    to.push(v + nrm * 2.0);
+                }
+            }
+            let start = preprocess::kabsch(&from, &to, true).unwrap_or(Similarity::IDENTITY);
+            let (t, rms) = preprocess::similarity_icp(
+                &pts,
+                &pose.positions[skin],
+                &model.meshes[skin].triangles,
+                start,
+                40,
+                1e-4,
+            );
+            // Scale the model by 1/s instead of the data: data → rigid (R p + t/s).
+            let k = 1.0 / t.scale;
+            session.scale = k;
+            session.to_model = Similarity {
+                rotation: t.rotation,
+                scale: 1.0,
+                translation: t.translation * k,
+            };
+            session.icp_rms = rms * k;
+            session.model = scale_model(model, k as f32);
+        }
+        // EMA placement.
+        if let Some(ema) = &recs[ri].ema {
+            let mut pose = session.model.rest_pose();
+            session.model.deform(&yf, &mut pose);
+            let mut from = Vec::new();
+            let mut to = Vec::new();
+            let mid = |n: &str| {
+                session.model.landmark(n).map(|at| {
+                    let mut p = session.model.position(&pose, at).as_dvec3();
+                    p.x = 0.0;
+                    p
+                })
+            };
+            let ci = frame_index(&ema.times, t_ref);
+            if let (Some(c), Some(p)) = (ema.index("upper_incisor"), mid("upper_incisor_tip")) {
+                for v in ema.coils[c].iter().flatten() {
+                    from.push(*v);
+                    to.push(p);
+                }
+            }
+            let n_ui = from.len().max(1);
+            if let (Some(c), Some(p)) = (ema.index("lower_incisor"), mid("lower_incisor_tip")) {
+                if let Some(v) = ema.coils[c][ci] {
+                    for _ in 0..n_ui {
+                        from.push(v);
+                        to.push(p);
+                    }
+                }
+            }
+            if let (Some(mk), Some(c)) = (&recs[ri].markers, ema.index("upper_lip")) {
+                let mi = mk
+                    .index("upper_lip")
+                    .or_else(|| mk.index("upper_lip_outer_mid"));
+                if let Some(mi) = mi {
+                    let mut mframes = mk.frames.clone();
+                    let idx: Vec<usize> = session.mount_indices(mk)?;
+                    let refs: Vec<DVec3> = session.mount.iter().map(|m| m.1).collect();
+                    preprocess::normalise_head_motion(&mut mframes, &idx, &refs);
+                    for (i, row) in mframes.iter().enumerate() {
+                        let t = mk.time(i);
+                        let ei = frame_index(&ema.times, t);
+                        if let (Some(p), Some(e)) = (row[mi], ema.coils[c][ei]) {
+                            let mut q = session.to_model.apply(p);
+                            q.x = 0.0;
+                            from.push(e);
+                            to.push(q);
+                        }
+                    }
+                }
+            }
+            session.ema_place = Midsagittal::fit(&from, &to);
+        }
+        Ok(session)
+    }
+
+    fn mount_indices(&self, mk: &MarkerRecording) -> Result<Vec<usize>> {
+        self.mount
+            .iter()
+            .map(|(n, _)| {
+                mk.index(n)
+                    .ok_or_else(|| Error::Invalid(format!("head-mount marker `{n}` is missing")))
+            })
+            .collect()
+    }
+
+    /// Brings one utterance into the model frame at the marker rate: head motion removed,
+    /// the similarity applied, EMA low-passed (25 Hz), resampled and placed.
+    pub fn prepare(&self, rec: &Recording) -> Result<Prepared> {
+        let (nf, rate) = match (&rec.markers, &rec.ema) {
+            (Some(m), _) => (m.frames.len(), m.rate),
+            (None, Some(e)) => (
+                ((e.times.last().copied().unwrap_or(0.0) - e.times[0]) * MARKER_RATE) as usize + 1,
+                MARKER_RATE,
+            ),
+            (None, None) => {
+                return Err(Error::Invalid(format!(
+                    "{}: neither markers nor EMA",
+                    rec.name
+                )))
+            }
+        };
+        let mut names = Vec::new();
+        let mut planar = Vec::new();
+        let mut points = vec![Vec::new(); nf];
+        if let Some(mk) = &rec.markers {
+            let idx = self.mount_indices(mk)?;
+            let refs: Vec<DVec3> = self.mount.iter().map(|m| m.1).collect();
+            let mut frames = mk.frames.clone();
+            preprocess::normalise_head_motion(&mut frames, &idx, &refs);
+            for (k, n) in mk.names.iter().enumerate() {
+                if n.starts_with("mount") {
+                    continue;
+                }
+                names.push(n.clone());
+                planar.push(false);
+                for (i, row) in frames.iter().enumerate() {
+                    points[i].push(row[k].map(|p| self.to_model.apply(p)));
+                }
+            }
+        }
+        if let Some(ema) = &rec.ema {
+            let place = self.ema_place.unwrap_or(Midsagittal {
+                angle: 0.0,
+                ty: 0.0,
+                tz: 0.0,
+            });
+            let dt = (ema.times[ema.times.len() - 1] - ema.times[0]) / (ema.times.len() - 1) as f64;
+            for (c, n) in ema.names.iter().enumerate() {
+                if n == "upper_incisor" {
+                    continue; // head-fixed reference, used for the placement only
+                }
+                let axis = |a: usize| -> Vec<Option<f64>> {
+                    let raw: Vec<Option<f64>> =
+                        ema.coils[c].iter().map(|p| p.map(|v| v[a])).collect();
+                    preprocess::low_pass(&raw, dt, 25.0, 30)
+                };
+                let (fx, fy) = (axis(0), axis(1));
+                names.push(n.clone());
+                planar.push(true);
+                for (i, row) in points.iter_mut().enumerate() {
+                    let t = i as f64 / rate;
+                    let x = preprocess::interpolate(&ema.times, &fx, t);
+                    let y = preprocess::interpolate(&ema.times, &fy, t);
+                    row.push(match (x, y) {
+                        (Some(x), Some(y)) => Some(place.apply(DVec3::new(x, y, 0.0))),
+                        _ => None,
+                    });
+                }
+            }
+        }
+        let speech = preprocess::speech_frames(&rec.labels, rate, nf);
+        let bilabial = (0..nf)
+            .map(|i| {
+                let t = i as f64 / rate;
+                rec.labels
+                    .segments()
+                    .iter()
+                    .any(|s| t >= s.start && t < s.end && is_bilabial(&s.phone))
+            })
+            .collect();
+        Ok(Prepared {
+            names,
+            planar,
+            points,
+            speech,
+            bilabial,
+        })
+    }
+}
+
+fn frame_index(times: &[f64], t: f64) -> usize {
+    times
+        .partition_point(|&x| x < t)
+        .min(times.len().saturating_sub(1))
+}
+
+/// The eight outer-lip points of each frame of `p`, if all are named and present.
+pub fn outer_lips(p: &Prepared) -> Vec<Option<[DVec3; 8]>> {
+    let idx: Option<Vec<usize>> = OUTER_LIP
+        .iter()
+        .map(|n| p.names.iter().position(|m| m == n))
+        .collect();
+    p.points
+        .iter()
+        .map(|row| {
+            let idx = idx.as_ref()?;
+            let mut o = [DVec3::ZERO; 8];
+            for (k, &i) in idx.iter().enumerate() {
+                o[k] = row[i]?;
+            }
+            Some(o)
+        })
+        .collect()
+}
+
+/// Trains the inner-lip estimator on every utterance's speech frames and appends `inner_upper`
+/// and `inner_lower` to each.
+pub fn add_inner_lips(prepared: &mut [Prepared], seed: u64) -> Result<InnerLipEstimator> {
+    let mut outer = Vec::new();
+    let mut bil = Vec::new();
+    for p in prepared.iter() {
+        for (i, o) in outer_lips(p).into_iter().enumerate() {
+            if p.speech[i] {
+                outer.push(o);
+                bil.push(p.bilabial[i]);
+            }
+        }
+    }
+    let est = InnerLipEstimator::train(&outer, &bil, seed)?;
+    for p in prepared.iter_mut() {
+        let ol = outer_lips(p);
+        let at = p.planar.iter().position(|&pl| pl).unwrap_or(p.names.len());
+        p.names.insert(at, "inner_upper".into());
+        p.names.insert(at + 1, "inner_lower".into());
+        p.planar.insert(at, false);
+        p.planar.insert(at + 1, false);
+        for (row, o) in p.points.iter_mut().zip(ol) {
+            let (a, b) = match o {
+                Some(o) => {
+                    let (a, b) = est.predict(&o);
+                    (Some(a), Some(b))
+                }
+                None => (None, None),
+            };
+            row.insert(at, a);
+            row.insert(at + 1, b);
+        }
+    }
+    Ok(est)
+}
+
+/// Virtual markers (eq. 7) for the points of the reference utterance at the reference frame.
+pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<VirtualMarker>> {
+    let model = &session.model;
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut pose = model.rest_pose();
+    model.deform(&yf, &mut pose);
+    let fi = frame_at(MARKER_RATE, session.reference.1).min(reference.points.len() - 1);
+    let row = &reference.points[fi];
+    let mesh_of = |name: &str| -> Option<usize> {
+        let m = match name {
+            "tongue_tip" | "tongue_body" | "tongue_dorsum" => "tongue",
+            "lower_incisor" => "lower_teeth",
+            "upper_incisor" => "upper_teeth",
+            _ => "skin",
+        };
+        model.mesh_index(m)
+    };
+    let mut out = Vec::new();
+    for (k, name) in reference.names.iter().enumerate() {
+        let p = row[k].ok_or_else(|| {
+            Error::Invalid(format!("point `{name}` is missing at the reference frame"))
+        })?;
+        let mesh =
+            mesh_of(name).ok_or_else(|| Error::Model(format!("no mesh for point `{name}`")))?;
+        let v1 = match name.as_str() {
+            "inner_upper" => model.landmark("upper_lip_inner_mid").map(|a| a.vertex),
+            "inner_lower" => model.landmark("lower_lip_inner_mid").map(|a| a.vertex),
+            _ => None,
+        };
+        let v1 = v1.unwrap_or_else(|| {
+            let pos = &pose.positions[mesh];
+            let mut best = (f64::INFINITY, 0u32);
+            for (i, q) in pos.iter().enumerate() {
+                let mut d = q.as_dvec3() - p;
+                if reference.planar[k] {
+                    d.x *= 3.0;
+                }
+                if d.length_squared() < best.0 {
+                    best = (d.length_squared(), i as u32);
+                }
+            }
+            best.1
+        });
+        let tris = &model.meshes[mesh].triangles;
+        let mut made = None;
+        for t in tris.iter().filter(|t| t.contains(&v1)) {
+            let rot = match t.iter().position(|&v| v == v1) {
+                Some(0) => [t[0], t[1], t[2]],
+                Some(1) => [t[1], t[2], t[0]],
+                _ => [t[2], t[0], t[1]],
+            };
+            if let Ok(m) = VirtualMarker::fit(name, model, &pose, mesh, rot, p.as_vec3()) {
+                made = Some(m);
+                break;
+            }
+        }
+        out.push(made.ok_or_else(|| {
+            Error::Invalid(format!("no virtual marker could be attached for `{name}`"))
+        })?);
+    }
+    Ok(out)
+}
+
+/// The fitted trajectory and per-frame residuals of one utterance.
+#[derive(Debug, Clone)]
+pub struct Fitted {
+    /// Parameters at the marker rate.
+    pub track: Track,
+    /// Mean residual per frame over all points, mm (NaN in pauses).
+    pub residual: Vec<f64>,
+    /// Mean residual per frame over the measured face markers only, mm (NaN in pauses or
+    /// without markers).
+    pub marker_residual: Vec<f64>,
+    /// Frames fitted.
+    pub frames_fitted: usize,
+}
+
+/// Fits every speech frame of `p`, warm-started from the previous frame (from `y_ref` at the
+/// start); pause frames hold the last value.
+pub fn fit_utterance(
+    session: &Session,
+    objective: &Objective,
+    optimiser: &mut Optimiser,
+    p: &Prepared,
+    mut progress: impl FnMut(),
+) -> Result<Fitted> {
+    let mut track = Track::new(
+        session
+            .model
+            .parameters
+            .iter()
+            .map(|q| q.name.clone())
+            .collect(),
+        MARKER_RATE,
+        0.0,
+    )?;
+    let mut y = session.y_ref.clone();
+    let mut yf = vec![0.0f32; y.len()];
+    let mut residual = Vec::with_capacity(p.points.len());
+    let mut marker_residual = Vec::with_capacity(p.points.len());
+    let mut targets: Vec<Target> = Vec::new();
+    let mut fitted = 0;
+    for (i, row) in p.points.iter().enumerate() {
+        if p.speech[i] {
+            targets.clear();
+            targets.extend(
+                row.iter()
+                    .zip(&p.planar)
+                    .map(|(p, &planar)| Target { p: *p, planar }),
+            );
+            let r = optimiser.fit_frame(objective, &targets, &mut y, None);
+            residual.push(r.mean_residual);
+            let (mut s, mut n) = (0.0, 0usize);
+            for (k, t) in targets.iter().enumerate() {
+                let name = &p.names[k];
+                if t.planar || name.starts_with("inner_") {
+                    continue;
+                }
+                if let Some(r) = Objective::residual(optimiser.markers()[k], t) {
+                    s += r.length();
+                    n += 1;
+                }
+            }
+            marker_residual.push(if n > 0 { s / n as f64 } else { f64::NAN });
+            fitted += 1;
+            progress();
+        } else {
+            residual.push(f64::NAN);
+            marker_residual.push(f64::NAN);
+        }
+        for (o, v) in yf.iter_mut().zip(&y) {
+            *o = *v as f32;
+        }
+        track.push_frame(&yf)?;
+    }
+    Ok(Fitted {
+        track,
+        residual,
+        marker_residual,
+        frames_fitted: fitted,
+    })
+}
+
+/// The objective of a session for its virtual markers (`w_vol`, `w_range` from `weights`).
+pub fn objective(session: &Session, markers: &[VirtualMarker], weights: Weights) -> Objective {
+    let sparse = SparseModel::new(&session.model, markers);
+    Objective::new(&session.model, sparse, &session.y_ref, weights)
+}
+
+/// A default optimiser.
+pub fn optimiser() -> Optimiser {
+    Optimiser::new(Settings::default())
+}
+
+/// Everything `resynth` computes for a session.
+#[derive(Debug, Clone)]
+pub struct Resynthesis {
+    /// The alignment.
+    pub session: Session,
+    /// The utterances in the model frame (with inner-lip points when markers were given).
+    pub prepared: Vec<Prepared>,
+    /// The inner-lip estimator, when markers were given.
+    pub inner_lip: Option<InnerLipEstimator>,
+    /// The virtual markers.
+    pub markers: Vec<VirtualMarker>,
+    /// The fits, one per utterance.
+    pub fitted: Vec<Fitted>,
+    /// Seconds spent in the per-frame fits (one thread).
+    pub fit_seconds: f64,
+}
+
+/// Runs sections 4.1–4.3 over a session: align, prepare, estimate inner lips, define virtual
+/// markers at the reference frame, fit every frame. `progress(done, total)` is called per frame.
+pub fn resynthesise(
+    model: &Model,
+    recs: &[Recording],
+    weights: Weights,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Resynthesis> {
+    let session = Session::align(model, recs)?;
+    let mut prepared = recs
+        .iter()
+        .map(|r| session.prepare(r))
+        .collect::<Result<Vec<_>>>()?;
+    let has_lips = prepared
+        .iter()
+        .all(|p| OUTER_LIP.iter().all(|n| p.names.iter().any(|m| m == n)));
+    let inner_lip = if has_lips && recs.iter().all(|r| r.markers.is_some()) {
+        Some(add_inner_lips(&mut prepared, 7)?)
+    } else {
+        None
+    };
+    for (p, r) in prepared.iter().zip(recs) {
+        if p.names != prepared[session.reference.0].names {
+            return Err(Error::Invalid(format!(
+                "{}: its markers and coils differ from the reference utterance's",
+                r.name
+            )));
+        }
+    }
+    let markers = virtual_markers(&session, &prepared[session.reference.0])?;
+    let obj = objective(&session, &markers, weights);
+    let mut opt = optimiser();
+    let total: usize = prepared
+        .iter()
+        .map(|p| p.speech.iter().filter(|&&s| s).count())
+        .sum();
+    let mut done = 0;
+    let start = std::time::Instant::now();
+    let mut fitted = Vec::new();
+    for p in &prepared {
+        fitted.push(fit_utterance(&session, &obj, &mut opt, p, || {
+            done += 1;
+            progress(done, total);
+        })?);
+    }
+    let fit_seconds = start.elapsed().as_secs_f64();
+    Ok(Resynthesis {
+        session,
+        prepared,
+        inner_lip,
+        markers,
+        fitted,
+        fit_seconds,
+    })
+}
+
+/// Accuracy against a simulator's truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accuracy {
+    /// Correlation between fitted and true values per parameter (speech frames pooled).
+    pub per_parameter: Vec<(String, f64)>,
+    /// Mean over the jaw and lip parameters.
+    pub face: f64,
+    /// Mean over the tongue parameters.
+    pub tongue: f64,
+    /// Mean face-marker residual, mm.
+    pub marker_residual: f64,
+    /// Mean error of the estimated inner-lip points, mm (NaN without).
+    pub inner_lip_error: f64,
+}
+
+/// Compares a resynthesis with the truth (`truth[u]`: true parameter track; `inner[u]`: true
+/// inner-lip points in the laboratory frame, as written by the simulator).
+pub fn accuracy(
+    res: &Resynthesis,
+    recs: &[Recording],
+    truth: &[Track],
+    inner: &[Option<MarkerRecording>],
+) -> Accuracy {
+    let model = &res.session.model;
+    let np = model.parameters.len();
+    let (mut fit_cols, mut true_cols) = (vec![Vec::new(); np], vec![Vec::new(); np]);
+    let (mut rsum, mut rn) = (0.0, 0usize);
+    let (mut isum, mut in_) = (0.0, 0usize);
+    for (u, f) in res.fitted.iter().enumerate() {
+        let p = &res.prepared[u];
+        for i in 0..f.track.len() {
+            if !p.speech[i] || i >= truth[u].len() {
+                continue;
+            }
+            for k in 0..np {
+                fit_cols[k].push(f64::from(f.track.frame(i)[k]));
+                true_cols[k].push(f64::from(truth[u].frame(i)[k]));
+            }
+            if f.marker_residual[i].is_finite() {
+                rsum += f.marker_residual[i];
+                rn += 1;
+            }
+        }
+        if let (Some(tr), Some(mk)) = (inner.get(u).and_then(|x| x.as_ref()), &recs[u].markers) {
+            let (Some(a), Some(b)) = (
+                p.names.iter().position(|n| n == "inner_upper"),
+                p.names.iter().position(|n| n == "inner_lower"),
+            ) else {
+                continue;
+            };
+            let Ok(idx) = res.session.mount_indices(mk) else {
+                continue;
+            };
+            let refs: Vec<DVec3> = res.session.mount.iter().map(|m| m.1).collect();
+            let mut frames: Vec<Vec<Option<DVec3>>> = tr
+                .frames
+                .iter()
+                .zip(&mk.frames)
+                .map(|(t, m)| {
+                    let mut row: Vec<Option<DVec3>> = idx.iter().map(|&i| m[i]).collect();
+                    row.extend(t.iter().copied());
+                    row
+                })
+                .collect();
+            let local: Vec<usize> = (0..idx.len()).collect();
+            preprocess::normalise_head_motion(&mut frames, &local, &refs);
+            for (i, row) in frames.iter().enumerate() {
+                if i >= p.points.len() || !p.speech[i] {
+                    continue;
+                }
+                for (k, col) in [(idx.len(), a), (idx.len() + 1, b)] {
+                    if let (Some(t), Some(e)) = (row[k], p.points[i][col]) {
+                        isum += (res.session.to_model.apply(t) - e).length();
+                        in_ += 1;
+                    }
+                }
+            }
+        }
+    }
+    let per_parameter: Vec<(String, f64)> = (0..np)
+        .map(|k| {
+            (
+                model.parameters[k].name.clone(),
+                crate::analysis::correlation(&fit_cols[k], &true_cols[k]),
+            )
+        })
+        .collect();
+    let group_mean = |tongue: bool| {
+        let v: Vec<f64> = per_parameter
+            .iter()
+            .zip(&model.parameters)
+            .filter(|(_, p)| (p.group == crate::model::ParamGroup::Tongue) == tongue)
+            .map(|(c, _)| c.1)
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    Accuracy {
+        face: group_mean(false),
+        tongue: group_mean(true),
+        per_parameter,
+        marker_residual: if rn > 0 { rsum / rn as f64 } else { f64::NAN },
+        inner_lip_error: if in_ > 0 { isum / in_ as f64 } else { f64::NAN },
+    }
+}
+
+/// The coils of the correlation analysis, in order (K = 3, 4, 5 take the first K).
+pub const CORRELATION_COILS: [&str; 5] = [
+    "tongue_tip",
+    "tongue_body",
+    "tongue_dorsum",
+    "lower_incisor",
+    "upper_lip",
+];
+
+/// Face rows (3 coordinates of every face marker) and EMA rows (midsagittal `z`, `y` of the
+/// five coils) of the speech frames of `p` where all are present (section 5).
+pub fn correlation_rows(p: &Prepared) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let face: Vec<usize> = (0..p.names.len())
+        .filter(|&k| !p.planar[k] && !p.names[k].starts_with("inner_"))
+        .collect();
+    let coils: Option<Vec<usize>> = CORRELATION_COILS
+        .iter()
+        .map(|c| p.names.iter().position(|n| n == c))
+        .collect();
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    let Some(coils) = coils else {
+        return (xs, ys);
+    };
+    'frames: for (i, row) in p.points.iter().enumerate() {
+        if !p.speech[i] {
+            continue;
+        }
+        let mut x = Vec::with_capacity(face.len() * 3);
+        for &k in &face {
+            let Some(v) = row[k] else { continue 'frames };
+            x.extend([v.x, v.y, v.z]);
+        }
+        let mut y = Vec::with_capacity(10);
+        for &k in &coils {
+            let Some(v) = row[k] else { continue 'frames };
+            y.extend([v.z, v.y]);
+        }
+        xs.push(x);
+        ys.push(y);
+    }
+    (xs, ys)
+}

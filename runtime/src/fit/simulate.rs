@@ -1,0 +1,415 @@
+//! A simulated speaker and recording session: a speaker whose static shape differs from the
+//! model (the default head under a smooth, left–right symmetric non-rigid warp and an 8 % scale),
+//! articulating phone sequences (the default coarticulation mapping plus smooth random
+//! variation of every parameter), with smooth head motion, 28 markers (3 on a head mount) at
+//! 60 Hz and 6 EMA coils at 200 Hz, noise (0.5 mm markers, 0.3 mm coils) and gaps.
+
+use glam::{DMat3, DVec3};
+
+use super::corpus::Utterance;
+use super::innerlip::Rng;
+use super::preprocess::Midsagittal;
+use super::recording::{EmaRecording, MarkerRecording};
+use crate::coart::{Evaluator, Mapping};
+use crate::error::{Error, Result};
+use crate::model::{Model, Pose, VertexRef};
+use crate::phoneme::{Segment, Timeline};
+use crate::track::Track;
+
+/// Marker frame rate, Hz.
+pub const MARKER_RATE: f64 = 60.0;
+/// EMA sample rate, Hz.
+pub const EMA_RATE: f64 = 200.0;
+
+/// The names of the eight outer-lip markers, `o1` (upper midline) and `o2` (lower midline) first.
+pub const OUTER_LIP: [&str; 8] = [
+    "upper_lip_outer_mid",
+    "lower_lip_outer_mid",
+    "mouth_corner_left",
+    "mouth_corner_right",
+    "upper_lip_left",
+    "upper_lip_right",
+    "lower_lip_left",
+    "lower_lip_right",
+];
+
+/// The head-mount markers (names start with `mount`).
+pub const MOUNT: [&str; 3] = ["mount_top", "mount_left", "mount_right"];
+
+/// The simulated EMA coils, in the order of the correlation analysis (tongue ×3, jaw, upper
+/// lip), then the upper incisor (reference).
+pub const COILS: [&str; 6] = [
+    "tongue_tip",
+    "tongue_body",
+    "tongue_dorsum",
+    "lower_incisor",
+    "upper_lip",
+    "upper_incisor",
+];
+
+/// Face marker placements besides the lips: name and an approximate head-frame position (mm);
+/// the marker sits on the front-most skin vertex near `(x, y)`.
+const FACE_POINTS: [(&str, [f32; 2]); 17] = [
+    ("nose_tip", [0.0, 29.9]),
+    ("nasion", [0.0, 72.0]),
+    ("chin", [0.0, -31.0]),
+    ("chin_left", [14.0, -28.0]),
+    ("chin_right", [-14.0, -28.0]),
+    ("jaw_left", [38.0, -18.0]),
+    ("jaw_right", [-38.0, -18.0]),
+    ("cheek_left", [38.0, 15.0]),
+    ("cheek_right", [-38.0, 15.0]),
+    ("lower_cheek_left", [32.0, -2.0]),
+    ("lower_cheek_right", [-32.0, -2.0]),
+    ("brow_left", [30.0, 58.0]),
+    ("brow_right", [-30.0, 58.0]),
+    ("nostril_left", [12.0, 22.0]),
+    ("nostril_right", [-12.0, 22.0]),
+    ("philtrum", [0.0, 13.0]),
+    ("forehead", [0.0, 90.0]),
+];
+
+/// The simulated speaker: the model, its static warp and where its markers and coils sit.
+#[derive(Debug, Clone)]
+pub struct Speaker {
+    /// The articulatory model whose deformation the speaker follows.
+    pub model: Model,
+    /// Overall scale of the speaker relative to the model.
+    pub scale: f64,
+    /// Face markers: name and vertex (25: eight outer-lip points first).
+    pub face: Vec<(String, VertexRef)>,
+    /// Head-mount marker positions in the speaker's head frame, mm.
+    pub mount: Vec<DVec3>,
+    /// Coils: name and vertex (projected to the midsagittal plane).
+    pub coils: Vec<(String, VertexRef)>,
+    /// The EMA system's placement: EMA `(x, y)` → speaker `(z, y)`.
+    pub ema_frame: Midsagittal,
+}
+
+fn skin_vertex(model: &Model, skin: usize, region: Option<&[u32]>, x: f32, y: f32) -> u32 {
+    let mesh = &model.meshes[skin];
+    let mut normals = vec![glam::Vec3::Z; mesh.positions.len()];
+    crate::model::compute_normals(&mesh.positions, &mesh.triangles, &mut normals);
+    let cand: Vec<u32> = match region {
+        Some(r) => r.to_vec(),
+        None => (0..mesh.positions.len() as u32).collect(),
+    };
+    let mut best = (f32::INFINITY, 0u32);
+    for &v in &cand {
+        let p = mesh.positions[v as usize];
+        if normals[v as usize].z < 0.3 {
+            continue;
+        }
+        let d = (p.x - x).powi(2) + (p.y - y).powi(2) - 0.05 * p.z;
+        if d < best.0 {
+            best = (d, v);
+        }
+    }
+    best.1
+}
+
+impl Speaker {
+    /// The default speaker over `model` (which must have the default head's landmarks).
+    pub fn new(model: Model) -> Result<Speaker> {
+        let skin = model
+            .mesh_index("skin")
+            .ok_or_else(|| Error::Model("the simulator needs a `skin` mesh".into()))?;
+        let lm = |n: &str| {
+            model
+                .landmark(n)
+                .ok_or_else(|| Error::Model(format!("the simulator needs landmark `{n}`")))
+        };
+        let o1 = lm("upper_lip_outer_mid")?;
+        let o2 = lm("lower_lip_outer_mid")?;
+        let p1 = model.meshes[skin].positions[o1.vertex as usize];
+        let p2 = model.meshes[skin].positions[o2.vertex as usize];
+        let upper = model.region("upper_lip").map(|r| r.vertices.clone());
+        let lower = model.region("lower_lip").map(|r| r.vertices.clone());
+        let mut face = vec![
+            (OUTER_LIP[0].to_string(), o1),
+            (OUTER_LIP[1].to_string(), o2),
+            (OUTER_LIP[2].to_string(), lm("mouth_corner_left")?),
+            (OUTER_LIP[3].to_string(), lm("mouth_corner_right")?),
+        ];
+        for (name, region, x, y) in [
+            (OUTER_LIP[4], &upper, 12.0, p1.y - 1.0),
+            (OUTER_LIP[5], &upper, -12.0, p1.y - 1.0),
+            (OUTER_LIP[6], &lower, 12.0, p2.y + 1.0),
+            (OUTER_LIP[7], &lower, -12.0, p2.y + 1.0),
+        ] {
+            let v = skin_vertex(&model, skin, region.as_deref(), x, y);
+            face.push((
+                name.to_string(),
+                VertexRef {
+                    mesh: skin,
+                    vertex: v,
+                },
+            ));
+        }
+        for (name, [x, y]) in FACE_POINTS {
+            let at = match model.landmark(name) {
+                Some(at) => at,
+                None => VertexRef {
+                    mesh: skin,
+                    vertex: skin_vertex(&model, skin, None, x, y),
+                },
+            };
+            face.push((name.to_string(), at));
+        }
+        let coils = vec![
+            ("tongue_tip".to_string(), lm("tongue_blade")?),
+            ("tongue_body".to_string(), lm("tongue_body")?),
+            ("tongue_dorsum".to_string(), lm("tongue_dorsum")?),
+            ("lower_incisor".to_string(), lm("lower_incisor_tip")?),
+            ("upper_lip".to_string(), o1),
+            ("upper_incisor".to_string(), lm("upper_incisor_tip")?),
+        ];
+        Ok(Speaker {
+            model,
+            scale: 1.08,
+            face,
+            mount: vec![
+                DVec3::new(0.0, 115.0, 25.0),
+                DVec3::new(45.0, 100.0, 35.0),
+                DVec3::new(-45.0, 100.0, 35.0),
+            ],
+            coils,
+            ema_frame: Midsagittal {
+                angle: 0.12,
+                ty: -8.0,
+                tz: -70.0,
+            },
+        })
+    }
+
+    /// The static warp from the model's frame to the speaker's head frame: a smooth non-rigid,
+    /// left–right symmetric displacement (up to about 3 mm) then the scale.
+    pub fn warp(&self, p: DVec3) -> DVec3 {
+        let d = DVec3::new(
+            2.0 * (p.x / 40.0).sin() * (p.y / 60.0).cos(),
+            2.5 * (p.z / 45.0).sin() + 1.5 * (p.x / 35.0).cos(),
+            -2.0 * (p.y / 50.0).sin() + 1.5 * ((p.x / 30.0).powi(2)).min(2.0),
+        );
+        (p + d) * self.scale
+    }
+}
+
+/// Smooth head motion: rotation of a few degrees and translation of about a centimetre,
+/// sums of slow sinusoids, about a fixed laboratory placement.
+#[derive(Debug, Clone)]
+pub struct HeadMotion {
+    lab_rotation: DMat3,
+    lab_translation: DVec3,
+    waves: Vec<(usize, f64, f64, f64)>, // (axis 0..6, amplitude, frequency Hz, phase)
+}
+
+impl HeadMotion {
+    /// Random head motion from `rng`.
+    pub fn random(rng: &mut Rng) -> HeadMotion {
+        let mut waves = Vec::new();
+        for axis in 0..6 {
+            for _ in 0..2 {
+                let amp = if axis < 3 {
+                    (2.0f64).to_radians() * (0.5 + rng.uniform())
+                } else {
+                    3.5 * (0.5 + rng.uniform())
+                };
+                waves.push((axis, amp, 0.15 + 0.5 * rng.uniform(), 6.3 * rng.uniform()));
+            }
+        }
+        HeadMotion {
+            lab_rotation: DMat3::from_euler(glam::EulerRot::YXZ, 0.35, -0.05, 0.03),
+            lab_translation: DVec3::new(120.0, 1150.0, 400.0),
+            waves,
+        }
+    }
+
+    /// Head frame → laboratory frame at time `t` s.
+    pub fn apply(&self, t: f64, p: DVec3) -> DVec3 {
+        let mut v = [0.0; 6];
+        for &(axis, amp, f, ph) in &self.waves {
+            v[axis] += amp * (2.0 * std::f64::consts::PI * f * t + ph).sin();
+        }
+        let r = DMat3::from_euler(glam::EulerRot::XYZ, v[0], v[1], v[2]);
+        self.lab_rotation * (r * p + DVec3::new(v[3], v[4], v[5])) + self.lab_translation
+    }
+}
+
+/// Everything simulated for one utterance.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    /// Phone labels (with pauses).
+    pub labels: Timeline,
+    /// Markers at 60 Hz, laboratory frame.
+    pub markers: MarkerRecording,
+    /// Coils at 200 Hz, EMA frame.
+    pub ema: EmaRecording,
+    /// The true parameters at the marker frames.
+    pub truth: Track,
+    /// The true inner-lip points `i1`, `i2` at the marker frames, laboratory frame (markers
+    /// `inner_upper`, `inner_lower`), without noise.
+    pub inner: MarkerRecording,
+}
+
+/// Phone durations: pauses of 0.3 s around the utterance, vowels 0.12 s (long 0.2 s),
+/// consonants 0.08 s (long 0.14 s), all ±15 % at random.
+pub fn timeline_for(phones: &[String], rng: &mut Rng) -> Timeline {
+    let mut segs = Vec::new();
+    let mut t = 0.3;
+    segs.push(Segment::new("_", 0.0, t));
+    for p in phones {
+        let long = p.contains('ː');
+        let vowel = crate::phoneme::lookup(p).is_some_and(|l| {
+            matches!(
+                l.phone.features,
+                crate::phoneme::Features::Vowel { .. } | crate::phoneme::Features::Diphthong { .. }
+            )
+        });
+        let base = match (vowel, long) {
+            (true, false) => 0.12,
+            (true, true) => 0.2,
+            (false, false) => 0.08,
+            (false, true) => 0.14,
+        };
+        let d = base * (0.85 + 0.3 * rng.uniform());
+        segs.push(Segment::new(p, t, t + d));
+        t += d;
+    }
+    segs.push(Segment::new("_", t, t + 0.3));
+    Timeline::from_segments(segs).unwrap_or_default()
+}
+
+/// Simulates one utterance with `seed`.
+pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulated> {
+    let mut rng = Rng::new(seed);
+    let labels = timeline_for(&utt.phones, &mut rng);
+    let model = &speaker.model;
+    let evaluator = Evaluator::new(&Mapping::default_mapping(), model)?.with_timeline(&labels);
+    let np = model.parameters.len();
+    // Smooth variation of every parameter (so that each one moves and differs from the mapping).
+    let waves: Vec<Vec<(f64, f64, f64)>> = (0..np)
+        .map(|_| {
+            (0..3)
+                .map(|_| {
+                    (
+                        0.06 + 0.08 * rng.uniform(),
+                        0.5 + 3.0 * rng.uniform(),
+                        6.3 * rng.uniform(),
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    let params_at = |t: f64, out: &mut Vec<f32>| {
+        out.resize(np, 0.0);
+        evaluator.eval(t, out);
+        for (k, p) in model.parameters.iter().enumerate() {
+            let range = f64::from(p.max - p.min);
+            let mut v = f64::from(out[k]);
+            for &(a, f, ph) in &waves[k] {
+                v += a * range * (2.0 * std::f64::consts::PI * f * t + ph).sin();
+            }
+            out[k] = (v as f32).clamp(p.min, p.max);
+        }
+    };
+    let head = HeadMotion::random(&mut rng);
+    let end = labels.end();
+    let mut pose: Pose = model.rest_pose();
+    let mut y = Vec::new();
+    // Markers and truth at 60 Hz.
+    let nf = (end * MARKER_RATE).floor() as usize;
+    let mut names: Vec<String> = MOUNT.iter().map(|s| s.to_string()).collect();
+    names.extend(speaker.face.iter().map(|(n, _)| n.clone()));
+    let mut frames = Vec::with_capacity(nf);
+    let mut inner_frames = Vec::with_capacity(nf);
+    let mut truth = Track::new(
+        model.parameters.iter().map(|p| p.name.clone()).collect(),
+        MARKER_RATE,
+        0.0,
+    )?;
+    let il = [
+        model.landmark("upper_lip_inner_mid"),
+        model.landmark("lower_lip_inner_mid"),
+    ];
+    // Gaps: a few short dropouts of random face markers.
+    let mut gaps: Vec<(usize, usize, usize)> = Vec::new();
+    for _ in 0..3 {
+        let m = 3 + (rng.uniform() * speaker.face.len() as f64) as usize;
+        let start = (rng.uniform() * nf as f64) as usize;
+        gaps.push((m, start, start + 3 + (rng.uniform() * 8.0) as usize));
+    }
+    for i in 0..nf {
+        let t = i as f64 / MARKER_RATE;
+        params_at(t, &mut y);
+        truth.push_frame(&y)?;
+        model.deform(&y, &mut pose);
+        let mut row = Vec::with_capacity(names.len());
+        for p in &speaker.mount {
+            row.push(Some(head.apply(t, *p) + noise(&mut rng, 0.5)));
+        }
+        for (mi, (_, at)) in speaker.face.iter().enumerate() {
+            let v = model.position(&pose, *at).as_dvec3();
+            let n = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
+            let p = head.apply(t, speaker.warp(v + n * 2.0));
+            let gap = gaps.iter().any(|&(m, a, b)| m == mi + 3 && i >= a && i < b);
+            row.push((!gap).then(|| p + noise(&mut rng, 0.5)));
+        }
+        frames.push(row);
+        inner_frames.push(
+            il.iter()
+                .map(|l| {
+                    l.map(|at| head.apply(t, speaker.warp(model.position(&pose, at).as_dvec3())))
+                })
+                .collect(),
+        );
+    }
+    // EMA at 200 Hz.
+    let ne = (end * EMA_RATE).floor() as usize;
+    let inv = speaker.ema_frame;
+    let mut times = Vec::with_capacity(ne);
+    let mut coils = vec![Vec::with_capacity(ne); speaker.coils.len()];
+    for i in 0..ne {
+        let t = i as f64 / EMA_RATE;
+        params_at(t, &mut y);
+        model.deform_positions(&y, &mut pose);
+        times.push(t);
+        for (ci, (_, at)) in speaker.coils.iter().enumerate() {
+            let mut v = speaker.warp(model.position(&pose, *at).as_dvec3());
+            v.x = 0.0;
+            // Speaker (z, y) → EMA (x, y): the inverse of the EMA frame's placement.
+            let (s, c) = inv.angle.sin_cos();
+            let (dz, dy) = (v.z - inv.tz, v.y - inv.ty);
+            let ex = c * dz + s * dy;
+            let ey = -s * dz + c * dy;
+            coils[ci].push(Some(DVec3::new(ex, ey, 0.0) + noise2(&mut rng, 0.3)));
+        }
+    }
+    Ok(Simulated {
+        labels,
+        markers: MarkerRecording {
+            names,
+            rate: MARKER_RATE,
+            frames,
+        },
+        ema: EmaRecording {
+            names: speaker.coils.iter().map(|(n, _)| n.clone()).collect(),
+            times,
+            coils,
+            has_z: false,
+        },
+        truth,
+        inner: MarkerRecording {
+            names: vec!["inner_upper".into(), "inner_lower".into()],
+            rate: MARKER_RATE,
+            frames: inner_frames,
+        },
+    })
+}
+
+fn noise(rng: &mut Rng, sigma: f64) -> DVec3 {
+    DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma
+}
+
+fn noise2(rng: &mut Rng, sigma: f64) -> DVec3 {
+    DVec3::new(rng.normal(), rng.normal(), 0.0) * sigma
+}
