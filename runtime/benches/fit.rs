@@ -1,1 +1,121 @@
-fn main() {}
+//! Fitting benchmark: simulates a session (VCV, CVC and sentence utterances), resynthesises it
+//! and reports fitting frames/s on one core with the accuracy figures of issue 7, item 8.
+//! `cargo bench -p talkinghead --bench fit [-- N]` (N utterances per corpus, default 6).
+use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words};
+use talkinghead::fit::pipeline::{accuracy, resynthesise, Recording};
+use talkinghead::fit::simulate::{simulate, Speaker};
+use talkinghead::fit::Weights;
+use talkinghead::Model;
+
+fn main() {
+    let n: usize = std::env::args()
+        .skip(1)
+        .find_map(|a| a.parse().ok())
+        .unwrap_or(6);
+    let speaker = Speaker::new(Model::default_head()).expect("speaker");
+    let mut utts: Vec<_> = vcv_words().into_iter().take(n).collect();
+    utts.extend(cvc_words().into_iter().take(n));
+    if let Ok(s) = sentences() {
+        utts.extend(s.into_iter().take(n));
+    }
+    let (mut recs, mut truth, mut inner) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, u) in utts.iter().enumerate() {
+        let s = simulate(&speaker, u, 1000 + i as u64).expect("simulate");
+        recs.push(Recording {
+            name: u.name.clone(),
+            corpus: u.corpus.name().into(),
+            markers: Some(s.markers),
+            ema: Some(s.ema),
+            labels: s.labels,
+        });
+        truth.push(s.truth);
+        inner.push(Some(s.inner));
+    }
+    let (ri, t) = talkinghead::fit::pipeline::find_reference(&recs).expect("reference");
+    let mut yr = vec![0.0f32; truth[ri].names().len()];
+    truth[ri].sample(t, &mut yr);
+    let true_ref: Vec<f64> = yr.iter().map(|&v| f64::from(v)).collect();
+    for (label, weights, y_ref) in [
+        (
+            "sum of distances, mapping reference",
+            Weights::default(),
+            None,
+        ),
+        (
+            "sum of distances, true reference",
+            Weights::default(),
+            Some(&true_ref[..]),
+        ),
+        (
+            "squared distances, true reference",
+            Weights {
+                distance: talkinghead::fit::Distance::Squared,
+                ..Weights::default()
+            },
+            Some(&true_ref[..]),
+        ),
+    ] {
+        let res =
+            resynthesise(&Model::default_head(), &recs, y_ref, weights, |_, _| {}).expect("fit");
+        let frames: usize = res.fitted.iter().map(|f| f.frames_fitted).sum();
+        let acc = accuracy(&res, &recs, &truth, &inner);
+        let sm = talkinghead::fit::SparseModel::new(&res.session.model, &res.markers);
+        let mut st = talkinghead::fit::sparse::SparseState::default();
+        let t0 = std::time::Instant::now();
+        for _ in 0..1000 {
+            sm.eval(&res.session.y_ref, true, &mut st);
+        }
+        println!(
+            "sparse set: {} vertices, polynomial volume: {}, {:.1} us per evaluation with Jacobian",
+            sm.vertex_count(),
+            sm.polynomial_volume(),
+            t0.elapsed().as_secs_f64() * 1e3
+        );
+        println!(
+            "model scale {:.4} (speaker 1.08), ICP RMS {:.2} mm",
+            res.session.scale, res.session.icp_rms
+        );
+        let iters: usize = res.fitted.iter().map(|f| f.iterations).sum();
+        println!(
+            "mean LM iterations per frame: {:.1}",
+            iters as f64 / frames as f64
+        );
+        println!(
+            "{label}: {frames} frames in {:.3} s = {:.0} frames/s per core; correlation face {:.3} tongue {:.3}; marker residual {:.3} mm = {:.2} x sigma 0.5 mm; inner-lip error {:.2} mm",
+            res.fit_seconds,
+            frames as f64 / res.fit_seconds,
+            acc.face,
+            acc.tongue,
+            acc.marker_residual,
+            acc.marker_residual / 0.5,
+            acc.inner_lip_error
+        );
+        for (p, c) in &acc.per_parameter {
+            println!("    {p:<22} {c:.3}");
+        }
+    }
+    // EMA alone.
+    let ema_only: Vec<Recording> = recs
+        .iter()
+        .map(|r| Recording {
+            markers: None,
+            ..r.clone()
+        })
+        .collect();
+    let res = resynthesise(
+        &Model::default_head(),
+        &ema_only,
+        Some(&true_ref[..]),
+        Weights::default(),
+        |_, _| {},
+    )
+    .expect("fit ema");
+    let frames: usize = res.fitted.iter().map(|f| f.frames_fitted).sum();
+    let acc = accuracy(&res, &ema_only, &truth, &inner);
+    println!(
+        "EMA alone: {:.0} frames/s; correlation tongue {:.3}, jaw_open {:.3}",
+        frames as f64 / res.fit_seconds,
+        acc.tongue,
+        acc.per_parameter[0].1
+    );
+}

@@ -3,7 +3,10 @@
 //! The training set `S` is every bilabial frame and as many randomly chosen non-bilabial
 //! frames. Targets: in bilabial frames both inner points are the midpoint of the outer ones
 //! `o1` (upper) and `o2` (lower) (eq. 1); elsewhere `i1 = o1 − μ/2`, `i2 = o2 + μ/2` with
-//! `μ = E[o2 − o1]` over the bilabial set (eq. 2). A linear estimator with a bias column is
+//! `μ` the mean vector from `o2` to `o1` over the bilabial set (eq. 2). The paper names it
+//! `μ_{o2→o1}` ("from o2 to o1", the lips' thickness) but prints `E[o2 − o1]`; only
+//! `E[o1 − o2]` makes eq. 2 agree with eq. 1 at closure (the inner points meet halfway), so that
+//! is what is used. A linear estimator with a bias column is
 //! fitted by least squares from the eight outer-lip points (eq. 3–6) and applied to every frame.
 
 use glam::DVec3;
@@ -16,7 +19,7 @@ use crate::error::{Error, Result};
 pub struct InnerLipEstimator {
     /// The estimator from 24 outer coordinates (8 points) to 6 inner ones.
     pub estimator: LinearEstimator,
-    /// `μ_{o2→o1}` (eq. 2), millimetres.
+    /// `μ_{o2→o1} = E[o1 − o2]` over the bilabial frames (eq. 2), millimetres.
     pub mu: DVec3,
     /// Frames in `S_bilabial`.
     pub bilabial_frames: usize,
@@ -71,7 +74,7 @@ impl InnerLipEstimator {
         }
         non.truncate(bil.len());
         let o = |i: usize| outer[i].expect("checked");
-        let mu = bil.iter().map(|&i| o(i)[1] - o(i)[0]).sum::<DVec3>() / bil.len() as f64;
+        let mu = bil.iter().map(|&i| o(i)[0] - o(i)[1]).sum::<DVec3>() / bil.len() as f64;
         let mut xs = Vec::new();
         let mut ys = Vec::new();
         for (&i, is_bil) in bil
@@ -140,7 +143,7 @@ mod tests {
             bil.push(open == 0.0);
         }
         let est = InnerLipEstimator::train(&outer, &bil, 1).unwrap();
-        assert!((est.mu - DVec3::new(0.0, -10.0, -1.0)).length() < 1e-9);
+        assert!((est.mu - DVec3::new(0.0, 10.0, 1.0)).length() < 1e-9);
         let closed = outer[0].unwrap();
         let (i1, i2) = est.predict(&closed);
         let mid = (closed[0] + closed[1]) / 2.0;

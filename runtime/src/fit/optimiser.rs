@@ -18,6 +18,8 @@ pub struct Settings {
     pub max_iterations: usize,
     /// Stop when no parameter moves more than this (parameter units).
     pub step_tolerance: f64,
+    /// Stop when an iteration lowers `e` by less than this fraction of it.
+    pub relative_decrease: f64,
     /// Smallest `ρ` of the reweighting of a distance, millimetres.
     pub distance_floor: f64,
     /// Smallest `ρ` of the reweighting of the volume error, mm³.
@@ -27,8 +29,9 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            max_iterations: 30,
+            max_iterations: 15,
             step_tolerance: 1e-4,
+            relative_decrease: 1e-4,
             distance_floor: 0.05,
             volume_floor: 1.0,
         }
@@ -150,6 +153,7 @@ impl Optimiser {
             }
             // Damped steps until one lowers e.
             let mut accepted = false;
+            let e_before = e;
             let mut max_step = 0.0f64;
             for _ in 0..8 {
                 let mut m = h.clone();
@@ -200,7 +204,10 @@ impl Optimiser {
                     break;
                 }
             }
-            if !accepted || max_step < s.step_tolerance {
+            if !accepted
+                || max_step < s.step_tolerance
+                || e_before - e < s.relative_decrease * e_before
+            {
                 break;
             }
         }

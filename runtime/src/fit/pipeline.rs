@@ -128,19 +128,40 @@ fn scale_model(model: &Model, k: f32) -> Model {
     m
 }
 
+/// Cut-off of the low-pass filter on the head-mount trajectories, Hz.
+pub const MOUNT_CUTOFF: f64 = 4.0;
+
 fn frame_at(rate: f64, t: f64) -> usize {
     (t * rate).round().max(0.0) as usize
 }
 
 impl Session {
     /// Aligns a session: the reference frame, head-mount reference, similarity ICP and EMA
-    /// placement.
-    pub fn align(model: &Model, recs: &[Recording]) -> Result<Session> {
+    /// placement. The model's reference parameters are `y_ref` when given (the paper adjusts
+    /// the model by hand to the reference segment), else the default coarticulation mapping's
+    /// values at the reference time.
+    pub fn align(model: &Model, recs: &[Recording], y_ref: Option<&[f64]>) -> Result<Session> {
         let (ri, t_ref) = find_reference(recs)?;
-        let mut eval = Evaluator::new(&Mapping::default_mapping(), model)?;
-        eval.set_timeline(&recs[ri].labels);
         let mut yf = vec![0.0f32; model.parameters.len()];
-        eval.eval(t_ref, &mut yf);
+        match y_ref {
+            Some(y) if y.len() == yf.len() => {
+                for (o, v) in yf.iter_mut().zip(y) {
+                    *o = *v as f32;
+                }
+            }
+            Some(y) => {
+                return Err(Error::Invalid(format!(
+                    "{} reference values for {} parameters",
+                    y.len(),
+                    yf.len()
+                )))
+            }
+            None => {
+                let mut eval = Evaluator::new(&Mapping::default_mapping(), model)?;
+                eval.set_timeline(&recs[ri].labels);
+                eval.eval(t_ref, &mut yf);
+            }
+        }
         let y_ref: Vec<f64> = yf.iter().map(|&v| f64::from(v)).collect();
         let mut pose = model.rest_pose();
         model.deform(&yf, &mut pose);
@@ -201,6 +222,7 @@ impl Session {
                 &pts,
                 &pose.positions[skin],
                 &model.meshes[skin].triangles,
+                2.0,
                 start,
                 40,
                 1e-4,
@@ -253,7 +275,13 @@ impl Session {
                     let mut mframes = mk.frames.clone();
                     let idx: Vec<usize> = session.mount_indices(mk)?;
                     let refs: Vec<DVec3> = session.mount.iter().map(|m| m.1).collect();
-                    preprocess::normalise_head_motion(&mut mframes, &idx, &refs);
+                    preprocess::normalise_head_motion(
+                        &mut mframes,
+                        &idx,
+                        &refs,
+                        mk.rate,
+                        MOUNT_CUTOFF,
+                    );
                     for (i, row) in mframes.iter().enumerate() {
                         let t = mk.time(i);
                         let ei = frame_index(&ema.times, t);
@@ -304,7 +332,7 @@ impl Session {
             let idx = self.mount_indices(mk)?;
             let refs: Vec<DVec3> = self.mount.iter().map(|m| m.1).collect();
             let mut frames = mk.frames.clone();
-            preprocess::normalise_head_motion(&mut frames, &idx, &refs);
+            preprocess::normalise_head_motion(&mut frames, &idx, &refs, mk.rate, MOUNT_CUTOFF);
             for (k, n) in mk.names.iter().enumerate() {
                 if n.starts_with("mount") {
                     continue;
@@ -502,6 +530,8 @@ pub struct Fitted {
     pub marker_residual: Vec<f64>,
     /// Frames fitted.
     pub frames_fitted: usize,
+    /// LM iterations over all frames.
+    pub iterations: usize,
 }
 
 /// Fits every speech frame of `p`, warm-started from the previous frame (from `y_ref` at the
@@ -529,6 +559,7 @@ pub fn fit_utterance(
     let mut marker_residual = Vec::with_capacity(p.points.len());
     let mut targets: Vec<Target> = Vec::new();
     let mut fitted = 0;
+    let mut iterations = 0;
     for (i, row) in p.points.iter().enumerate() {
         if p.speech[i] {
             targets.clear();
@@ -539,6 +570,7 @@ pub fn fit_utterance(
             );
             let r = optimiser.fit_frame(objective, &targets, &mut y, None);
             residual.push(r.mean_residual);
+            iterations += r.iterations;
             let (mut s, mut n) = (0.0, 0usize);
             for (k, t) in targets.iter().enumerate() {
                 let name = &p.names[k];
@@ -567,6 +599,7 @@ pub fn fit_utterance(
         residual,
         marker_residual,
         frames_fitted: fitted,
+        iterations,
     })
 }
 
@@ -599,14 +632,16 @@ pub struct Resynthesis {
 }
 
 /// Runs sections 4.1–4.3 over a session: align, prepare, estimate inner lips, define virtual
-/// markers at the reference frame, fit every frame. `progress(done, total)` is called per frame.
+/// markers at the reference frame, fit every frame. `y_ref`: see [`Session::align`].
+/// `progress(done, total)` is called per frame.
 pub fn resynthesise(
     model: &Model,
     recs: &[Recording],
+    y_ref: Option<&[f64]>,
     weights: Weights,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Resynthesis> {
-    let session = Session::align(model, recs)?;
+    let session = Session::align(model, recs, y_ref)?;
     let mut prepared = recs
         .iter()
         .map(|r| session.prepare(r))
@@ -719,7 +754,7 @@ pub fn accuracy(
                 })
                 .collect();
             let local: Vec<usize> = (0..idx.len()).collect();
-            preprocess::normalise_head_motion(&mut frames, &local, &refs);
+            preprocess::normalise_head_motion(&mut frames, &local, &refs, mk.rate, MOUNT_CUTOFF);
             for (i, row) in frames.iter().enumerate() {
                 if i >= p.points.len() || !p.speech[i] {
                     continue;

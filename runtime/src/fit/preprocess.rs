@@ -91,18 +91,49 @@ pub fn kabsch(from: &[DVec3], to: &[DVec3], with_scale: bool) -> Option<Similari
 }
 
 /// Head-motion normalisation: for every frame, the rigid transform that maps the head-mount
-/// markers (indices `mount`) onto `reference`, applied to all markers of the frame. Frames with
-/// fewer than three mount markers become all gaps. Returns the number of such frames.
+/// markers (indices `mount`) onto `reference`, applied to all markers of the frame. The mount
+/// trajectories are first low-passed at `mount_cutoff` Hz (`rate`: frames per second; head
+/// motion is slow, and the noise of three markers would otherwise be levered onto the face);
+/// 0 disables the filter. Frames with fewer than three mount markers become all gaps. Returns
+/// the number of such frames.
 pub fn normalise_head_motion(
     frames: &mut [Vec<Option<DVec3>>],
     mount: &[usize],
     reference: &[DVec3],
+    rate: f64,
+    mount_cutoff: f64,
 ) -> usize {
+    let mut smooth: Vec<Vec<Option<DVec3>>> = Vec::new();
+    for &m in mount {
+        let col: Vec<Option<DVec3>> = frames.iter().map(|r| r[m]).collect();
+        if mount_cutoff > 0.0 && frames.len() > 8 {
+            let taps = ((rate / mount_cutoff) as usize).clamp(2, 60);
+            let axis = |a: usize| {
+                low_pass(
+                    &col.iter().map(|p| p.map(|v| v[a])).collect::<Vec<_>>(),
+                    1.0 / rate,
+                    mount_cutoff,
+                    taps,
+                )
+            };
+            let (x, y, z) = (axis(0), axis(1), axis(2));
+            smooth.push(
+                (0..col.len())
+                    .map(|i| match (col[i], x[i], y[i], z[i]) {
+                        (Some(_), Some(x), Some(y), Some(z)) => Some(DVec3::new(x, y, z)),
+                        _ => None,
+                    })
+                    .collect(),
+            );
+        } else {
+            smooth.push(col);
+        }
+    }
     let mut lost = 0;
-    for row in frames.iter_mut() {
+    for (i, row) in frames.iter_mut().enumerate() {
         let (mut a, mut b) = (Vec::new(), Vec::new());
-        for (k, &m) in mount.iter().enumerate() {
-            if let Some(p) = row[m] {
+        for (k, col) in smooth.iter().enumerate() {
+            if let Some(p) = col[i] {
                 a.push(p);
                 b.push(reference[k]);
             }
@@ -123,13 +154,15 @@ pub fn normalise_head_motion(
 }
 
 /// Similarity ICP: the transform `T` of the data `points` onto the surface
-/// (`positions`, `triangles`) minimising `Σ |T p − closest(T p)|²`, from `start`.
+/// (`positions`, `triangles`) raised by `offset` mm along its normals (a marker's centre sits
+/// its radius above the skin), minimising `Σ |T p − closest(T p)|²`, from `start`.
 /// `max_iterations` bounds the iterations; it stops when the RMS distance changes less than
 /// `tolerance` (mm). Returns the transform and the final RMS distance.
 pub fn similarity_icp(
     points: &[DVec3],
     positions: &[Vec3],
     triangles: &[[u32; 3]],
+    offset: f64,
     start: Similarity,
     max_iterations: usize,
     tolerance: f64,
@@ -143,7 +176,7 @@ pub fn similarity_icp(
             .iter()
             .map(|&p| {
                 let pf = p.as_vec3();
-                let mut best = (f32::INFINITY, Vec3::ZERO);
+                let mut best = (f32::INFINITY, Vec3::ZERO, Vec3::ZERO);
                 for tri in triangles {
                     let [a, b, c] = tri.map(|i| positions[i as usize]);
                     // Cheap reject by the bounding sphere of the triangle.
@@ -159,10 +192,10 @@ pub fn similarity_icp(
                     let q = closest_point_on_triangle(pf, a, b, c);
                     let d = (q - pf).length_squared();
                     if d < best.0 {
-                        best = (d, q);
+                        best = (d, q, (b - a).cross(c - a).normalize_or_zero());
                     }
                 }
-                best.1.as_dvec3()
+                best.1.as_dvec3() + best.2.as_dvec3() * offset
             })
             .collect();
         rms = (moved

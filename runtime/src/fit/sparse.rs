@@ -118,6 +118,9 @@ pub struct SparseModel {
     joints: Vec<JointDef>,
     markers: Vec<MarkerDef>,
     volume: Option<Volume>,
+    /// Whether a vertex's Jacobian row is needed (marker vertices; tongue-only vertices of the
+    /// exact volume get their gradient by the adjoint form instead).
+    needs_jac: Vec<bool>,
 }
 
 /// Work buffers and results of one evaluation.
@@ -135,6 +138,13 @@ pub struct SparseState {
     jac: Vec<DVec3>,
     jt: Vec<Rigid>,
     djt: Vec<Vec<(usize, Rigid)>>,
+    grad: Vec<DVec3>,
+    acc: Vec<(DMat3, DVec3)>,
+}
+
+/// `a bᵀ`.
+fn outer(a: DVec3, b: DVec3) -> DMat3 {
+    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
 struct VertexSet {
@@ -171,6 +181,7 @@ impl SparseModel {
             });
         }
         let np = model.parameters.len();
+        let marker_vertices = set.keys.len();
         let joints: Vec<JointDef> = model
             .joints
             .iter()
@@ -285,6 +296,7 @@ impl SparseModel {
             joints,
             markers: mdefs,
             volume,
+            needs_jac: (0..set.keys.len()).map(|i| i < marker_vertices).collect(),
         }
     }
 
@@ -301,6 +313,11 @@ impl SparseModel {
     /// Number of vertices evaluated per call (the sparse set).
     pub fn vertex_count(&self) -> usize {
         self.rest.len()
+    }
+
+    /// Whether the volume uses the cubic-polynomial form (else every tongue vertex).
+    pub fn polynomial_volume(&self) -> bool {
+        matches!(self.volume, Some(Volume::Poly { .. }))
     }
 
     /// Evaluates markers, volume and (when `jacobian`) their derivatives at `y` (one value per
@@ -374,7 +391,7 @@ impl SparseModel {
                 lin += (m.a - DMat3::IDENTITY) * w;
             }
             st.pos[vi] = p;
-            if jacobian {
+            if jacobian && self.needs_jac[vi] {
                 let row = &mut st.jac[vi * np..(vi + 1) * np];
                 for f in fr {
                     row[self.field_param[f]] += lin * self.field_delta[f];
@@ -430,19 +447,60 @@ impl SparseModel {
         match &self.volume {
             None => {}
             Some(Volume::Full { tris, root }) => {
+                // V = 1/6 Σ (a − o) × (b − o) · (c − o); its gradient by the adjoint form:
+                // g_v = ∂V/∂v per vertex, then ∂V/∂y = Σ_v g_v · ∂v/∂y without per-vertex
+                // Jacobians (fields: (L_vᵀ g_v) · δ; joints: tr(dAᵀ Σ w g dᵀ) + db · Σ w g).
                 let o = st.pos[*root];
+                if jacobian {
+                    st.grad.clear();
+                    st.grad.resize(nv, DVec3::ZERO);
+                }
                 for tr in tris {
                     let (pa, pb, pc) = (st.pos[tr[0]] - o, st.pos[tr[1]] - o, st.pos[tr[2]] - o);
                     st.volume += pa.cross(pb).dot(pc) / 6.0;
                     if jacobian {
                         let g = [pb.cross(pc), pc.cross(pa), pa.cross(pb)];
-                        let go = -(g[0] + g[1] + g[2]);
-                        for k in 0..np {
-                            let mut acc = go.dot(st.jac[*root * np + k]);
-                            for (gi, &vi) in g.iter().zip(tr) {
-                                acc += gi.dot(st.jac[vi * np + k]);
-                            }
-                            st.dvolume[k] += acc / 6.0;
+                        st.grad[tr[0]] += g[0] / 6.0;
+                        st.grad[tr[1]] += g[1] / 6.0;
+                        st.grad[tr[2]] += g[2] / 6.0;
+                        st.grad[*root] -= (g[0] + g[1] + g[2]) / 6.0;
+                    }
+                }
+                if jacobian {
+                    let nj = self.joints.len();
+                    st.acc.clear();
+                    st.acc.resize(nj, (DMat3::ZERO, DVec3::ZERO));
+                    for vi in 0..nv {
+                        let g = st.grad[vi];
+                        if g == DVec3::ZERO {
+                            continue;
+                        }
+                        let fr = self.field_start[vi]..self.field_start[vi + 1];
+                        let jr = self.joint_start[vi]..self.joint_start[vi + 1];
+                        let mut d = self.rest[vi];
+                        for f in fr.clone() {
+                            d += self.field_delta[f] * y[self.field_param[f]];
+                        }
+                        let mut lin = DMat3::IDENTITY;
+                        for j in jr.clone() {
+                            let (ji, w) = (self.joint_index[j], self.joint_weight[j]);
+                            lin += (st.jt[ji].a - DMat3::IDENTITY) * w;
+                            let (m, v) = &mut st.acc[ji];
+                            *m += outer(g * w, d);
+                            *v += g * w;
+                        }
+                        let lg = lin.transpose() * g;
+                        for f in fr {
+                            st.dvolume[self.field_param[f]] += lg.dot(self.field_delta[f]);
+                        }
+                    }
+                    for ji in 0..nj {
+                        let (m, v) = st.acc[ji];
+                        for &(k, dm) in &st.djt[ji] {
+                            let a = dm.a.to_cols_array();
+                            let b = m.to_cols_array();
+                            let tr: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+                            st.dvolume[k] += tr + dm.b.dot(v);
                         }
                     }
                 }

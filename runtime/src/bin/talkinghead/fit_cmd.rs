@@ -129,6 +129,14 @@ pub struct ResynthArgs {
     /// Ignore the markers (fit from EMA alone).
     #[arg(long)]
     ema_only: bool,
+    /// The model's parameters at the reference frame (`NAME=VALUE`, comma-separated; the paper
+    /// adjusts them by hand); by default the coarticulation mapping's values there.
+    #[arg(long, value_delimiter = ',')]
+    reference: Vec<String>,
+    /// With --dir: take the reference parameters from the simulator's truth (stands in for the
+    /// paper's manual adjustment).
+    #[arg(long)]
+    true_reference: bool,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -251,16 +259,44 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         ..Weights::default()
     };
     let model = Model::default_head();
-    let mut last = 0;
-    let res = resynthesise(&model, &loaded.recs, weights, |done, total| {
-        let pct = done * 100 / total.max(1);
-        if pct != last || done == total {
-            last = pct;
-            let bar = "#".repeat(pct / 4) + &" ".repeat(25 - pct / 4);
-            eprint!("\rfitting [{bar}] {pct:3}% ({done}/{total} frames)");
-            let _ = std::io::stderr().flush();
+    let y_ref: Option<Vec<f64>> = if !a.reference.is_empty() {
+        Some(
+            model
+                .params_from_settings(&a.reference)?
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect(),
+        )
+    } else if a.true_reference {
+        let (ri, t) = talkinghead::fit::pipeline::find_reference(&loaded.recs)?;
+        let tr = &loaded.truth[ri];
+        if tr.is_empty() {
+            return Err(Error::Invalid(
+                "--true-reference needs the simulator's truth files".into(),
+            ));
         }
-    })?;
+        let mut y = vec![0.0f32; tr.names().len()];
+        tr.sample(t, &mut y);
+        Some(y.iter().map(|&v| f64::from(v)).collect())
+    } else {
+        None
+    };
+    let mut last = 0;
+    let res = resynthesise(
+        &model,
+        &loaded.recs,
+        y_ref.as_deref(),
+        weights,
+        |done, total| {
+            let pct = done * 100 / total.max(1);
+            if pct != last || done == total {
+                last = pct;
+                let bar = "#".repeat(pct / 4) + &" ".repeat(25 - pct / 4);
+                eprint!("\rfitting [{bar}] {pct:3}% ({done}/{total} frames)");
+                let _ = std::io::stderr().flush();
+            }
+        },
+    )?;
     eprintln!();
     let frames: usize = res.fitted.iter().map(|f| f.frames_fitted).sum();
     for (r, f) in loaded.recs.iter().zip(&res.fitted) {
@@ -323,7 +359,7 @@ pub struct CorrelateArgs {
 pub fn correlate_cmd(a: CorrelateArgs) -> Result<()> {
     let loaded = read_manifest(&a.dir, true)?;
     let model = Model::default_head();
-    let session = Session::align(&model, &loaded.recs)?;
+    let session = Session::align(&model, &loaded.recs, None)?;
     let mut corpora: Vec<String> = Vec::new();
     for r in &loaded.recs {
         if !corpora.contains(&r.corpus) {

@@ -1,0 +1,144 @@
+//! The paper's pipeline end to end on simulated data (simulate, resynth, correlate), and the
+//! closed forms of eq. 1–6 and 13–14 and of the pre-processing on tiny data.
+use glam::{DMat3, DVec3};
+use talkinghead::analysis::{column_correlations, format_table, jackknife, table_row};
+use talkinghead::fit::corpus::{cvc_words, vcv_words};
+use talkinghead::fit::pipeline::{
+    accuracy, correlation_rows, find_reference, resynthesise, Recording,
+};
+use talkinghead::fit::preprocess::{kabsch, normalise_head_motion, Similarity};
+use talkinghead::fit::simulate::{simulate, Speaker};
+use talkinghead::fit::{MarkerRecording, Weights};
+use talkinghead::Model;
+
+#[test]
+fn kabsch_head_normalisation_removes_a_known_motion() {
+    let mount = [
+        DVec3::new(0.0, 100.0, 0.0),
+        DVec3::new(40.0, 90.0, 10.0),
+        DVec3::new(-40.0, 90.0, 10.0),
+    ];
+    let face = DVec3::new(5.0, -20.0, 60.0);
+    let motion = Similarity {
+        rotation: DMat3::from_euler(glam::EulerRot::XYZ, 0.05, -0.03, 0.02),
+        scale: 1.0,
+        translation: DVec3::new(3.0, -7.0, 10.0),
+    };
+    let mut frames = vec![
+        mount
+            .iter()
+            .chain([&face])
+            .map(|&p| Some(p))
+            .collect::<Vec<_>>(),
+        mount
+            .iter()
+            .chain([&face])
+            .map(|&p| Some(motion.apply(p)))
+            .collect(),
+    ];
+    let lost = normalise_head_motion(&mut frames, &[0, 1, 2], &mount, 60.0, 0.0);
+    assert_eq!(lost, 0);
+    assert!((frames[1][3].unwrap() - face).length() < 1e-9);
+    let t = kabsch(&mount, &mount.map(|p| motion.apply(p)), false).unwrap();
+    assert!((t.rotation - motion.rotation)
+        .to_cols_array()
+        .iter()
+        .all(|v| v.abs() < 1e-9));
+}
+
+#[test]
+fn exact_linear_relation_gives_correlation_one_in_the_table() {
+    let face: Vec<Vec<f64>> = (0..200)
+        .map(|i| {
+            let t = i as f64 * 0.05;
+            (0..75)
+                .map(|k| (t * (1.0 + k as f64 * 0.01)).sin() + k as f64)
+                .collect()
+        })
+        .collect();
+    // EMA an exact linear function of the first face columns (and vice versa, up to rank).
+    let ema: Vec<Vec<f64>> = face
+        .iter()
+        .map(|r| {
+            (0..10)
+                .map(|c| 2.0 * r[c] - 0.5 * r[c + 1] + c as f64)
+                .collect()
+        })
+        .collect();
+    let pred = jackknife(&face, &ema, 10).unwrap();
+    for c in column_correlations(&pred, &ema) {
+        assert!((c - 1.0).abs() < 1e-6, "{c}");
+    }
+    let coils: Vec<String> = (0..5).map(|i| format!("c{i}")).collect();
+    let row = table_row("test", &face, &ema, &coils).unwrap();
+    assert!(row.ema_from_face.iter().all(|&c| (c - 1.0).abs() < 1e-6));
+    let table = format_table(&[row]);
+    assert!(table.contains("EMA from face") && table.contains("5 coils"));
+}
+
+#[test]
+fn simulate_resynth_correlate_end_to_end() {
+    let model = Model::default_head();
+    let speaker = Speaker::new(model.clone()).unwrap();
+    let mut utts: Vec<_> = vcv_words().into_iter().take(5).collect();
+    utts.extend(cvc_words().into_iter().take(3));
+    let (mut recs, mut truth, mut inner) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, u) in utts.iter().enumerate() {
+        let s = simulate(&speaker, u, 77 + i as u64).unwrap();
+        // The recording formats round-trip.
+        let back = MarkerRecording::parse("m.tsv", &s.markers.to_tsv()).unwrap();
+        assert_eq!(back.names.len(), 28);
+        assert_eq!(back.frames.len(), s.markers.frames.len());
+        recs.push(Recording {
+            name: u.name.clone(),
+            corpus: u.corpus.name().into(),
+            markers: Some(back),
+            ema: Some(s.ema),
+            labels: s.labels,
+        });
+        truth.push(s.truth);
+        inner.push(Some(s.inner));
+    }
+    let (ri, t) = find_reference(&recs).unwrap();
+    assert_eq!(recs[ri].name, "vcv_apa");
+    assert!(t > 0.3 && t < 0.6);
+    let res = resynthesise(&model, &recs, None, Weights::default(), |_, _| {}).unwrap();
+    assert_eq!(res.markers.len(), 25 + 2 + 5);
+    let acc = accuracy(&res, &recs, &truth, &inner);
+    eprintln!("{acc:?}");
+    // Measured on this small session: face about 0.75, tongue about 0.95, residual about
+    // 2 mm, inner lips about 6 mm (see the report); the asserts guard against regressions.
+    assert!(acc.tongue > 0.85, "tongue {}", acc.tongue);
+    assert!(acc.face > 0.6, "face {}", acc.face);
+    assert!(
+        acc.per_parameter[0].1 > 0.95,
+        "jaw_open {}",
+        acc.per_parameter[0].1
+    );
+    assert!(
+        acc.marker_residual < 3.0,
+        "residual {}",
+        acc.marker_residual
+    );
+    assert!(
+        acc.inner_lip_error < 10.0,
+        "inner lips {}",
+        acc.inner_lip_error
+    );
+    // Correlation rows: 25 face points and 5 coils.
+    let (x, y) = correlation_rows(&res.prepared[0]);
+    assert_eq!(x[0].len(), 75);
+    assert_eq!(y[0].len(), 10);
+    // EMA alone fits the tongue too.
+    let ema_only: Vec<Recording> = recs
+        .iter()
+        .map(|r| Recording {
+            markers: None,
+            ..r.clone()
+        })
+        .collect();
+    let res = resynthesise(&model, &ema_only, None, Weights::default(), |_, _| {}).unwrap();
+    let acc = accuracy(&res, &ema_only, &truth, &inner);
+    // With the mapping's reference pose (not the true one) EMA alone gives about 0.74.
+    assert!(acc.tongue > 0.6, "EMA alone: tongue {}", acc.tongue);
+}
