@@ -129,7 +129,7 @@ fn scale_model(model: &Model, k: f32) -> Model {
 }
 
 /// Cut-off of the low-pass filter on the head-mount trajectories, Hz.
-pub const MOUNT_CUTOFF: f64 = 4.0;
+pub const MOUNT_CUTOFF: f64 = 2.0;
 
 fn frame_at(rate: f64, t: f64) -> usize {
     (t * rate).round().max(0.0) as usize
@@ -484,10 +484,21 @@ pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<Vi
             "inner_lower" => model.landmark("lower_lip_inner_mid").map(|a| a.vertex),
             _ => None,
         };
+        // Lip markers attach to their own lip (at the bilabial reference both lips touch).
+        let region = if name.starts_with("upper_lip") {
+            model.region("upper_lip").filter(|r| r.mesh == mesh)
+        } else if name.starts_with("lower_lip") {
+            model.region("lower_lip").filter(|r| r.mesh == mesh)
+        } else {
+            None
+        };
         let v1 = v1.unwrap_or_else(|| {
             let pos = &pose.positions[mesh];
             let mut best = (f64::INFINITY, 0u32);
             for (i, q) in pos.iter().enumerate() {
+                if region.is_some_and(|r| r.vertices.binary_search(&(i as u32)).is_err()) {
+                    continue;
+                }
                 let mut d = q.as_dvec3() - p;
                 if reference.planar[k] {
                     d.x *= 3.0;
@@ -532,6 +543,8 @@ pub struct Fitted {
     pub frames_fitted: usize,
     /// LM iterations over all frames.
     pub iterations: usize,
+    /// Per point: the sum of its residuals (mm) and the number of frames it was present.
+    pub per_point: Vec<(f64, usize)>,
 }
 
 /// Fits every speech frame of `p`, warm-started from the previous frame (from `y_ref` at the
@@ -560,6 +573,7 @@ pub fn fit_utterance(
     let mut targets: Vec<Target> = Vec::new();
     let mut fitted = 0;
     let mut iterations = 0;
+    let mut per_point = vec![(0.0, 0usize); p.names.len()];
     for (i, row) in p.points.iter().enumerate() {
         if p.speech[i] {
             targets.clear();
@@ -582,6 +596,12 @@ pub fn fit_utterance(
                     n += 1;
                 }
             }
+            for (k, t) in targets.iter().enumerate() {
+                if let Some(r) = Objective::residual(optimiser.markers()[k], t) {
+                    per_point[k].0 += r.length();
+                    per_point[k].1 += 1;
+                }
+            }
             marker_residual.push(if n > 0 { s / n as f64 } else { f64::NAN });
             fitted += 1;
             progress();
@@ -600,6 +620,7 @@ pub fn fit_utterance(
         marker_residual,
         frames_fitted: fitted,
         iterations,
+        per_point,
     })
 }
 

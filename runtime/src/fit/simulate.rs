@@ -1,6 +1,6 @@
 //! A simulated speaker and recording session: a speaker whose static shape differs from the
-//! model (the default head under a smooth, left–right symmetric non-rigid warp and an 8 % scale),
-//! articulating phone sequences (the default coarticulation mapping plus smooth random
+//! model (the default head's rest shape under a smooth, left–right symmetric non-rigid warp and
+//! an 8 % scale; its articulatory motion is the model's, scaled by 8 %), articulating phone sequences (the default coarticulation mapping plus smooth random
 //! variation of every parameter), with smooth head motion, 28 markers (3 on a head mount) at
 //! 60 Hz and 6 EMA coils at 200 Hz, noise (0.5 mm markers, 0.3 mm coils) and gaps.
 
@@ -168,10 +168,12 @@ impl Speaker {
             model,
             scale: 1.08,
             face,
+            // A wide head mount (a frame over the head and out in front): its span sets how much
+            // marker noise the head-motion normalisation levers onto the face.
             mount: vec![
-                DVec3::new(0.0, 115.0, 25.0),
-                DVec3::new(45.0, 100.0, 35.0),
-                DVec3::new(-45.0, 100.0, 35.0),
+                DVec3::new(0.0, 125.0, 60.0),
+                DVec3::new(70.0, 95.0, -30.0),
+                DVec3::new(-70.0, 95.0, -30.0),
             ],
             coils,
             ema_frame: Midsagittal {
@@ -180,6 +182,13 @@ impl Speaker {
                 tz: -70.0,
             },
         })
+    }
+
+    /// Where a point of the speaker is, given the model's point at rest `rest` and deformed
+    /// `moved`: the warped rest shape plus the scaled articulatory motion. The speaker's static
+    /// shape differs (non-rigid warp, scale) while the articulation is the model's, scaled.
+    pub fn place(&self, rest: DVec3, moved: DVec3) -> DVec3 {
+        self.warp(rest) + (moved - rest) * self.scale
     }
 
     /// The static warp from the model's frame to the speaker's head frame: a smooth non-rigid,
@@ -314,7 +323,12 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
     };
     let head = HeadMotion::random(&mut rng);
     let end = labels.end();
+    let rest: Pose = model.rest_pose();
     let mut pose: Pose = model.rest_pose();
+    let at_rest = |at: &VertexRef, offset: f64| {
+        let v = model.position(&rest, *at).as_dvec3();
+        v + rest.normals[at.mesh][at.vertex as usize].as_dvec3() * offset
+    };
     let mut y = Vec::new();
     // Markers and truth at 60 Hz.
     let nf = (end * MARKER_RATE).floor() as usize;
@@ -350,7 +364,7 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
         for (mi, (_, at)) in speaker.face.iter().enumerate() {
             let v = model.position(&pose, *at).as_dvec3();
             let n = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
-            let p = head.apply(t, speaker.warp(v + n * 2.0));
+            let p = head.apply(t, speaker.place(at_rest(at, 2.0), v + n * 2.0));
             let gap = gaps.iter().any(|&(m, a, b)| m == mi + 3 && i >= a && i < b);
             row.push((!gap).then(|| p + noise(&mut rng, 0.5)));
         }
@@ -374,7 +388,7 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
         model.deform_positions(&y, &mut pose);
         times.push(t);
         for (ci, (_, at)) in speaker.coils.iter().enumerate() {
-            let mut v = speaker.warp(model.position(&pose, *at).as_dvec3());
+            let mut v = speaker.place(at_rest(at, 0.0), model.position(&pose, *at).as_dvec3());
             v.x = 0.0;
             // Speaker (z, y) → EMA (x, y): the inverse of the EMA frame's placement.
             let (s, c) = inv.angle.sin_cos();

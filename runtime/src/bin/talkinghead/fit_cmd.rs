@@ -329,6 +329,15 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         res.fit_seconds,
         frames as f64 / res.fit_seconds.max(1e-9)
     );
+    let names = &res.prepared[res.session.reference.0].names;
+    let mut line = String::from("mean residual per point (mm):");
+    for (k, n) in names.iter().enumerate() {
+        let (s, c) = res.fitted.iter().fold((0.0, 0usize), |acc, f| {
+            (acc.0 + f.per_point[k].0, acc.1 + f.per_point[k].1)
+        });
+        line.push_str(&format!(" {n} {:.2};", s / c.max(1) as f64));
+    }
+    println!("{line}");
     if loaded.truth.iter().any(|t| !t.is_empty()) {
         let acc = accuracy(&res, &loaded.recs, &loaded.truth, &loaded.inner);
         for (n, c) in &acc.per_parameter {
