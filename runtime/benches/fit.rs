@@ -81,9 +81,10 @@ fn main() {
             iters as f64 / frames as f64
         );
         println!(
-            "{label}: {frames} frames in {:.3} s = {:.0} frames/s per core; correlation face {:.3} tongue {:.3}; marker residual {:.3} mm = {:.2} x sigma 0.5 mm; inner-lip error {:.2} mm",
+            "{label}: {frames} frames in {:.3} s wall = {:.0} frames/s, {:.0} frames/s per CPU-second of the thread; correlation face {:.3} tongue {:.3}; marker residual {:.3} mm = {:.2} x sigma 0.5 mm; inner-lip error {:.2} mm",
             res.fit_seconds,
             frames as f64 / res.fit_seconds,
+            frames as f64 / res.fit_cpu_seconds.unwrap_or(f64::NAN),
             acc.face,
             acc.tongue,
             acc.marker_residual,

@@ -31,7 +31,7 @@ impl Default for Settings {
         Settings {
             max_iterations: 15,
             step_tolerance: 1e-4,
-            relative_decrease: 1e-4,
+            relative_decrease: 1e-3,
             distance_floor: 0.05,
             volume_floor: 1.0,
         }

@@ -648,8 +648,22 @@ pub struct Resynthesis {
     pub markers: Vec<VirtualMarker>,
     /// The fits, one per utterance.
     pub fitted: Vec<Fitted>,
-    /// Seconds spent in the per-frame fits (one thread).
+    /// Wall-clock seconds spent in the per-frame fits (one thread).
     pub fit_seconds: f64,
+    /// CPU seconds of the fitting thread (Linux: `/proc/thread-self/stat`, 10 ms resolution),
+    /// `None` elsewhere; on a loaded machine this, not the wall clock, gives frames/s per core.
+    pub fit_cpu_seconds: Option<f64>,
+}
+
+/// CPU time (user + system) of the calling thread, seconds, where the OS tells it (Linux).
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }
 
 /// Runs sections 4.1–4.3 over a session: align, prepare, estimate inner lips, define virtual
@@ -692,6 +706,7 @@ pub fn resynthesise(
         .sum();
     let mut done = 0;
     let start = std::time::Instant::now();
+    let cpu0 = thread_cpu_seconds();
     let mut fitted = Vec::new();
     for p in &prepared {
         fitted.push(fit_utterance(&session, &obj, &mut opt, p, || {
@@ -700,6 +715,10 @@ pub fn resynthesise(
         })?);
     }
     let fit_seconds = start.elapsed().as_secs_f64();
+    let fit_cpu_seconds = match (cpu0, thread_cpu_seconds()) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
     Ok(Resynthesis {
         session,
         prepared,
@@ -707,6 +726,7 @@ pub fn resynthesise(
         markers,
         fitted,
         fit_seconds,
+        fit_cpu_seconds,
     })
 }
 

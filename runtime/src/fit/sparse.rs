@@ -140,6 +140,7 @@ pub struct SparseState {
     djt: Vec<Vec<(usize, Rigid)>>,
     grad: Vec<DVec3>,
     acc: Vec<(DMat3, DVec3)>,
+    elems: Vec<(Rigid, Rigid)>,
 }
 
 /// `a bᵀ`.
@@ -333,12 +334,10 @@ impl SparseModel {
             st.jac.resize(nv * np, DVec3::ZERO);
         }
         // Joint transforms and their derivatives (product rule over the motions).
+        let mut elems = std::mem::take(&mut st.elems);
         for (ji, j) in self.joints.iter().enumerate() {
-            let elems: Vec<(Rigid, Rigid)> = j
-                .motions
-                .iter()
-                .map(|m| motion_rigid(m, y[m.param()]))
-                .collect();
+            elems.clear();
+            elems.extend(j.motions.iter().map(|m| motion_rigid(m, y[m.param()])));
             let mut m = Rigid::ID;
             for e in &elems {
                 m = m.then(e.0);
@@ -375,6 +374,7 @@ impl SparseModel {
                 }
             }
         }
+        st.elems = elems;
         for vi in 0..nv {
             let fr = self.field_start[vi]..self.field_start[vi + 1];
             let mut d = self.rest[vi];

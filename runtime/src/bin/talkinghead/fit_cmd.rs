@@ -325,9 +325,16 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         );
     }
     println!(
-        "fitted {frames} frames in {:.2} s: {:.0} frames/s (one core)",
+        "fitted {frames} frames in {:.2} s wall: {:.0} frames/s; CPU {}",
         res.fit_seconds,
-        frames as f64 / res.fit_seconds.max(1e-9)
+        frames as f64 / res.fit_seconds.max(1e-9),
+        match res.fit_cpu_seconds {
+            Some(c) => format!(
+                "{c:.2} s: {:.0} frames/s per core",
+                frames as f64 / c.max(1e-9)
+            ),
+            None => "time unavailable".into(),
+        }
     );
     let names = &res.prepared[res.session.reference.0].names;
     let mut line = String::from("mean residual per point (mm):");
