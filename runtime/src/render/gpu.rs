@@ -113,6 +113,22 @@ impl Gpu {
         &self.info.name
     }
 
+    /// Whether the adapter is a software rasterizer on the CPU (lavapipe/llvmpipe).
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Samples per pixel for video when the user does not choose: 4× multisampling on a GPU,
+    /// 1 on a software rasterizer, where 4× costs three times as much and keeps `say` slower
+    /// than real time on two cores.
+    pub fn default_video_samples(&self) -> u32 {
+        if self.is_software() {
+            1
+        } else {
+            4
+        }
+    }
+
     /// The adapter's backend and driver, for reports (`Vulkan, llvmpipe, Mesa 22.3.6`).
     pub fn adapter_summary(&self) -> String {
         format!(

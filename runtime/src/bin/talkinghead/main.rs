@@ -55,7 +55,25 @@ enum Command {
     Correlate(fit_cmd::CorrelateArgs),
 }
 
+/// Without `XDG_RUNTIME_DIR` the Vulkan loader prints a harmless but alarming error line on
+/// every start; give it a private directory (only when unset, before any thread starts).
+fn quiet_vulkan_loader() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        let user = std::env::var("USER").unwrap_or_else(|_| "user".to_string());
+        let dir = std::env::temp_dir().join(format!("talkinghead-runtime-{user}"));
+        if std::fs::create_dir_all(&dir).is_ok() {
+            #[cfg(unix)]
+            {
+                use std::os::unix::fs::PermissionsExt;
+                let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+            }
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_vulkan_loader();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Say(args) => say_cmd::run(args),

@@ -42,9 +42,9 @@ pub struct PlayArgs {
     /// Frames a second (the render loop's tick).
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
-    /// Samples per pixel (1 or 4).
-    #[arg(long, default_value_t = 4)]
-    samples: u32,
+    /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
+    #[arg(long)]
+    samples: Option<u32>,
     /// Mapping file (JSON); the embedded default when omitted.
     #[arg(long)]
     mapping: Option<PathBuf>,
@@ -194,7 +194,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
     let settings = RenderSettings {
         width,
         height,
-        samples: a.samples,
+        samples: a.samples.unwrap_or_else(|| gpu.default_video_samples()),
         view,
         frames_in_flight: 1,
         ..Default::default()

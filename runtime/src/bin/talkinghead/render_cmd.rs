@@ -56,9 +56,9 @@ pub struct RenderArgs {
     /// Background colour, #rrggbb.
     #[arg(long, default_value = "#eceef2")]
     background: String,
-    /// Samples per pixel (1 or 4).
-    #[arg(long, default_value_t = 4)]
-    samples: u32,
+    /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
+    #[arg(long)]
+    samples: Option<u32>,
     /// Which half the cut-away view keeps: right or left.
     #[arg(long, default_value = "right")]
     cut: String,
@@ -170,7 +170,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let settings = RenderSettings {
         width,
         height,
-        samples: a.samples,
+        samples: a.samples.unwrap_or_else(|| gpu.default_video_samples()),
         view,
         cut,
         background,

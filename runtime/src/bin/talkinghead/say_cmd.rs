@@ -34,9 +34,9 @@ pub struct SayArgs {
     /// Frames a second.
     #[arg(long, default_value_t = 60.0)]
     fps: f64,
-    /// Samples per pixel (1 or 4).
-    #[arg(long, default_value_t = 4)]
-    samples: u32,
+    /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
+    #[arg(long)]
+    samples: Option<u32>,
     /// Mapping file (JSON); the embedded default mapping when omitted.
     #[arg(long)]
     mapping: Option<PathBuf>,
@@ -149,7 +149,7 @@ pub fn run(a: SayArgs) -> Result<()> {
     let settings = RenderSettings {
         width,
         height,
-        samples: a.samples,
+        samples: a.samples.unwrap_or_else(|| gpu.default_video_samples()),
         view,
         ..Default::default()
     };
