@@ -7,6 +7,8 @@ mod font;
 mod model_cmd;
 mod params_cmd;
 mod plot;
+mod progress;
+mod still_cmd;
 mod train_cmd;
 
 use std::process::ExitCode;
@@ -33,6 +35,8 @@ enum Command {
     Params(params_cmd::ParamsArgs),
     /// Fit a coarticulation mapping to parameter tracks and their labels.
     Train(train_cmd::TrainArgs),
+    /// Render one pose to a PNG file (offscreen, on the GPU or Mesa's software Vulkan).
+    Still(still_cmd::StillArgs),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +45,7 @@ fn main() -> ExitCode {
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Params(args) => params_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),
+        Command::Still(args) => still_cmd::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
