@@ -11,6 +11,9 @@ PKGS=(
   libespeak-ng1
   ffmpeg               # optional MP4 muxing
   xz-utils             # decompresses the ICT FaceKit test data
+  g++                  # the C ABI tests compile C/C++ programs (with ASan and UBSan)
+  valgrind             # ... and run them under valgrind
+  pkg-config           # ... and build against the installed library with pkg-config
 )
 
 missing=()

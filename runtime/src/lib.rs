@@ -14,6 +14,7 @@
 
 pub mod coart;
 pub mod error;
+pub mod head;
 pub mod measures;
 pub mod model;
 pub mod phoneme;
@@ -22,6 +23,7 @@ pub mod track;
 
 pub use coart::{Evaluator, Mapping, Stream};
 pub use error::{Error, Result};
+pub use head::{Head, Source};
 pub use measures::{MeasureSet, Measures};
 pub use model::{Material, Mesh, Model, Parameter, Pose};
 pub use phoneme::{Segment, Timeline};

@@ -1,0 +1,624 @@
+//! The head handle: creation from the built-in model or a model file, the parameter source
+//! (phonemes or a track), pushing phonemes, and evaluation at time `t` into caller arrays.
+
+use std::ffi::c_char;
+use std::ptr;
+use std::sync::atomic::AtomicBool;
+
+use talkinghead::measures::MEASURE_NAMES;
+use talkinghead::{Head, Model, Source};
+
+use crate::args::{self, copy_string, finite, index, need_out, out_slice, str_arg, write_out};
+use crate::boundary;
+use crate::log::{log, TH_LOG_WARN};
+use crate::status::{th_status, Failure, FfiResult};
+use crate::TH_ABI_VERSION;
+
+/// A talking head (opaque): a model, its parameter source, and optionally a renderer.
+pub struct th_head {
+    pub(crate) poisoned: AtomicBool,
+    pub(crate) head: Head,
+}
+
+/// Parameters come from the phoneme timeline through the mapping (the default).
+pub const TH_SOURCE_PHONEMES: u32 = 0;
+/// Parameters come from the loaded trajectory file.
+pub const TH_SOURCE_TRACK: u32 = 1;
+
+/// Options of `th_head_new`. Initialise with `TH_HEAD_OPTIONS_INIT` or `th_head_options_default()`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy)]
+pub struct th_head_options {
+    /// `sizeof(th_head_options)`.
+    pub struct_size: u32,
+    /// Model file (`.glb`) as UTF-8 bytes; NULL (with length 0) for the built-in head.
+    pub model_path: *const c_char,
+    /// Length of `model_path` in bytes.
+    pub model_path_len: usize,
+    /// Mapping file (JSON); NULL (with length 0) for the built-in mapping.
+    pub mapping_path: *const c_char,
+    /// Length of `mapping_path` in bytes.
+    pub mapping_path_len: usize,
+}
+
+/// The default head options: the built-in head and mapping.
+#[no_mangle]
+pub extern "C" fn th_head_options_default() -> th_head_options {
+    let d = th_head_options {
+        struct_size: std::mem::size_of::<th_head_options>() as u32,
+        model_path: ptr::null(),
+        model_path_len: 0,
+        mapping_path: ptr::null(),
+        mapping_path_len: 0,
+    };
+    boundary!(value d, { d })
+}
+
+/// Runs `body` on the head behind `head` inside the panic boundary (NULL and poisoned handles
+/// are refused).
+///
+/// # Safety
+/// `head` must be NULL or a live handle from `th_head_new`, not used by another thread now.
+pub(crate) unsafe fn with_head(
+    head: *mut th_head,
+    body: impl FnOnce(&mut Head) -> FfiResult,
+) -> th_status {
+    if head.is_null() {
+        return boundary!({ Err(Failure::null("head")) });
+    }
+    // SAFETY: a live handle; the two references are to disjoint fields.
+    let (poisoned, inner) = unsafe {
+        (
+            &*ptr::addr_of!((*head).poisoned),
+            &mut *ptr::addr_of_mut!((*head).head),
+        )
+    };
+    boundary!(poisoned, { body(inner) })
+}
+
+/// Creates a head. `abi_version` must be `TH_ABI_VERSION` (the header's); `options` may be
+/// NULL for the defaults. On success `*out` gets the handle (free it with `th_head_free`).
+///
+/// # Safety
+/// `options` must be NULL or a readable `th_head_options` whose paths are readable for their
+/// lengths; `out` writable.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_new(
+    abi_version: u32,
+    options: *const th_head_options,
+    out: *mut *mut th_head,
+) -> th_status {
+    boundary!({
+        if abi_version != TH_ABI_VERSION {
+            return Err(Failure::new(
+                th_status::AbiMismatch,
+                format!("the program was built with ABI version {abi_version}; this library has ABI version {TH_ABI_VERSION}: rebuild against this library's talkinghead.h"),
+            ));
+        }
+        need_out(out, "out")?;
+        let o = if options.is_null() {
+            th_head_options_default()
+        } else {
+            // SAFETY: the caller's contract.
+            unsafe { args::options(options, "options")? }
+        };
+        // SAFETY: the caller's contract on the paths.
+        let model =
+            unsafe { args::optional_path(o.model_path, o.model_path_len, "options->model_path")? };
+        // SAFETY: as above.
+        let mapping = unsafe {
+            args::optional_path(o.mapping_path, o.mapping_path_len, "options->mapping_path")?
+        };
+        let mut head = match model {
+            Some(p) => Head::from_model_file(&p)?,
+            None => Head::new(Model::default_head())?,
+        };
+        if let Some(p) = mapping {
+            head.load_mapping(&p)?;
+        }
+        let handle = Box::new(th_head {
+            poisoned: AtomicBool::new(false),
+            head,
+        });
+        // SAFETY: checked non-null above.
+        unsafe { out.write(Box::into_raw(handle)) };
+        Ok(())
+    })
+}
+
+/// Frees a head (and its renderer). `th_head_free(NULL)` does nothing; a poisoned head may be
+/// freed.
+///
+/// # Safety
+/// `head` must be NULL or a live handle, not used afterwards.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_free(head: *mut th_head) {
+    boundary!(value(), {
+        if !head.is_null() {
+            // SAFETY: a live handle from Box::into_raw, freed once.
+            drop(unsafe { Box::from_raw(head) });
+        }
+    })
+}
+
+/// Loads a mapping file (JSON) and uses it for the phoneme source; the timeline is cleared.
+///
+/// # Safety
+/// `head` a live handle; `path` readable for `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_load_mapping(
+    head: *mut th_head,
+    path: *const c_char,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let p = args::path_arg(path, len, "path")?;
+            Ok(h.load_mapping(&p)?)
+        })
+    }
+}
+
+/// Loads a trajectory file (TSV track; columns named after parameters) for the track source.
+/// The source is not changed (see `th_head_set_source`).
+///
+/// # Safety
+/// `head` a live handle; `path` readable for `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_load_track(
+    head: *mut th_head,
+    path: *const c_char,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let p = args::path_arg(path, len, "path")?;
+            Ok(h.load_track(&p)?)
+        })
+    }
+}
+
+/// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`) into a cleared, finished
+/// phoneme timeline.
+///
+/// # Safety
+/// `head` a live handle; `path` readable for `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_load_phonemes(
+    head: *mut th_head,
+    path: *const c_char,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let p = args::path_arg(path, len, "path")?;
+            let before = h.fallbacks().len();
+            h.load_phonemes(&p)?;
+            report_fallbacks(h, before);
+            Ok(())
+        })
+    }
+}
+
+/// Chooses the parameter source: `TH_SOURCE_PHONEMES` or `TH_SOURCE_TRACK` (which needs a
+/// loaded track).
+///
+/// # Safety
+/// `head` a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_set_source(head: *mut th_head, source: u32) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let s = match source {
+                TH_SOURCE_PHONEMES => Source::Phonemes,
+                TH_SOURCE_TRACK => Source::Track,
+                other => {
+                    return Err(Failure::invalid(format!(
+                        "`source` {other} is not a TH_SOURCE_ value"
+                    )))
+                }
+            };
+            Ok(h.set_source(s)?)
+        })
+    }
+}
+
+fn report_fallbacks(h: &Head, before: usize) {
+    for f in h.fallbacks().iter().skip(before) {
+        log(
+            TH_LOG_WARN,
+            &format!(
+                "phoneme `{}` is not in the mapping; using `{}`",
+                f.symbol, f.used
+            ),
+        );
+    }
+}
+
+/// Pushes a phoneme: IPA as UTF-8 bytes `ipa[0..len]`, onset and duration in seconds (finite,
+/// duration > 0). Onsets must not go back; an onset before the previous phoneme's end cuts it.
+/// A symbol the mapping lacks falls back to the nearest class (logged once, `TH_LOG_WARN`).
+///
+/// # Safety
+/// `head` a live handle; `ipa` readable for `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_push_phoneme(
+    head: *mut th_head,
+    ipa: *const c_char,
+    len: usize,
+    onset: f64,
+    duration: f64,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let ipa = str_arg(ipa, len, "ipa")?;
+            let onset = finite(onset, "onset")?;
+            let duration = finite(duration, "duration")?;
+            let before = h.fallbacks().len();
+            h.push_phoneme(ipa, onset, duration)?;
+            report_fallbacks(h, before);
+            Ok(())
+        })
+    }
+}
+
+/// Pushes a phoneme event (onset only, seconds): it lasts until the next onset or
+/// `th_head_finish`.
+///
+/// # Safety
+/// `head` a live handle; `ipa` readable for `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_push_event(
+    head: *mut th_head,
+    ipa: *const c_char,
+    len: usize,
+    onset: f64,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let ipa = str_arg(ipa, len, "ipa")?;
+            let onset = finite(onset, "onset")?;
+            let before = h.fallbacks().len();
+            h.push_event(ipa, onset)?;
+            report_fallbacks(h, before);
+            Ok(())
+        })
+    }
+}
+
+/// Ends the utterance at `end` seconds: every time is final; pushes fail until
+/// `th_head_clear`.
+///
+/// # Safety
+/// `head` a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_finish(head: *mut th_head, end: f64) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe { with_head(head, |h| Ok(h.finish(finite(end, "end")?)?)) }
+}
+
+/// Empties the phoneme timeline (a new utterance).
+///
+/// # Safety
+/// `head` a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_clear(head: *mut th_head) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            h.clear();
+            Ok(())
+        })
+    }
+}
+
+/// Drops phonemes that cannot influence times at or after `t` seconds (memory stays bounded
+/// in a long stream); earlier times are no longer exact.
+///
+/// # Safety
+/// `head` a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_advance(head: *mut th_head, t: f64) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe { with_head(head, |h| Ok(h.advance(finite(t, "t")?)?)) }
+}
+
+/// `*horizon` gets the latest time (seconds) whose parameters no later push can change: the
+/// newest onset minus the look-ahead; `INFINITY` after `th_head_finish` or with a track;
+/// `-INFINITY` before any phoneme. `*lookahead` (may be NULL) gets the look-ahead, seconds.
+///
+/// # Safety
+/// `head` a live handle; `horizon` writable; `lookahead` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_horizon(
+    head: *mut th_head,
+    horizon: *mut f64,
+    lookahead: *mut f64,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            need_out(horizon, "horizon")?;
+            write_out(horizon, h.horizon());
+            write_out(lookahead, h.lookahead());
+            Ok(())
+        })
+    }
+}
+
+/// `*count` gets the number of parameters (the length of every parameter array).
+///
+/// # Safety
+/// `head` a live handle; `count` writable.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_parameter_count(
+    head: *mut th_head,
+    count: *mut usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            need_out(count, "count")?;
+            write_out(count, h.parameter_count());
+            Ok(())
+        })
+    }
+}
+
+/// Copies parameter `index`'s name and a NUL into `buf[0..cap]`; `*needed` (may be NULL) gets
+/// the size required. Also `*min`/`*max` (each may be NULL): its valid range
+/// (dimensionless, 0 neutral).
+///
+/// # Safety
+/// `head` a live handle; `buf` NULL or writable for `cap` bytes; the others NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_parameter_info(
+    head: *mut th_head,
+    index: usize,
+    buf: *mut c_char,
+    cap: usize,
+    needed: *mut usize,
+    min: *mut f32,
+    max: *mut f32,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let i = args::index(index, h.parameter_count(), "index")?;
+            let p = &h.model().parameters[i];
+            copy_string(&p.name, buf, cap, needed, "buf")?;
+            write_out(min, p.min);
+            write_out(max, p.max);
+            Ok(())
+        })
+    }
+}
+
+/// Evaluates the parameters at `t` seconds into `out[0..len]` (`len` ≥ the parameter count;
+/// that many are written).
+///
+/// # Safety
+/// `head` a live handle; `out` writable for `len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_eval_params(
+    head: *mut th_head,
+    t: f64,
+    out: *mut f32,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let t = finite(t, "t")?;
+            let n = h.parameter_count();
+            let out = out_slice(out, len, n, "out")?;
+            let mut y = vec![0.0; n];
+            h.params_at(t, &mut y)?;
+            out[..n].copy_from_slice(&y);
+            Ok(())
+        })
+    }
+}
+
+/// The number of articulatory measures (the same for every head).
+#[no_mangle]
+pub extern "C" fn th_measure_count() -> usize {
+    boundary!(value MEASURE_NAMES.len(), { MEASURE_NAMES.len() })
+}
+
+/// Measure `index`'s name (`"lip_aperture_mm"`, …), a static NUL-terminated string; NULL when
+/// `index` is out of range.
+#[no_mangle]
+pub extern "C" fn th_measure_name(index: usize) -> *const c_char {
+    const NAMES: [&std::ffi::CStr; 7] = [
+        c"lip_aperture_mm",
+        c"lip_width_mm",
+        c"lip_protrusion_mm",
+        c"incisor_gap_mm",
+        c"tongue_tip_palate_mm",
+        c"tongue_dorsum_palate_mm",
+        c"lower_lip_teeth_mm",
+    ];
+    boundary!(value ptr::null(), {
+        debug_assert!(NAMES.iter().zip(MEASURE_NAMES).all(|(a, b)| a.to_bytes() == b.as_bytes()));
+        NAMES.get(index).map_or(ptr::null(), |n| n.as_ptr())
+    })
+}
+
+/// Evaluates the articulatory measures (millimetres; NaN where the model lacks a part) at `t`
+/// seconds into `out[0..len]` (`len` ≥ `th_measure_count()`).
+///
+/// # Safety
+/// `head` a live handle; `out` writable for `len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_eval_measures(
+    head: *mut th_head,
+    t: f64,
+    out: *mut f32,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let t = finite(t, "t")?;
+            let out = out_slice(out, len, MEASURE_NAMES.len(), "out")?;
+            let m = h.measures_at(t)?.values();
+            out[..m.len()].copy_from_slice(&m);
+            Ok(())
+        })
+    }
+}
+
+/// `*count` gets the number of meshes (skin, teeth, tongue, …).
+///
+/// # Safety
+/// `head` a live handle; `count` writable.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_mesh_count(head: *mut th_head, count: *mut usize) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            need_out(count, "count")?;
+            write_out(count, h.model().meshes.len());
+            Ok(())
+        })
+    }
+}
+
+/// Mesh `mesh`'s name (into `buf[0..cap]` with a NUL; `*needed` gets the size required; `buf`
+/// may be NULL with `cap` 0 when only the counts are wanted), and its vertex and triangle
+/// counts (`vertices`, `triangles`, each may be NULL).
+///
+/// # Safety
+/// `head` a live handle; `buf` NULL or writable for `cap` bytes; the others NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_mesh_info(
+    head: *mut th_head,
+    mesh: usize,
+    buf: *mut c_char,
+    cap: usize,
+    needed: *mut usize,
+    vertices: *mut usize,
+    triangles: *mut usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let i = index(mesh, h.model().meshes.len(), "mesh")?;
+            let m = &h.model().meshes[i];
+            if !(buf.is_null() && cap == 0) {
+                copy_string(&m.name, buf, cap, needed, "buf")?;
+            } else {
+                write_out(needed, m.name.len() + 1);
+            }
+            write_out(vertices, m.positions.len());
+            write_out(triangles, m.triangles.len());
+            Ok(())
+        })
+    }
+}
+
+/// Mesh `mesh`'s triangles as vertex indices into `out[0..len]` (`len` ≥ 3 × triangles;
+/// counter-clockwise seen from outside). They do not change with `t`.
+///
+/// # Safety
+/// `head` a live handle; `out` writable for `len` values.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_mesh_indices(
+    head: *mut th_head,
+    mesh: usize,
+    out: *mut u32,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let i = index(mesh, h.model().meshes.len(), "mesh")?;
+            let tris = &h.model().meshes[i].triangles;
+            let out = out_slice(out, len, tris.len() * 3, "out")?;
+            for (o, t) in out.chunks_exact_mut(3).zip(tris) {
+                o.copy_from_slice(t);
+            }
+            Ok(())
+        })
+    }
+}
+
+fn write_vectors<V: Copy + Into<[f32; 3]>>(out: &mut [f32], v: &[V]) {
+    for (o, p) in out.chunks_exact_mut(3).zip(v) {
+        o.copy_from_slice(&(*p).into());
+    }
+}
+
+/// Which per-vertex array of a pose.
+#[derive(Clone, Copy)]
+enum PoseArray {
+    Positions,
+    Normals,
+}
+
+unsafe fn mesh_array(
+    head: *mut th_head,
+    mesh: usize,
+    t: f64,
+    out: *mut f32,
+    len: usize,
+    which: PoseArray,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let t = finite(t, "t")?;
+            let i = index(mesh, h.model().meshes.len(), "mesh")?;
+            let n = h.model().meshes[i].positions.len() * 3;
+            let out = out_slice(out, len, n, "out")?;
+            let pose = h.pose_at(t)?;
+            let v = match which {
+                PoseArray::Positions => &pose.positions[i],
+                PoseArray::Normals => &pose.normals[i],
+            };
+            write_vectors(out, v);
+            Ok(())
+        })
+    }
+}
+
+/// Mesh `mesh`'s deformed vertex positions at `t` seconds, x y z per vertex, millimetres, into
+/// `out[0..len]` (`len` ≥ 3 × vertices).
+///
+/// # Safety
+/// `head` a live handle; `out` writable for `len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_mesh_positions(
+    head: *mut th_head,
+    mesh: usize,
+    t: f64,
+    out: *mut f32,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe { mesh_array(head, mesh, t, out, len, PoseArray::Positions) }
+}
+
+/// Mesh `mesh`'s unit vertex normals at `t` seconds, x y z per vertex, into `out[0..len]`
+/// (`len` ≥ 3 × vertices).
+///
+/// # Safety
+/// `head` a live handle; `out` writable for `len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_mesh_normals(
+    head: *mut th_head,
+    mesh: usize,
+    t: f64,
+    out: *mut f32,
+    len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe { mesh_array(head, mesh, t, out, len, PoseArray::Normals) }
+}

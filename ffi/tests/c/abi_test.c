@@ -1,0 +1,406 @@
+/* Every exported function of libtalkinghead with good and bad arguments.
+ * Usage: abi_test MODEL.glb MAPPING.json TRACK.tsv LABELS.pho OUT_DIR [render]
+ * Exits 0 when every check passes; prints the first failure otherwise. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "talkinghead.h"
+
+static int failures = 0;
+
+#define CHECK(cond)                                                            \
+  do {                                                                         \
+    if (!(cond)) {                                                             \
+      char m_[512];                                                            \
+      th_last_error_message(m_, sizeof m_, NULL);                              \
+      fprintf(stderr, "%s:%d: check failed: %s (last error: %s)\n", __FILE__, \
+              __LINE__, #cond, m_);                                            \
+      failures++;                                                              \
+    }                                                                          \
+  } while (0)
+
+#define EXPECT(call, status) CHECK((call) == (status))
+#define OK(call) EXPECT(call, TH_STATUS_OK)
+#define S(str) (str), strlen(str)
+
+struct log_count {
+  int messages;
+  int warnings;
+};
+
+static void on_log(void *user_data, uint32_t level, const char *message, size_t len) {
+  struct log_count *c = (struct log_count *)user_data;
+  c->messages++;
+  if (level == TH_LOG_WARN) c->warnings++;
+  (void)message;
+  (void)len;
+}
+
+/* The last error is non-empty and mentions `word`. */
+static int last_error_has(const char *word) {
+  char m[1024];
+  if (th_last_error_message(m, sizeof m, NULL) != TH_STATUS_OK) return 0;
+  return strstr(m, word) != NULL;
+}
+
+static void versions(void) {
+  char expect[64];
+  snprintf(expect, sizeof expect, "%d.%d.%d", TH_VERSION_MAJOR, TH_VERSION_MINOR, TH_VERSION_PATCH);
+  CHECK(strcmp(th_version(), expect) == 0);
+  CHECK(th_abi_version() == TH_ABI_VERSION);
+  CHECK(strcmp(th_status_str(TH_STATUS_OK), "TH_STATUS_OK") == 0);
+  CHECK(strcmp(th_status_str(TH_STATUS_BUFFER_TOO_SMALL), "TH_STATUS_BUFFER_TOO_SMALL") == 0);
+  CHECK(strcmp(th_status_str(TH_STATUS_RENDER), "TH_STATUS_RENDER") == 0);
+  CHECK(strcmp(th_status_str(12345), "TH_STATUS_UNKNOWN") == 0);
+}
+
+static void last_error(void) {
+  th_head *h = NULL;
+  size_t need = 0;
+  char small[4];
+  char big[512];
+  EXPECT(th_head_new(TH_ABI_VERSION + 1, NULL, &h), TH_STATUS_ABI_MISMATCH);
+  CHECK(h == NULL);
+  /* Size query, short buffer (untouched), NULL buffer with a capacity, then the message. */
+  EXPECT(th_last_error_message(NULL, 0, &need), TH_STATUS_BUFFER_TOO_SMALL);
+  CHECK(need > 10);
+  memset(small, 'x', sizeof small);
+  EXPECT(th_last_error_message(small, sizeof small, NULL), TH_STATUS_BUFFER_TOO_SMALL);
+  CHECK(small[0] == 'x' && small[3] == 'x');
+  EXPECT(th_last_error_message(NULL, 100, NULL), TH_STATUS_NULL_ARGUMENT);
+  OK(th_last_error_message(big, sizeof big, &need));
+  CHECK(strlen(big) + 1 == need);
+  CHECK(strstr(big, "ABI version") != NULL);
+}
+
+static void options_and_creation(const char *model, const char *mapping) {
+  th_head *h = NULL;
+  th_head_options o = TH_HEAD_OPTIONS_INIT;
+  th_head_options d = th_head_options_default();
+  CHECK(o.struct_size == d.struct_size && d.model_path == NULL);
+  EXPECT(th_head_new(TH_ABI_VERSION, NULL, NULL), TH_STATUS_NULL_ARGUMENT);
+  o.struct_size = 4;
+  EXPECT(th_head_new(TH_ABI_VERSION, &o, &h), TH_STATUS_STRUCT_SIZE);
+  o.struct_size = sizeof o + 8;
+  EXPECT(th_head_new(TH_ABI_VERSION, &o, &h), TH_STATUS_STRUCT_SIZE);
+  CHECK(h == NULL);
+  o.struct_size = sizeof o;
+  o.model_path = "";
+  o.model_path_len = 0;
+  EXPECT(th_head_new(TH_ABI_VERSION, &o, &h), TH_STATUS_INVALID_ARGUMENT);
+  o.model_path = NULL;
+  o.model_path_len = 3;
+  EXPECT(th_head_new(TH_ABI_VERSION, &o, &h), TH_STATUS_NULL_ARGUMENT);
+  o.model_path = "\xff\xfe.glb";
+  o.model_path_len = 6;
+  EXPECT(th_head_new(TH_ABI_VERSION, &o, &h), TH_STATUS_INVALID_UTF8);
+  o.model_path = "/nonexistent/head.glb";
+  o.model_path_len = strlen(o.model_path);
+  EXPECT(th_head_new(TH_ABI_VERSION, &o, &h), TH_STATUS_IO);
+  CHECK(last_error_has("/nonexistent/head.glb"));
+  o.model_path = mapping; /* a JSON file is not a model */
+  o.model_path_len = strlen(mapping);
+  CHECK(th_head_new(TH_ABI_VERSION, &o, &h) == TH_STATUS_PARSE);
+  CHECK(h == NULL);
+  o.model_path = model;
+  o.model_path_len = strlen(model);
+  o.mapping_path = mapping;
+  o.mapping_path_len = strlen(mapping);
+  OK(th_head_new(TH_ABI_VERSION, &o, &h));
+  CHECK(h != NULL);
+  th_head_free(h);
+  th_head_free(NULL);
+}
+
+static void mapping_track_source(th_head *h, const char *mapping, const char *track, const char *labels) {
+  float y[64];
+  size_t n = 0;
+  double hz = 0, la = 0;
+  OK(th_head_parameter_count(h, &n));
+  EXPECT(th_head_load_mapping(NULL, S(mapping)), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_load_mapping(h, NULL, 4), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_load_mapping(h, mapping, 0), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_load_mapping(h, S("/nonexistent.json")), TH_STATUS_IO);
+  EXPECT(th_head_load_mapping(h, S(track)), TH_STATUS_PARSE);
+  OK(th_head_load_mapping(h, S(mapping)));
+
+  EXPECT(th_head_set_source(h, TH_SOURCE_TRACK), TH_STATUS_INVALID_ARGUMENT); /* no track yet */
+  EXPECT(th_head_set_source(h, 7), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_set_source(NULL, TH_SOURCE_PHONEMES), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_load_track(h, S(mapping)), TH_STATUS_PARSE);
+  EXPECT(th_head_load_track(h, "\xc3\x28", 2), TH_STATUS_INVALID_UTF8);
+  EXPECT(th_head_load_track(NULL, S(track)), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_load_track(h, S(track)));
+  OK(th_head_set_source(h, TH_SOURCE_TRACK));
+  OK(th_head_horizon(h, &hz, NULL));
+  CHECK(isinf(hz) && hz > 0);
+  OK(th_head_eval_params(h, 0.5, y, n));
+  CHECK(y[0] > 0.0f); /* the test track opens the jaw (parameter 0) */
+  OK(th_head_set_source(h, TH_SOURCE_PHONEMES));
+
+  EXPECT(th_head_load_phonemes(h, S("/nonexistent.pho")), TH_STATUS_IO);
+  EXPECT(th_head_load_phonemes(h, S(mapping)), TH_STATUS_PARSE); /* .json of the wrong kind */
+  EXPECT(th_head_load_phonemes(NULL, S(labels)), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_load_phonemes(h, S(labels)));
+  OK(th_head_horizon(h, &hz, &la));
+  CHECK(isinf(hz) && la > 0.0);
+}
+
+static void phonemes(th_head *h, struct log_count *log) {
+  double hz = 0, la = 0;
+  int warnings;
+  OK(th_head_clear(h));
+  EXPECT(th_head_clear(NULL), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_horizon(h, &hz, &la));
+  CHECK(isinf(hz) && hz < 0);
+  EXPECT(th_head_horizon(h, NULL, &la), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_horizon(NULL, &hz, &la), TH_STATUS_NULL_ARGUMENT);
+
+  OK(th_head_push_phoneme(h, S("a"), 0.0, 0.15));
+  EXPECT(th_head_push_phoneme(NULL, S("a"), 0.2, 0.1), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_push_phoneme(h, NULL, 1, 0.2, 0.1), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_push_phoneme(h, "a", 0, 0.2, 0.1), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_push_phoneme(h, "\xff", 1, 0.2, 0.1), TH_STATUS_INVALID_UTF8);
+  EXPECT(th_head_push_phoneme(h, S("a"), NAN, 0.1), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_push_phoneme(h, S("a"), 0.2, INFINITY), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_push_phoneme(h, S("a"), 0.2, -0.1), TH_STATUS_INVALID_ARGUMENT);
+  OK(th_head_push_phoneme(h, S("p"), 0.15, 0.1));
+  EXPECT(th_head_push_phoneme(h, S("a"), 0.05, 0.1), TH_STATUS_INVALID_ARGUMENT); /* out of order */
+  CHECK(last_error_has("before"));
+  OK(th_head_horizon(h, &hz, &la));
+  CHECK(isfinite(hz) && fabs(hz - (0.15 - la)) < 1e-9);
+
+  warnings = log->warnings;
+  OK(th_head_push_event(h, S("\xca\x98"), 0.25)); /* a click: not in the mapping */
+  CHECK(log->warnings == warnings + 1);
+  EXPECT(th_head_push_event(h, S("a"), NAN), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_push_event(h, NULL, 0, 0.3), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_push_event(NULL, S("a"), 0.3), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_push_event(h, S("a"), 0.3));
+  EXPECT(th_head_finish(h, NAN), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_finish(NULL, 0.5), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_finish(h, 0.5));
+  EXPECT(th_head_push_phoneme(h, S("a"), 0.6, 0.1), TH_STATUS_INVALID_ARGUMENT); /* finished */
+  OK(th_head_advance(h, 0.1));
+  EXPECT(th_head_advance(h, NAN), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_advance(NULL, 0.1), TH_STATUS_NULL_ARGUMENT);
+}
+
+static void parameters_and_measures(th_head *h) {
+  size_t n = 0, need = 0, i;
+  float y[64], before[64], m[16], lo = 0, hi = 0;
+  char name[64], tiny[2];
+  memset(y, 0, sizeof y);
+  OK(th_head_parameter_count(h, &n));
+  CHECK(n >= 12 && n <= 64);
+  EXPECT(th_head_parameter_count(h, NULL), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_parameter_count(NULL, &n), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_parameter_info(h, 0, name, sizeof name, &need, &lo, &hi));
+  CHECK(strcmp(name, "jaw_open") == 0 && need == 9 && lo == 0.0f && hi == 1.0f);
+  OK(th_head_parameter_info(h, n - 1, name, sizeof name, NULL, NULL, NULL));
+  EXPECT(th_head_parameter_info(h, n, name, sizeof name, NULL, NULL, NULL), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_parameter_info(h, 0, tiny, sizeof tiny, &need, NULL, NULL), TH_STATUS_BUFFER_TOO_SMALL);
+  CHECK(need == 9);
+  EXPECT(th_head_parameter_info(h, 0, NULL, 64, NULL, NULL, NULL), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_parameter_info(NULL, 0, name, sizeof name, NULL, NULL, NULL), TH_STATUS_NULL_ARGUMENT);
+  for (i = 0; i < n; i++) {
+    OK(th_head_parameter_info(h, i, name, sizeof name, NULL, NULL, NULL));
+    CHECK(strlen(name) > 0);
+  }
+
+  OK(th_head_clear(h));
+  OK(th_head_push_phoneme(h, S("a"), 0.0, 0.15));
+  OK(th_head_push_phoneme(h, S("p"), 0.15, 0.1));
+  OK(th_head_push_phoneme(h, S("a"), 0.25, 0.15));
+  OK(th_head_finish(h, 0.4));
+  OK(th_head_eval_params(h, 0.07, y, 64));
+  CHECK(y[0] > 0.1f); /* the jaw opens for [a] */
+  memcpy(before, y, sizeof y);
+  EXPECT(th_head_eval_params(h, 0.2, y, n - 1), TH_STATUS_BUFFER_TOO_SMALL);
+  CHECK(memcmp(before, y, sizeof y) == 0); /* untouched on failure */
+  EXPECT(th_head_eval_params(h, NAN, y, n), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_eval_params(h, INFINITY, y, n), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_eval_params(h, 0.2, NULL, n), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_eval_params(NULL, 0.2, y, n), TH_STATUS_NULL_ARGUMENT);
+  CHECK(memcmp(before, y, sizeof y) == 0);
+
+  CHECK(th_measure_count() == 7);
+  CHECK(strcmp(th_measure_name(0), "lip_aperture_mm") == 0);
+  CHECK(th_measure_name(6) != NULL && th_measure_name(7) == NULL);
+  OK(th_head_eval_measures(h, 0.07, m, 16));
+  CHECK(m[0] > 5.0f); /* lips apart in [a] */
+  OK(th_head_eval_measures(h, 0.2, m, 7));
+  CHECK(m[0] < 1.0f); /* closed in [p] */
+  EXPECT(th_head_eval_measures(h, 0.2, m, 6), TH_STATUS_BUFFER_TOO_SMALL);
+  EXPECT(th_head_eval_measures(h, NAN, m, 7), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_eval_measures(h, 0.2, NULL, 7), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_eval_measures(NULL, 0.2, m, 7), TH_STATUS_NULL_ARGUMENT);
+}
+
+static void meshes(th_head *h) {
+  size_t count = 0, need = 0, v = 0, t = 0, k, i;
+  char name[64], tiny[1];
+  float *p, *nrm, *p2;
+  uint32_t *idx;
+  OK(th_head_mesh_count(h, &count));
+  CHECK(count >= 4);
+  EXPECT(th_head_mesh_count(h, NULL), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_mesh_count(NULL, &count), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_mesh_info(h, count, name, sizeof name, NULL, &v, &t), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_mesh_info(h, 0, tiny, sizeof tiny, &need, &v, &t), TH_STATUS_BUFFER_TOO_SMALL);
+  EXPECT(th_head_mesh_info(NULL, 0, name, sizeof name, NULL, &v, &t), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_mesh_info(h, 0, NULL, 0, &need, &v, &t)); /* counts only */
+  for (k = 0; k < count; k++) {
+    OK(th_head_mesh_info(h, k, name, sizeof name, &need, &v, &t));
+    CHECK(v > 0 && t > 0 && need == strlen(name) + 1);
+    idx = (uint32_t *)malloc(3 * t * sizeof *idx);
+    p = (float *)malloc(3 * v * sizeof *p);
+    p2 = (float *)malloc(3 * v * sizeof *p2);
+    nrm = (float *)malloc(3 * v * sizeof *nrm);
+    OK(th_head_mesh_indices(h, k, idx, 3 * t));
+    for (i = 0; i < 3 * t; i++) CHECK(idx[i] < v);
+    EXPECT(th_head_mesh_indices(h, k, idx, 3 * t - 1), TH_STATUS_BUFFER_TOO_SMALL);
+    EXPECT(th_head_mesh_indices(h, k, NULL, 3 * t), TH_STATUS_NULL_ARGUMENT);
+    EXPECT(th_head_mesh_indices(h, count, idx, 3 * t), TH_STATUS_INVALID_ARGUMENT);
+    EXPECT(th_head_mesh_indices(NULL, k, idx, 3 * t), TH_STATUS_NULL_ARGUMENT);
+    OK(th_head_mesh_positions(h, k, 0.07, p, 3 * v));
+    OK(th_head_mesh_positions(h, k, 0.2, p2, 3 * v));
+    for (i = 0; i < 3 * v; i++) CHECK(isfinite(p[i]) && fabsf(p[i]) < 500.0f);
+    EXPECT(th_head_mesh_positions(h, k, 0.2, p2, 3 * v - 1), TH_STATUS_BUFFER_TOO_SMALL);
+    EXPECT(th_head_mesh_positions(h, k, NAN, p2, 3 * v), TH_STATUS_INVALID_ARGUMENT);
+    EXPECT(th_head_mesh_positions(h, k, 0.2, NULL, 3 * v), TH_STATUS_NULL_ARGUMENT);
+    EXPECT(th_head_mesh_positions(NULL, k, 0.2, p2, 3 * v), TH_STATUS_NULL_ARGUMENT);
+    OK(th_head_mesh_normals(h, k, 0.2, nrm, 3 * v));
+    for (i = 0; i < v; i++) {
+      float l = nrm[3 * i] * nrm[3 * i] + nrm[3 * i + 1] * nrm[3 * i + 1] + nrm[3 * i + 2] * nrm[3 * i + 2];
+      CHECK(fabsf(l - 1.0f) < 1e-3f || l == 0.0f);
+    }
+    EXPECT(th_head_mesh_normals(h, k, 0.2, nrm, 2), TH_STATUS_BUFFER_TOO_SMALL);
+    EXPECT(th_head_mesh_normals(h, k, INFINITY, nrm, 3 * v), TH_STATUS_INVALID_ARGUMENT);
+    EXPECT(th_head_mesh_normals(h, count, 0.2, nrm, 3 * v), TH_STATUS_INVALID_ARGUMENT);
+    EXPECT(th_head_mesh_normals(NULL, k, 0.2, nrm, 3 * v), TH_STATUS_NULL_ARGUMENT);
+    free(idx);
+    free(p);
+    free(p2);
+    free(nrm);
+  }
+}
+
+static void rendering(th_head *h, const char *out_dir) {
+  th_render_options o = TH_RENDER_OPTIONS_INIT;
+  th_render_options d = th_render_options_default();
+  th_dump_options dump = TH_DUMP_OPTIONS_INIT;
+  uint32_t w = 0, ht = 0;
+  size_t stride, len, x, y;
+  unsigned char *rgba;
+  uint64_t frames = 0;
+  char path[1024];
+  long differ = 0;
+  CHECK(o.width == d.width && o.height == d.height && o.samples == d.samples &&
+        o.background_rgb == d.background_rgb);
+  EXPECT(th_head_render(h, 0.1, NULL, 0, 0), TH_STATUS_NO_RENDERER);
+  EXPECT(th_head_render_size(h, &w, &ht), TH_STATUS_NO_RENDERER);
+  EXPECT(th_head_set_view(h, TH_VIEW_PROFILE), TH_STATUS_NO_RENDERER);
+  o.width = 0;
+  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
+  o.width = 64;
+  o.height = 48;
+  o.samples = 3;
+  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
+  o.samples = 1;
+  o.view = 99;
+  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
+  o.view = TH_VIEW_FRONT;
+  o.background_rgb = 0x1000000;
+  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
+  o.background_rgb = 0x202020;
+  o.struct_size = 0;
+  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_STRUCT_SIZE);
+  o.struct_size = sizeof o;
+  EXPECT(th_head_attach_renderer(NULL, &o), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_attach_renderer(h, &o));
+  OK(th_head_render_size(h, &w, &ht));
+  CHECK(w == 64 && ht == 48);
+  EXPECT(th_head_render_size(h, NULL, &ht), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_render_size(NULL, &w, &ht), TH_STATUS_NULL_ARGUMENT);
+
+  stride = w * 4 + 16; /* padded rows */
+  len = stride * ht;
+  rgba = (unsigned char *)calloc(len, 1);
+  EXPECT(th_head_render(h, 0.1, rgba, len, w * 4 - 1), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_render(h, 0.1, rgba, stride * (ht - 1) + w * 4 - 1, stride), TH_STATUS_BUFFER_TOO_SMALL);
+  EXPECT(th_head_render(h, NAN, rgba, len, stride), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_render(h, 0.1, NULL, len, stride), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_render(NULL, 0.1, rgba, len, stride), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_render(h, 0.1, rgba, stride * (ht - 1) + w * 4, stride));
+  for (y = 0; y < ht; y++) {
+    for (x = 0; x < w; x++) {
+      const unsigned char *px = rgba + y * stride + 4 * x;
+      if (px[0] != 0x20 || px[1] != 0x20 || px[2] != 0x20) differ++;
+    }
+    CHECK(rgba[y * stride + w * 4] == 0); /* padding untouched */
+  }
+  CHECK(differ > (long)(w * ht) / 10); /* the head covers part of the image */
+  EXPECT(th_head_set_view(h, 42), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_set_view(NULL, TH_VIEW_FRONT), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_set_view(h, TH_VIEW_CUTAWAY));
+  OK(th_head_render(h, 0.2, rgba, len, stride));
+  OK(th_head_detach_renderer(h));
+  EXPECT(th_head_detach_renderer(NULL), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_render(h, 0.1, rgba, len, stride), TH_STATUS_NO_RENDERER);
+  free(rgba);
+
+  dump.render.width = 32;
+  dump.render.height = 24;
+  dump.render.samples = 1;
+  dump.fps = 25.0;
+  EXPECT(th_head_dump(h, &dump, &frames), TH_STATUS_NULL_ARGUMENT); /* no output */
+  snprintf(path, sizeof path, "%s/abi.y4m", out_dir);
+  dump.output = path;
+  dump.output_len = strlen(path);
+  dump.fps = NAN;
+  EXPECT(th_head_dump(h, &dump, &frames), TH_STATUS_INVALID_ARGUMENT);
+  dump.fps = 25.0;
+  dump.duration = -1.0;
+  EXPECT(th_head_dump(h, &dump, &frames), TH_STATUS_INVALID_ARGUMENT);
+  dump.duration = 0.0;
+  dump.render.struct_size = 3;
+  EXPECT(th_head_dump(h, &dump, &frames), TH_STATUS_STRUCT_SIZE);
+  dump.render.struct_size = sizeof dump.render;
+  EXPECT(th_head_dump(h, NULL, &frames), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_dump(NULL, &dump, &frames), TH_STATUS_NULL_ARGUMENT);
+  CHECK(frames == 0);
+  OK(th_head_dump(h, &dump, &frames));
+  CHECK(frames == 10); /* 0.4 s at 25 fps */
+}
+
+int main(int argc, char **argv) {
+  struct log_count log = {0, 0};
+  th_head *h = NULL;
+  if (argc < 6) {
+    fprintf(stderr, "usage: %s MODEL MAPPING TRACK LABELS OUT_DIR [render]\n", argv[0]);
+    return 2;
+  }
+  EXPECT(th_set_log_callback(on_log, &log, 99), TH_STATUS_INVALID_ARGUMENT);
+  OK(th_set_log_callback(on_log, &log, TH_LOG_DEBUG));
+  versions();
+  last_error();
+  CHECK(log.messages > 0); /* failures are logged at TH_LOG_DEBUG */
+  options_and_creation(argv[1], argv[2]);
+  OK(th_head_new(TH_ABI_VERSION, NULL, &h));
+  mapping_track_source(h, argv[2], argv[3], argv[4]);
+  phonemes(h, &log);
+  parameters_and_measures(h);
+  meshes(h);
+  if (argc > 6 && strcmp(argv[6], "render") == 0) rendering(h, argv[5]);
+  th_head_free(h);
+  OK(th_set_log_callback(NULL, NULL, 0));
+  if (failures) {
+    fprintf(stderr, "%d checks failed\n", failures);
+    return 1;
+  }
+  printf("abi_test: all checks passed\n");
+  return 0;
+}

@@ -1,0 +1,452 @@
+//! The engine a dialogue system drives: a model, a source of parameters (a streaming phoneme
+//! timeline through the coarticulation evaluator, or a fitted track), an optional renderer, and
+//! evaluation at any time `t` into parameters, measures, deformed meshes or pixels.
+//!
+//! ```no_run
+//! use talkinghead::head::Head;
+//! # fn main() -> talkinghead::Result<()> {
+//! let mut head = Head::new(talkinghead::Model::default_head())?;
+//! head.push_phoneme("a", 0.0, 0.12)?;
+//! head.push_phoneme("p", 0.12, 0.08)?;
+//! let mut y = vec![0.0; head.parameter_count()];
+//! head.params_at(0.1, &mut y)?;
+//! let pose = head.pose_at(0.15)?; // deformed meshes, millimetres
+//! # let _ = pose; Ok(()) }
+//! ```
+//!
+//! Times are seconds on the caller's clock (audio time in a dialogue system). A `Head` is used
+//! by one thread at a time; different heads are independent and may run in parallel.
+
+use std::path::Path;
+
+use crate::coart::{Fallback, Mapping, Stream, OPEN_SEGMENT_S};
+use crate::error::{Error, Result};
+use crate::measures::{MeasureSet, Measures};
+use crate::model::{Model, Pose};
+use crate::phoneme::{read_file, ReadOptions};
+use crate::render::{
+    dump, frame_count, open_sink, DumpStats, Gpu, RenderSettings, Renderer, VideoFormat,
+};
+use crate::track::{Player, Track};
+
+/// Where a head's parameters come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Source {
+    /// The phoneme timeline, blended by the mapping (Cohen–Massaro).
+    Phonemes,
+    /// The loaded trajectory file (a fitted track), columns matched to parameters by name.
+    Track,
+}
+
+/// A talking head: model, parameter source, pose and (optionally) a renderer.
+#[derive(Debug)]
+pub struct Head {
+    model: Model,
+    mapping: Mapping,
+    stream: Stream,
+    /// End of the latest pushed segment (open ones counted at [`OPEN_SEGMENT_S`]), seconds.
+    stream_end: f64,
+    player: Option<Player>,
+    source: Source,
+    measures: MeasureSet,
+    values: Vec<f32>,
+    pose: Pose,
+    /// Time and source the pose was computed for (a cache for repeated queries at one `t`).
+    posed: Option<(f64, Source, u64)>,
+    /// Bumped by every change of the parameter source, so that the cache is never stale.
+    generation: u64,
+    renderer: Option<Renderer>,
+}
+
+fn check_time(t: f64, what: &str) -> Result<()> {
+    if t.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!(
+            "{what} {t} must be a finite number of seconds"
+        )))
+    }
+}
+
+impl Head {
+    /// A head for `model` (checked with [`Model::validate`]), driven by phonemes through the
+    /// default mapping.
+    pub fn new(model: Model) -> Result<Head> {
+        Head::with_mapping(model, Mapping::default_mapping())
+    }
+
+    /// A head for `model` driven through `mapping`.
+    pub fn with_mapping(model: Model, mapping: Mapping) -> Result<Head> {
+        model.validate()?;
+        let stream = Stream::new(&mapping, &model)?;
+        let measures = MeasureSet::new(&model);
+        let values = model.neutral_values();
+        let pose = model.rest_pose();
+        Ok(Head {
+            model,
+            mapping,
+            stream,
+            stream_end: 0.0,
+            player: None,
+            source: Source::Phonemes,
+            measures,
+            values,
+            pose,
+            posed: None,
+            generation: 0,
+            renderer: None,
+        })
+    }
+
+    /// A head for the model file (`.glb`) at `path`.
+    pub fn from_model_file(path: &Path) -> Result<Head> {
+        Head::new(crate::model::file::read_glb(path)?)
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The mapping the phoneme source blends with.
+    pub fn mapping(&self) -> &Mapping {
+        &self.mapping
+    }
+
+    /// Number of parameters (the length of every parameter vector).
+    pub fn parameter_count(&self) -> usize {
+        self.model.parameters.len()
+    }
+
+    /// Parameter names, in the order of parameter vectors.
+    pub fn parameter_names(&self) -> Vec<&str> {
+        self.model.parameter_names()
+    }
+
+    fn touched(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        self.posed = None;
+    }
+
+    /// Replaces the mapping; the phoneme timeline is cleared (its segments were blended with
+    /// the old mapping).
+    pub fn set_mapping(&mut self, mapping: Mapping) -> Result<()> {
+        let stream = Stream::new(&mapping, &self.model)?;
+        self.mapping = mapping;
+        self.stream = stream;
+        self.stream_end = 0.0;
+        self.touched();
+        Ok(())
+    }
+
+    /// Reads a mapping file and uses it (see [`Head::set_mapping`]).
+    pub fn load_mapping(&mut self, path: &Path) -> Result<()> {
+        self.set_mapping(Mapping::read(path)?)
+    }
+
+    /// Sets the trajectory the [`Source::Track`] source plays (the source is not changed).
+    pub fn set_track(&mut self, track: Track) {
+        self.player = Some(Player::new(track, &self.model));
+        self.touched();
+    }
+
+    /// Reads a trajectory file (TSV track) and sets it (see [`Head::set_track`]).
+    pub fn load_track(&mut self, path: &Path) -> Result<()> {
+        let track = Track::read(path)?;
+        if track.is_empty() {
+            return Err(Error::Invalid(format!(
+                "{}: the track has no frames",
+                path.display()
+            )));
+        }
+        self.set_track(track);
+        Ok(())
+    }
+
+    /// The track, if one is set.
+    pub fn track(&self) -> Option<&Track> {
+        self.player.as_ref().map(|p| p.track())
+    }
+
+    /// Chooses the parameter source; [`Source::Track`] needs a track.
+    pub fn set_source(&mut self, source: Source) -> Result<()> {
+        if source == Source::Track && self.player.is_none() {
+            return Err(Error::Invalid(
+                "the track source needs a track: load a trajectory file first".into(),
+            ));
+        }
+        self.source = source;
+        self.touched();
+        Ok(())
+    }
+
+    /// The current parameter source.
+    pub fn source(&self) -> Source {
+        self.source
+    }
+
+    /// Pushes a phoneme (IPA) with onset and duration, seconds (rules of [`Stream`]).
+    pub fn push_phoneme(&mut self, ipa: &str, onset: f64, duration: f64) -> Result<()> {
+        self.stream
+            .push(ipa, onset, duration)
+            .map_err(|r| Error::Invalid(format!("phoneme `{ipa}` at {onset} s: {r}")))?;
+        self.stream_end = self.stream_end.max(onset + duration);
+        self.touched();
+        Ok(())
+    }
+
+    /// Pushes a phoneme event (IPA, onset only, seconds): it lasts until the next onset.
+    pub fn push_event(&mut self, ipa: &str, onset: f64) -> Result<()> {
+        self.stream
+            .push_onset(ipa, onset)
+            .map_err(|r| Error::Invalid(format!("phoneme `{ipa}` at {onset} s: {r}")))?;
+        self.stream_end = self.stream_end.max(onset + OPEN_SEGMENT_S);
+        self.touched();
+        Ok(())
+    }
+
+    /// Ends the utterance at `end` seconds (closing an onset-only phoneme there); every time is
+    /// then final. Later pushes are rejected until [`Head::clear`].
+    pub fn finish(&mut self, end: f64) -> Result<()> {
+        check_time(end, "end")?;
+        self.stream.finish(Some(end));
+        self.stream_end = self.stream_end.max(end);
+        self.touched();
+        Ok(())
+    }
+
+    /// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`) into a cleared
+    /// timeline and finishes it.
+    pub fn load_phonemes(&mut self, path: &Path) -> Result<()> {
+        let timeline = read_file(path, None, &ReadOptions::default())?;
+        self.clear();
+        for s in timeline.segments() {
+            self.push_phoneme(&s.phone, s.start, s.end - s.start)?;
+        }
+        self.finish(timeline.end())
+    }
+
+    /// Empties the phoneme timeline (a new utterance; the clock starts over).
+    pub fn clear(&mut self) {
+        // The mapping was validated when the stream was first made from it.
+        if let Ok(s) = Stream::new(&self.mapping, &self.model) {
+            self.stream = s;
+        }
+        self.stream_end = 0.0;
+        self.touched();
+    }
+
+    /// Symbols the mapping did not have, each once, with what was used instead.
+    pub fn fallbacks(&self) -> &[Fallback] {
+        self.stream.fallbacks()
+    }
+
+    /// The latest time, seconds, whose parameters no later push can change: with phonemes the
+    /// newest onset minus the look-ahead (`+∞` after [`Head::finish`], `−∞` when empty); with
+    /// a track `+∞`.
+    pub fn horizon(&self) -> f64 {
+        match self.source {
+            Source::Phonemes => self.stream.horizon(),
+            Source::Track => f64::INFINITY,
+        }
+    }
+
+    /// How far ahead of a time the blend reads, seconds (the streaming look-ahead).
+    pub fn lookahead(&self) -> f64 {
+        self.stream.lookahead()
+    }
+
+    /// The end of what the source holds, seconds: the latest pushed segment's end, or the
+    /// track's end.
+    pub fn end(&self) -> f64 {
+        match (self.source, &self.player) {
+            (Source::Track, Some(p)) => p.track().end(),
+            _ => self.stream_end,
+        }
+    }
+
+    /// Moves the clock to `t`: phonemes that cannot influence times at or after `t` are
+    /// dropped, so memory stays bounded. Earlier times are no longer exact.
+    pub fn advance(&mut self, t: f64) -> Result<()> {
+        check_time(t, "time")?;
+        self.stream.advance(t);
+        Ok(())
+    }
+
+    /// Writes the parameters at `t` seconds into `out` (length [`Head::parameter_count`]).
+    pub fn params_at(&self, t: f64, out: &mut [f32]) -> Result<()> {
+        check_time(t, "time")?;
+        if out.len() != self.parameter_count() {
+            return Err(Error::Invalid(format!(
+                "parameter buffer of {} values; the model has {} parameters",
+                out.len(),
+                self.parameter_count()
+            )));
+        }
+        match (self.source, &self.player) {
+            (Source::Track, Some(p)) => p.sample(t, out),
+            _ => self.stream.eval(t, out),
+        }
+        Ok(())
+    }
+
+    /// The model deformed at `t` seconds (positions and normals per mesh, millimetres).
+    pub fn pose_at(&mut self, t: f64) -> Result<&Pose> {
+        check_time(t, "time")?;
+        if self.posed != Some((t, self.source, self.generation)) {
+            let mut values = std::mem::take(&mut self.values);
+            let r = self.params_at(t, &mut values);
+            self.values = values;
+            r?;
+            self.model.deform(&self.values, &mut self.pose);
+            self.posed = Some((t, self.source, self.generation));
+        }
+        Ok(&self.pose)
+    }
+
+    /// The articulatory measures at `t` seconds (NaN where the model lacks their parts).
+    pub fn measures_at(&mut self, t: f64) -> Result<Measures> {
+        self.pose_at(t)?;
+        Ok(self.measures.measure(&self.pose))
+    }
+
+    /// Opens the GPU (or software Vulkan) and attaches a renderer with `settings`, replacing
+    /// any earlier one.
+    pub fn attach_renderer(&mut self, settings: RenderSettings) -> Result<()> {
+        settings.validate()?;
+        let gpu = Gpu::new()?;
+        self.renderer = Some(Renderer::new(&gpu, &self.model, settings)?);
+        Ok(())
+    }
+
+    /// Drops the renderer (its GPU memory is freed).
+    pub fn detach_renderer(&mut self) {
+        self.renderer = None;
+    }
+
+    /// The renderer, if one is attached.
+    pub fn renderer(&self) -> Option<&Renderer> {
+        self.renderer.as_ref()
+    }
+
+    /// The renderer, mutably (to change its view or background).
+    pub fn renderer_mut(&mut self) -> Option<&mut Renderer> {
+        self.renderer.as_mut()
+    }
+
+    /// Renders the head at `t` seconds into `out`: RGBA8 sRGB, rows `stride` bytes apart
+    /// (`stride >= width * 4`, `out.len() >= stride * (height - 1) + width * 4`).
+    pub fn render_at(&mut self, t: f64, out: &mut [u8], stride: usize) -> Result<()> {
+        if self.renderer.is_none() {
+            return Err(Error::Invalid("no renderer: attach one first".into()));
+        }
+        self.pose_at(t)?;
+        let (pose, renderer) = (&self.pose, self.renderer.as_mut());
+        match renderer {
+            Some(r) => r.render(pose, out, stride),
+            None => unreachable!("checked above"),
+        }
+    }
+
+    /// Renders the source from 0 to `duration` seconds (`None`: to [`Head::end`]) at `fps`
+    /// into `out` (`.y4m`, `.mp4` with `audio` muxed in, `.png` still, `.rgba`, else a PNG
+    /// sequence directory), with a renderer of its own made from `settings`. Frame `i` shows
+    /// `t = i / fps`.
+    pub fn dump(
+        &mut self,
+        settings: RenderSettings,
+        fps: f64,
+        duration: Option<f64>,
+        out: &Path,
+        audio: Option<&Path>,
+    ) -> Result<DumpStats> {
+        if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+            return Err(Error::Invalid(format!(
+                "frame rate {fps} must be in (0, 1000]"
+            )));
+        }
+        let duration = duration.unwrap_or_else(|| self.end());
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(Error::Invalid(format!(
+                "duration {duration} s: it must be positive (push phonemes or load a track first)"
+            )));
+        }
+        settings.validate()?;
+        let gpu = Gpu::new()?;
+        let mut renderer = Renderer::new(&gpu, &self.model, settings.clone())?;
+        let format = VideoFormat {
+            width: settings.width,
+            height: settings.height,
+            fps,
+        };
+        let mut sink = open_sink(out, format, audio)?;
+        let frames = frame_count(duration, fps);
+        let me = &*self;
+        dump(
+            &mut renderer,
+            &self.model,
+            frames,
+            fps,
+            |t, values| {
+                // `values` has the model's length, and `t` is finite by construction.
+                let _ = me.params_at(t, values);
+            },
+            sink.as_mut(),
+            &mut |_| {},
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn head() -> Head {
+        Head::new(Model::default_head()).unwrap()
+    }
+
+    #[test]
+    fn pushed_bilabial_closes_the_lips() {
+        let mut h = head();
+        h.push_phoneme("a", 0.0, 0.15).unwrap();
+        h.push_phoneme("p", 0.15, 0.1).unwrap();
+        h.push_phoneme("a", 0.25, 0.15).unwrap();
+        h.finish(0.4).unwrap();
+        let open = h.measures_at(0.07).unwrap().lip_aperture_mm;
+        let closed = h.measures_at(0.2).unwrap().lip_aperture_mm;
+        assert!(open > 5.0 && closed < 1.0, "open {open} closed {closed}");
+        assert_eq!(h.horizon(), f64::INFINITY);
+        assert!((h.end() - 0.4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_arguments_are_errors() {
+        let mut h = head();
+        let mut y = vec![0.0; h.parameter_count() + 1];
+        assert!(h.params_at(0.0, &mut y).is_err());
+        y.pop();
+        assert!(h.params_at(f64::NAN, &mut y).is_err());
+        assert!(h.push_phoneme("a", f64::INFINITY, 0.1).is_err());
+        assert!(h.push_phoneme("a", 0.0, -0.1).is_err());
+        assert!(h.set_source(Source::Track).is_err());
+        assert!(h.render_at(0.0, &mut [0; 16], 4).is_err());
+        h.push_phoneme("a", 0.5, 0.1).unwrap();
+        assert!(h.push_phoneme("a", 0.2, 0.1).is_err(), "out of order");
+    }
+
+    #[test]
+    fn track_source_plays_the_track() {
+        let mut h = head();
+        let names = vec!["jaw_open".to_string()];
+        let mut track = Track::new(names, 10.0, 0.0).unwrap();
+        track.push_frame(&[0.0]).unwrap();
+        track.push_frame(&[1.0]).unwrap();
+        h.set_track(track);
+        h.set_source(Source::Track).unwrap();
+        let mut y = vec![0.0; h.parameter_count()];
+        h.params_at(0.05, &mut y).unwrap();
+        let j = h.model().param_index("jaw_open").unwrap();
+        assert!((y[j] - 0.5).abs() < 1e-5, "{}", y[j]);
+        assert!(h.measures_at(0.1).unwrap().incisor_gap_mm > 10.0);
+    }
+}
