@@ -71,7 +71,8 @@
 #define TH_VIEW_CUTAWAY 4
 
 // The result of every fallible call. Values are numbered in blocks and never reused:
-// 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering.
+// 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering;
+// 400s audio; 500s text-to-speech.
 enum th_status
 #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
   : uint32_t
@@ -110,6 +111,11 @@ enum th_status
   TH_STATUS_RENDER = 300,
   // The call needs a renderer and none is attached (`th_head_attach_renderer`).
   TH_STATUS_NO_RENDERER = 301,
+  // No usable audio device, or it failed.
+  TH_STATUS_AUDIO = 400,
+  // The text-to-speech engine (eSpeak NG) is missing or failed; the message says how to
+  // install it.
+  TH_STATUS_TTS = 500,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -118,6 +124,10 @@ typedef enum th_status th_status;
 typedef uint32_t th_status;
 #endif // __STDC_VERSION__ >= 202311L
 #endif // __cplusplus
+
+// Sampled audio owned by the library (opaque): from `th_wav_load` or `th_head_speak`; free it
+// with `th_audio_free`.
+typedef struct th_audio th_audio;
 
 // A talking head (opaque): a model, its parameter source, and optionally a renderer.
 typedef struct th_head th_head;
@@ -210,6 +220,56 @@ th_status th_last_error_message(char *buf, size_t cap, size_t *needed);
 // every call; the callback runs on the thread whose library call logs (so it must be
 // thread-safe if heads are used from several threads). Do not call this from the callback.
 th_status th_set_log_callback(th_log_callback callback, void *user_data, uint32_t max_level);
+
+// Reads a WAV file (integer PCM of 8–32 bits or 32-bit float, any rate and channel count).
+// On success `*out` gets the audio.
+//
+// # Safety
+// `path` readable for `len` bytes; `out` writable.
+th_status th_wav_load(const char *path, size_t len, struct th_audio **out);
+
+// Frees audio; `th_audio_free(NULL)` does nothing.
+//
+// # Safety
+// `audio` NULL or a live handle, not used afterwards.
+void th_audio_free(struct th_audio *audio);
+
+// The audio's rate (frames a second), channels, and length in frames (each may be NULL).
+//
+// # Safety
+// `audio` a live handle; the outputs NULL or writable.
+th_status th_audio_info(struct th_audio *audio, uint32_t *rate, uint32_t *channels, size_t *frames);
+
+// Copies the samples, interleaved, in [-1, 1], into `out[0..len]` (`len` ≥ frames × channels).
+//
+// # Safety
+// `audio` a live handle; `out` writable for `len` floats.
+th_status th_audio_samples(struct th_audio *audio, float *out, size_t len);
+
+// Copies the samples, interleaved, as 16-bit PCM (clipped, rounded) into `out[0..len]`
+// (`len` ≥ frames × channels).
+//
+// # Safety
+// `audio` a live handle; `out` writable for `len` values.
+th_status th_audio_samples_i16(struct th_audio *audio, int16_t *out, size_t len);
+
+// Speaks `text` (UTF-8) with eSpeak NG, loaded at run time (`libespeak-ng.so.1`, or the file
+// `$TALKINGHEAD_ESPEAK_LIB` names), in `voice` (a name, file identifier or language such as
+// `"en"`, `"sv"`; NULL with length 0 keeps the engine's current voice). The head's phoneme
+// timeline becomes the utterance: cleared, every phoneme event pushed (t = 0 at the first
+// sample), finished at the audio's end. On success `*out` gets the audio (mono, at the
+// engine's rate; play it from t = 0). A missing eSpeak NG returns `TH_STATUS_TTS` with how to
+// install it. The engine is one per process: heads speaking in parallel threads take turns.
+//
+// # Safety
+// `head` a live handle; `text` readable for `len` bytes; `voice` NULL or readable for
+// `voice_len` bytes; `out` writable.
+th_status th_head_speak(struct th_head *head,
+                        const char *text,
+                        size_t len,
+                        const char *voice,
+                        size_t voice_len,
+                        struct th_audio **out);
 
 // The default head options: the built-in head and mapping.
 struct th_head_options th_head_options_default(void);

@@ -1,12 +1,11 @@
-/* dialogue.c: the loop of a dialogue system. Phonemes arrive as the speech synthesiser
- * produces them (here read from an MBROLA .pho file, as from a TTS that runs a little ahead
- * of playback); the head renders frames at 60 Hz on the audio clock and writes them as Y4M.
+/* dialogue.c: the loop of a dialogue system. The utterance comes from eSpeak NG through the
+ * library (text in, audio and phoneme events out, the events pushed into the head), or, when
+ * no TTS is installed, from an MBROLA .pho file whose phonemes are pushed as they come, as a
+ * TTS of your own running a little ahead of playback would push them. The head renders frames
+ * at 60 Hz on the audio clock and writes them as Y4M (and the speech as OUT.y4m.wav).
  *
- * Usage: dialogue LABELS.pho OUT.y4m [--no-render]
- * Build: cc dialogue.c $(pkg-config --cflags --libs talkinghead) -o dialogue
- *
- * (eSpeak NG through the library is not in this version of the C API; a TTS of your own
- * pushes its phoneme events the same way as this file's reader.) */
+ * Usage: dialogue (LABELS.pho | "text to say") OUT.y4m [--no-render]
+ * Build: cc dialogue.c $(pkg-config --cflags --libs talkinghead) -o dialogue */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -64,6 +63,49 @@ static size_t read_pho(const char *path, struct phone *out, size_t max) {
   return n;
 }
 
+/* Writes mono 16-bit PCM as a WAV file. */
+static int write_wav(const char *path, const int16_t *pcm, size_t n, uint32_t rate) {
+  FILE *f = fopen(path, "wb");
+  unsigned char h[44];
+  uint32_t data = (uint32_t)(n * 2), v;
+  size_t i;
+  if (!f) return 0;
+  memcpy(h, "RIFF\0\0\0\0WAVEfmt \x10\0\0\0\x01\0\x01\0\0\0\0\0\0\0\0\0\x02\0\x10\0data\0\0\0\0", 44);
+  v = 36 + data;
+  for (i = 0; i < 4; i++) h[4 + i] = (unsigned char)(v >> (8 * i));
+  for (i = 0; i < 4; i++) h[24 + i] = (unsigned char)(rate >> (8 * i));
+  v = rate * 2;
+  for (i = 0; i < 4; i++) h[28 + i] = (unsigned char)(v >> (8 * i));
+  for (i = 0; i < 4; i++) h[40 + i] = (unsigned char)(data >> (8 * i));
+  fwrite(h, 1, 44, f);
+  for (i = 0; i < n; i++) {
+    unsigned char b[2];
+    b[0] = (unsigned char)(pcm[i] & 0xff);
+    b[1] = (unsigned char)((pcm[i] >> 8) & 0xff);
+    fwrite(b, 1, 2, f);
+  }
+  fclose(f);
+  return 1;
+}
+
+/* Speaks `text` into the head and writes the audio to `wav_path`; returns its duration, s. */
+static double speak(th_head *head, const char *text, const char *wav_path) {
+  th_audio *audio = NULL;
+  uint32_t rate = 0;
+  size_t frames = 0;
+  int16_t *pcm;
+  double seconds;
+  if (th_head_speak(head, text, strlen(text), "en", 2, &audio) != TH_STATUS_OK) return -1;
+  th_audio_info(audio, &rate, NULL, &frames);
+  pcm = (int16_t *)malloc(frames * sizeof *pcm + 1);
+  th_audio_samples_i16(audio, pcm, frames);
+  write_wav(wav_path, pcm, frames, rate);
+  seconds = (double)frames / rate;
+  free(pcm);
+  th_audio_free(audio);
+  return seconds;
+}
+
 /* RGBA (sRGB) to Y'CbCr 4:2:0 (BT.601, full range), one Y4M frame. */
 static void write_frame(FILE *out, const unsigned char *rgba, unsigned char *planes) {
   unsigned char *yp = planes, *up = planes + WIDTH * HEIGHT, *vp = up + WIDTH * HEIGHT / 4;
@@ -94,18 +136,28 @@ int main(int argc, char **argv) {
   float measures[16];
   long frames, i;
   int render = !(argc > 3 && strcmp(argv[3], "--no-render") == 0);
+  size_t arg_len;
+  char wav_path[4096];
   FILE *out;
   if (argc < 3) {
-    fprintf(stderr, "usage: %s LABELS.pho OUT.y4m [--no-render]\n", argv[0]);
+    fprintf(stderr, "usage: %s (LABELS.pho | \"text to say\") OUT.y4m [--no-render]\n", argv[0]);
     return 2;
   }
-  n = read_pho(argv[1], phones, MAX_PHONES);
-  if (n == 0) {
-    fprintf(stderr, "dialogue: %s: no phones\n", argv[1]);
-    return 1;
-  }
-  end = phones[n - 1].onset + phones[n - 1].duration;
   if (th_head_new(TH_ABI_VERSION, NULL, &head) != TH_STATUS_OK) return fail("th_head_new");
+  arg_len = strlen(argv[1]);
+  if (arg_len > 4 && strcmp(argv[1] + arg_len - 4, ".pho") == 0) {
+    n = read_pho(argv[1], phones, MAX_PHONES);
+    if (n == 0) {
+      fprintf(stderr, "dialogue: %s: no phones\n", argv[1]);
+      return 1;
+    }
+    end = phones[n - 1].onset + phones[n - 1].duration;
+  } else {
+    snprintf(wav_path, sizeof wav_path, "%s.wav", argv[2]);
+    end = speak(head, argv[1], wav_path); /* every event is in the head when this returns */
+    if (end <= 0) return fail("th_head_speak");
+    n = 0;
+  }
   if (render) {
     ro.width = WIDTH;
     ro.height = HEIGHT;

@@ -16,6 +16,7 @@
 #![allow(non_camel_case_types)]
 
 pub mod args;
+pub mod audio;
 pub mod head;
 pub mod log;
 pub mod render;

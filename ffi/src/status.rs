@@ -9,7 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::log::{log, TH_LOG_DEBUG, TH_LOG_ERROR};
 
 /// The result of every fallible call. Values are numbered in blocks and never reused:
-/// 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering.
+/// 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering;
+/// 400s audio; 500s text-to-speech.
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum th_status {
@@ -46,10 +47,15 @@ pub enum th_status {
     Render = 300,
     /// The call needs a renderer and none is attached (`th_head_attach_renderer`).
     NoRenderer = 301,
+    /// No usable audio device, or it failed.
+    Audio = 400,
+    /// The text-to-speech engine (eSpeak NG) is missing or failed; the message says how to
+    /// install it.
+    Tts = 500,
 }
 
 /// Every status, for `th_status_str` and the tests.
-pub(crate) const ALL_STATUSES: [th_status; 16] = [
+pub(crate) const ALL_STATUSES: [th_status; 18] = [
     th_status::Ok,
     th_status::NullArgument,
     th_status::InvalidArgument,
@@ -66,6 +72,8 @@ pub(crate) const ALL_STATUSES: [th_status; 16] = [
     th_status::UnknownParameter,
     th_status::Render,
     th_status::NoRenderer,
+    th_status::Audio,
+    th_status::Tts,
 ];
 
 impl th_status {
@@ -88,6 +96,8 @@ impl th_status {
             th_status::UnknownParameter => c"TH_STATUS_UNKNOWN_PARAMETER",
             th_status::Render => c"TH_STATUS_RENDER",
             th_status::NoRenderer => c"TH_STATUS_NO_RENDERER",
+            th_status::Audio => c"TH_STATUS_AUDIO",
+            th_status::Tts => c"TH_STATUS_TTS",
         }
     }
 }
@@ -131,6 +141,8 @@ impl From<talkinghead::Error> for Failure {
             E::UnknownParameter { .. } => th_status::UnknownParameter,
             E::Model(_) => th_status::Model,
             E::Render(_) => th_status::Render,
+            E::Audio(_) => th_status::Audio,
+            E::Tts(_) => th_status::Tts,
         };
         Failure::new(status, e.to_string())
     }

@@ -64,6 +64,7 @@ struct Fixtures {
     mapping: PathBuf,
     track: PathBuf,
     labels: PathBuf,
+    wav: PathBuf,
 }
 
 fn fixtures() -> &'static Fixtures {
@@ -83,7 +84,14 @@ fn fixtures() -> &'static Fixtures {
         }
         let track_path = d.join("track.tsv");
         track.write(&track_path).unwrap();
+        let wav = d.join("stereo.wav");
+        let samples = [0.5f32, -0.25].repeat(1600);
+        talkinghead::audio::Audio::new(16_000, 2, samples)
+            .unwrap()
+            .write(&wav, talkinghead::audio::WavFormat::Float32)
+            .unwrap();
         Fixtures {
+            wav,
             model,
             mapping,
             track: track_path,
@@ -194,6 +202,7 @@ fn abi_test(mode: Mode, render: bool) {
         f.mapping.as_os_str(),
         f.track.as_os_str(),
         f.labels.as_os_str(),
+        f.wav.as_os_str(),
         dir.as_os_str(),
     ];
     if render {
@@ -320,6 +329,18 @@ fn examples(mode: Mode) {
         let header = bytes.iter().position(|&b| b == b'\n').unwrap() + 1;
         assert_eq!((bytes.len() - header) % frame, 0);
         assert_eq!((bytes.len() - header) / frame, 42);
+        // eSpeak NG through the library: the Y4M covers the WAV at 60 Hz.
+        let said = dir.join("said.y4m");
+        let out = exec(&dialogue, &["a papa".as_ref(), said.as_os_str()], mode);
+        assert!(out.contains("frames"), "{out}");
+        let wav = talkinghead::audio::Audio::read(&dir.join("said.y4m.wav")).unwrap();
+        let frames = (std::fs::read(&said).unwrap().len() - header) / frame;
+        let expect = (wav.duration() * 60.0 - 1e-9).ceil() as usize;
+        assert!(
+            wav.duration() > 0.3 && frames == expect,
+            "{frames} frames, {} s",
+            wav.duration()
+        );
     }
 }
 

@@ -42,6 +42,13 @@ pub enum Error {
     /// The message says what failed and, where it helps, what to install.
     #[error("rendering: {0}")]
     Render(String),
+    /// No usable audio output device, or the device failed while playing.
+    #[error("audio: {0}")]
+    Audio(String),
+    /// The text-to-speech engine could not be loaded or failed; the message says how to
+    /// install it where that helps.
+    #[error("text-to-speech: {0}")]
+    Tts(String),
 }
 
 impl Error {

@@ -19,6 +19,7 @@
 
 use std::path::Path;
 
+use crate::audio::Audio;
 use crate::coart::{Fallback, Mapping, Stream, OPEN_SEGMENT_S};
 use crate::error::{Error, Result};
 use crate::measures::{MeasureSet, Measures};
@@ -28,6 +29,7 @@ use crate::render::{
     dump, frame_count, open_sink, DumpStats, Gpu, RenderSettings, Renderer, VideoFormat,
 };
 use crate::track::{Player, Track};
+use crate::tts::{Espeak, EventTiming, Feeder};
 
 /// Where a head's parameters come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -226,6 +228,33 @@ impl Head {
         self.finish(timeline.end())
     }
 
+    /// Synthesises `text` with `engine` (its current voice) and makes the utterance the
+    /// phoneme timeline: the timeline is cleared, every phoneme event is pushed as it arrives
+    /// (`t = 0` at the first sample, with eSpeak NG's event timing), and the timeline is
+    /// finished at the audio's end. Returns the audio (mono, at the engine's rate) and the
+    /// number of events the timeline rejected.
+    pub fn speak(&mut self, engine: &mut Espeak, text: &str) -> Result<(Audio, usize)> {
+        self.clear();
+        let mut feeder = Feeder::new(EventTiming::default());
+        let mut pcm: Vec<i16> = Vec::new();
+        let mut rejected = 0;
+        let stream = &mut self.stream;
+        engine.synthesize_with(text, &mut |samples, events| {
+            pcm.extend_from_slice(samples);
+            for e in events {
+                if feeder.push(stream, &e.ipa, e.time).is_err() {
+                    rejected += 1;
+                }
+            }
+            true
+        })?;
+        let audio = Audio::from_i16_mono(engine.sample_rate(), &pcm);
+        feeder.finish(&mut self.stream, audio.duration());
+        self.stream_end = audio.duration();
+        self.touched();
+        Ok((audio, rejected))
+    }
+
     /// Empties the phoneme timeline (a new utterance; the clock starts over).
     pub fn clear(&mut self) {
         // The mapping was validated when the stream was first made from it.
@@ -348,7 +377,8 @@ impl Head {
         }
     }
 
-    /// Renders the source from 0 to `duration` seconds (`None`: to [`Head::end`]) at `fps`
+    /// Renders the source from 0 to `duration` seconds (`None`: the WAV's duration where
+    /// `audio` is given, else to [`Head::end`]) at `fps`
     /// into `out` (`.y4m`, `.mp4` with `audio` muxed in, `.png` still, `.rgba`, else a PNG
     /// sequence directory), with a renderer of its own made from `settings`. Frame `i` shows
     /// `t = i / fps`.
@@ -365,7 +395,11 @@ impl Head {
                 "frame rate {fps} must be in (0, 1000]"
             )));
         }
-        let duration = duration.unwrap_or_else(|| self.end());
+        let duration = match (duration, audio) {
+            (Some(d), _) => d,
+            (None, Some(wav)) => Audio::read(wav)?.duration(),
+            (None, None) => self.end(),
+        };
         if !(duration.is_finite() && duration > 0.0) {
             return Err(Error::Invalid(format!(
                 "duration {duration} s: it must be positive (push phonemes or load a track first)"

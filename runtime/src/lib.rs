@@ -12,6 +12,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![warn(missing_docs)]
 
+pub mod audio;
 pub mod coart;
 pub mod error;
 pub mod head;
@@ -20,6 +21,7 @@ pub mod model;
 pub mod phoneme;
 pub mod render;
 pub mod track;
+pub mod tts;
 
 pub use coart::{Evaluator, Mapping, Stream};
 pub use error::{Error, Result};

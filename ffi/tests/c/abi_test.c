@@ -1,5 +1,6 @@
 /* Every exported function of libtalkinghead with good and bad arguments.
- * Usage: abi_test MODEL.glb MAPPING.json TRACK.tsv LABELS.pho OUT_DIR [render]
+ * Usage: abi_test MODEL.glb MAPPING.json TRACK.tsv LABELS.pho STEREO.wav OUT_DIR [render]
+ * (STEREO.wav: 16 kHz, 2 channels, 1600 frames, left 0.5, right -0.25, 32-bit float)
  * Exits 0 when every check passes; prints the first failure otherwise. */
 #include <math.h>
 #include <stdio.h>
@@ -376,11 +377,74 @@ static void rendering(th_head *h, const char *out_dir) {
   CHECK(frames == 10); /* 0.4 s at 25 fps */
 }
 
+static void audio_and_tts(th_head *h, const char *wav, const char *labels) {
+  th_audio *a = NULL;
+  uint32_t rate = 0, ch = 0;
+  size_t frames = 0, i;
+  float *buf, m[8], lo = 1e9f, hi = -1e9f;
+  int16_t *pcm;
+  double hz = 0;
+  th_status s;
+  EXPECT(th_wav_load(NULL, 3, &a), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_wav_load(S(wav), NULL), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_wav_load(wav, 0, &a), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_wav_load("\xff.wav", 5, &a), TH_STATUS_INVALID_UTF8);
+  EXPECT(th_wav_load(S("/nonexistent.wav"), &a), TH_STATUS_IO);
+  EXPECT(th_wav_load(S(labels), &a), TH_STATUS_PARSE);
+  CHECK(a == NULL);
+  OK(th_wav_load(S(wav), &a));
+  OK(th_audio_info(a, &rate, &ch, &frames));
+  CHECK(rate == 16000 && ch == 2 && frames == 1600);
+  OK(th_audio_info(a, NULL, NULL, NULL));
+  EXPECT(th_audio_info(NULL, &rate, &ch, &frames), TH_STATUS_NULL_ARGUMENT);
+  buf = (float *)malloc(frames * ch * sizeof *buf);
+  pcm = (int16_t *)malloc(frames * ch * sizeof *pcm);
+  OK(th_audio_samples(a, buf, frames * ch));
+  CHECK(buf[0] == 0.5f && buf[1] == -0.25f && buf[2 * frames - 1] == -0.25f);
+  EXPECT(th_audio_samples(a, buf, frames * ch - 1), TH_STATUS_BUFFER_TOO_SMALL);
+  EXPECT(th_audio_samples(a, NULL, frames * ch), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_audio_samples(NULL, buf, frames * ch), TH_STATUS_NULL_ARGUMENT);
+  OK(th_audio_samples_i16(a, pcm, frames * ch));
+  CHECK(pcm[0] == 16384 && pcm[1] == -8192);
+  EXPECT(th_audio_samples_i16(a, pcm, 1), TH_STATUS_BUFFER_TOO_SMALL);
+  EXPECT(th_audio_samples_i16(a, NULL, frames * ch), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_audio_samples_i16(NULL, pcm, frames * ch), TH_STATUS_NULL_ARGUMENT);
+  th_audio_free(a);
+  th_audio_free(NULL);
+  free(buf);
+  free(pcm);
+
+  a = NULL;
+  EXPECT(th_head_speak(NULL, S("hello"), NULL, 0, &a), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_speak(h, NULL, 5, NULL, 0, &a), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_speak(h, "hello", 0, NULL, 0, &a), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_speak(h, "\xff", 1, NULL, 0, &a), TH_STATUS_INVALID_UTF8);
+  EXPECT(th_head_speak(h, "a\0b", 3, NULL, 0, &a), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_speak(h, S("hello"), "\xff", 1, &a), TH_STATUS_INVALID_UTF8);
+  EXPECT(th_head_speak(h, S("hello"), NULL, 0, NULL), TH_STATUS_NULL_ARGUMENT);
+  s = th_head_speak(h, S("hello"), "e\0n", 3, &a); /* a NUL inside the voice */
+  CHECK(s == TH_STATUS_INVALID_ARGUMENT);
+  CHECK(a == NULL);
+  OK(th_head_speak(h, S("a papa"), S("en"), &a));
+  CHECK(a != NULL);
+  OK(th_audio_info(a, &rate, &ch, &frames));
+  CHECK(rate == 22050 && ch == 1 && frames > rate / 4);
+  OK(th_head_horizon(h, &hz, NULL));
+  CHECK(isinf(hz) && hz > 0);
+  for (i = 0; i < 100; i++) {
+    OK(th_head_eval_measures(h, (double)frames / rate * i / 100.0, m, 8));
+    if (m[0] < lo) lo = m[0];
+    if (m[0] > hi) hi = m[0];
+  }
+  CHECK(lo < 1.0f && hi > 4.0f); /* the lips close for [p] and open for [a] */
+  th_audio_free(a);
+}
+
 int main(int argc, char **argv) {
   struct log_count log = {0, 0};
   th_head *h = NULL;
-  if (argc < 6) {
-    fprintf(stderr, "usage: %s MODEL MAPPING TRACK LABELS OUT_DIR [render]\n", argv[0]);
+  if (argc < 7) {
+    fprintf(stderr, "usage: %s MODEL MAPPING TRACK LABELS WAV OUT_DIR [render]\n", argv[0]);
     return 2;
   }
   EXPECT(th_set_log_callback(on_log, &log, 99), TH_STATUS_INVALID_ARGUMENT);
@@ -394,7 +458,8 @@ int main(int argc, char **argv) {
   phonemes(h, &log);
   parameters_and_measures(h);
   meshes(h);
-  if (argc > 6 && strcmp(argv[6], "render") == 0) rendering(h, argv[5]);
+  if (argc > 7 && strcmp(argv[7], "render") == 0) rendering(h, argv[6]);
+  audio_and_tts(h, argv[5], argv[4]);
   th_head_free(h);
   OK(th_set_log_callback(NULL, NULL, 0));
   if (failures) {

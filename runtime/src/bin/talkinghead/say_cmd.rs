@@ -1,0 +1,216 @@
+//! `talkinghead say`: text → eSpeak NG → coarticulated articulation → video with its audio.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use talkinghead::audio::WavFormat;
+use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
+use talkinghead::render::{
+    dump, frame_count, open_sink, Gpu, RenderSettings, Renderer, VideoFormat,
+};
+use talkinghead::track::Track;
+use talkinghead::tts::{speak, Espeak, EventTiming, Utterance};
+use talkinghead::{Error, Model, Result};
+
+use crate::model_cmd::load_model;
+use crate::params_cmd::load_mapping;
+use crate::progress;
+
+/// Arguments of `say`.
+#[derive(Args)]
+pub struct SayArgs {
+    /// The text to speak (UTF-8).
+    text: String,
+    /// eSpeak NG voice: a language (`sv`, `en`, `en-us`) or a voice name; `--voice list`
+    /// lists the installed voices.
+    #[arg(long, default_value = "sv")]
+    voice: String,
+    /// front, profile, three-quarter, xray or cutaway.
+    #[arg(long, default_value = "front")]
+    view: String,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480")]
+    size: String,
+    /// Frames a second.
+    #[arg(long, default_value_t = 60.0)]
+    fps: f64,
+    /// Samples per pixel (1 or 4).
+    #[arg(long, default_value_t = 4)]
+    samples: u32,
+    /// Mapping file (JSON); the embedded default mapping when omitted.
+    #[arg(long)]
+    mapping: Option<PathBuf>,
+    /// Model file (.glb); the built-in head when omitted.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Output: FILE.mp4 (H.264 + AAC through ffmpeg), FILE.y4m, or a directory of PNG frames.
+    /// The WAV is written beside it (FILE.wav, or DIR/audio.wav).
+    #[arg(long)]
+    out: PathBuf,
+    /// Also write the parameters and the articulatory measures (mm) of every frame (TSV).
+    #[arg(long)]
+    track_out: Option<PathBuf>,
+    /// Path of the eSpeak NG library (default: libespeak-ng.so.1 from the system).
+    #[arg(long)]
+    espeak_lib: Option<PathBuf>,
+    /// Use eSpeak NG's event times as they are (no closure correction for /p t k/).
+    #[arg(long)]
+    raw_event_timing: bool,
+}
+
+/// Where the WAV goes for an output path.
+pub fn wav_path(out: &Path) -> PathBuf {
+    match out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") => out.with_extension("wav"),
+        _ => out.join("audio.wav"),
+    }
+}
+
+/// Checks a frame rate given on the command line.
+pub fn check_fps(fps: f64) -> Result<()> {
+    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        return Err(Error::Invalid(format!("--fps {fps} must lie in (0, 1000]")));
+    }
+    Ok(())
+}
+
+/// Prints the installed voices when `voice` is `list`; returns whether it did.
+pub fn list_voices(engine: &Espeak, voice: &str) -> bool {
+    if voice.trim() != "list" {
+        return false;
+    }
+    println!(
+        "eSpeak NG {} voices (language, name, file):",
+        engine.version()
+    );
+    for v in engine.voices() {
+        println!("{}\t{}\t{}", v.languages.join(","), v.name, v.identifier);
+    }
+    true
+}
+
+/// Runs `say`.
+pub fn run(a: SayArgs) -> Result<()> {
+    check_fps(a.fps)?;
+    let (width, height) = talkinghead::render::parse_size(&a.size)?;
+    let view = a.view.parse()?;
+    let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
+    if list_voices(&engine, &a.voice) {
+        return Ok(());
+    }
+    engine.set_voice(&a.voice)?;
+    let model = load_model(a.model.as_ref())?;
+    let mapping = load_mapping(a.mapping.as_ref())?;
+    let timing = if a.raw_event_timing {
+        EventTiming::NONE
+    } else {
+        EventTiming::ESPEAK_NG
+    };
+    let utt = speak(&mut engine, &a.text, &mapping, &model, timing)?;
+    drop(engine);
+    for f in utt.stream.fallbacks() {
+        eprintln!(
+            "talkinghead: note: `{}` is not in the mapping; using `{}`",
+            f.symbol, f.used
+        );
+    }
+    let duration = utt.audio.duration();
+    if duration <= 0.0 {
+        return Err(Error::Tts(format!(
+            "eSpeak NG produced no audio for `{}`",
+            a.text
+        )));
+    }
+    let is_dir = !matches!(
+        a.out
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref(),
+        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") | Some("png")
+    );
+    if is_dir {
+        std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    }
+    let wav = wav_path(&a.out);
+    utt.audio.write(&wav, WavFormat::Int16)?;
+    let frames = frame_count(duration, a.fps);
+    if let Some(t) = &a.track_out {
+        write_track(&utt, &model, frames, a.fps, t)?;
+    }
+    let gpu = Gpu::new()?;
+    let settings = RenderSettings {
+        width,
+        height,
+        samples: a.samples,
+        view,
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(&gpu, &model, settings)?;
+    let format = VideoFormat {
+        width,
+        height,
+        fps: a.fps,
+    };
+    let mut sink = open_sink(&a.out, format, Some(&wav))?;
+    let bar = progress::bar(frames, "rendering");
+    let stream = &utt.stream;
+    let stats = dump(
+        &mut renderer,
+        &model,
+        frames,
+        a.fps,
+        |t, v| stream.eval(t, v),
+        sink.as_mut(),
+        &mut |done| {
+            if let Some(b) = &bar {
+                b.set_position(done);
+            }
+        },
+    )?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    eprintln!(
+        "wrote {} ({} frames at {} fps for {:.3} s of audio, {} phonemes; {:.1} frames/s, {:.2}x real time) and {}",
+        a.out.display(),
+        stats.frames,
+        a.fps,
+        duration,
+        utt.events.len(),
+        stats.frames_per_second(),
+        duration / stats.seconds.max(1e-9),
+        wav.display()
+    );
+    Ok(())
+}
+
+/// Writes the parameters and measures of every frame.
+fn write_track(utt: &Utterance, model: &Model, frames: u64, fps: f64, path: &Path) -> Result<()> {
+    let mut names: Vec<String> = model
+        .parameter_names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let np = names.len();
+    names.extend(MEASURE_NAMES.iter().map(|s| s.to_string()));
+    let mut track = Track::new(names, fps, 0.0)?;
+    let set = MeasureSet::new(model);
+    let mut pose = model.rest_pose();
+    let neutral = model.neutral_values();
+    let mut frame = vec![0.0f32; np + MEASURE_NAMES.len()];
+    for i in 0..frames {
+        let t = i as f64 / fps;
+        frame[..np].copy_from_slice(&neutral);
+        utt.stream.eval(t, &mut frame[..np]);
+        model.deform(&frame[..np], &mut pose);
+        frame[np..].copy_from_slice(&set.measure(&pose).values());
+        track.push_frame(&frame)?;
+    }
+    track.write(path)
+}
