@@ -14,6 +14,7 @@ PKGS=(
   g++                  # the C ABI tests compile C/C++ programs (with ASan and UBSan)
   valgrind             # ... and run them under valgrind
   pkg-config           # ... and build against the installed library with pkg-config
+  cmake                # ... and build the examples with examples/CMakeLists.txt
 )
 
 missing=()

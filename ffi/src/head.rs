@@ -622,3 +622,29 @@ pub unsafe extern "C" fn th_head_mesh_normals(
     // SAFETY: the caller's contract.
     unsafe { mesh_array(head, mesh, t, out, len, PoseArray::Normals) }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_on_a_head_poisons_it_and_free_still_works() {
+        let mut h: *mut th_head = ptr::null_mut();
+        // SAFETY: valid out pointer; the handle is used on this thread only and freed once.
+        unsafe {
+            assert_eq!(
+                th_head_new(TH_ABI_VERSION, ptr::null(), &mut h),
+                th_status::Ok
+            );
+            let mut n = 0usize;
+            assert_eq!(th_head_parameter_count(h, &mut n), th_status::Ok);
+            let s = with_head(h, |_| panic!("deliberate"));
+            assert_eq!(s, th_status::Panic);
+            assert!(crate::status::last_error().contains("deliberate"));
+            let mut m = 0usize;
+            assert_eq!(th_head_parameter_count(h, &mut m), th_status::Poisoned);
+            assert_eq!(m, 0, "no output on failure");
+            th_head_free(h);
+        }
+    }
+}

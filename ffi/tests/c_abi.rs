@@ -2,7 +2,7 @@
 //! compiles as C99, C11, C++11 and C++17 with warnings as errors; the C test of every exported
 //! function and the examples run plain, under AddressSanitizer + UBSan and under valgrind; the
 //! installed library builds a program with `cc app.c $(pkg-config --cflags --libs
-//! talkinghead)`; and, through libloading, several heads in parallel threads give the same
+//! talkinghead)` and the examples with CMake; and, through libloading, several heads in parallel threads give the same
 //! results as one at a time.
 
 use std::path::{Path, PathBuf};
@@ -386,6 +386,19 @@ fn installed_library_builds_with_pkg_config() {
         .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
     let out = run(Command::new(dir.join("app")).env_remove("LD_LIBRARY_PATH"));
     assert!(out.contains("jaw_open"), "{out}");
+    // examples/CMakeLists.txt builds the examples against the same installation.
+    let build = dir.join("cmake-build");
+    run(Command::new("cmake")
+        .arg("-S")
+        .arg(root().join("examples"))
+        .arg("-B")
+        .arg(&build)
+        .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
+    run(Command::new("cmake").arg("--build").arg(&build));
+    let out = run(Command::new(build.join("params")).env_remove("LD_LIBRARY_PATH"));
+    assert!(out.contains("jaw_bone_deg"), "{out}");
+    let out = run(Command::new(build.join("hello")).env_remove("LD_LIBRARY_PATH"));
+    assert!(out.contains("lip_aperture_mm"), "{out}");
 }
 
 mod dynamic {
