@@ -178,15 +178,16 @@ typedef struct th_dump_options {
   struct th_render_options render;
   // Frames per second, in (0, 1000] (default 60). Frame `i` shows `t = i / fps`.
   double fps;
-  // Seconds to render; 0 for the whole source (to the end of the pushed phonemes or the
-  // track).
+  // Seconds to render; 0 for the whole source: the WAV's duration where `audio` is given,
+  // else to the end of the pushed phonemes or the track.
   double duration;
   // Output as UTF-8 bytes: `*.y4m`, `*.mp4` (through ffmpeg), `*.png` (one still), `*.rgba`,
   // else a directory of PNG frames.
   const char *output;
   // Length of `output`.
   size_t output_len;
-  // A WAV file to mux into an MP4 (it starts at t = 0); NULL (length 0) for none.
+  // A WAV file (it starts at t = 0): muxed into an MP4 output, and the length of the dump
+  // when `duration` is 0; NULL (length 0) for none.
   const char *audio;
   // Length of `audio`.
   size_t audio_len;

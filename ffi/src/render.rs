@@ -229,15 +229,16 @@ pub struct th_dump_options {
     pub render: th_render_options,
     /// Frames per second, in (0, 1000] (default 60). Frame `i` shows `t = i / fps`.
     pub fps: f64,
-    /// Seconds to render; 0 for the whole source (to the end of the pushed phonemes or the
-    /// track).
+    /// Seconds to render; 0 for the whole source: the WAV's duration where `audio` is given,
+    /// else to the end of the pushed phonemes or the track.
     pub duration: f64,
     /// Output as UTF-8 bytes: `*.y4m`, `*.mp4` (through ffmpeg), `*.png` (one still), `*.rgba`,
     /// else a directory of PNG frames.
     pub output: *const c_char,
     /// Length of `output`.
     pub output_len: usize,
-    /// A WAV file to mux into an MP4 (it starts at t = 0); NULL (length 0) for none.
+    /// A WAV file (it starts at t = 0): muxed into an MP4 output, and the length of the dump
+    /// when `duration` is 0; NULL (length 0) for none.
     pub audio: *const c_char,
     /// Length of `audio`.
     pub audio_len: usize,

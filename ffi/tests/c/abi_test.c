@@ -289,7 +289,7 @@ static void meshes(th_head *h) {
   }
 }
 
-static void rendering(th_head *h, const char *out_dir) {
+static void rendering(th_head *h, const char *out_dir, const char *wav) {
   th_render_options o = TH_RENDER_OPTIONS_INIT;
   th_render_options d = th_render_options_default();
   th_dump_options dump = TH_DUMP_OPTIONS_INIT;
@@ -375,6 +375,14 @@ static void rendering(th_head *h, const char *out_dir) {
   CHECK(frames == 0);
   OK(th_head_dump(h, &dump, &frames));
   CHECK(frames == 10); /* 0.4 s at 25 fps */
+  dump.audio = wav; /* its 0.1 s set the length */
+  dump.audio_len = strlen(wav);
+  OK(th_head_dump(h, &dump, &frames));
+  CHECK(frames == 3);
+  dump.audio = "/nonexistent.wav";
+  dump.audio_len = strlen(dump.audio);
+  EXPECT(th_head_dump(h, &dump, &frames), TH_STATUS_IO);
+  CHECK(frames == 3);
 }
 
 static void audio_and_tts(th_head *h, const char *wav, const char *labels) {
@@ -458,7 +466,7 @@ int main(int argc, char **argv) {
   phonemes(h, &log);
   parameters_and_measures(h);
   meshes(h);
-  if (argc > 7 && strcmp(argv[7], "render") == 0) rendering(h, argv[6]);
+  if (argc > 7 && strcmp(argv[7], "render") == 0) rendering(h, argv[6], argv[5]);
   audio_and_tts(h, argv[5], argv[4]);
   th_head_free(h);
   OK(th_set_log_callback(NULL, NULL, 0));
