@@ -19,6 +19,7 @@ pub mod args;
 pub mod audio;
 pub mod head;
 pub mod log;
+pub mod mesh;
 pub mod render;
 pub mod status;
 
