@@ -167,6 +167,8 @@ typedef struct th_render_options {
   uint32_t view;
   // Background colour `0xRRGGBB`, sRGB (default `0xECEEF2`).
   uint32_t background_rgb;
+  // Frames `th_head_render_submit` may queue before one is received, 1 to 8 (default 3).
+  uint32_t frames_in_flight;
 } th_render_options;
 
 // Options of `th_head_dump`. Initialise with `TH_DUMP_OPTIONS_INIT` or
@@ -483,6 +485,27 @@ th_status th_head_set_view(struct th_head *head, uint32_t view_);
 // `head` a live handle; `rgba` writable for `len` bytes.
 th_status th_head_render(struct th_head *head, double t, uint8_t *rgba, size_t len, size_t stride);
 
+// Deforms the head at `t` seconds and queues its frame on the device without waiting (the
+// CPU can prepare the next frame meanwhile). At most `frames_in_flight` frames wait
+// (`TH_STATUS_INVALID_ARGUMENT` beyond); receive them in order with
+// `th_head_render_receive`. `th_head_render` drops frames in flight.
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_render_submit(struct th_head *head, double t);
+
+// Waits for the oldest submitted frame and copies it into `rgba[0..len]` (layout as
+// `th_head_render`); `*t` (may be NULL) gets its time. `TH_STATUS_INVALID_ARGUMENT` when no
+// frame is in flight.
+//
+// # Safety
+// `head` a live handle; `rgba` writable for `len` bytes; `t` NULL or writable.
+th_status th_head_render_receive(struct th_head *head,
+                                 uint8_t *rgba,
+                                 size_t len,
+                                 size_t stride,
+                                 double *t);
+
 // `*width` and `*height` get the attached renderer's image size, pixels.
 //
 // # Safety
@@ -511,5 +534,5 @@ th_status th_head_dump(struct th_head *head,
 
 /* Initialisers for the option structs (the same values as th_..._default()). */
 #define TH_HEAD_OPTIONS_INIT { (uint32_t)sizeof(th_head_options), NULL, 0, NULL, 0 }
-#define TH_RENDER_OPTIONS_INIT { (uint32_t)sizeof(th_render_options), 640, 480, 4, TH_VIEW_FRONT, 0xECEEF2u }
+#define TH_RENDER_OPTIONS_INIT { (uint32_t)sizeof(th_render_options), 640, 480, 4, TH_VIEW_FRONT, 0xECEEF2u, 3 }
 #define TH_DUMP_OPTIONS_INIT { (uint32_t)sizeof(th_dump_options), TH_RENDER_OPTIONS_INIT, 60.0, 0.0, NULL, 0, NULL, 0 }

@@ -39,6 +39,8 @@ pub struct th_render_options {
     pub view: u32,
     /// Background colour `0xRRGGBB`, sRGB (default `0xECEEF2`).
     pub background_rgb: u32,
+    /// Frames `th_head_render_submit` may queue before one is received, 1 to 8 (default 3).
+    pub frames_in_flight: u32,
 }
 
 /// The default render options: 640×480, 4 samples, front view.
@@ -51,6 +53,7 @@ pub extern "C" fn th_render_options_default() -> th_render_options {
         samples: 4,
         view: TH_VIEW_FRONT,
         background_rgb: 0xECEEF2,
+        frames_in_flight: 3,
     };
     boundary!(value d, { d })
 }
@@ -84,6 +87,8 @@ fn settings(o: &th_render_options) -> FfiResult<RenderSettings> {
         samples: o.samples,
         view: view(o.view)?,
         background: [r, g, b],
+        frames_in_flight: usize::try_from(o.frames_in_flight)
+            .map_err(|_| Failure::invalid("`frames_in_flight` does not fit"))?,
         ..RenderSettings::default()
     };
     s.validate()?;
@@ -177,20 +182,73 @@ pub unsafe extern "C" fn th_head_render(
     unsafe {
         with_head(head, |h| {
             let t = finite(t, "t")?;
-            let r = h.renderer().ok_or_else(no_renderer)?;
-            let (w, ht) = (r.settings().width as usize, r.settings().height as usize);
-            if stride < w * 4 {
-                return Err(Failure::invalid(format!(
-                    "`stride` {stride} is less than 4 × width = {}",
-                    w * 4
-                )));
-            }
-            let need = stride
-                .checked_mul(ht - 1)
-                .and_then(|n| n.checked_add(w * 4))
-                .ok_or_else(|| Failure::invalid("`stride` × height overflows"))?;
+            let need = frame_need(h, stride)?;
             let out = args::out_slice(rgba, len, need, "rgba")?;
             Ok(h.render_at(t, &mut out[..need], stride)?)
+        })
+    }
+}
+
+fn frame_need(h: &talkinghead::Head, stride: usize) -> FfiResult<usize> {
+    let r = h.renderer().ok_or_else(no_renderer)?;
+    let (w, ht) = (r.settings().width as usize, r.settings().height as usize);
+    if stride < w * 4 {
+        return Err(Failure::invalid(format!(
+            "`stride` {stride} is less than 4 × width = {}",
+            w * 4
+        )));
+    }
+    stride
+        .checked_mul(ht - 1)
+        .and_then(|n| n.checked_add(w * 4))
+        .ok_or_else(|| Failure::invalid("`stride` × height overflows"))
+}
+
+/// Deforms the head at `t` seconds and queues its frame on the device without waiting (the
+/// CPU can prepare the next frame meanwhile). At most `frames_in_flight` frames wait
+/// (`TH_STATUS_INVALID_ARGUMENT` beyond); receive them in order with
+/// `th_head_render_receive`. `th_head_render` drops frames in flight.
+///
+/// # Safety
+/// `head` a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_render_submit(head: *mut th_head, t: f64) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let t = finite(t, "t")?;
+            h.renderer().ok_or_else(no_renderer)?;
+            Ok(h.submit_at(t)?)
+        })
+    }
+}
+
+/// Waits for the oldest submitted frame and copies it into `rgba[0..len]` (layout as
+/// `th_head_render`); `*t` (may be NULL) gets its time. `TH_STATUS_INVALID_ARGUMENT` when no
+/// frame is in flight.
+///
+/// # Safety
+/// `head` a live handle; `rgba` writable for `len` bytes; `t` NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_render_receive(
+    head: *mut th_head,
+    rgba: *mut u8,
+    len: usize,
+    stride: usize,
+    t: *mut f64,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let need = frame_need(h, stride)?;
+            let out = args::out_slice(rgba, len, need, "rgba")?;
+            match h.receive(&mut out[..need], stride)? {
+                Some(time) => {
+                    write_out(t, time);
+                    Ok(())
+                }
+                None => Err(Failure::invalid("no frame is in flight: submit one first")),
+            }
         })
     }
 }

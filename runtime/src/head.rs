@@ -17,6 +17,7 @@
 //! Times are seconds on the caller's clock (audio time in a dialogue system). A `Head` is used
 //! by one thread at a time; different heads are independent and may run in parallel.
 
+use std::collections::VecDeque;
 use std::path::Path;
 
 use crate::audio::Audio;
@@ -58,6 +59,8 @@ pub struct Head {
     /// Bumped by every change of the parameter source, so that the cache is never stale.
     generation: u64,
     renderer: Option<Renderer>,
+    /// Times of the frames submitted and not yet received, oldest first.
+    in_flight: VecDeque<f64>,
 }
 
 fn check_time(t: f64, what: &str) -> Result<()> {
@@ -97,6 +100,7 @@ impl Head {
             posed: None,
             generation: 0,
             renderer: None,
+            in_flight: VecDeque::new(),
         })
     }
 
@@ -345,12 +349,14 @@ impl Head {
         settings.validate()?;
         let gpu = Gpu::new()?;
         self.renderer = Some(Renderer::new(&gpu, &self.model, settings)?);
+        self.in_flight.clear();
         Ok(())
     }
 
-    /// Drops the renderer (its GPU memory is freed).
+    /// Drops the renderer (its GPU memory is freed, frames in flight are dropped).
     pub fn detach_renderer(&mut self) {
         self.renderer = None;
+        self.in_flight.clear();
     }
 
     /// The renderer, if one is attached.
@@ -370,11 +376,56 @@ impl Head {
             return Err(Error::Invalid("no renderer: attach one first".into()));
         }
         self.pose_at(t)?;
-        let (pose, renderer) = (&self.pose, self.renderer.as_mut());
-        match renderer {
-            Some(r) => r.render(pose, out, stride),
-            None => unreachable!("checked above"),
+        let Some(r) = self.renderer.as_mut() else {
+            return Err(Error::Invalid("no renderer: attach one first".into()));
+        };
+        let result = r.render(&self.pose, out, stride);
+        // The renderer drops frames in flight (oldest first) before it renders.
+        let left = r.in_flight();
+        while self.in_flight.len() > left {
+            self.in_flight.pop_front();
         }
+        result
+    }
+
+    /// Deforms the head at `t` seconds and queues its frame on the device without waiting, so
+    /// that the CPU prepares the next frame while the device renders this one. At most the
+    /// renderer's `frames_in_flight` frames wait; receive them in order with
+    /// [`Head::receive`].
+    pub fn submit_at(&mut self, t: f64) -> Result<()> {
+        if self.renderer.is_none() {
+            return Err(Error::Invalid("no renderer: attach one first".into()));
+        }
+        self.pose_at(t)?;
+        if let Some(r) = self.renderer.as_mut() {
+            r.submit(&self.pose)?;
+        }
+        self.in_flight.push_back(t);
+        Ok(())
+    }
+
+    /// Waits for the oldest submitted frame and copies it into `out` (as
+    /// [`Head::render_at`]); returns its time, or `None` when no frame is in flight.
+    pub fn receive(&mut self, out: &mut [u8], stride: usize) -> Result<Option<f64>> {
+        let Some(r) = self.renderer.as_mut() else {
+            return Err(Error::Invalid("no renderer: attach one first".into()));
+        };
+        if self.in_flight.is_empty() {
+            return Ok(None);
+        }
+        let got = r.receive(out, stride);
+        let left = r.in_flight();
+        let mut t = None;
+        while self.in_flight.len() > left {
+            t = self.in_flight.pop_front();
+        }
+        got?;
+        Ok(t)
+    }
+
+    /// Frames submitted and not yet received.
+    pub fn frames_in_flight(&self) -> usize {
+        self.in_flight.len()
     }
 
     /// Renders the source from 0 to `duration` seconds (`None`: the WAV's duration where
@@ -466,6 +517,36 @@ mod tests {
         assert!(h.render_at(0.0, &mut [0; 16], 4).is_err());
         h.push_phoneme("a", 0.5, 0.1).unwrap();
         assert!(h.push_phoneme("a", 0.2, 0.1).is_err(), "out of order");
+    }
+
+    #[test]
+    fn submitted_frames_come_back_in_order_and_equal_rendered_ones() {
+        let mut h = head();
+        h.push_phoneme("a", 0.0, 0.2).unwrap();
+        h.push_phoneme("m", 0.2, 0.2).unwrap();
+        let settings = RenderSettings {
+            width: 48,
+            height: 32,
+            samples: 1,
+            frames_in_flight: 2,
+            ..Default::default()
+        };
+        if let Err(e) = h.attach_renderer(settings) {
+            panic!("no renderer (install mesa-vulkan-drivers): {e}");
+        }
+        let stride = 48 * 4;
+        let mut direct = vec![0u8; stride * 32];
+        h.render_at(0.3, &mut direct, stride).unwrap();
+        h.submit_at(0.1).unwrap();
+        h.submit_at(0.3).unwrap();
+        assert!(h.submit_at(0.35).is_err(), "two frames in flight at most");
+        let mut got = vec![0u8; stride * 32];
+        assert_eq!(h.receive(&mut got, stride).unwrap(), Some(0.1));
+        assert_ne!(got, direct);
+        assert_eq!(h.receive(&mut got, stride).unwrap(), Some(0.3));
+        assert_eq!(got, direct);
+        assert_eq!(h.receive(&mut got, stride).unwrap(), None);
+        assert_eq!(h.frames_in_flight(), 0);
     }
 
     #[test]

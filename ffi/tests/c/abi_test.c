@@ -300,7 +300,7 @@ static void rendering(th_head *h, const char *out_dir, const char *wav) {
   char path[1024];
   long differ = 0;
   CHECK(o.width == d.width && o.height == d.height && o.samples == d.samples &&
-        o.background_rgb == d.background_rgb);
+        o.background_rgb == d.background_rgb && o.frames_in_flight == d.frames_in_flight);
   EXPECT(th_head_render(h, 0.1, NULL, 0, 0), TH_STATUS_NO_RENDERER);
   EXPECT(th_head_render_size(h, &w, &ht), TH_STATUS_NO_RENDERER);
   EXPECT(th_head_set_view(h, TH_VIEW_PROFILE), TH_STATUS_NO_RENDERER);
@@ -317,6 +317,9 @@ static void rendering(th_head *h, const char *out_dir, const char *wav) {
   o.background_rgb = 0x1000000;
   EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
   o.background_rgb = 0x202020;
+  o.frames_in_flight = 0;
+  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
+  o.frames_in_flight = 3;
   o.struct_size = 0;
   EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_STRUCT_SIZE);
   o.struct_size = sizeof o;
@@ -348,7 +351,35 @@ static void rendering(th_head *h, const char *out_dir, const char *wav) {
   EXPECT(th_head_set_view(NULL, TH_VIEW_FRONT), TH_STATUS_NULL_ARGUMENT);
   OK(th_head_set_view(h, TH_VIEW_CUTAWAY));
   OK(th_head_render(h, 0.2, rgba, len, stride));
+  {
+    /* Pipelined: frames come back in order and equal th_head_render's. */
+    unsigned char *a2 = (unsigned char *)calloc(len, 1), *b2 = (unsigned char *)calloc(len, 1);
+    double tt = -1;
+    EXPECT(th_head_render_receive(h, a2, len, stride, &tt), TH_STATUS_INVALID_ARGUMENT); /* none */
+    EXPECT(th_head_render_submit(h, NAN), TH_STATUS_INVALID_ARGUMENT);
+    EXPECT(th_head_render_submit(NULL, 0.1), TH_STATUS_NULL_ARGUMENT);
+    OK(th_head_render(h, 0.3, b2, len, stride));
+    OK(th_head_render_submit(h, 0.1));
+    OK(th_head_render_submit(h, 0.3));
+    OK(th_head_render_submit(h, 0.35));
+    EXPECT(th_head_render_submit(h, 0.36), TH_STATUS_INVALID_ARGUMENT); /* 3 in flight */
+    EXPECT(th_head_render_receive(h, a2, stride * (ht - 1), stride, &tt), TH_STATUS_BUFFER_TOO_SMALL);
+    EXPECT(th_head_render_receive(h, a2, len, w * 4 - 1, &tt), TH_STATUS_INVALID_ARGUMENT);
+    EXPECT(th_head_render_receive(h, NULL, len, stride, &tt), TH_STATUS_NULL_ARGUMENT);
+    EXPECT(th_head_render_receive(NULL, a2, len, stride, &tt), TH_STATUS_NULL_ARGUMENT);
+    CHECK(tt == -1);
+    OK(th_head_render_receive(h, a2, len, stride, &tt));
+    CHECK(tt == 0.1);
+    OK(th_head_render_receive(h, a2, len, stride, NULL));
+    CHECK(memcmp(a2, b2, len) == 0);
+    OK(th_head_render_receive(h, a2, len, stride, &tt));
+    CHECK(tt == 0.35);
+    EXPECT(th_head_render_receive(h, a2, len, stride, &tt), TH_STATUS_INVALID_ARGUMENT);
+    free(a2);
+    free(b2);
+  }
   OK(th_head_detach_renderer(h));
+  EXPECT(th_head_render_submit(h, 0.1), TH_STATUS_NO_RENDERER);
   EXPECT(th_head_detach_renderer(NULL), TH_STATUS_NULL_ARGUMENT);
   EXPECT(th_head_render(h, 0.1, rgba, len, stride), TH_STATUS_NO_RENDERER);
   free(rgba);
