@@ -1,13 +1,11 @@
 //! The offscreen renderer: colour and depth targets, multisampling, per-frame upload of the
 //! deformed meshes, and a ring of readback buffers so that several frames are in flight.
 
-use std::collections::VecDeque;
-use std::sync::atomic::{AtomicU8, Ordering};
-use std::sync::Arc;
-
 use super::gpu::Gpu;
 use super::image::Image;
-use super::shading::{self, globals, material_index, MaterialShading, GLOBALS_SIZE};
+use super::pipelines::{Pipelines, COLOR_FORMAT, CUT_DEPTH_FORMAT, DEPTH_FORMAT, DYNAMIC_STRIDE};
+use super::readback::Readback;
+use super::shading::{self, globals, material_index, CutStyle, MaterialShading, GLOBALS_SIZE};
 use super::view::{Bounds, Camera, CutSide, Framing, View};
 use crate::error::{Error, Result};
 use crate::model::{Material, Model, Pose};
@@ -15,8 +13,7 @@ use crate::model::{Material, Model, Pose};
 /// Largest width or height a renderer accepts, pixels.
 pub const MAX_SIZE: u32 = 4096;
 
-/// Rows of a readback buffer are padded to this many bytes (wgpu's copy alignment).
-pub const ROW_ALIGNMENT: u32 = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+pub use super::readback::ROW_ALIGNMENT;
 
 /// How to render: image size, multisampling, view, camera, background, frames in flight.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,11 +79,6 @@ impl RenderSettings {
     }
 }
 
-const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth16Unorm;
-const DYNAMIC_STRIDE: u64 = 24;
-const STATIC_STRIDE: u64 = 16;
-
 struct Draw {
     indices: std::ops::Range<u32>,
     base_vertex: i32,
@@ -95,26 +87,12 @@ struct Draw {
     /// [`MIDLINE_REACH_MM`]): the cut-away view draws only those, so lateral parts (eyes,
     /// ears) do not show through the cut.
     on_midline: bool,
+    /// Whether the cut-away view caps it (a closed solid: tongue, teeth, gums).
+    solid: bool,
 }
 
 /// How close to x = 0 a mesh must come to be part of the cut-away view, millimetres.
 pub const MIDLINE_REACH_MM: f32 = 3.0;
-
-const PENDING: u8 = 0;
-const MAPPED: u8 = 1;
-const FAILED: u8 = 2;
-
-struct Slot {
-    buffer: wgpu::Buffer,
-    state: Arc<AtomicU8>,
-    submission: Option<wgpu::SubmissionIndex>,
-}
-
-struct Pipelines {
-    opaque: wgpu::RenderPipeline,
-    xray_skin: wgpu::RenderPipeline,
-    cut: wgpu::RenderPipeline,
-}
 
 /// Renders poses of one model offscreen and reads the pixels back.
 ///
@@ -139,9 +117,9 @@ pub struct Renderer {
     resolve: wgpu::Texture,
     resolve_view: wgpu::TextureView,
     depth: wgpu::TextureView,
-    padded_row: u32,
-    slots: Vec<Slot>,
-    in_flight: VecDeque<usize>,
+    cut_depth: Option<wgpu::TextureView>,
+    cap_box: Bounds,
+    readback: Readback,
     scratch: Vec<u8>,
 }
 
@@ -150,7 +128,7 @@ impl std::fmt::Debug for Renderer {
         f.debug_struct("Renderer")
             .field("gpu", &self.gpu)
             .field("settings", &self.settings)
-            .field("in_flight", &self.in_flight.len())
+            .field("in_flight", &self.readback.in_flight())
             .finish()
     }
 }
@@ -169,6 +147,13 @@ impl Renderer {
             max: glam::Vec3::splat(100.0),
         });
         let tract = Bounds::vocal_tract_of(model).unwrap_or(bounds);
+        // The cap quad must cover every solid however it is deformed: all rest meshes, padded.
+        let cap_box = Bounds::of_points(model.meshes.iter().flat_map(|m| &m.positions))
+            .map(|b| Bounds {
+                min: b.min - glam::Vec3::splat(60.0),
+                max: b.max + glam::Vec3::splat(60.0),
+            })
+            .unwrap_or(bounds);
         // Static per-vertex data (albedo, material) and indices, all meshes in one buffer.
         let mut statics = Vec::new();
         let mut indices: Vec<u32> = Vec::new();
@@ -192,6 +177,7 @@ impl Renderer {
                     .map_err(|_| Error::Model("too many vertices to render".into()))?,
                 material: mesh.material,
                 on_midline: mesh.positions.iter().any(|p| p.x.abs() < MIDLINE_REACH_MM),
+                solid: MaterialShading::of(mesh.material).cut == CutStyle::Solid,
             });
             base += mesh.positions.len();
         }
@@ -263,40 +249,12 @@ impl Renderer {
                 bind_group_layouts: &[Some(&layout)],
                 immediate_size: 0,
             });
-            let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("shader.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
-            });
-            let make = |label, fragment, cull, blend, depth_write| {
-                let kind = PipelineKind {
-                    fragment,
-                    cull,
-                    blend,
-                    depth_write,
-                };
-                pipeline(dev, &pl, &module, label, settings.samples, kind)
-            };
-            let xray_blend = wgpu::BlendState {
-                color: wgpu::BlendComponent {
-                    src_factor: wgpu::BlendFactor::SrcAlpha,
-                    dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-                    operation: wgpu::BlendOperation::Add,
-                },
-                // Keeps the frame opaque: a = a_src + a_dst (1 - a_src).
-                alpha: wgpu::BlendComponent::OVER,
-            };
-            let back = Some(wgpu::Face::Back);
-            let pipelines = Pipelines {
-                opaque: make("opaque", "fs_main", back, None, true),
-                xray_skin: make("x-ray skin", "fs_main", back, Some(xray_blend), false),
-                cut: make("cut-away", "fs_cut", None, None, true),
-            };
+            let pipelines = Pipelines::new(dev, &pl, settings.samples);
             (bind_group, pipelines)
         })?;
 
         let (w, h) = (settings.width, settings.height);
-        let padded_row = (w * 4).next_multiple_of(ROW_ALIGNMENT);
-        let (msaa, resolve, resolve_view, depth, slots) =
+        let (msaa, resolve, resolve_view, depth, readback) =
             gpu.scoped("creating the render targets", |dev| {
                 let extent = wgpu::Extent3d {
                     width: w,
@@ -333,20 +291,9 @@ impl Renderer {
                 });
                 let depth = texture("depth", DEPTH_FORMAT, settings.samples, attach)
                     .create_view(&Default::default());
-                let slots = (0..settings.frames_in_flight)
-                    .map(|i| Slot {
-                        buffer: dev.create_buffer(&wgpu::BufferDescriptor {
-                            label: Some(&format!("readback {i}")),
-                            size: padded_row as u64 * h as u64,
-                            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-                            mapped_at_creation: false,
-                        }),
-                        state: Arc::new(AtomicU8::new(PENDING)),
-                        submission: None,
-                    })
-                    .collect::<Vec<_>>();
+                let readback = Readback::new(dev, w, h, settings.frames_in_flight);
                 let resolve_view = resolve.create_view(&Default::default());
-                (msaa, resolve, resolve_view, depth, slots)
+                (msaa, resolve, resolve_view, depth, readback)
             })?;
 
         let mut r = Renderer {
@@ -366,12 +313,13 @@ impl Renderer {
             resolve,
             resolve_view,
             depth,
-            padded_row,
-            slots,
-            in_flight: VecDeque::new(),
+            cut_depth: None,
+            cap_box,
+            readback,
             scratch: Vec::with_capacity(vertex_count * DYNAMIC_STRIDE as usize),
         };
         r.write_globals();
+        r.ensure_cut_depth()?;
         r.gpu.check("creating the renderer")?;
         Ok(r)
     }
@@ -410,6 +358,35 @@ impl Renderer {
         self.settings.view = view;
         self.settings.camera = camera;
         self.write_globals();
+        self.ensure_cut_depth()
+    }
+
+    /// Makes the depth-stencil target of the cut-away view when that view is in force.
+    fn ensure_cut_depth(&mut self) -> Result<()> {
+        if self.settings.view != View::Cutaway || self.cut_depth.is_some() {
+            return Ok(());
+        }
+        let s = &self.settings;
+        let view = self
+            .gpu
+            .scoped("creating the cut-away depth-stencil target", |dev| {
+                dev.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("depth-stencil (cut-away)"),
+                    size: wgpu::Extent3d {
+                        width: s.width,
+                        height: s.height,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: s.samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: CUT_DEPTH_FORMAT,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+            })?;
+        self.cut_depth = Some(view);
         Ok(())
     }
 
@@ -449,7 +426,14 @@ impl Renderer {
         let cam = self.camera();
         let aspect = self.settings.width as f32 / self.settings.height as f32;
         let (vp, eye) = cam.matrices(&self.bounds(cam.framing), aspect);
-        let bytes = globals(self.settings.view, self.settings.cut, vp, eye, &cam);
+        let bytes = globals(
+            self.settings.view,
+            self.settings.cut,
+            vp,
+            eye,
+            &cam,
+            &self.cap_box,
+        );
         self.gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
     }
 
@@ -460,7 +444,7 @@ impl Renderer {
 
     /// Frames submitted and not yet received.
     pub fn in_flight(&self) -> usize {
-        self.in_flight.len()
+        self.readback.in_flight()
     }
 
     /// Renders `pose` and reads it into `out`, whose rows are `stride` bytes apart
@@ -468,9 +452,7 @@ impl Renderer {
     /// use [`Renderer::submit`]/[`Renderer::receive`] to keep them.
     pub fn render(&mut self, pose: &Pose, out: &mut [u8], stride: usize) -> Result<()> {
         check_out(&self.settings, out.len(), stride)?;
-        while !self.in_flight.is_empty() {
-            self.receive_into(None)?;
-        }
+        while self.readback.receive(&self.gpu, None)? {}
         self.submit(pose)?;
         self.receive(out, stride).map(|_| ())
     }
@@ -491,15 +473,12 @@ impl Renderer {
     /// [`RenderSettings::frames_in_flight`] frames are waiting to be received.
     pub fn submit(&mut self, pose: &Pose) -> Result<()> {
         self.check_pose(pose)?;
-        if self.in_flight.len() >= self.slots.len() {
+        let Some(slot) = self.readback.free() else {
             return Err(Error::Invalid(format!(
                 "{} frames are in flight: receive one before submitting another",
-                self.in_flight.len()
+                self.readback.in_flight()
             )));
-        }
-        let slot = (0..self.slots.len())
-            .find(|i| !self.in_flight.contains(i))
-            .unwrap_or(0);
+        };
         self.scratch.clear();
         for (pos, nor) in pose.positions.iter().zip(&pose.normals) {
             for (p, n) in pos.iter().zip(nor) {
@@ -527,10 +506,10 @@ impl Renderer {
                 aspect: wgpu::TextureAspect::All,
             },
             wgpu::TexelCopyBufferInfo {
-                buffer: &self.slots[slot].buffer,
+                buffer: self.readback.buffer(slot),
                 layout: wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(self.padded_row),
+                    bytes_per_row: Some(self.readback.padded_row()),
                     rows_per_image: Some(h),
                 },
             },
@@ -541,17 +520,7 @@ impl Renderer {
             },
         );
         let index = self.gpu.queue.submit([encoder.finish()]);
-        let s = &mut self.slots[slot];
-        s.state.store(PENDING, Ordering::SeqCst);
-        let state = Arc::clone(&s.state);
-        s.buffer.slice(..).map_async(
-            wgpu::MapMode::Read,
-            move |r: Result<(), wgpu::BufferAsyncError>| {
-                state.store(if r.is_ok() { MAPPED } else { FAILED }, Ordering::SeqCst);
-            },
-        );
-        s.submission = Some(index);
-        self.in_flight.push_back(slot);
+        self.readback.submitted(slot, index);
         self.gpu.check("rendering a frame")
     }
 
@@ -559,45 +528,7 @@ impl Renderer {
     /// apart, `stride >= width * 4`). Returns `false` when no frame was in flight.
     pub fn receive(&mut self, out: &mut [u8], stride: usize) -> Result<bool> {
         check_out(&self.settings, out.len(), stride)?;
-        self.receive_into(Some((out, stride)))
-    }
-
-    fn receive_into(&mut self, out: Option<(&mut [u8], usize)>) -> Result<bool> {
-        let Some(&slot) = self.in_flight.front() else {
-            return Ok(false);
-        };
-        let s = &self.slots[slot];
-        if s.state.load(Ordering::SeqCst) == PENDING {
-            self.gpu.wait(s.submission.clone())?;
-        }
-        // The callback runs inside poll; give it a few more polls if the wait raced it.
-        for _ in 0..1000 {
-            if s.state.load(Ordering::SeqCst) != PENDING {
-                break;
-            }
-            self.gpu.wait(None)?;
-        }
-        self.in_flight.pop_front();
-        self.gpu.check("reading a frame back")?;
-        match s.state.load(Ordering::SeqCst) {
-            MAPPED => {}
-            FAILED => return Err(Error::Render("mapping the readback buffer failed".into())),
-            _ => return Err(Error::Render("the device never finished the frame".into())),
-        }
-        if let Some((out, stride)) = out {
-            let row = self.settings.width as usize * 4;
-            let padded = self.padded_row as usize;
-            let view = s
-                .buffer
-                .slice(..)
-                .get_mapped_range()
-                .map_err(|e| Error::Render(format!("reading the frame: {e}")))?;
-            for (y, src) in view.chunks_exact(padded).enumerate() {
-                out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
-            }
-        }
-        s.buffer.unmap();
-        Ok(true)
+        self.readback.receive(&self.gpu, Some((out, stride)))
     }
 
     fn encode_pass(&self, encoder: &mut wgpu::CommandEncoder) {
@@ -605,6 +536,16 @@ impl Renderer {
         let (view, resolve_target, store) = match &self.msaa {
             Some(m) => (m, Some(&self.resolve_view), wgpu::StoreOp::Discard),
             None => (&self.resolve_view, None, wgpu::StoreOp::Store),
+        };
+        let (depth, stencil_ops) = match (&self.cut_depth, self.settings.view) {
+            (Some(d), View::Cutaway) => (
+                d,
+                Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+            ),
+            _ => (&self.depth, None),
         };
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("head"),
@@ -623,12 +564,12 @@ impl Renderer {
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.depth,
+                view: depth,
                 depth_ops: Some(wgpu::Operations {
                     load: wgpu::LoadOp::Clear(1.0),
                     store: wgpu::StoreOp::Discard,
                 }),
-                stencil_ops: None,
+                stencil_ops,
             }),
             timestamp_writes: None,
             occlusion_query_set: None,
@@ -657,6 +598,14 @@ impl Renderer {
                 pass.set_pipeline(&self.pipelines.cut);
                 for d in self.draws.iter().filter(|d| d.on_midline) {
                     pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                }
+                pass.set_stencil_reference(1);
+                for d in self.draws.iter().filter(|d| d.on_midline && d.solid) {
+                    pass.set_pipeline(&self.pipelines.cut_stencil);
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    pass.set_pipeline(&self.pipelines.cap);
+                    let m = material_index(d.material);
+                    pass.draw(0..6, m..m + 1);
                 }
             }
             _ => {
@@ -718,78 +667,30 @@ fn check_out(s: &RenderSettings, len: usize, stride: usize) -> Result<()> {
     Ok(())
 }
 
-struct PipelineKind {
-    fragment: &'static str,
-    cull: Option<wgpu::Face>,
-    blend: Option<wgpu::BlendState>,
-    depth_write: bool,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-fn pipeline(
-    dev: &wgpu::Device,
-    layout: &wgpu::PipelineLayout,
-    module: &wgpu::ShaderModule,
-    label: &str,
-    samples: u32,
-    kind: PipelineKind,
-) -> wgpu::RenderPipeline {
-    let PipelineKind {
-        fragment,
-        cull,
-        blend,
-        depth_write,
-    } = kind;
-    let dynamic_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-    let static_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Uint32];
-    dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(label),
-        layout: Some(layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_main"),
-            compilation_options: Default::default(),
-            buffers: &[
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: DYNAMIC_STRIDE,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &dynamic_attrs,
-                }),
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: STATIC_STRIDE,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &static_attrs,
-                }),
-            ],
-        },
-        primitive: wgpu::PrimitiveState {
-            topology: wgpu::PrimitiveTopology::TriangleList,
-            front_face: wgpu::FrontFace::Ccw,
-            cull_mode: cull,
+    fn send<T: Send>() {}
+
+    #[test]
+    fn renderers_and_gpus_move_between_threads() {
+        // The C ABI runs one head per thread; each owns its renderer.
+        send::<Renderer>();
+        send::<Gpu>();
+    }
+
+    #[test]
+    fn settings_are_checked() {
+        assert!(RenderSettings::default().validate().is_ok());
+        let bad = RenderSettings {
+            frames_in_flight: 0,
             ..Default::default()
-        },
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(depth_write),
-            depth_compare: Some(wgpu::CompareFunction::LessEqual),
-            stencil: Default::default(),
-            bias: Default::default(),
-        }),
-        multisample: wgpu::MultisampleState {
-            count: samples,
-            mask: !0,
-            alpha_to_coverage_enabled: false,
-        },
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(fragment),
-            compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState {
-                format: COLOR_FORMAT,
-                blend,
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
+        };
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("frames in flight"));
+    }
 }
