@@ -17,6 +17,7 @@ pub mod audio;
 pub mod coart;
 pub mod error;
 pub mod fit;
+pub mod head;
 pub mod measures;
 pub mod model;
 pub mod phoneme;
@@ -26,6 +27,7 @@ pub mod tts;
 
 pub use coart::{Evaluator, Mapping, Stream};
 pub use error::{Error, Result};
+pub use head::{Head, Source};
 pub use measures::{MeasureSet, Measures};
 pub use model::{Material, Mesh, Model, Parameter, Pose};
 pub use phoneme::{Segment, Timeline};
