@@ -244,60 +244,9 @@ fn min_distance(pose: &Pose, from: &[VertexRef], to: &[&Surface]) -> f32 {
 
 /// Distance from `p` to triangle `abc` (degenerate triangles work: a point or a segment).
 pub fn point_triangle_distance(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> f32 {
-    // Ericson, Real-Time Collision Detection, 5.1.5 (closest point on triangle).
-    let ab = b - a;
-    let ac = c - a;
-    let ap = p - a;
-    let d1 = ab.dot(ap);
-    let d2 = ac.dot(ap);
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return p.distance(a);
-    }
-    let bp = p - b;
-    let d3 = ab.dot(bp);
-    let d4 = ac.dot(bp);
-    if d3 >= 0.0 && d4 <= d3 {
-        return p.distance(b);
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let v = d1 / (d1 - d3);
-        return p.distance(a + ab * v);
-    }
-    let cp = p - c;
-    let d5 = ab.dot(cp);
-    let d6 = ac.dot(cp);
-    if d6 >= 0.0 && d5 <= d6 {
-        return p.distance(c);
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let w = d2 / (d2 - d6);
-        return p.distance(a + ac * w);
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return p.distance(b + (c - b) * w);
-    }
-    let denom = va + vb + vc;
-    if denom.abs() < f32::MIN_POSITIVE {
-        // Degenerate (collinear) triangle: the nearest of its edges.
-        let seg = |u: Vec3, v: Vec3| {
-            let d = v - u;
-            let l2 = d.length_squared();
-            let s = if l2 > 0.0 {
-                ((p - u).dot(d) / l2).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            p.distance(u + d * s)
-        };
-        return seg(a, b).min(seg(b, c)).min(seg(a, c));
-    }
-    let v = vb / denom;
-    let w = vc / denom;
-    p.distance(a + ab * v + ac * w)
+    p.distance(crate::model::geometry::closest_point_on_triangle(
+        p, a, b, c,
+    ))
 }
 
 #[cfg(test)]

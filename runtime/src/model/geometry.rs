@@ -2,7 +2,9 @@
 
 use glam::Vec3;
 
-/// The point of triangle `(a, b, c)` closest to `p` (Ericson, Real-Time Collision Detection 5.1.5).
+/// The point of triangle `(a, b, c)` closest to `p` (Ericson, Real-Time Collision Detection
+/// 5.1.5). Degenerate triangles work: a collinear one is treated as its three edges, a point as
+/// the point.
 pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
     let ab = b - a;
     let ac = c - a;
@@ -36,9 +38,27 @@ pub fn closest_point_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
         return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
     }
-    let denom = 1.0 / (va + vb + vc);
-    let v = vb * denom;
-    let w = vc * denom;
+    let denom = va + vb + vc;
+    if denom.abs() < f32::MIN_POSITIVE {
+        // Degenerate (collinear) triangle: the nearest point of its edges.
+        let seg = |u: Vec3, v: Vec3| {
+            let d = v - u;
+            let l2 = d.length_squared();
+            let s = if l2 > 0.0 {
+                ((p - u).dot(d) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            u + d * s
+        };
+        let candidates = [seg(a, b), seg(b, c), seg(a, c)];
+        return candidates
+            .into_iter()
+            .min_by(|x, y| p.distance_squared(*x).total_cmp(&p.distance_squared(*y)))
+            .unwrap_or(a);
+    }
+    let v = vb / denom;
+    let w = vc / denom;
     a + ab * v + ac * w
 }
 

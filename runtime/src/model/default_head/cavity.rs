@@ -184,33 +184,15 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
             }
             positions.push(p);
             colours.push(if up { s.colour_top } else { s.colour_bottom });
+            // The back of the floor and the pharynx's front wall follow the jaw as little as the
+            // tongue's root does, and less and less going down.
+            let back = 0.45
+                + 0.55 * (1.0 - smoothstep((last_oral - 2) as f32, last_oral as f32, depth as f32));
+            let down = 1.0 - smoothstep(last_oral as f32, (last_oral + 5) as f32, depth as f32);
             let w = if up {
                 0.0
-            } else if depth >= last_oral {
-                // The back of the floor and the pharynx's front wall follow the jaw as little as
-                // the tongue's root does, and less and less going down.
-                lower_weight(c)
-                    * (0.45
-                        + 0.55
-                            * (1.0
-                                - smoothstep(
-                                    (last_oral - 2) as f32,
-                                    last_oral as f32,
-                                    depth as f32,
-                                )))
-                    * (1.0 - smoothstep(last_oral as f32, (last_oral + 5) as f32, depth as f32))
-            } else if depth >= last_oral - 2 {
-                lower_weight(c)
-                    * (0.45
-                        + 0.55
-                            * (1.0
-                                - smoothstep(
-                                    (last_oral - 2) as f32,
-                                    last_oral as f32,
-                                    depth as f32,
-                                )))
             } else {
-                lower_weight(c)
+                lower_weight(c) * back * down
             };
             jaw.push(w);
             lip_side.push(if up { s.lip } else { -s.lip });
