@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use super::util::{fan, quad, smoothstep};
+use super::util::{fan, ring_bands, smoothstep};
 use crate::model::{Material, Mesh};
 
 /// The cavity mesh and its per-vertex metadata.
@@ -204,16 +204,7 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
     }
     let rings = specs.len() + 1;
     let mut tris = Vec::new();
-    for d in 0..rings - 1 {
-        for k in 0..m {
-            let k1 = (k + 1) % m;
-            let a = (d * m + k) as u32;
-            let b = (d * m + k1) as u32;
-            let e = ((d + 1) * m + k1) as u32;
-            let f = ((d + 1) * m + k) as u32;
-            quad(&mut tris, a, b, e, f, false);
-        }
-    }
+    ring_bands(&mut tris, 0, m, rings, false);
     let last: Vec<u32> = ((rings - 1) * m..rings * m).map(|i| i as u32).collect();
     let centre =
         last.iter().map(|&i| positions[i as usize]).sum::<Vec3>() / m as f32 - Vec3::Y * 4.0;

@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use super::face::{EYE_CENTRE, EYE_RADIUS};
-use super::util::{fan, quad};
+use super::util::{fan, quad, ring_bands};
 use crate::model::{Material, Mesh};
 
 /// Both eyeballs in one mesh, iris and pupil by vertex colour, looking along +z.
@@ -49,16 +49,7 @@ pub fn eyes() -> Mesh {
                 .collect()
         };
         fan(&mut tris, base, &ring(0), false);
-        for i in 0..lat.len() - 2 {
-            for k in 0..seg {
-                let k1 = (k + 1) % seg;
-                let a = base + 1 + (i * seg + k) as u32;
-                let b = base + 1 + (i * seg + k1) as u32;
-                let cc = base + 1 + ((i + 1) * seg + k1) as u32;
-                let d = base + 1 + ((i + 1) * seg + k) as u32;
-                quad(&mut tris, a, d, cc, b, false);
-            }
-        }
+        ring_bands(&mut tris, base + 1, seg, lat.len() - 1, true);
         fan(&mut tris, back, &ring(lat.len() - 2), true);
     }
     orient(&pos, &mut tris, |p| {

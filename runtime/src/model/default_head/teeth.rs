@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use super::util::{fan, orient_outward, quad};
+use super::util::{fan, orient_outward, ring_bands};
 use crate::model::{Material, Mesh};
 
 /// How far the lower arch sits below occlusion at rest (the freeway space), millimetres.
@@ -176,16 +176,7 @@ pub fn build(arch: Arch) -> Dentition {
             let first: Vec<u32> = (0..seg as u32).map(|k| base + k).collect();
             let mut t_local = Vec::new();
             fan(&mut t_local, tip, &first, false);
-            for l in 0..levels - 1 {
-                for k in 0..seg {
-                    let k1 = (k + 1) % seg;
-                    let a = base + (l * seg + k) as u32;
-                    let b = base + (l * seg + k1) as u32;
-                    let c = base + ((l + 1) * seg + k1) as u32;
-                    let d = base + ((l + 1) * seg + k) as u32;
-                    quad(&mut t_local, a, b, c, d, false);
-                }
-            }
+            ring_bands(&mut t_local, base, seg, levels, false);
             fan(&mut t_local, root, &root_ring, true);
             let inside = (tip_c + root_c) * 0.5;
             orient_outward(&pos, &mut t_local, inside);
@@ -255,16 +246,7 @@ fn gum(arch: Arch) -> Mesh {
     }
     let np = profile.len();
     let mut tris = Vec::new();
-    for i in 0..segs {
-        for k in 0..np {
-            let k1 = (k + 1) % np;
-            let a = (i * np + k) as u32;
-            let b = (i * np + k1) as u32;
-            let c = ((i + 1) * np + k1) as u32;
-            let d = ((i + 1) * np + k) as u32;
-            quad(&mut tris, a, b, c, d, false);
-        }
-    }
+    ring_bands(&mut tris, 0, np, segs + 1, false);
     // End caps.
     for (ring_start, flip) in [(0usize, true), (segs * np, false)] {
         let ring: Vec<u32> = (0..np).map(|k| (ring_start + k) as u32).collect();

@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use super::util::{curve, fan, gauss, quad, smoothstep};
+use super::util::{curve, fan, gauss, ring_bands, smoothstep};
 use crate::model::{Material, Mesh};
 
 /// The tongue mesh and per-vertex metadata.
@@ -127,16 +127,7 @@ pub fn build() -> Tongue {
     dorsal.push(false);
     colours.push([0.7, 0.3, 0.32]);
     let mut tris = Vec::new();
-    for i in 0..nl - 1 {
-        for k in 0..nr {
-            let k1 = (k + 1) % nr;
-            let a = (i * nr + k) as u32;
-            let b = (i * nr + k1) as u32;
-            let c = ((i + 1) * nr + k1) as u32;
-            let d = ((i + 1) * nr + k) as u32;
-            quad(&mut tris, a, d, c, b, false);
-        }
-    }
+    ring_bands(&mut tris, 0, nr, nl, true);
     let first: Vec<u32> = (0..nr as u32).collect();
     let last: Vec<u32> = ((nl - 1) * nr..nl * nr).map(|v| v as u32).collect();
     fan(&mut tris, tip, &first, false);

@@ -74,6 +74,26 @@ pub fn curve(table: &[(f32, f32)], x: f32) -> f32 {
         + (t3 - t2) * h * m1
 }
 
+/// Appends the quads between consecutive closed rings of `n` vertices each, the first ring
+/// starting at vertex `base`: `rings` rings make `rings − 1` bands. Quads run
+/// `(r, k) (r, k+1) (r+1, k+1) (r+1, k)`, or the other way round with `reverse`.
+pub fn ring_bands(tris: &mut Vec<[u32; 3]>, base: u32, n: usize, rings: usize, reverse: bool) {
+    for r in 0..rings.saturating_sub(1) {
+        for k in 0..n {
+            let k1 = (k + 1) % n;
+            let a = base + (r * n + k) as u32;
+            let b = base + (r * n + k1) as u32;
+            let c = base + ((r + 1) * n + k1) as u32;
+            let d = base + ((r + 1) * n + k) as u32;
+            if reverse {
+                quad(tris, a, d, c, b, false);
+            } else {
+                quad(tris, a, b, c, d, false);
+            }
+        }
+    }
+}
+
 /// Appends quad `a b c d` (counter-clockwise) as two triangles.
 pub fn quad(tris: &mut Vec<[u32; 3]>, a: u32, b: u32, c: u32, d: u32, flip: bool) {
     if flip {
