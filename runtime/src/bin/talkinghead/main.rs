@@ -14,6 +14,7 @@ mod render_cmd;
 mod say_cmd;
 mod still_cmd;
 mod train_cmd;
+mod video_args;
 
 use std::process::ExitCode;
 

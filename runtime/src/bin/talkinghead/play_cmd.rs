@@ -16,7 +16,7 @@ use talkinghead::{Error, Result};
 
 use crate::model_cmd::load_model;
 use crate::params_cmd::{load_mapping, read_labels};
-use crate::say_cmd::check_fps;
+use crate::video_args::{check_fps, VideoArgs};
 
 /// Arguments of `play`.
 #[derive(Args)]
@@ -33,18 +33,11 @@ pub struct PlayArgs {
     /// eSpeak NG voice (language or name).
     #[arg(long, default_value = "sv")]
     voice: String,
-    /// front, profile, three-quarter, xray or cutaway.
-    #[arg(long, default_value = "front")]
-    view: String,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x480")]
-    size: String,
+    #[command(flatten)]
+    video: VideoArgs,
     /// Frames a second (the render loop's tick).
     #[arg(long, default_value_t = 30.0)]
     fps: f64,
-    /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
-    #[arg(long)]
-    samples: Option<u32>,
     /// Mapping file (JSON); the embedded default when omitted.
     #[arg(long)]
     mapping: Option<PathBuf>,
@@ -100,8 +93,8 @@ pub fn run(a: PlayArgs) -> Result<()> {
         )));
     }
     let offset = a.av_offset_ms / 1e3;
-    let (width, height) = talkinghead::render::parse_size(&a.size)?;
-    let view = a.view.parse()?;
+    let (width, height) = a.video.size()?;
+    let view = a.video.view()?;
     let model = load_model(a.model.as_ref())?;
     let mapping = load_mapping(a.mapping.as_ref())?;
     let mut stream = Stream::new(&mapping, &model)?;
@@ -194,7 +187,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
     let settings = RenderSettings {
         width,
         height,
-        samples: a.samples.unwrap_or_else(|| gpu.default_video_samples()),
+        samples: a.video.samples(&gpu),
         view,
         frames_in_flight: 1,
         ..Default::default()

@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use talkinghead::coart::Evaluator;
 use talkinghead::render::{
-    dump, frame_count, open_sink, parse_color, parse_size, Gpu, RenderSettings, Renderer,
-    VideoFormat, View,
+    dump, frame_count, open_sink, parse_color, Gpu, RenderSettings, Renderer, VideoFormat,
 };
 use talkinghead::track::{Player, Track};
 use talkinghead::{Error, Result};
@@ -16,6 +15,7 @@ use crate::model_cmd::load_model;
 use crate::params_cmd::{load_mapping, read_labels};
 use crate::progress;
 use crate::still_cmd::parse_cut;
+use crate::video_args::{check_fps, VideoArgs};
 
 /// Arguments of `render`.
 #[derive(Args)]
@@ -44,21 +44,14 @@ pub struct RenderArgs {
     /// A model file (.glb); the built-in head when omitted.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// front, profile, three-quarter, xray or cutaway.
-    #[arg(long, default_value = "front")]
-    view: String,
-    /// Image size, WIDTHxHEIGHT (each up to 4096).
-    #[arg(long, default_value = "640x480")]
-    size: String,
+    #[command(flatten)]
+    video: VideoArgs,
     /// Frames a second.
     #[arg(long, default_value_t = 60.0)]
     fps: f64,
     /// Background colour, #rrggbb.
     #[arg(long, default_value = "#eceef2")]
     background: String,
-    /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
-    #[arg(long)]
-    samples: Option<u32>,
     /// Which half the cut-away view keeps: right or left.
     #[arg(long, default_value = "right")]
     cut: String,
@@ -105,14 +98,9 @@ pub fn wav_duration(path: &Path) -> Result<f64> {
 
 /// Runs `render`.
 pub fn run(a: RenderArgs) -> Result<()> {
-    if !(a.fps.is_finite() && a.fps > 0.0 && a.fps <= 1000.0) {
-        return Err(Error::Invalid(format!(
-            "--fps {} must lie in (0, 1000]",
-            a.fps
-        )));
-    }
-    let view: View = a.view.parse()?;
-    let (width, height) = parse_size(&a.size)?;
+    check_fps(a.fps)?;
+    let view = a.video.view()?;
+    let (width, height) = a.video.size()?;
     let background = parse_color(&a.background)?;
     let cut = parse_cut(&a.cut)?;
     let model = load_model(a.model.as_ref())?;
@@ -170,7 +158,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let settings = RenderSettings {
         width,
         height,
-        samples: a.samples.unwrap_or_else(|| gpu.default_video_samples()),
+        samples: a.video.samples(&gpu),
         view,
         cut,
         background,

@@ -15,6 +15,7 @@ use talkinghead::{Error, Model, Result};
 use crate::model_cmd::load_model;
 use crate::params_cmd::load_mapping;
 use crate::progress;
+use crate::video_args::{check_fps, VideoArgs};
 
 /// Arguments of `say`.
 #[derive(Args)]
@@ -25,18 +26,11 @@ pub struct SayArgs {
     /// lists the installed voices.
     #[arg(long, default_value = "sv")]
     voice: String,
-    /// front, profile, three-quarter, xray or cutaway.
-    #[arg(long, default_value = "front")]
-    view: String,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "640x480")]
-    size: String,
+    #[command(flatten)]
+    video: VideoArgs,
     /// Frames a second.
     #[arg(long, default_value_t = 60.0)]
     fps: f64,
-    /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
-    #[arg(long)]
-    samples: Option<u32>,
     /// Mapping file (JSON); the embedded default mapping when omitted.
     #[arg(long)]
     mapping: Option<PathBuf>,
@@ -74,13 +68,6 @@ pub fn wav_path(out: &Path) -> PathBuf {
 }
 
 /// Checks a frame rate given on the command line.
-pub fn check_fps(fps: f64) -> Result<()> {
-    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-        return Err(Error::Invalid(format!("--fps {fps} must lie in (0, 1000]")));
-    }
-    Ok(())
-}
-
 /// Prints the installed voices when `voice` is `list`; returns whether it did.
 pub fn list_voices(engine: &Espeak, voice: &str) -> bool {
     if voice.trim() != "list" {
@@ -99,8 +86,8 @@ pub fn list_voices(engine: &Espeak, voice: &str) -> bool {
 /// Runs `say`.
 pub fn run(a: SayArgs) -> Result<()> {
     check_fps(a.fps)?;
-    let (width, height) = talkinghead::render::parse_size(&a.size)?;
-    let view = a.view.parse()?;
+    let (width, height) = a.video.size()?;
+    let view = a.video.view()?;
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
     if list_voices(&engine, &a.voice) {
         return Ok(());
@@ -149,7 +136,7 @@ pub fn run(a: SayArgs) -> Result<()> {
     let settings = RenderSettings {
         width,
         height,
-        samples: a.samples.unwrap_or_else(|| gpu.default_video_samples()),
+        samples: a.video.samples(&gpu),
         view,
         ..Default::default()
     };
