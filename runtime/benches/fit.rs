@@ -2,7 +2,7 @@
 //! and reports fitting frames/s on one core with the accuracy figures of issue 7, item 8.
 //! `cargo bench -p talkinghead --bench fit [-- N]` (N utterances per corpus, default 6).
 use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words};
-use talkinghead::fit::pipeline::{accuracy, resynthesise, Recording};
+use talkinghead::fit::pipeline::{accuracy, resynthesise, Options, Recording};
 use talkinghead::fit::simulate::{simulate, Speaker};
 use talkinghead::fit::Weights;
 use talkinghead::Model;
@@ -37,7 +37,7 @@ fn main() {
     let true_ref: Vec<f64> = yr.iter().map(|&v| f64::from(v)).collect();
     for (label, weights, y_ref) in [
         (
-            "sum of distances, mapping reference",
+            "sum of distances, reference from the landmarks",
             Weights::default(),
             None,
         ),
@@ -55,8 +55,17 @@ fn main() {
             Some(&true_ref[..]),
         ),
     ] {
-        let res =
-            resynthesise(&Model::default_head(), &recs, y_ref, weights, |_, _| {}).expect("fit");
+        let res = resynthesise(
+            &Model::default_head(),
+            &recs,
+            y_ref,
+            &Options {
+                weights,
+                ..Options::default()
+            },
+            |_, _| {},
+        )
+        .expect("fit");
         let frames: usize = res.fitted.iter().map(|f| f.frames_fitted).sum();
         let acc = accuracy(&res, &recs, &truth, &inner);
         let sm = talkinghead::fit::SparseModel::new(&res.session.model, &res.markers);
@@ -106,8 +115,8 @@ fn main() {
     let res = resynthesise(
         &Model::default_head(),
         &ema_only,
-        Some(&true_ref[..]),
-        Weights::default(),
+        None,
+        &Options::default(),
         |_, _| {},
     )
     .expect("fit ema");

@@ -4,11 +4,11 @@ use glam::{DMat3, DVec3};
 use talkinghead::analysis::{column_correlations, format_table, jackknife, table_row};
 use talkinghead::fit::corpus::{cvc_words, vcv_words};
 use talkinghead::fit::pipeline::{
-    accuracy, correlation_rows, find_reference, resynthesise, Recording,
+    accuracy, correlation_rows, find_reference, resynthesise, Options, Recording,
 };
 use talkinghead::fit::preprocess::{kabsch, normalise_head_motion, Similarity};
 use talkinghead::fit::simulate::{simulate, Speaker};
-use talkinghead::fit::{MarkerRecording, Weights};
+use talkinghead::fit::MarkerRecording;
 use talkinghead::Model;
 
 #[test]
@@ -102,21 +102,21 @@ fn simulate_resynth_correlate_end_to_end() {
     let (ri, t) = find_reference(&recs).unwrap();
     assert_eq!(recs[ri].name, "vcv_apa");
     assert!(t > 0.3 && t < 0.6);
-    let res = resynthesise(&model, &recs, None, Weights::default(), |_, _| {}).unwrap();
+    let res = resynthesise(&model, &recs, None, &Options::default(), |_, _| {}).unwrap();
     assert_eq!(res.markers.len(), 25 + 2 + 5);
     let acc = accuracy(&res, &recs, &truth, &inner);
     eprintln!("{acc:?}");
-    // Measured on this small session: face about 0.75, tongue about 0.95, residual about
-    // 2 mm, inner lips about 6 mm (see the report); the asserts guard against regressions.
-    assert!(acc.tongue > 0.85, "tongue {}", acc.tongue);
-    assert!(acc.face > 0.6, "face {}", acc.face);
+    // Measured on this small session: face 0.90, tongue 0.99, residual 1.0 mm, inner lips
+    // about 6 mm (see the report); the asserts guard against regressions.
+    assert!(acc.tongue > 0.95, "tongue {}", acc.tongue);
+    assert!(acc.face > 0.8, "face {}", acc.face);
     assert!(
         acc.per_parameter[0].1 > 0.95,
         "jaw_open {}",
         acc.per_parameter[0].1
     );
     assert!(
-        acc.marker_residual < 3.0,
+        acc.marker_residual < 1.5,
         "residual {}",
         acc.marker_residual
     );
@@ -137,8 +137,8 @@ fn simulate_resynth_correlate_end_to_end() {
             ..r.clone()
         })
         .collect();
-    let res = resynthesise(&model, &ema_only, None, Weights::default(), |_, _| {}).unwrap();
+    let res = resynthesise(&model, &ema_only, None, &Options::default(), |_, _| {}).unwrap();
     let acc = accuracy(&res, &ema_only, &truth, &inner);
-    // With the mapping's reference pose (not the true one) EMA alone gives about 0.74.
-    assert!(acc.tongue > 0.6, "EMA alone: tongue {}", acc.tongue);
+    eprintln!("EMA alone: {acc:?}");
+    assert!(acc.tongue > 0.9, "EMA alone: tongue {}", acc.tongue);
 }

@@ -237,6 +237,12 @@ impl Compiled {
     /// Evaluates the blend and the constraints at `t` over `segs` (ordered) into `out`
     /// (mapping order, at least `np` long).
     pub fn eval(&self, segs: &[Seg], t: f64, out: &mut [f32]) {
+        self.eval_offset(segs, t, None, out);
+    }
+
+    /// [`Compiled::eval`] with `offset` (mapping order) added to the blend before the
+    /// constraints.
+    pub fn eval_offset(&self, segs: &[Seg], t: f64, offset: Option<&[f32]>, out: &mut [f32]) {
         let np = self.np;
         let mut num = [0.0f32; super::mapping::MAX_PARAMETERS];
         let mut den = [0.0f32; super::mapping::MAX_PARAMETERS];
@@ -275,7 +281,7 @@ impl Compiled {
             }
         }
         for p in 0..np {
-            out[p] = num[p] / den[p];
+            out[p] = num[p] / den[p] + offset.and_then(|o| o.get(p)).copied().unwrap_or(0.0);
         }
         for s in window {
             let ph = &self.phones[s.phone as usize];

@@ -90,6 +90,22 @@ impl Evaluator {
         self.map.scatter(&frame, out);
     }
 
+    /// Like [`Evaluator::eval`], with `offset` (one value per output parameter) added to the
+    /// blended targets before the constraints apply: variation that still closes the lips for
+    /// /p/ (the simulator's speaker uses it).
+    pub fn eval_offset(&self, t: f64, offset: &[f32], out: &mut [f32]) {
+        let mut frame = [0.0f32; MAX_PARAMETERS];
+        let mut off = [0.0f32; MAX_PARAMETERS];
+        for (mp, o) in self.map.to_out.iter().enumerate().take(MAX_PARAMETERS) {
+            if let Some(v) = o.and_then(|i| offset.get(i)) {
+                off[mp] = *v;
+            }
+        }
+        self.compiled
+            .eval_offset(&self.segs, t, Some(&off[..self.compiled.np]), &mut frame);
+        self.map.scatter(&frame, out);
+    }
+
     /// Like [`Evaluator::eval`] but in the mapping's parameter order.
     pub fn eval_mapping_order(&self, t: f64, out: &mut [f32]) {
         let mut frame = [0.0f32; MAX_PARAMETERS];

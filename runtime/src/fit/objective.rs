@@ -25,6 +25,10 @@ pub struct Weights {
     pub range: f64,
     /// The distance of eq. 8.
     pub distance: Distance,
+    /// `w_smooth`: weight of `Σ_i (y_i − y_i')²`, the squared change of every parameter from
+    /// the previous frame's solution `y'` (not in the paper, which fits every frame on its
+    /// own: 0 there).
+    pub smooth: f64,
 }
 
 impl Default for Weights {
@@ -33,6 +37,7 @@ impl Default for Weights {
             volume: 0.001,
             range: 1.0,
             distance: Distance::Euclidean,
+            smooth: 0.0,
         }
     }
 }

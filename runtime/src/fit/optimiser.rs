@@ -57,6 +57,7 @@ pub struct Optimiser {
     st: SparseState,
     trial: SparseState,
     y_trial: Vec<f64>,
+    y_prev: Vec<f64>,
     lambda: f64,
 }
 
@@ -68,6 +69,7 @@ impl Optimiser {
             st: SparseState::default(),
             trial: SparseState::default(),
             y_trial: Vec::new(),
+            y_prev: Vec::new(),
             lambda: 1e-3,
         }
     }
@@ -85,8 +87,18 @@ impl Optimiser {
         for (v, (lo, hi)) in y.iter_mut().zip(&obj.hard) {
             *v = v.clamp(*lo, *hi);
         }
+        self.y_prev.clear();
+        self.y_prev.extend_from_slice(y);
+        let ws = obj.weights.smooth;
+        let prior = |y: &[f64], prev: &[f64]| -> f64 {
+            ws * y
+                .iter()
+                .zip(prev)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+        };
         obj.sparse.eval(y, true, &mut self.st);
-        let mut e = obj.value(y, &self.st, targets);
+        let mut e = obj.value(y, &self.st, targets) + prior(y, &self.y_prev);
         let mut h = DMatrix::<f64>::zeros(np, np);
         let mut g = DVector::<f64>::zeros(np);
         let mut iterations = 0;
@@ -146,6 +158,12 @@ impl Optimiser {
                     }
                 }
             }
+            if ws > 0.0 {
+                for a in 0..np {
+                    g[a] += 2.0 * ws * (y[a] - self.y_prev[a]);
+                    h[(a, a)] += 2.0 * ws;
+                }
+            }
             for a in 0..np {
                 for b in 0..a {
                     h[(a, b)] = h[(b, a)];
@@ -190,7 +208,8 @@ impl Optimiser {
                     self.y_trial.push(v);
                 }
                 obj.sparse.eval(&self.y_trial, true, &mut self.trial);
-                let et = obj.value(&self.y_trial, &self.trial, targets);
+                let et = obj.value(&self.y_trial, &self.trial, targets)
+                    + prior(&self.y_trial, &self.y_prev);
                 if et <= e {
                     e = et;
                     y.copy_from_slice(&self.y_trial);

@@ -39,8 +39,13 @@ pub struct Prepared {
     pub names: Vec<String>,
     /// Which points are midsagittal coils.
     pub planar: Vec<bool>,
-    /// `points[i][k]`: point `k` at frame `i`, model frame, mm.
+    /// `points[i][k]`: point `k` at frame `i`, model frame, mm: what is fitted (face markers
+    /// low-passed at [`Session::marker_cutoff`], coils at 25 Hz).
     pub points: Vec<Vec<Option<DVec3>>>,
+    /// `measured[i][k]`: face marker `k` (the first points) at frame `i` as measured (head
+    /// motion removed, in the model frame, not filtered): what the marker residual is
+    /// measured against.
+    pub measured: Vec<Vec<Option<DVec3>>>,
     /// Frames outside silent pauses.
     pub speech: Vec<bool>,
     /// Frames labelled bilabial.
@@ -58,6 +63,8 @@ pub struct Session {
     pub y_ref: Vec<f64>,
     /// Reference utterance index and its reference time, s.
     pub reference: (usize, f64),
+    /// Start and end of the reference segment, s.
+    pub reference_span: (f64, f64),
     /// Head-mount reference positions (raw, at the reference frame) and marker names.
     pub mount: Vec<(String, DVec3)>,
     /// Data (head-normalised) → model frame.
@@ -66,6 +73,35 @@ pub struct Session {
     pub ema_place: Option<Midsagittal>,
     /// RMS distance of the ICP at the reference frame, mm.
     pub icp_rms: f64,
+    /// Cut-off of the zero-phase low-pass filter on the face markers (after head-motion
+    /// normalisation), Hz; 0 or at least the Nyquist frequency: none.
+    pub marker_cutoff: f64,
+}
+
+/// Default cut-off of the low-pass filter on the face markers, Hz: well above lip and jaw
+/// movement (below 10 Hz) and well below the 30 Hz Nyquist frequency of 60 Hz motion capture.
+pub const MARKER_CUTOFF: f64 = 12.0;
+
+/// Low-passes each coordinate of a point's trajectory (zero phase, 0.5 s of taps); gaps stay
+/// gaps (they are bridged for the filter only).
+fn low_pass_points(series: &[Option<DVec3>], rate: f64, cutoff: f64) -> Vec<Option<DVec3>> {
+    if cutoff <= 0.0 || cutoff >= rate / 2.0 || series.len() < 3 {
+        return series.to_vec();
+    }
+    let taps = (rate * 0.5).round().max(4.0) as usize;
+    let axis = |a: usize| {
+        let raw: Vec<Option<f64>> = series.iter().map(|p| p.map(|v| v[a])).collect();
+        preprocess::low_pass(&raw, 1.0 / rate, cutoff, taps)
+    };
+    let (x, y, z) = (axis(0), axis(1), axis(2));
+    series
+        .iter()
+        .enumerate()
+        .map(|(i, p)| match (p, x[i], y[i], z[i]) {
+            (Some(_), Some(x), Some(y), Some(z)) => Some(DVec3::new(x, y, z)),
+            _ => None,
+        })
+        .collect()
 }
 
 fn is_bilabial(phone: &str) -> bool {
@@ -87,22 +123,46 @@ fn base(phone: &str) -> String {
 /// The reference frame: the middle of the [p] of [apa] (else of the first bilabial between
 /// vowels, else of the first bilabial).
 pub fn find_reference(recs: &[Recording]) -> Result<(usize, f64)> {
+    let (ri, a, b) = find_reference_segment(recs)?;
+    Ok((ri, (a + b) / 2.0))
+}
+
+/// The reference segment: the utterance index and the start and end of the [p] of [apa] (else
+/// of the first bilabial between vowels, else of the first bilabial), seconds.
+pub fn find_reference_segment(recs: &[Recording]) -> Result<(usize, f64, f64)> {
     for (ri, r) in recs.iter().enumerate() {
         let s = r.labels.segments();
         for w in s.windows(3) {
             if base(&w[0].phone) == "a" && base(&w[1].phone) == "p" && base(&w[2].phone) == "a" {
-                return Ok((ri, w[1].centre()));
+                return Ok((ri, w[1].start, w[1].end));
+            }
+        }
+    }
+    for (ri, r) in recs.iter().enumerate() {
+        let s = r.labels.segments();
+        for w in s.windows(3) {
+            if is_bilabial(&w[1].phone) && is_vowel(&w[0].phone) && is_vowel(&w[2].phone) {
+                return Ok((ri, w[1].start, w[1].end));
             }
         }
     }
     for (ri, r) in recs.iter().enumerate() {
         if let Some(s) = r.labels.segments().iter().find(|s| is_bilabial(&s.phone)) {
-            return Ok((ri, s.centre()));
+            return Ok((ri, s.start, s.end));
         }
     }
     Err(Error::Invalid(
         "no reference frame: no utterance has a bilabial ([apa] is preferred)".into(),
     ))
+}
+
+fn is_vowel(phone: &str) -> bool {
+    crate::phoneme::lookup(phone).is_some_and(|l| {
+        matches!(
+            l.phone.features,
+            Features::Vowel { .. } | Features::Diphthong { .. }
+        )
+    })
 }
 
 fn scale_model(model: &Model, k: f32) -> Model {
@@ -141,7 +201,8 @@ impl Session {
     /// the model by hand to the reference segment), else the default coarticulation mapping's
     /// values at the reference time.
     pub fn align(model: &Model, recs: &[Recording], y_ref: Option<&[f64]>) -> Result<Session> {
-        let (ri, t_ref) = find_reference(recs)?;
+        let (ri, span_a, span_b) = find_reference_segment(recs)?;
+        let t_ref = (span_a + span_b) / 2.0;
         let mut yf = vec![0.0f32; model.parameters.len()];
         match y_ref {
             Some(y) if y.len() == yf.len() => {
@@ -170,10 +231,12 @@ impl Session {
             scale: 1.0,
             y_ref,
             reference: (ri, t_ref),
+            reference_span: (span_a, span_b),
             mount: Vec::new(),
             to_model: Similarity::IDENTITY,
             ema_place: None,
             icp_rms: 0.0,
+            marker_cutoff: MARKER_CUTOFF,
         };
         if let Some(mk) = &recs[ri].markers {
             let fi = frame_at(mk.rate, t_ref).min(mk.frames.len().saturating_sub(1));
@@ -214,15 +277,18 @@ impl Session {
                     let v = model.position(&pose, at).as_dvec3();
                     let nrm = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
                     from.push(p);
-                    to.push(v + nrm * 2.0);
+                    to.push(v + nrm * MARKER_HEIGHT);
                 }
             }
             let start = preprocess::kabsch(&from, &to, true).unwrap_or(Similarity::IDENTITY);
+            let anchors: Vec<(DVec3, DVec3)> =
+                from.iter().copied().zip(to.iter().copied()).collect();
             let (t, rms) = preprocess::similarity_icp(
                 &pts,
                 &pose.positions[skin],
                 &model.meshes[skin].triangles,
-                2.0,
+                MARKER_HEIGHT,
+                &anchors,
                 start,
                 40,
                 1e-4,
@@ -328,6 +394,7 @@ impl Session {
         let mut names = Vec::new();
         let mut planar = Vec::new();
         let mut points = vec![Vec::new(); nf];
+        let mut measured = vec![Vec::new(); nf];
         if let Some(mk) = &rec.markers {
             let idx = self.mount_indices(mk)?;
             let refs: Vec<DVec3> = self.mount.iter().map(|m| m.1).collect();
@@ -339,8 +406,14 @@ impl Session {
                 }
                 names.push(n.clone());
                 planar.push(false);
-                for (i, row) in frames.iter().enumerate() {
-                    points[i].push(row[k].map(|p| self.to_model.apply(p)));
+                let series: Vec<Option<DVec3>> = frames
+                    .iter()
+                    .map(|row| row[k].map(|p| self.to_model.apply(p)))
+                    .collect();
+                let smooth = low_pass_points(&series, mk.rate, self.marker_cutoff);
+                for (i, (raw, p)) in series.into_iter().zip(smooth).enumerate() {
+                    measured[i].push(raw);
+                    points[i].push(p);
                 }
             }
         }
@@ -388,6 +461,7 @@ impl Session {
             names,
             planar,
             points,
+            measured,
             speech,
             bilabial,
         })
@@ -455,35 +529,123 @@ pub fn add_inner_lips(prepared: &mut [Prepared], seed: u64) -> Result<InnerLipEs
     Ok(est)
 }
 
-/// Virtual markers (eq. 7) for the points of the reference utterance at the reference frame.
+/// Height of a face marker's centre above the skin, mm, where a marker sits on a landmark
+/// (the simulator's markers; a typical 4 mm hemispherical marker on tape).
+pub const MARKER_HEIGHT: f64 = 2.0;
+
+/// The model landmark a point is attached at: a face marker named after a landmark, or an EMA
+/// coil by its conventional site (`tongue_tip` is the front-most tongue coil, about 8 mm behind
+/// the tip: landmark `tongue_blade`).
+pub fn point_landmark(name: &str) -> &str {
+    match name {
+        "tongue_tip" => "tongue_blade",
+        "lower_incisor" => "lower_incisor_tip",
+        "upper_incisor" => "upper_incisor_tip",
+        "upper_lip" => "upper_lip_outer_mid",
+        "lower_lip" => "lower_lip_outer_mid",
+        "inner_upper" => "upper_lip_inner_mid",
+        "inner_lower" => "lower_lip_inner_mid",
+        other => other,
+    }
+}
+
+fn point_mesh(model: &Model, name: &str) -> Option<usize> {
+    let m = match name {
+        "tongue_tip" | "tongue_body" | "tongue_dorsum" => "tongue",
+        "lower_incisor" => "lower_teeth",
+        "upper_incisor" => "upper_teeth",
+        _ => "skin",
+    };
+    model.mesh_index(m)
+}
+
+/// The points of the reference frame: each point averaged over the frames of the middle half
+/// of the reference segment where it is present (the frame nearest the segment's middle when
+/// none falls inside), which keeps the marker noise of a single frame out of eq. 7's
+/// coordinates.
+pub fn reference_row(session: &Session, reference: &Prepared) -> Vec<Option<DVec3>> {
+    let (a, b) = session.reference_span;
+    let n = reference.points.len();
+    let within = |lo: f64, hi: f64| -> Vec<usize> {
+        (0..n)
+            .filter(|&i| {
+                let t = i as f64 / MARKER_RATE;
+                t >= lo - 1e-9 && t <= hi + 1e-9
+            })
+            .collect()
+    };
+    let q = (b - a) / 4.0;
+    let centre = frame_at(MARKER_RATE, (a + b) / 2.0).min(n.saturating_sub(1));
+    // The middle half of the segment; where a gap covers it, the whole segment; then the
+    // nearest frame within 0.1 s of it.
+    let mut windows = vec![within(a + q, b - q), within(a, b)];
+    windows[0].push(centre);
+    windows.push(within(a - 0.1, b + 0.1));
+    (0..reference.names.len())
+        .map(|k| {
+            let mean = |frames: &[usize]| {
+                let (sum, c) = frames
+                    .iter()
+                    .filter_map(|&i| reference.points.get(i).and_then(|r| r[k]))
+                    .fold((DVec3::ZERO, 0usize), |(s, c), p| (s + p, c + 1));
+                (c > 0).then(|| sum / c as f64)
+            };
+            mean(&windows[0]).or_else(|| mean(&windows[1])).or_else(|| {
+                windows[2]
+                    .iter()
+                    .filter(|&&i| reference.points.get(i).is_some_and(|r| r[k].is_some()))
+                    .min_by_key(|&&i| i.abs_diff(centre))
+                    .and_then(|&i| reference.points[i][k])
+            })
+        })
+        .collect()
+}
+
+/// A triangle of `mesh` at `v1`, rotated to start with it, on which eq. 7 is solvable for `p`.
+fn marker_at_vertex(
+    name: &str,
+    model: &Model,
+    pose: &crate::model::Pose,
+    mesh: usize,
+    v1: u32,
+    p: DVec3,
+) -> Option<VirtualMarker> {
+    model.meshes[mesh]
+        .triangles
+        .iter()
+        .filter(|t| t.contains(&v1))
+        .find_map(|t| {
+            let rot = match t.iter().position(|&v| v == v1) {
+                Some(0) => [t[0], t[1], t[2]],
+                Some(1) => [t[1], t[2], t[0]],
+                _ => [t[2], t[0], t[1]],
+            };
+            VirtualMarker::fit(name, model, pose, mesh, rot, p.as_vec3()).ok()
+        })
+}
+
+/// Virtual markers (eq. 7) for the points of the reference utterance at the reference frame
+/// (see [`reference_row`]). A point named after a landmark (or a coil at its site, see
+/// [`point_landmark`]) is attached at that vertex; any other at the nearest surface triangle
+/// (lip markers only on their own lip, since both lips touch at the bilabial reference), its
+/// `v1` the triangle's vertex nearest the point.
 pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<VirtualMarker>> {
     let model = &session.model;
     let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
     let mut pose = model.rest_pose();
     model.deform(&yf, &mut pose);
-    let fi = frame_at(MARKER_RATE, session.reference.1).min(reference.points.len() - 1);
-    let row = &reference.points[fi];
-    let mesh_of = |name: &str| -> Option<usize> {
-        let m = match name {
-            "tongue_tip" | "tongue_body" | "tongue_dorsum" => "tongue",
-            "lower_incisor" => "lower_teeth",
-            "upper_incisor" => "upper_teeth",
-            _ => "skin",
-        };
-        model.mesh_index(m)
-    };
+    let row = reference_row(session, reference);
     let mut out = Vec::new();
     for (k, name) in reference.names.iter().enumerate() {
         let p = row[k].ok_or_else(|| {
             Error::Invalid(format!("point `{name}` is missing at the reference frame"))
         })?;
-        let mesh =
-            mesh_of(name).ok_or_else(|| Error::Model(format!("no mesh for point `{name}`")))?;
-        let v1 = match name.as_str() {
-            "inner_upper" => model.landmark("upper_lip_inner_mid").map(|a| a.vertex),
-            "inner_lower" => model.landmark("lower_lip_inner_mid").map(|a| a.vertex),
-            _ => None,
-        };
+        let mesh = point_mesh(model, name)
+            .ok_or_else(|| Error::Model(format!("no mesh for point `{name}`")))?;
+        let landmark = model
+            .landmark(point_landmark(name))
+            .filter(|at| at.mesh == mesh)
+            .map(|at| at.vertex);
         // Lip markers attach to their own lip (at the bilabial reference both lips touch).
         let region = if name.starts_with("upper_lip") {
             model.region("upper_lip").filter(|r| r.mesh == mesh)
@@ -492,41 +654,120 @@ pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<Vi
         } else {
             None
         };
-        let v1 = v1.unwrap_or_else(|| {
-            let pos = &pose.positions[mesh];
-            let mut best = (f64::INFINITY, 0u32);
-            for (i, q) in pos.iter().enumerate() {
-                if region.is_some_and(|r| r.vertices.binary_search(&(i as u32)).is_err()) {
+        let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
+        let pos = &pose.positions[mesh];
+        let v1 = landmark.unwrap_or_else(|| {
+            if reference.planar[k] {
+                // A coil: the nearest vertex, across the midline counted three times over.
+                let mut best = (f64::INFINITY, 0u32);
+                for (i, q) in pos.iter().enumerate() {
+                    let mut d = q.as_dvec3() - p;
+                    d.x *= 3.0;
+                    if d.length_squared() < best.0 {
+                        best = (d.length_squared(), i as u32);
+                    }
+                }
+                return best.1;
+            }
+            // The nearest surface triangle, and its vertex nearest the point.
+            let pf = p.as_vec3();
+            let mut best = (f32::INFINITY, 0u32);
+            for t in &model.meshes[mesh].triangles {
+                if !t.iter().all(|&v| inside(v)) {
                     continue;
                 }
-                let mut d = q.as_dvec3() - p;
-                if reference.planar[k] {
-                    d.x *= 3.0;
-                }
-                if d.length_squared() < best.0 {
-                    best = (d.length_squared(), i as u32);
+                let [a, b, c] = t.map(|v| pos[v as usize]);
+                let cp = crate::model::geometry::closest_point_on_triangle(pf, a, b, c);
+                let d = (cp - pf).length_squared();
+                if d < best.0 {
+                    let v = *t
+                        .iter()
+                        .min_by(|&&x, &&y| {
+                            (pos[x as usize] - cp)
+                                .length_squared()
+                                .total_cmp(&(pos[y as usize] - cp).length_squared())
+                        })
+                        .unwrap_or(&t[0]);
+                    best = (d, v);
                 }
             }
             best.1
         });
-        let tris = &model.meshes[mesh].triangles;
-        let mut made = None;
-        for t in tris.iter().filter(|t| t.contains(&v1)) {
-            let rot = match t.iter().position(|&v| v == v1) {
-                Some(0) => [t[0], t[1], t[2]],
-                Some(1) => [t[1], t[2], t[0]],
-                _ => [t[2], t[0], t[1]],
-            };
-            if let Ok(m) = VirtualMarker::fit(name, model, &pose, mesh, rot, p.as_vec3()) {
-                made = Some(m);
-                break;
-            }
-        }
-        out.push(made.ok_or_else(|| {
-            Error::Invalid(format!("no virtual marker could be attached for `{name}`"))
-        })?);
+        out.push(
+            marker_at_vertex(name, model, &pose, mesh, v1, p).ok_or_else(|| {
+                Error::Invalid(format!("no virtual marker could be attached for `{name}`"))
+            })?,
+        );
     }
     Ok(out)
+}
+
+/// Estimates the model's parameters at the reference frame (what the paper adjusted by hand):
+/// the points named after landmarks (and the coils at their sites) are taken as those vertices,
+/// face markers [`MARKER_HEIGHT`] above the skin, and eq. 12 is minimised for them from the
+/// session's current reference parameters.
+pub fn estimate_reference(
+    session: &Session,
+    reference: &Prepared,
+    weights: Weights,
+) -> Result<Vec<f64>> {
+    let model = &session.model;
+    let row = reference_row(session, reference);
+    let mut markers = Vec::new();
+    let mut targets = Vec::new();
+    for (k, name) in reference.names.iter().enumerate() {
+        let (Some(p), Some(mesh)) = (row[k], point_mesh(model, name)) else {
+            continue;
+        };
+        if name.starts_with("inner_") {
+            continue;
+        }
+        let Some(at) = model
+            .landmark(point_landmark(name))
+            .filter(|at| at.mesh == mesh)
+        else {
+            continue;
+        };
+        let Some(t) = model.meshes[mesh]
+            .triangles
+            .iter()
+            .find(|t| t.contains(&at.vertex))
+        else {
+            continue;
+        };
+        let rot = match t.iter().position(|&v| v == at.vertex) {
+            Some(0) => [t[0], t[1], t[2]],
+            Some(1) => [t[1], t[2], t[0]],
+            _ => [t[2], t[0], t[1]],
+        };
+        let height =
+            if reference.planar[k] || mesh != model.mesh_index("skin").unwrap_or(usize::MAX) {
+                0.0
+            } else {
+                MARKER_HEIGHT * session.scale
+            };
+        markers.push(VirtualMarker {
+            name: name.clone(),
+            mesh,
+            vertices: rot,
+            coords: [0.0, 0.0, height as f32],
+        });
+        targets.push(Target {
+            p: Some(p),
+            planar: reference.planar[k],
+        });
+    }
+    let mut y = session.y_ref.clone();
+    if markers.len() < 4 {
+        return Ok(y);
+    }
+    let obj = objective(session, &markers, weights);
+    let mut opt = Optimiser::new(Settings {
+        max_iterations: 60,
+        ..Settings::default()
+    });
+    opt.fit_frame(&obj, &targets, &mut y, None);
+    Ok(y)
 }
 
 /// The fitted trajectory and per-frame residuals of one utterance.
@@ -585,14 +826,11 @@ pub fn fit_utterance(
             let r = optimiser.fit_frame(objective, &targets, &mut y, None);
             residual.push(r.mean_residual);
             iterations += r.iterations;
+            // The face-marker residual against the measured (unfiltered) positions.
             let (mut s, mut n) = (0.0, 0usize);
-            for (k, t) in targets.iter().enumerate() {
-                let name = &p.names[k];
-                if t.planar || name.starts_with("inner_") {
-                    continue;
-                }
-                if let Some(r) = Objective::residual(optimiser.markers()[k], t) {
-                    s += r.length();
+            for (k, m) in p.measured[i].iter().enumerate() {
+                if let Some(m) = m {
+                    s += (optimiser.markers()[k] - *m).length();
                     n += 1;
                 }
             }
@@ -666,17 +904,51 @@ pub fn thread_cpu_seconds() -> Option<f64> {
     Some((utime + stime) / 100.0)
 }
 
+/// How [`resynthesise`] fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Options {
+    /// The weights and distance of eq. 12.
+    pub weights: Weights,
+    /// See [`Session::marker_cutoff`].
+    pub marker_cutoff: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            weights: Weights::default(),
+            marker_cutoff: MARKER_CUTOFF,
+        }
+    }
+}
+
 /// Runs sections 4.1–4.3 over a session: align, prepare, estimate inner lips, define virtual
-/// markers at the reference frame, fit every frame. `y_ref`: see [`Session::align`].
+/// markers at the reference frame, fit every frame. `y_ref`: the model's parameters at the
+/// reference frame (the paper adjusts them by hand); `None` estimates them from the points
+/// named after landmarks ([`estimate_reference`]), alternating with the alignment twice.
 /// `progress(done, total)` is called per frame.
 pub fn resynthesise(
     model: &Model,
     recs: &[Recording],
     y_ref: Option<&[f64]>,
-    weights: Weights,
+    options: &Options,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Resynthesis> {
-    let session = Session::align(model, recs, y_ref)?;
+    let weights = options.weights;
+    let align = |y: Option<&[f64]>| {
+        Session::align(model, recs, y).map(|mut s| {
+            s.marker_cutoff = options.marker_cutoff;
+            s
+        })
+    };
+    let mut session = align(y_ref)?;
+    if y_ref.is_none() {
+        for _ in 0..2 {
+            let p = session.prepare(&recs[session.reference.0])?;
+            let y = estimate_reference(&session, &p, weights)?;
+            session = align(Some(&y))?;
+        }
+    }
     let mut prepared = recs
         .iter()
         .map(|r| session.prepare(r))

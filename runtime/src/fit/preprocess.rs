@@ -156,13 +156,18 @@ pub fn normalise_head_motion(
 /// Similarity ICP: the transform `T` of the data `points` onto the surface
 /// (`positions`, `triangles`) raised by `offset` mm along its normals (a marker's centre sits
 /// its radius above the skin), minimising `Σ |T p − closest(T p)|²`, from `start`.
+/// `anchors` are pairs (data point, model point) known to correspond (markers placed on
+/// landmarks): each adds `|T p − q|²`, which keeps the scale from sliding along a smooth face
+/// (points matched to their closest surface points alone leave the scale poorly determined).
 /// `max_iterations` bounds the iterations; it stops when the RMS distance changes less than
-/// `tolerance` (mm). Returns the transform and the final RMS distance.
+/// `tolerance` (mm). Returns the transform and the final RMS distance of `points`.
+#[allow(clippy::too_many_arguments)]
 pub fn similarity_icp(
     points: &[DVec3],
     positions: &[Vec3],
     triangles: &[[u32; 3]],
     offset: f64,
+    anchors: &[(DVec3, DVec3)],
     start: Similarity,
     max_iterations: usize,
     tolerance: f64,
@@ -209,7 +214,12 @@ pub fn similarity_icp(
             break;
         }
         last = rms;
-        if let Some(step) = kabsch(&moved, &closest, true) {
+        let (mut from, mut to) = (moved, closest);
+        for (p, q) in anchors {
+            from.push(t.apply(*p));
+            to.push(*q);
+        }
+        if let Some(step) = kabsch(&from, &to, true) {
             t = Similarity {
                 rotation: step.rotation * t.rotation,
                 scale: step.scale * t.scale,

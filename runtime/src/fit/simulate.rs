@@ -16,6 +16,10 @@ use crate::model::{Model, Pose, VertexRef};
 use crate::phoneme::{Segment, Timeline};
 use crate::track::Track;
 
+/// Standard deviation of the token-to-token variation of the phone targets, as a fraction of
+/// each parameter's range.
+pub const TARGET_SPREAD: f64 = 0.12;
+
 /// Marker frame rate, Hz.
 pub const MARKER_RATE: f64 = 60.0;
 /// EMA sample rate, Hz.
@@ -84,6 +88,15 @@ pub struct Speaker {
     pub coils: Vec<(String, VertexRef)>,
     /// The EMA system's placement: EMA `(x, y)` → speaker `(z, y)`.
     pub ema_frame: Midsagittal,
+    /// How far the speaker's static shape departs from the model: the warp's amplitude
+    /// (1: up to about 3 mm; 0: the model's shape, only scaled).
+    pub warp_amplitude: f64,
+    /// Standard deviation of the marker noise per coordinate, mm (0.5).
+    pub marker_noise: f64,
+    /// Standard deviation of the coil noise per coordinate, mm (0.3).
+    pub coil_noise: f64,
+    /// Scale of the head motion (1: a few degrees and about a centimetre; 0: still).
+    pub head_motion: f64,
 }
 
 fn skin_vertex(model: &Model, skin: usize, region: Option<&[u32]>, x: f32, y: f32) -> u32 {
@@ -181,6 +194,10 @@ impl Speaker {
                 ty: -8.0,
                 tz: -70.0,
             },
+            warp_amplitude: 1.0,
+            marker_noise: 0.5,
+            coil_noise: 0.3,
+            head_motion: 1.0,
         })
     }
 
@@ -194,11 +211,12 @@ impl Speaker {
     /// The static warp from the model's frame to the speaker's head frame: a smooth non-rigid,
     /// left–right symmetric displacement (up to about 3 mm) then the scale.
     pub fn warp(&self, p: DVec3) -> DVec3 {
-        let d = DVec3::new(
-            2.0 * (p.x / 40.0).sin() * (p.y / 60.0).cos(),
-            2.5 * (p.z / 45.0).sin() + 1.5 * (p.x / 35.0).cos(),
-            -2.0 * (p.y / 50.0).sin() + 1.5 * ((p.x / 30.0).powi(2)).min(2.0),
-        );
+        let d = self.warp_amplitude
+            * DVec3::new(
+                2.0 * (p.x / 40.0).sin() * (p.y / 60.0).cos(),
+                2.5 * (p.z / 45.0).sin() + 1.5 * (p.x / 35.0).cos(),
+                -2.0 * (p.y / 50.0).sin() + 1.5 * ((p.x / 30.0).powi(2)).min(2.0),
+            );
         (p + d) * self.scale
     }
 }
@@ -214,7 +232,7 @@ pub struct HeadMotion {
 
 impl HeadMotion {
     /// Random head motion from `rng`.
-    pub fn random(rng: &mut Rng) -> HeadMotion {
+    pub fn random(rng: &mut Rng, scale: f64) -> HeadMotion {
         let mut waves = Vec::new();
         for axis in 0..6 {
             for _ in 0..2 {
@@ -223,7 +241,12 @@ impl HeadMotion {
                 } else {
                     3.5 * (0.5 + rng.uniform())
                 };
-                waves.push((axis, amp, 0.15 + 0.5 * rng.uniform(), 6.3 * rng.uniform()));
+                waves.push((
+                    axis,
+                    amp * scale,
+                    0.15 + 0.5 * rng.uniform(),
+                    6.3 * rng.uniform(),
+                ));
             }
         }
         HeadMotion {
@@ -293,7 +316,30 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
     let mut rng = Rng::new(seed);
     let labels = timeline_for(&utt.phones, &mut rng);
     let model = &speaker.model;
-    let evaluator = Evaluator::new(&Mapping::default_mapping(), model)?.with_timeline(&labels);
+    // The speaker's phone targets vary from token to token around the default mapping's (the
+    // classic variability of speech): every target of every phone in this utterance moves by
+    // a normal deviate of 0.12 of its parameter's range, within the range.
+    let mut mapping = Mapping::default_mapping();
+    let ranges: Vec<Option<(f32, f32)>> = mapping
+        .parameters
+        .iter()
+        .map(|n| {
+            model
+                .parameters
+                .iter()
+                .find(|p| &p.name == n)
+                .map(|p| (p.min, p.max))
+        })
+        .collect();
+    for entry in mapping.phones.values_mut() {
+        for (k, v) in entry.target.iter_mut().enumerate() {
+            if let Some(Some((lo, hi))) = ranges.get(k) {
+                *v = (*v + (TARGET_SPREAD * f64::from(hi - lo) * rng.normal()) as f32)
+                    .clamp(*lo, *hi);
+            }
+        }
+    }
+    let evaluator = Evaluator::new(&mapping, model)?.with_timeline(&labels);
     let np = model.parameters.len();
     // Smooth variation of every parameter (so that each one moves and differs from the mapping).
     let waves: Vec<Vec<(f64, f64, f64)>> = (0..np)
@@ -301,7 +347,7 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
             (0..3)
                 .map(|_| {
                     (
-                        0.06 + 0.08 * rng.uniform(),
+                        0.03 + 0.05 * rng.uniform(),
                         0.5 + 3.0 * rng.uniform(),
                         6.3 * rng.uniform(),
                     )
@@ -309,19 +355,29 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
                 .collect()
         })
         .collect();
-    let params_at = |t: f64, out: &mut Vec<f32>| {
+    // The variation enters before the mapping's constraints, so that the speaker still closes
+    // the lips for /p b m/ and touches the ridge for /t d n/. A one-sided parameter (rest at
+    // its lower limit) varies above its rest value, as muscle tone does, instead of being cut
+    // off at the limit half of the time.
+    let mut offset = vec![0.0f32; np];
+    let params_at = |t: f64, out: &mut Vec<f32>, offset: &mut Vec<f32>| {
         out.resize(np, 0.0);
-        evaluator.eval(t, out);
         for (k, p) in model.parameters.iter().enumerate() {
             let range = f64::from(p.max - p.min);
-            let mut v = f64::from(out[k]);
+            let one_sided = p.neutral <= p.min;
+            let mut v = 0.0;
             for &(a, f, ph) in &waves[k] {
-                v += a * range * (2.0 * std::f64::consts::PI * f * t + ph).sin();
+                let s = (2.0 * std::f64::consts::PI * f * t + ph).sin();
+                v += a * range * if one_sided { 0.5 * (1.0 + s) } else { s };
             }
-            out[k] = (v as f32).clamp(p.min, p.max);
+            offset[k] = v as f32;
+        }
+        evaluator.eval_offset(t, offset, out);
+        for (k, p) in model.parameters.iter().enumerate() {
+            out[k] = out[k].clamp(p.min, p.max);
         }
     };
-    let head = HeadMotion::random(&mut rng);
+    let head = HeadMotion::random(&mut rng, speaker.head_motion);
     let end = labels.end();
     let rest: Pose = model.rest_pose();
     let mut pose: Pose = model.rest_pose();
@@ -354,19 +410,21 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
     }
     for i in 0..nf {
         let t = i as f64 / MARKER_RATE;
-        params_at(t, &mut y);
+        params_at(t, &mut y, &mut offset);
         truth.push_frame(&y)?;
         model.deform(&y, &mut pose);
         let mut row = Vec::with_capacity(names.len());
         for p in &speaker.mount {
-            row.push(Some(head.apply(t, *p) + noise(&mut rng, 0.5)));
+            row.push(Some(
+                head.apply(t, *p) + noise(&mut rng, speaker.marker_noise),
+            ));
         }
         for (mi, (_, at)) in speaker.face.iter().enumerate() {
             let v = model.position(&pose, *at).as_dvec3();
             let n = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
             let p = head.apply(t, speaker.place(at_rest(at, 2.0), v + n * 2.0));
             let gap = gaps.iter().any(|&(m, a, b)| m == mi + 3 && i >= a && i < b);
-            row.push((!gap).then(|| p + noise(&mut rng, 0.5)));
+            row.push((!gap).then(|| p + noise(&mut rng, speaker.marker_noise)));
         }
         frames.push(row);
         inner_frames.push(
@@ -384,7 +442,7 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
     let mut coils = vec![Vec::with_capacity(ne); speaker.coils.len()];
     for i in 0..ne {
         let t = i as f64 / EMA_RATE;
-        params_at(t, &mut y);
+        params_at(t, &mut y, &mut offset);
         model.deform_positions(&y, &mut pose);
         times.push(t);
         for (ci, (_, at)) in speaker.coils.iter().enumerate() {
@@ -395,7 +453,9 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
             let (dz, dy) = (v.z - inv.tz, v.y - inv.ty);
             let ex = c * dz + s * dy;
             let ey = -s * dz + c * dy;
-            coils[ci].push(Some(DVec3::new(ex, ey, 0.0) + noise2(&mut rng, 0.3)));
+            coils[ci].push(Some(
+                DVec3::new(ex, ey, 0.0) + noise2(&mut rng, speaker.coil_noise),
+            ));
         }
     }
     Ok(Simulated {

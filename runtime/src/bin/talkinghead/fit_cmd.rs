@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use clap::{Args, ValueEnum};
 use talkinghead::analysis::{format_table, table_row};
 use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words, Utterance};
-use talkinghead::fit::pipeline::{accuracy, correlation_rows, resynthesise, Recording, Session};
+use talkinghead::fit::pipeline::{
+    accuracy, correlation_rows, resynthesise, Options, Recording, Session,
+};
 use talkinghead::fit::simulate::{simulate, Speaker, COILS};
 use talkinghead::fit::{Distance, EmaRecording, MarkerRecording, Weights};
 use talkinghead::phoneme::{read_file, ReadOptions};
@@ -41,6 +43,19 @@ pub struct SimulateArgs {
     /// At most this many utterances per corpus (0: all); [apa] is always included.
     #[arg(long, default_value_t = 0)]
     max: usize,
+    /// Marker noise, standard deviation per coordinate, mm.
+    #[arg(long, default_value_t = 0.5)]
+    marker_noise: f64,
+    /// Coil noise, standard deviation per coordinate, mm.
+    #[arg(long, default_value_t = 0.3)]
+    coil_noise: f64,
+    /// How far the speaker's shape departs from the model's (1: up to about 3 mm, 0: only
+    /// rescaled).
+    #[arg(long, default_value_t = 1.0)]
+    warp: f64,
+    /// Scale of the head motion (1: a few degrees and about a centimetre, 0: still).
+    #[arg(long, default_value_t = 1.0)]
+    head_motion: f64,
 }
 
 fn io(path: &Path, source: std::io::Error) -> Error {
@@ -76,7 +91,23 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
             utts.insert(0, apa);
         }
     }
-    let speaker = Speaker::new(Model::default_head())?;
+    for (name, v) in [
+        ("--marker-noise", a.marker_noise),
+        ("--coil-noise", a.coil_noise),
+        ("--warp", a.warp),
+        ("--head-motion", a.head_motion),
+    ] {
+        if !v.is_finite() || v < 0.0 {
+            return Err(Error::Invalid(format!(
+                "{name} must be a non-negative number, not {v}"
+            )));
+        }
+    }
+    let mut speaker = Speaker::new(Model::default_head())?;
+    speaker.marker_noise = a.marker_noise;
+    speaker.coil_noise = a.coil_noise;
+    speaker.warp_amplitude = a.warp;
+    speaker.head_motion = a.head_motion;
     let mut manifest = String::from("utterance\tcorpus\ttext\n");
     for (i, u) in utts.iter().enumerate() {
         let sim = simulate(
@@ -126,6 +157,13 @@ pub struct ResynthArgs {
     /// Use squared distances in eq. 8.
     #[arg(long)]
     squared: bool,
+    /// Cut-off of the low-pass filter on the face markers, Hz (0: none).
+    #[arg(long, default_value_t = talkinghead::fit::pipeline::MARKER_CUTOFF)]
+    marker_cutoff: f64,
+    /// Weight of the squared change of every parameter from the previous frame (not in the
+    /// paper, which fits every frame on its own: 0).
+    #[arg(long, default_value_t = 0.0)]
+    smooth: f64,
     /// Ignore the markers (fit from EMA alone).
     #[arg(long)]
     ema_only: bool,
@@ -249,6 +287,13 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             )));
         }
     }
+    for (name, v) in [("--marker-cutoff", a.marker_cutoff), ("--smooth", a.smooth)] {
+        if !v.is_finite() || v < 0.0 {
+            return Err(Error::Invalid(format!(
+                "{name} must be a non-negative number, not {v}"
+            )));
+        }
+    }
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
     let weights = Weights {
         distance: if a.squared {
@@ -256,6 +301,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         } else {
             Distance::Euclidean
         },
+        smooth: a.smooth,
         ..Weights::default()
     };
     let model = Model::default_head();
@@ -286,7 +332,10 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         &model,
         &loaded.recs,
         y_ref.as_deref(),
-        weights,
+        &Options {
+            weights,
+            marker_cutoff: a.marker_cutoff,
+        },
         |done, total| {
             let pct = done * 100 / total.max(1);
             if pct != last || done == total {
