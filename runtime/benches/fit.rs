@@ -3,8 +3,9 @@
 //! `cargo bench -p talkinghead --bench fit [-- N]` (N utterances per corpus, default 6).
 use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words};
 use talkinghead::fit::pipeline::{accuracy, resynthesise, Options, Recording};
-use talkinghead::fit::simulate::{simulate, Speaker};
+use talkinghead::fit::simulate::{simulate_labels, speak, Speaker};
 use talkinghead::fit::Weights;
+use talkinghead::tts::Espeak;
 use talkinghead::Model;
 
 fn main() {
@@ -13,14 +14,20 @@ fn main() {
         .find_map(|a| a.parse().ok())
         .unwrap_or(6);
     let speaker = Speaker::new(Model::default_head()).expect("speaker");
+    let mut engine = Espeak::lock(None).expect("eSpeak NG (scripts/install-deps.sh installs it)");
+    engine.set_voice("sv").expect("Swedish voice");
     let mut utts: Vec<_> = vcv_words().into_iter().take(n).collect();
     utts.extend(cvc_words().into_iter().take(n));
-    if let Ok(s) = sentences() {
-        utts.extend(s.into_iter().take(n));
-    }
+    utts.extend(
+        sentences(&mut engine)
+            .expect("phonemise the sentences")
+            .into_iter()
+            .take(n),
+    );
     let (mut recs, mut truth, mut inner) = (Vec::new(), Vec::new(), Vec::new());
     for (i, u) in utts.iter().enumerate() {
-        let s = simulate(&speaker, u, 1000 + i as u64).expect("simulate");
+        let (_, labels) = speak(&mut engine, u).expect("speak");
+        let s = simulate_labels(&speaker, labels, 1000 + i as u64).expect("simulate");
         recs.push(Recording {
             name: u.name.clone(),
             corpus: u.corpus.name().into(),

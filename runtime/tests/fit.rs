@@ -142,3 +142,66 @@ fn simulate_resynth_correlate_end_to_end() {
     eprintln!("EMA alone: {acc:?}");
     assert!(acc.tongue > 0.9, "EMA alone: tongue {}", acc.tongue);
 }
+
+#[test]
+fn espeak_speaks_the_corpora_with_their_phones_and_timing() {
+    use talkinghead::fit::corpus::sentences;
+    use talkinghead::fit::simulate::{speak, LEAD_S};
+    let mut engine = talkinghead::tts::Espeak::lock(None).unwrap();
+    engine.set_voice("sv").unwrap();
+    let words: Vec<_> = vcv_words()
+        .into_iter()
+        .filter(|u| ["vcv_apa", "vcv_aLa", "vcv_aCa", "vcv_uskru"].contains(&u.name.as_str()))
+        .chain(
+            cvc_words()
+                .into_iter()
+                .filter(|u| u.text == "kuːp" || u.text == "kæːr"),
+        )
+        .collect();
+    assert_eq!(words.len(), 6);
+    for u in &words {
+        let (audio, labels) = speak(&mut engine, u).unwrap();
+        let phones: Vec<&str> = labels
+            .segments()
+            .iter()
+            .filter(|s| !s.is_pause())
+            .map(|s| s.phone.as_str())
+            .collect();
+        assert_eq!(phones, u.phones, "{}", u.name);
+        assert!((audio.duration() - labels.end()).abs() < 0.01, "{}", u.name);
+        let rms = |a: f64, b: f64| {
+            let m = audio.mono();
+            let r = f64::from(audio.rate);
+            let s = &m[(a * r) as usize..((b * r) as usize).min(m.len())];
+            (s.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / s.len().max(1) as f64).sqrt()
+        };
+        // Silence in the lead, voice in every vowel.
+        assert!(rms(0.0, LEAD_S - 0.01) < 1e-4, "{}", u.name);
+        for s in labels.segments() {
+            let vowel = talkinghead::phoneme::lookup(&s.phone).is_some_and(|l| {
+                matches!(
+                    l.phone.features,
+                    talkinghead::phoneme::Features::Vowel { .. }
+                )
+            });
+            if vowel {
+                assert!(rms(s.start, s.end) > 0.01, "{} {}", u.name, s.phone);
+            }
+        }
+        // The [p] of [apa] is its silent closure: the labels put it where the audio is quiet.
+        if u.name == "vcv_apa" {
+            let p = labels.segments().iter().find(|s| s.phone == "p").unwrap();
+            let a = labels.segments().iter().find(|s| s.phone == "a").unwrap();
+            assert!(
+                rms(p.start + 0.005, p.end - 0.005) < 0.1 * rms(a.start, a.end),
+                "closure {} vs vowel {}",
+                rms(p.start, p.end),
+                rms(a.start, a.end)
+            );
+        }
+    }
+    let s = sentences(&mut engine).unwrap();
+    assert!(s.len() >= 50);
+    assert_eq!(s[0].text, "Katten sover på mattan");
+    assert_eq!(s[0].phones[..3], ["k", "a", "t"]);
+}

@@ -1,13 +1,14 @@
 //! The paper's corpora (section 3.3): VCV/VCCV words with its consonants and clusters in
 //! [a ɪ u] context, the CVC words, and short everyday Swedish sentences written for this
-//! project, phonemised by eSpeak NG.
+//! project, phonemised by eSpeak NG (the library, through [`crate::tts::Espeak`]).
 //!
-//! Phonemisation runs the `espeak-ng` command line (`espeak-ng -v sv -q --ipa --sep=' '`) through
-//! `std::process`: a documented fallback until the TTS module (`tts/`, eSpeak NG through
-//! libloading) is available on this branch.
+//! Every utterance can be spoken by eSpeak NG's Swedish voice ([`Utterance::speech_input`]):
+//! sentences as text, the nonsense words as eSpeak phoneme mnemonics (`[['apa]]`), so that
+//! eSpeak says exactly the corpus's phones.
 
 use crate::error::{Error, Result};
 use crate::phoneme::split_ipa;
+use crate::tts::Espeak;
 
 /// Which corpus.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -180,38 +181,96 @@ pub fn cvc_words() -> Vec<Utterance> {
     out
 }
 
-/// Phonemises Swedish `text` with the `espeak-ng` command line (IPA, one phone per token;
-/// stress marks dropped, length marks kept).
-pub fn phonemise(text: &str) -> Result<Vec<String>> {
-    let out = std::process::Command::new("espeak-ng")
-        .args(["-v", "sv", "-q", "--ipa", "--sep= "])
-        .arg(text)
-        .output()
-        .map_err(|e| Error::Invalid(format!("running espeak-ng for `{text}`: {e}")))?;
-    if !out.status.success() {
-        return Err(Error::Invalid(format!(
-            "espeak-ng failed for `{text}`: {}",
-            String::from_utf8_lossy(&out.stderr)
-        )));
-    }
-    let s = String::from_utf8_lossy(&out.stdout);
-    let mut phones = Vec::new();
-    for tok in s.split_whitespace() {
-        let t: String = tok.chars().filter(|c| !"ˈˌ".contains(*c)).collect();
-        if !t.is_empty() {
-            phones.push(t);
-        }
-    }
+/// Phonemises `text` with `engine`'s current voice: the phones of its phoneme events (IPA,
+/// stress marks dropped, length marks kept), pauses left out.
+pub fn phonemise(engine: &mut Espeak, text: &str) -> Result<Vec<String>> {
+    let synth = engine.synthesize(text)?;
+    let phones: Vec<String> = synth
+        .events
+        .iter()
+        .map(|e| {
+            e.ipa
+                .chars()
+                .filter(|c| !"ˈˌ".contains(*c))
+                .collect::<String>()
+        })
+        .filter(|p| !p.is_empty() && !crate::phoneme::inventory::is_pause(p))
+        .collect();
     if phones.is_empty() {
-        return Err(Error::Invalid(format!(
-            "espeak-ng gave no phones for `{text}`"
-        )));
+        return Err(Error::Tts(format!("eSpeak NG gave no phones for `{text}`")));
     }
     Ok(phones)
 }
 
-/// The sentence corpus, phonemised.
-pub fn sentences() -> Result<Vec<Utterance>> {
+/// eSpeak NG's Swedish phoneme mnemonic for an IPA phone of the word corpora (a length mark
+/// becomes `:`). eSpeak's Swedish has no retroflex stops, so /ʈ ɖ/ are spoken as /t d/ (their
+/// labels keep the corpus's symbols). `None` for a phone it cannot say.
+pub fn espeak_mnemonic(ipa: &str) -> Option<String> {
+    let long = ipa.ends_with('ː');
+    let base = ipa.trim_end_matches('ː');
+    let m = match base {
+        "a" => "a",
+        "ɑ" => "A",
+        "ɪ" => "I",
+        "i" => "i",
+        "u" => "u",
+        "ʊ" => "U",
+        "o" => "o",
+        "ɔ" => "O",
+        "e" => "e",
+        "ɛ" => "E",
+        "y" | "ʏ" => "y",
+        "ø" if long => "Y",
+        "ø" | "œ" => "W",
+        "æ" => "&",
+        "ʉ" => "u-",
+        "ɵ" => "8",
+        "p" | "t" | "k" | "b" | "d" | "m" | "n" | "l" | "f" | "s" | "v" | "h" | "j" => base,
+        "g" | "ɡ" => "g",
+        "r" => "R",
+        "ŋ" => "N",
+        "ʃ" => "S",
+        "ç" => "C",
+        "ʈ" => "t",
+        "ɖ" => "d",
+        "ɭ" => "l.",
+        "ɳ" => "n.",
+        _ => return None,
+    };
+    Some(if long { format!("{m}:") } else { m.to_string() })
+}
+
+impl Utterance {
+    /// What eSpeak NG is given to say this utterance: a sentence's text, or a word's phones as
+    /// mnemonics with the stress on the first vowel (`[['apa]]`). `None` when a phone has no
+    /// mnemonic.
+    pub fn speech_input(&self) -> Option<String> {
+        if self.corpus == Corpus::Sentences {
+            return Some(self.text.clone());
+        }
+        let mut s = String::from("[[");
+        let mut stressed = false;
+        for p in &self.phones {
+            let vowel = crate::phoneme::lookup(p).is_some_and(|l| {
+                matches!(
+                    l.phone.features,
+                    crate::phoneme::Features::Vowel { .. }
+                        | crate::phoneme::Features::Diphthong { .. }
+                )
+            });
+            if vowel && !stressed {
+                s.push('\'');
+                stressed = true;
+            }
+            s.push_str(&espeak_mnemonic(p)?);
+        }
+        s.push_str("]]");
+        Some(s)
+    }
+}
+
+/// The sentence corpus, phonemised by `engine` (which should have a Swedish voice set).
+pub fn sentences(engine: &mut Espeak) -> Result<Vec<Utterance>> {
     SENTENCES
         .iter()
         .enumerate()
@@ -219,7 +278,7 @@ pub fn sentences() -> Result<Vec<Utterance>> {
             Ok(Utterance {
                 name: format!("sent_{i:02}"),
                 corpus: Corpus::Sentences,
-                phones: phonemise(s)?,
+                phones: phonemise(engine, s)?,
                 text: s.to_string(),
             })
         })

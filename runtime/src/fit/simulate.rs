@@ -6,15 +6,19 @@
 
 use glam::{DMat3, DVec3};
 
-use super::corpus::Utterance;
+use super::corpus::{Corpus, Utterance};
 use super::innerlip::Rng;
 use super::preprocess::Midsagittal;
 use super::recording::{EmaRecording, MarkerRecording};
+use crate::audio::Audio;
 use crate::coart::{Evaluator, Mapping};
 use crate::error::{Error, Result};
 use crate::model::{Model, Pose, VertexRef};
+use crate::phoneme::PAUSE;
 use crate::phoneme::{Segment, Timeline};
 use crate::track::Track;
+use crate::tts::timing::segments;
+use crate::tts::{Espeak, EventTiming};
 
 /// Standard deviation of the token-to-token variation of the phone targets, as a fraction of
 /// each parameter's range.
@@ -312,9 +316,70 @@ pub fn timeline_for(phones: &[String], rng: &mut Rng) -> Timeline {
 }
 
 /// Simulates one utterance with `seed`.
+/// Simulates one utterance with `seed`, its phones timed by [`timeline_for`].
 pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulated> {
     let mut rng = Rng::new(seed);
     let labels = timeline_for(&utt.phones, &mut rng);
+    articulate(speaker, labels, &mut rng)
+}
+
+/// Silence before and after each utterance, seconds.
+pub const LEAD_S: f64 = 0.3;
+
+/// Simulates an utterance articulating `labels` (for example eSpeak NG's timing of it, see
+/// [`speak`]) with `seed`.
+pub fn simulate_labels(speaker: &Speaker, labels: Timeline, seed: u64) -> Result<Simulated> {
+    articulate(speaker, labels, &mut Rng::new(seed))
+}
+
+/// The audio of `utt` spoken by `engine` (its current voice) and its phone labels, both with
+/// [`LEAD_S`] of silence before and after. The labels are the engine's phoneme events, timed
+/// as the `say` command times them ([`EventTiming::ESPEAK_NG`]); for the word corpora,
+/// spoken from their phones, the events carry the corpus's symbols when they match one to one.
+pub fn speak(engine: &mut Espeak, utt: &Utterance) -> Result<(Audio, Timeline)> {
+    let input = utt.speech_input().ok_or_else(|| {
+        Error::Invalid(format!(
+            "{}: eSpeak NG has no mnemonic for one of the phones {:?}",
+            utt.name, utt.phones
+        ))
+    })?;
+    let synth = engine.synthesize(&input)?;
+    let duration = synth.audio.duration();
+    let mut segs = segments(&synth.events, duration, EventTiming::ESPEAK_NG);
+    let spoken: Vec<usize> = (0..segs.len()).filter(|&i| !segs[i].is_pause()).collect();
+    if utt.corpus != Corpus::Sentences && spoken.len() == utt.phones.len() {
+        for (&i, p) in spoken.iter().zip(&utt.phones) {
+            segs[i].phone = p.clone();
+        }
+    }
+    let mut out = vec![Segment::new(PAUSE, 0.0, LEAD_S)];
+    for s in segs {
+        let s = Segment::new(&s.phone, s.start + LEAD_S, s.end + LEAD_S);
+        match out.last_mut() {
+            Some(prev) if prev.is_pause() && s.is_pause() => prev.end = s.end,
+            _ => out.push(s),
+        }
+    }
+    let end = duration + LEAD_S;
+    match out.last_mut() {
+        Some(prev) if prev.is_pause() => prev.end = end + LEAD_S,
+        _ => out.push(Segment::new(PAUSE, end, end + LEAD_S)),
+    }
+    let labels = Timeline::from_segments(out).map_err(|e| {
+        Error::Tts(format!(
+            "{}: eSpeak NG's events make no timeline: {e}",
+            utt.name
+        ))
+    })?;
+    let mono = synth.audio.mono();
+    let lead = (LEAD_S * f64::from(synth.audio.rate)).round() as usize;
+    let mut samples = vec![0.0f32; lead];
+    samples.extend_from_slice(&mono);
+    samples.extend(std::iter::repeat_n(0.0, lead));
+    Ok((Audio::new(synth.audio.rate, 1, samples)?, labels))
+}
+
+fn articulate(speaker: &Speaker, labels: Timeline, rng: &mut Rng) -> Result<Simulated> {
     let model = &speaker.model;
     // The speaker's phone targets vary from token to token around the default mapping's (the
     // classic variability of speech): every target of every phone in this utterance moves by
@@ -377,7 +442,7 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
             out[k] = out[k].clamp(p.min, p.max);
         }
     };
-    let head = HeadMotion::random(&mut rng, speaker.head_motion);
+    let head = HeadMotion::random(rng, speaker.head_motion);
     let end = labels.end();
     let rest: Pose = model.rest_pose();
     let mut pose: Pose = model.rest_pose();
@@ -415,16 +480,14 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
         model.deform(&y, &mut pose);
         let mut row = Vec::with_capacity(names.len());
         for p in &speaker.mount {
-            row.push(Some(
-                head.apply(t, *p) + noise(&mut rng, speaker.marker_noise),
-            ));
+            row.push(Some(head.apply(t, *p) + noise(rng, speaker.marker_noise)));
         }
         for (mi, (_, at)) in speaker.face.iter().enumerate() {
             let v = model.position(&pose, *at).as_dvec3();
             let n = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
             let p = head.apply(t, speaker.place(at_rest(at, 2.0), v + n * 2.0));
             let gap = gaps.iter().any(|&(m, a, b)| m == mi + 3 && i >= a && i < b);
-            row.push((!gap).then(|| p + noise(&mut rng, speaker.marker_noise)));
+            row.push((!gap).then(|| p + noise(rng, speaker.marker_noise)));
         }
         frames.push(row);
         inner_frames.push(
@@ -454,7 +517,7 @@ pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulat
             let ex = c * dz + s * dy;
             let ey = -s * dz + c * dy;
             coils[ci].push(Some(
-                DVec3::new(ex, ey, 0.0) + noise2(&mut rng, speaker.coil_noise),
+                DVec3::new(ex, ey, 0.0) + noise2(rng, speaker.coil_noise),
             ));
         }
     }

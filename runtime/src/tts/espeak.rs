@@ -38,6 +38,8 @@ const AUDIO_OUTPUT_SYNCHRONOUS: c_int = 2;
 const INITIALIZE_PHONEME_EVENTS: c_int = 0x0001;
 const INITIALIZE_PHONEME_IPA: c_int = 0x0002;
 const CHARS_UTF8: c_uint = 1;
+/// `espeakPHONEMES`: text in `[[ ]]` is eSpeak phoneme mnemonics (as the command line reads it).
+const PHONEMES: c_uint = 0x100;
 const POS_CHARACTER: c_int = 1;
 const EVENT_LIST_TERMINATED: c_int = 0;
 const EVENT_PHONEME: c_int = 7;
@@ -299,7 +301,7 @@ impl Espeak {
                 0,
                 POS_CHARACTER,
                 0,
-                CHARS_UTF8,
+                CHARS_UTF8 | PHONEMES,
                 std::ptr::null_mut(),
                 std::ptr::null_mut(),
             )

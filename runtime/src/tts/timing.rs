@@ -9,9 +9,10 @@
 //! segment back to cover the closure, `[event − closure, event]`, and starts the next phone at
 //! the release; every other class keeps its event time as its onset.
 
+use super::PhonemeEvent;
 use crate::coart::Stream;
 use crate::phoneme::inventory::{lookup, Features, Manner};
-use crate::phoneme::{Rejected, PAUSE};
+use crate::phoneme::{Rejected, Segment, PAUSE};
 
 /// Per-class timing offsets of an engine's events (seconds).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,10 +116,92 @@ impl Feeder {
     }
 }
 
+/// The segments of a whole utterance's `events`, with the [`Feeder`]'s correction: a voiceless
+/// stop covers `[event − closure, event]` and the next phone starts at its release; every
+/// phone lasts until the next one's onset, the last until `end` (the audio's end). Runs of
+/// pauses merge; segments shorter than a millisecond are dropped.
+pub fn segments(events: &[PhonemeEvent], end: f64, timing: EventTiming) -> Vec<Segment> {
+    let closure = timing.voiceless_stop_closure_s;
+    let mut onsets: Vec<(String, f64)> = Vec::with_capacity(events.len());
+    let mut last = f64::NEG_INFINITY;
+    let mut release: Option<f64> = None;
+    for e in events {
+        let phone = if e.ipa.trim().is_empty() {
+            PAUSE
+        } else {
+            e.ipa.as_str()
+        };
+        let onset = if closure > 0.0 && is_voiceless_stop(phone) {
+            release = Some(e.time);
+            (e.time - closure).max(last + 0.005).min(e.time)
+        } else {
+            release.take().map_or(e.time, |r| r.min(e.time)).max(last)
+        };
+        last = onset;
+        onsets.push((phone.to_string(), onset));
+    }
+    let mut out: Vec<Segment> = Vec::with_capacity(onsets.len());
+    for (i, (phone, onset)) in onsets.iter().enumerate() {
+        let stop = onsets.get(i + 1).map_or(end, |n| n.1).min(end.max(*onset));
+        if stop - onset < 1e-3 {
+            continue;
+        }
+        let seg = Segment::new(phone, *onset, stop);
+        match out.last_mut() {
+            Some(prev) if prev.phone == PAUSE && seg.phone == PAUSE => prev.end = seg.end,
+            Some(prev) if (prev.end - seg.start).abs() > 1e-9 => {
+                // A dropped segment left a hole: the previous phone lasts over it.
+                prev.end = seg.start;
+                out.push(seg);
+            }
+            _ => out.push(seg),
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::coart::Mapping;
+
+    #[test]
+    fn segments_move_voiceless_stops_back_over_their_closure() {
+        let ev = |ipa: &str, time: f64| PhonemeEvent {
+            ipa: ipa.into(),
+            sample: (time * 22050.0) as u64,
+            time,
+        };
+        let events = [
+            ev("_", 0.0),
+            ev("a", 0.05),
+            ev("p", 0.2),
+            ev("a", 0.26),
+            ev("_", 0.4),
+        ];
+        let s = segments(&events, 0.5, EventTiming::ESPEAK_NG);
+        let got: Vec<(&str, f64, f64)> = s
+            .iter()
+            .map(|s| (s.phone.as_str(), s.start, s.end))
+            .collect();
+        let want = [
+            ("_", 0.0, 0.05),
+            ("a", 0.05, 0.16),
+            ("p", 0.16, 0.2),
+            ("a", 0.2, 0.4),
+            ("_", 0.4, 0.5),
+        ];
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!(
+                g.0 == w.0 && (g.1 - w.1).abs() < 1e-9 && (g.2 - w.2).abs() < 1e-9,
+                "{got:?}"
+            );
+        }
+        // Without a correction every phone starts at its event.
+        let s = segments(&events, 0.5, EventTiming::NONE);
+        assert!((s[2].start - 0.2).abs() < 1e-9 && (s[2].end - 0.26).abs() < 1e-9);
+    }
 
     #[test]
     fn voiceless_stops_cover_their_closure() {

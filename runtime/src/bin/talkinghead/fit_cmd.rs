@@ -5,14 +5,16 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use talkinghead::analysis::{format_table, table_row};
+use talkinghead::audio::WavFormat;
 use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words, Utterance};
 use talkinghead::fit::pipeline::{
     accuracy, correlation_rows, resynthesise, Options, Recording, Session,
 };
-use talkinghead::fit::simulate::{simulate, Speaker, COILS};
+use talkinghead::fit::simulate::{simulate_labels, speak, Speaker, COILS};
 use talkinghead::fit::{Distance, EmaRecording, MarkerRecording, Weights};
 use talkinghead::phoneme::{read_file, ReadOptions};
 use talkinghead::track::Track;
+use talkinghead::tts::Espeak;
 use talkinghead::{Error, Model, Result};
 
 /// Which corpus to simulate.
@@ -56,6 +58,9 @@ pub struct SimulateArgs {
     /// Scale of the head motion (1: a few degrees and about a centimetre, 0: still).
     #[arg(long, default_value_t = 1.0)]
     head_motion: f64,
+    /// Path of the eSpeak NG library (default: libespeak-ng.so.1 from the system).
+    #[arg(long)]
+    espeak_lib: Option<PathBuf>,
 }
 
 fn io(path: &Path, source: std::io::Error) -> Error {
@@ -68,6 +73,9 @@ fn io(path: &Path, source: std::io::Error) -> Error {
 /// Runs `simulate`.
 pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
+    // eSpeak NG speaks every utterance (its audio and timing) and phonemises the sentences.
+    let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
+    engine.set_voice("sv")?;
     let mut utts: Vec<Utterance> = Vec::new();
     let limit = |mut v: Vec<Utterance>| {
         if a.max > 0 {
@@ -84,7 +92,7 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
         utts.extend(limit(cvc_words()));
     }
     if matches!(a.corpus, CorpusArg::Sentences | CorpusArg::All) {
-        utts.extend(limit(sentences()?));
+        utts.extend(limit(sentences(&mut engine)?));
     }
     if let Some(apa) = apa {
         if !utts.iter().any(|u| u.name == apa.name) {
@@ -110,12 +118,14 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     speaker.head_motion = a.head_motion;
     let mut manifest = String::from("utterance\tcorpus\ttext\n");
     for (i, u) in utts.iter().enumerate() {
-        let sim = simulate(
+        let (audio, labels) = speak(&mut engine, u)?;
+        let sim = simulate_labels(
             &speaker,
-            u,
+            labels,
             a.seed.wrapping_mul(1000).wrapping_add(i as u64),
         )?;
         let base = a.out.join(&u.name);
+        audio.write(&base.with_extension("wav"), WavFormat::Int16)?;
         sim.markers.write(&base.with_extension("markers.tsv"))?;
         sim.ema.write(&base.with_extension("ema.tsv"))?;
         sim.truth.write(&base.with_extension("truth.tsv"))?;
@@ -128,9 +138,10 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     let mp = a.out.join("manifest.tsv");
     std::fs::write(&mp, manifest).map_err(|e| io(&mp, e))?;
     eprintln!(
-        "simulated {} utterances into {} (markers 60 Hz, coils {} at 200 Hz)",
+        "simulated {} utterances into {} (audio by eSpeak NG {}, markers 60 Hz, coils {} at 200 Hz)",
         utts.len(),
         a.out.display(),
+        engine.version(),
         COILS.join(", ")
     );
     Ok(())
