@@ -205,3 +205,108 @@ fn espeak_speaks_the_corpora_with_their_phones_and_timing() {
     assert_eq!(s[0].text, "Katten sover på mattan");
     assert_eq!(s[0].phones[..3], ["k", "a", "t"]);
 }
+
+#[test]
+fn the_simulate_resynth_and_correlate_commands_run_and_render_with_audio() {
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    let dir = std::env::temp_dir().join(format!("th-fit-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    let run = |args: &[&str]| std::process::Command::new(exe).args(args).output().unwrap();
+    let session = dir.join("session");
+    let o = run(&[
+        "simulate",
+        "--corpus",
+        "vcv",
+        "--max",
+        "4",
+        "--out",
+        &s(&session),
+        "--seed",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for ext in [
+        "markers.tsv",
+        "ema.tsv",
+        "json",
+        "truth.tsv",
+        "inner.tsv",
+        "wav",
+    ] {
+        assert!(session.join(format!("vcv_apa.{ext}")).exists(), "{ext}");
+    }
+    let audio = talkinghead::audio::Audio::read(&session.join("vcv_apa.wav")).unwrap();
+    assert!(audio.duration() > 0.8 && audio.duration() < 2.0);
+    let fitted = dir.join("fitted");
+    let o = run(&[
+        "resynth",
+        "--dir",
+        &s(&session),
+        "--out",
+        &s(&fitted),
+        "--render-only",
+        "vcv_apa",
+        "--render-size",
+        "160x80",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("parameter correlation: face"), "{stdout}");
+    assert!(stdout.contains("with audio"), "{stdout}");
+    assert!(fitted.join("vcv_apa.track.tsv").exists());
+    let mp4 = fitted.join("vcv_apa.mp4");
+    let probe = std::process::Command::new("ffprobe")
+        .args(["-v", "error", "-show_entries", "stream=codec_type,width"])
+        .args(["-of", "csv=p=0"])
+        .arg(&mp4)
+        .output()
+        .unwrap();
+    let streams = String::from_utf8_lossy(&probe.stdout);
+    assert!(
+        streams.contains("video,160") && streams.contains("audio"),
+        "{streams}"
+    );
+    // The track is in the track format: `render --track` plays it.
+    let track = talkinghead::track::Track::read(&fitted.join("vcv_apa.track.tsv")).unwrap();
+    assert_eq!(track.names().len(), 12);
+    let o = run(&["correlate", "--dir", &s(&session)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("EMA from face"));
+    // Bad input: a clear error, exit status 1.
+    for (args, needle) in [
+        (
+            vec![
+                "resynth",
+                "--dir",
+                &s(&session),
+                "--out",
+                &s(&fitted),
+                "--render-only",
+                "nope",
+            ],
+            "--render-only nope: no such utterance",
+        ),
+        (
+            vec![
+                "simulate",
+                "--corpus",
+                "vcv",
+                "--out",
+                &s(&session),
+                "--marker-noise=-1",
+            ],
+            "--marker-noise must be a non-negative number",
+        ),
+        (
+            vec!["resynth", "--labels", "x.lab", "--out", &s(&fitted)],
+            "give --markers, --ema or both",
+        ),
+    ] {
+        let o = run(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

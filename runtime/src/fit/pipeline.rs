@@ -882,6 +882,8 @@ pub struct Resynthesis {
     pub prepared: Vec<Prepared>,
     /// The inner-lip estimator, when markers were given.
     pub inner_lip: Option<InnerLipEstimator>,
+    /// Why the inner lips were left out although the eight outer-lip markers were there.
+    pub inner_lip_skipped: Option<String>,
     /// The virtual markers.
     pub markers: Vec<VirtualMarker>,
     /// The fits, one per utterance.
@@ -956,8 +958,16 @@ pub fn resynthesise(
     let has_lips = prepared
         .iter()
         .all(|p| OUTER_LIP.iter().all(|n| p.names.iter().any(|m| m == n)));
+    let mut inner_lip_skipped = None;
     let inner_lip = if has_lips && recs.iter().all(|r| r.markers.is_some()) {
-        Some(add_inner_lips(&mut prepared, 7)?)
+        // Too few bilabial frames (a small session) leaves the inner lips out, said why.
+        match add_inner_lips(&mut prepared, 7) {
+            Ok(e) => Some(e),
+            Err(e) => {
+                inner_lip_skipped = Some(e.to_string());
+                None
+            }
+        }
     } else {
         None
     };
@@ -995,6 +1005,7 @@ pub fn resynthesise(
         session,
         prepared,
         inner_lip,
+        inner_lip_skipped,
         markers,
         fitted,
         fit_seconds,

@@ -162,9 +162,20 @@ pub struct ResynthArgs {
     /// A simulated session (its manifest.tsv) instead of single files; truth is compared.
     #[arg(long)]
     dir: Option<PathBuf>,
-    /// Audio (accepted for the side-by-side render of the rendering issue; not used here).
+    /// Audio (WAV), one per utterance in the order of the labels, muxed into the `--render`
+    /// videos (with --dir, each utterance's `NAME.wav` is used).
     #[arg(long)]
-    audio: Option<PathBuf>,
+    audio: Vec<PathBuf>,
+    /// Render every fitted utterance side by side (front with the measured markers, midsagittal
+    /// cut with the coils) to OUT/NAME.mp4, with its audio.
+    #[arg(long)]
+    render: bool,
+    /// Render only these utterances (repeat; implies --render).
+    #[arg(long)]
+    render_only: Vec<String>,
+    /// Size of the rendered videos, WIDTHxHEIGHT (two panels side by side).
+    #[arg(long, default_value = "960x480")]
+    render_size: String,
     /// Use squared distances in eq. 8.
     #[arg(long)]
     squared: bool,
@@ -195,6 +206,7 @@ struct Loaded {
     recs: Vec<Recording>,
     truth: Vec<Track>,
     inner: Vec<Option<MarkerRecording>>,
+    audio: Vec<Option<PathBuf>>,
 }
 
 fn read_manifest(dir: &Path, with_markers: bool) -> Result<Loaded> {
@@ -204,6 +216,7 @@ fn read_manifest(dir: &Path, with_markers: bool) -> Result<Loaded> {
         recs: Vec::new(),
         truth: Vec::new(),
         inner: Vec::new(),
+        audio: Vec::new(),
     };
     for (li, line) in text.lines().enumerate().skip(1) {
         let f: Vec<&str> = line.split('\t').collect();
@@ -232,6 +245,8 @@ fn read_manifest(dir: &Path, with_markers: bool) -> Result<Loaded> {
         } else {
             Track::new(vec![], 60.0, 0.0)?
         });
+        let wav = base.with_extension("wav");
+        l.audio.push(wav.exists().then_some(wav));
         let ip = base.with_extension("inner.tsv");
         l.inner.push(if ip.exists() && with_markers {
             Some(MarkerRecording::read(&ip)?)
@@ -263,9 +278,10 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         let n = a.labels.len();
         if (!a.markers.is_empty() && a.markers.len() != n)
             || (!a.ema.is_empty() && a.ema.len() != n)
+            || (!a.audio.is_empty() && a.audio.len() != n)
         {
             return Err(Error::Invalid(
-                "give as many --markers and --ema files as --labels files".into(),
+                "give as many --markers, --ema and --audio files as --labels files".into(),
             ));
         }
         if a.markers.is_empty() && a.ema.is_empty() {
@@ -287,14 +303,20 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         Loaded {
             truth: vec![Track::new(vec![], 60.0, 0.0)?; n],
             inner: vec![None; n],
+            audio: (0..n).map(|i| a.audio.get(i).cloned()).collect(),
             recs,
         }
     };
-    if let Some(audio) = &a.audio {
-        if !audio.exists() {
+    for audio in loaded.audio.iter().flatten() {
+        // Read it now, so that a bad file stops before the fit rather than after it.
+        crate::render_cmd::wav_duration(audio)?;
+    }
+    let render = a.render || !a.render_only.is_empty();
+    let render_size = talkinghead::render::parse_size(&a.render_size)?;
+    for n in &a.render_only {
+        if !loaded.recs.iter().any(|r| &r.name == n) {
             return Err(Error::Invalid(format!(
-                "{}: no such audio file",
-                audio.display()
+                "--render-only {n}: no such utterance"
             )));
         }
     }
@@ -377,6 +399,9 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         res.session.icp_rms,
         res.markers.len()
     );
+    if let Some(why) = &res.inner_lip_skipped {
+        eprintln!("talkinghead: note: no inner-lip points: {why}");
+    }
     if let Some(il) = &res.inner_lip {
         println!(
             "inner lips: {} bilabial training frames, lip thickness mu = {:.2} mm",
@@ -419,6 +444,29 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             acc.marker_residual / (0.5 * (8.0f64 / std::f64::consts::PI).sqrt()),
             acc.inner_lip_error
         );
+    }
+    if render {
+        let gpu = talkinghead::render::Gpu::new()?;
+        for (u, r) in loaded.recs.iter().enumerate() {
+            if !a.render_only.is_empty() && !a.render_only.contains(&r.name) {
+                continue;
+            }
+            let out = a.out.join(&r.name).with_extension("mp4");
+            let view = crate::resynth_render::Resynthesised {
+                model: &res.session.model,
+                prepared: &res.prepared[u],
+                fitted: &res.fitted[u],
+                markers: &res.markers,
+                labels: &r.labels,
+            };
+            let audio = loaded.audio[u].as_deref();
+            let n = crate::resynth_render::render(&gpu, &view, audio, &out, render_size, 60.0)?;
+            println!(
+                "rendered {} ({n} frames{})",
+                out.display(),
+                if audio.is_some() { ", with audio" } else { "" }
+            );
+        }
     }
     Ok(())
 }

@@ -11,6 +11,7 @@ mod play_cmd;
 mod plot;
 mod progress;
 mod render_cmd;
+mod resynth_render;
 mod say_cmd;
 mod still_cmd;
 mod train_cmd;
