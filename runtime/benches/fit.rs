@@ -97,15 +97,17 @@ fn main() {
             iters as f64 / frames as f64
         );
         println!(
-            "{label}: {frames} frames in {:.3} s wall = {:.0} frames/s, {:.0} frames/s per CPU-second of the thread; correlation face {:.3} tongue {:.3}; marker residual {:.3} mm = {:.2} x sigma 0.5 mm; inner-lip error {:.2} mm",
+            "{label}: {frames} frames in {:.3} s wall = {:.0} frames/s, {:.0} frames/s per CPU-second of the thread; correlation face {:.3} tongue {:.3}; marker residual {:.3} mm = {:.2} x the marker noise (RMS {:.2} mm); inner-lip error {:.2} mm ({:.2} mm without its constant offset)",
             res.fit_seconds,
             frames as f64 / res.fit_seconds,
             frames as f64 / res.fit_cpu_seconds.unwrap_or(f64::NAN),
             acc.face,
             acc.tongue,
             acc.marker_residual,
-            acc.marker_residual / 0.5,
-            acc.inner_lip_error
+            acc.marker_residual / speaker.marker_noise,
+            speaker.marker_noise,
+            acc.inner_lip_error,
+            acc.inner_lip_motion_error
         );
         for (p, c) in &acc.per_parameter {
             println!("    {p:<22} {c:.3}");

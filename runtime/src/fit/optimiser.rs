@@ -1,6 +1,8 @@
 //! Per-frame minimisation of eq. 12: Levenberg–Marquardt on analytic Jacobians, with iteratively
 //! reweighted least squares for the sums of distances and of `|V − V_ref|`, values kept within
-//! the hard limits, warm-started from the previous frame.
+//! the hard limits (a parameter at a limit that the gradient pushes outwards is held there for
+//! the iteration: the active set of bound-constrained Gauss–Newton), warm-started from the
+//! previous frames.
 //!
 //! At the current `y0` every absolute value `|r|` is replaced by `|r|² / (2 ρ)` with
 //! `ρ = max(|r(y0)|, floor)`: the surrogate has the gradient of `e` at `y0`, and its Gauss–Newton
@@ -31,7 +33,7 @@ impl Default for Settings {
         Settings {
             max_iterations: 15,
             step_tolerance: 1e-4,
-            relative_decrease: 1e-3,
+            relative_decrease: 3e-3,
             distance_floor: 0.05,
             volume_floor: 1.0,
         }
@@ -47,6 +49,8 @@ pub struct FrameFit {
     pub mean_residual: f64,
     /// Iterations used.
     pub iterations: usize,
+    /// Evaluations of the model (with derivatives), trial steps included.
+    pub evaluations: usize,
 }
 
 /// A reusable optimiser (holds its work buffers).
@@ -98,6 +102,7 @@ impl Optimiser {
                 .sum::<f64>()
         };
         obj.sparse.eval(y, true, &mut self.st);
+        let mut evaluations = 1;
         let mut e = obj.value(y, &self.st, targets) + prior(y, &self.y_prev);
         let mut h = DMatrix::<f64>::zeros(np, np);
         let mut g = DVector::<f64>::zeros(np);
@@ -169,6 +174,14 @@ impl Optimiser {
                     h[(a, b)] = h[(b, a)];
                 }
             }
+            // A parameter at a hard limit that the gradient pushes further out stays there this
+            // iteration (the active set of bound-constrained Gauss–Newton); the others move.
+            let fixed = |a: usize| {
+                let (lo, hi) = obj.hard[a];
+                free.is_some_and(|f| !f[a])
+                    || (y[a] <= lo && g[a] > 0.0)
+                    || (y[a] >= hi && g[a] < 0.0)
+            };
             // Damped steps until one lowers e.
             let mut accepted = false;
             let e_before = e;
@@ -176,8 +189,7 @@ impl Optimiser {
             for _ in 0..8 {
                 let mut m = h.clone();
                 for a in 0..np {
-                    let fixed = free.is_some_and(|f| !f[a]);
-                    if fixed {
+                    if fixed(a) {
                         for b in 0..np {
                             m[(a, b)] = 0.0;
                             m[(b, a)] = 0.0;
@@ -187,13 +199,7 @@ impl Optimiser {
                         m[(a, a)] += self.lambda * (h[(a, a)] + 1e-3);
                     }
                 }
-                let rhs = DVector::from_fn(np, |a, _| {
-                    if free.is_some_and(|f| !f[a]) {
-                        0.0
-                    } else {
-                        -g[a]
-                    }
-                });
+                let rhs = DVector::from_fn(np, |a, _| if fixed(a) { 0.0 } else { -g[a] });
                 let Some(ch) = m.cholesky() else {
                     self.lambda *= 10.0;
                     continue;
@@ -208,6 +214,7 @@ impl Optimiser {
                     self.y_trial.push(v);
                 }
                 obj.sparse.eval(&self.y_trial, true, &mut self.trial);
+                evaluations += 1;
                 let et = obj.value(&self.y_trial, &self.trial, targets)
                     + prior(&self.y_trial, &self.y_prev);
                 if et <= e {
@@ -241,6 +248,7 @@ impl Optimiser {
             error: e,
             mean_residual: if n > 0 { sum / n as f64 } else { 0.0 },
             iterations,
+            evaluations,
         }
     }
 

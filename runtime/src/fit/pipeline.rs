@@ -784,6 +784,8 @@ pub struct Fitted {
     pub frames_fitted: usize,
     /// LM iterations over all frames.
     pub iterations: usize,
+    /// Model evaluations over all frames (trial steps included).
+    pub evaluations: usize,
     /// Per point: the sum of its residuals (mm) and the number of frames it was present.
     pub per_point: Vec<(f64, usize)>,
 }
@@ -814,8 +816,13 @@ pub fn fit_utterance(
     let mut targets: Vec<Target> = Vec::new();
     let mut fitted = 0;
     let mut iterations = 0;
+    let mut evaluations = 0;
     let mut per_point = vec![(0.0, 0usize); p.names.len()];
+    let mut last: Option<Vec<f64>> = None;
     for (i, row) in p.points.iter().enumerate() {
+        if !p.speech[i] {
+            last = None;
+        }
         if p.speech[i] {
             targets.clear();
             targets.extend(
@@ -823,9 +830,20 @@ pub fn fit_utterance(
                     .zip(&p.planar)
                     .map(|(p, &planar)| Target { p: *p, planar }),
             );
+            // Warm start: the previous frame's solution moved on at its velocity (when the
+            // frame before it was fitted too), within the hard limits.
+            let start = y.clone();
+            if let Some(prev) = &last {
+                for (k, v) in y.iter_mut().enumerate() {
+                    let (lo, hi) = objective.hard[k];
+                    *v = (2.0 * *v - prev[k]).clamp(lo, hi);
+                }
+            }
             let r = optimiser.fit_frame(objective, &targets, &mut y, None);
+            last = Some(start);
             residual.push(r.mean_residual);
             iterations += r.iterations;
+            evaluations += r.evaluations;
             // The face-marker residual against the measured (unfiltered) positions.
             let (mut s, mut n) = (0.0, 0usize);
             for (k, m) in p.measured[i].iter().enumerate() {
@@ -858,6 +876,7 @@ pub fn fit_utterance(
         marker_residual,
         frames_fitted: fitted,
         iterations,
+        evaluations,
         per_point,
     })
 }
@@ -1026,6 +1045,9 @@ pub struct Accuracy {
     pub marker_residual: f64,
     /// Mean error of the estimated inner-lip points, mm (NaN without).
     pub inner_lip_error: f64,
+    /// Mean error of the estimated inner-lip points once each point's mean error (a constant
+    /// offset, which the virtual markers absorb) is removed: the error of their motion, mm.
+    pub inner_lip_motion_error: f64,
 }
 
 /// Compares a resynthesis with the truth (`truth[u]`: true parameter track; `inner[u]`: true
@@ -1040,7 +1062,7 @@ pub fn accuracy(
     let np = model.parameters.len();
     let (mut fit_cols, mut true_cols) = (vec![Vec::new(); np], vec![Vec::new(); np]);
     let (mut rsum, mut rn) = (0.0, 0usize);
-    let (mut isum, mut in_) = (0.0, 0usize);
+    let mut inner_errors: [Vec<DVec3>; 2] = [Vec::new(), Vec::new()];
     for (u, f) in res.fitted.iter().enumerate() {
         let p = &res.prepared[u];
         for i in 0..f.track.len() {
@@ -1083,10 +1105,9 @@ pub fn accuracy(
                 if i >= p.points.len() || !p.speech[i] {
                     continue;
                 }
-                for (k, col) in [(idx.len(), a), (idx.len() + 1, b)] {
+                for (j, (k, col)) in [(idx.len(), a), (idx.len() + 1, b)].into_iter().enumerate() {
                     if let (Some(t), Some(e)) = (row[k], p.points[i][col]) {
-                        isum += (res.session.to_model.apply(t) - e).length();
-                        in_ += 1;
+                        inner_errors[j].push(e - res.session.to_model.apply(t));
                     }
                 }
             }
@@ -1114,7 +1135,20 @@ pub fn accuracy(
         tongue: group_mean(true),
         per_parameter,
         marker_residual: if rn > 0 { rsum / rn as f64 } else { f64::NAN },
-        inner_lip_error: if in_ > 0 { isum / in_ as f64 } else { f64::NAN },
+        inner_lip_error: mean_length(inner_errors.iter().flatten().copied()),
+        inner_lip_motion_error: mean_length(inner_errors.iter().flat_map(|e| {
+            let mean = e.iter().sum::<DVec3>() / e.len().max(1) as f64;
+            e.iter().map(move |v| *v - mean)
+        })),
+    }
+}
+
+fn mean_length(v: impl Iterator<Item = DVec3>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), e| (s + e.length(), n + 1));
+    if n > 0 {
+        s / n as f64
+    } else {
+        f64::NAN
     }
 }
 

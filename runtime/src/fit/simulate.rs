@@ -2,7 +2,9 @@
 //! model (the default head's rest shape under a smooth, left–right symmetric non-rigid warp and
 //! an 8 % scale; its articulatory motion is the model's, scaled by 8 %), articulating phone sequences (the default coarticulation mapping plus smooth random
 //! variation of every parameter), with smooth head motion, 28 markers (3 on a head mount) at
-//! 60 Hz and 6 EMA coils at 200 Hz, noise (0.5 mm markers, 0.3 mm coils) and gaps.
+//! 60 Hz and 6 EMA coils at 200 Hz, noise (RMS position error 0.5 mm for the markers in 3D,
+//! 0.3 mm for the coils in the midsagittal plane: how measurement systems state their accuracy)
+//! and gaps.
 
 use glam::{DMat3, DVec3};
 
@@ -95,9 +97,11 @@ pub struct Speaker {
     /// How far the speaker's static shape departs from the model: the warp's amplitude
     /// (1: up to about 3 mm; 0: the model's shape, only scaled).
     pub warp_amplitude: f64,
-    /// Standard deviation of the marker noise per coordinate, mm (0.5).
+    /// RMS of the markers' 3D position error, mm (0.5): Gaussian, `marker_noise / √3` per
+    /// coordinate.
     pub marker_noise: f64,
-    /// Standard deviation of the coil noise per coordinate, mm (0.3).
+    /// RMS of the coils' 2D (midsagittal) position error, mm (0.3): `coil_noise / √2` per
+    /// coordinate.
     pub coil_noise: f64,
     /// Scale of the head motion (1: a few degrees and about a centimetre; 0: still).
     pub head_motion: f64,
@@ -399,8 +403,12 @@ fn articulate(speaker: &Speaker, labels: Timeline, rng: &mut Rng) -> Result<Simu
     for entry in mapping.phones.values_mut() {
         for (k, v) in entry.target.iter_mut().enumerate() {
             if let Some(Some((lo, hi))) = ranges.get(k) {
-                *v = (*v + (TARGET_SPREAD * f64::from(hi - lo) * rng.normal()) as f32)
-                    .clamp(*lo, *hi);
+                // Reflected at the limits rather than cut off there, so that a target at a
+                // limit (most one-sided targets are at rest, 0) varies too.
+                let x = *v + (TARGET_SPREAD * f64::from(hi - lo) * rng.normal()) as f32;
+                let x = if x < *lo { 2.0 * lo - x } else { x };
+                let x = if x > *hi { 2.0 * hi - x } else { x };
+                *v = x.clamp(*lo, *hi);
             }
         }
     }
@@ -543,10 +551,14 @@ fn articulate(speaker: &Speaker, labels: Timeline, rng: &mut Rng) -> Result<Simu
     })
 }
 
-fn noise(rng: &mut Rng, sigma: f64) -> DVec3 {
+/// 3D Gaussian noise of RMS length `rms`.
+fn noise(rng: &mut Rng, rms: f64) -> DVec3 {
+    let sigma = rms / 3f64.sqrt();
     DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma
 }
 
-fn noise2(rng: &mut Rng, sigma: f64) -> DVec3 {
+/// 2D (x, y) Gaussian noise of RMS length `rms`.
+fn noise2(rng: &mut Rng, rms: f64) -> DVec3 {
+    let sigma = rms / 2f64.sqrt();
     DVec3::new(rng.normal(), rng.normal(), 0.0) * sigma
 }

@@ -118,9 +118,9 @@ pub struct SparseModel {
     joints: Vec<JointDef>,
     markers: Vec<MarkerDef>,
     volume: Option<Volume>,
-    /// Whether a vertex's Jacobian row is needed (marker vertices; tongue-only vertices of the
-    /// exact volume get their gradient by the adjoint form instead).
-    needs_jac: Vec<bool>,
+    /// The first this many vertices of the set (those of the markers) need Jacobian rows; the
+    /// tongue-only vertices of the exact volume get its gradient by the adjoint form instead.
+    jac_vertices: usize,
 }
 
 /// Work buffers and results of one evaluation.
@@ -141,6 +141,9 @@ pub struct SparseState {
     grad: Vec<DVec3>,
     acc: Vec<(DMat3, DVec3)>,
     elems: Vec<(Rigid, Rigid)>,
+    /// Per vertex: its displaced rest position and the linear part of its blended transform.
+    disp: Vec<DVec3>,
+    lin: Vec<DMat3>,
 }
 
 /// `a bᵀ`.
@@ -297,7 +300,7 @@ impl SparseModel {
             joints,
             markers: mdefs,
             volume,
-            needs_jac: (0..set.keys.len()).map(|i| i < marker_vertices).collect(),
+            jac_vertices: marker_vertices,
         }
     }
 
@@ -331,7 +334,9 @@ impl SparseModel {
         st.djt.resize(self.joints.len(), Vec::new());
         if jacobian {
             st.jac.clear();
-            st.jac.resize(nv * np, DVec3::ZERO);
+            st.jac.resize(self.jac_vertices * np, DVec3::ZERO);
+            st.disp.resize(nv, DVec3::ZERO);
+            st.lin.resize(nv, DMat3::IDENTITY);
         }
         // Joint transforms and their derivatives (product rule over the motions).
         let mut elems = std::mem::take(&mut st.elems);
@@ -391,7 +396,11 @@ impl SparseModel {
                 lin += (m.a - DMat3::IDENTITY) * w;
             }
             st.pos[vi] = p;
-            if jacobian && self.needs_jac[vi] {
+            if jacobian {
+                st.disp[vi] = d;
+                st.lin[vi] = lin;
+            }
+            if jacobian && vi < self.jac_vertices {
                 let row = &mut st.jac[vi * np..(vi + 1) * np];
                 for f in fr {
                     row[self.field_param[f]] += lin * self.field_delta[f];
@@ -477,19 +486,14 @@ impl SparseModel {
                         }
                         let fr = self.field_start[vi]..self.field_start[vi + 1];
                         let jr = self.joint_start[vi]..self.joint_start[vi + 1];
-                        let mut d = self.rest[vi];
-                        for f in fr.clone() {
-                            d += self.field_delta[f] * y[self.field_param[f]];
-                        }
-                        let mut lin = DMat3::IDENTITY;
-                        for j in jr.clone() {
+                        let d = st.disp[vi];
+                        for j in jr {
                             let (ji, w) = (self.joint_index[j], self.joint_weight[j]);
-                            lin += (st.jt[ji].a - DMat3::IDENTITY) * w;
                             let (m, v) = &mut st.acc[ji];
                             *m += outer(g * w, d);
                             *v += g * w;
                         }
-                        let lg = lin.transpose() * g;
+                        let lg = st.lin[vi].transpose() * g;
                         for f in fr {
                             st.dvolume[self.field_param[f]] += lg.dot(self.field_delta[f]);
                         }

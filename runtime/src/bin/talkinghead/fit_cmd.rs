@@ -45,10 +45,10 @@ pub struct SimulateArgs {
     /// At most this many utterances per corpus (0: all); [apa] is always included.
     #[arg(long, default_value_t = 0)]
     max: usize,
-    /// Marker noise, standard deviation per coordinate, mm.
+    /// Marker noise: RMS of the 3D position error, mm.
     #[arg(long, default_value_t = 0.5)]
     marker_noise: f64,
-    /// Coil noise, standard deviation per coordinate, mm.
+    /// Coil noise: RMS of the 2D (midsagittal) position error, mm.
     #[arg(long, default_value_t = 0.3)]
     coil_noise: f64,
     /// How far the speaker's shape departs from the model's (1: up to about 3 mm, 0: only
@@ -137,6 +137,21 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     }
     let mp = a.out.join("manifest.tsv");
     std::fs::write(&mp, manifest).map_err(|e| io(&mp, e))?;
+    let sim = serde_json::json!({
+        "format": "talkinghead-simulation",
+        "version": 1,
+        "seed": a.seed,
+        "speaker_scale": speaker.scale,
+        "warp": speaker.warp_amplitude,
+        "head_motion": speaker.head_motion,
+        "marker_noise_rms_mm": speaker.marker_noise,
+        "coil_noise_rms_mm": speaker.coil_noise,
+        "marker_rate_hz": talkinghead::fit::simulate::MARKER_RATE,
+        "ema_rate_hz": talkinghead::fit::simulate::EMA_RATE,
+        "espeak_ng": engine.version(),
+    });
+    let sp = a.out.join("simulation.json");
+    std::fs::write(&sp, format!("{sim:#}\n")).map_err(|e| io(&sp, e))?;
     eprintln!(
         "simulated {} utterances into {} (audio by eSpeak NG {}, markers 60 Hz, coils {} at 200 Hz)",
         utts.len(),
@@ -207,6 +222,8 @@ struct Loaded {
     truth: Vec<Track>,
     inner: Vec<Option<MarkerRecording>>,
     audio: Vec<Option<PathBuf>>,
+    /// The simulated marker noise (RMS, mm), from a simulated session's simulation.json.
+    marker_noise: Option<f64>,
 }
 
 fn read_manifest(dir: &Path, with_markers: bool) -> Result<Loaded> {
@@ -217,7 +234,17 @@ fn read_manifest(dir: &Path, with_markers: bool) -> Result<Loaded> {
         truth: Vec::new(),
         inner: Vec::new(),
         audio: Vec::new(),
+        marker_noise: None,
     };
+    let sp = dir.join("simulation.json");
+    if sp.exists() {
+        let text = std::fs::read_to_string(&sp).map_err(|e| io(&sp, e))?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: sp.clone(),
+            message: e.to_string(),
+        })?;
+        l.marker_noise = v["marker_noise_rms_mm"].as_f64();
+    }
     for (li, line) in text.lines().enumerate().skip(1) {
         let f: Vec<&str> = line.split('\t').collect();
         if f.len() < 2 {
@@ -304,6 +331,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             truth: vec![Track::new(vec![], 60.0, 0.0)?; n],
             inner: vec![None; n],
             audio: (0..n).map(|i| a.audio.get(i).cloned()).collect(),
+            marker_noise: None,
             recs,
         }
     };
@@ -410,9 +438,11 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         );
     }
     println!(
-        "fitted {frames} frames in {:.2} s wall: {:.0} frames/s; CPU {}",
+        "fitted {frames} frames in {:.2} s wall: {:.0} frames/s, {:.1} LM iterations and {:.1} evaluations a frame; CPU {}",
         res.fit_seconds,
         frames as f64 / res.fit_seconds.max(1e-9),
+        res.fitted.iter().map(|f| f.iterations).sum::<usize>() as f64 / frames.max(1) as f64,
+        res.fitted.iter().map(|f| f.evaluations).sum::<usize>() as f64 / frames.max(1) as f64,
         match res.fit_cpu_seconds {
             Some(c) => format!(
                 "{c:.2} s: {:.0} frames/s per core",
@@ -422,7 +452,8 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         }
     );
     let names = &res.prepared[res.session.reference.0].names;
-    let mut line = String::from("mean residual per point (mm):");
+    let mut line =
+        String::from("mean residual per point, against the fitted (low-passed) points, mm:");
     for (k, n) in names.iter().enumerate() {
         let (s, c) = res.fitted.iter().fold((0.0, 0usize), |acc, f| {
             (acc.0 + f.per_point[k].0, acc.1 + f.per_point[k].1)
@@ -436,13 +467,19 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             println!("  correlation {n:<22} {c:.3}");
         }
         println!(
-            "parameter correlation: face {:.3}, tongue {:.3}; mean marker residual {:.3} mm ({:.2} x the 0.5 mm noise sigma, {:.2} x its expected 3D norm 0.80 mm); inner-lip error {:.2} mm",
+            "parameter correlation: face {:.3}, tongue {:.3}; mean marker residual {:.3} mm{}; inner-lip error {:.2} mm ({:.2} mm without each point's constant offset)",
             acc.face,
             acc.tongue,
             acc.marker_residual,
-            acc.marker_residual / 0.5,
-            acc.marker_residual / (0.5 * (8.0f64 / std::f64::consts::PI).sqrt()),
-            acc.inner_lip_error
+            match loaded.marker_noise {
+                Some(n) if n > 0.0 => format!(
+                    " = {:.2} x the marker noise (RMS {n:.2} mm)",
+                    acc.marker_residual / n
+                ),
+                _ => String::new(),
+            },
+            acc.inner_lip_error,
+            acc.inner_lip_motion_error
         );
     }
     if render {
