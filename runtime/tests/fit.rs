@@ -125,6 +125,27 @@ fn simulate_resynth_correlate_end_to_end() {
         "inner lips {}",
         acc.inner_lip_error
     );
+    // Re-attaching the markers where the fitted surface follows them best lowers the residual.
+    let refined = resynthesise(
+        &model,
+        &recs,
+        None,
+        &Options {
+            refine_markers: true,
+            ..Options::default()
+        },
+        |_, _| {},
+    )
+    .unwrap();
+    let racc = accuracy(&refined, &recs, &truth, &inner);
+    assert_eq!(refined.passes, 2);
+    assert!(
+        racc.marker_residual < acc.marker_residual,
+        "refined {} vs {}",
+        racc.marker_residual,
+        acc.marker_residual
+    );
+    assert!(racc.face > 0.8 && racc.tongue > 0.95, "{racc:?}");
     // Correlation rows: 25 face points and 5 coils.
     let (x, y) = correlation_rows(&res.prepared[0]);
     assert_eq!(x[0].len(), 75);

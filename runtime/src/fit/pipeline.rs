@@ -907,7 +907,9 @@ pub struct Resynthesis {
     pub markers: Vec<VirtualMarker>,
     /// The fits, one per utterance.
     pub fitted: Vec<Fitted>,
-    /// Wall-clock seconds spent in the per-frame fits (one thread).
+    /// Fitting passes over every frame (2 with [`Options::refine_markers`]).
+    pub passes: usize,
+    /// Wall-clock seconds spent in the per-frame fits of all passes (one thread).
     pub fit_seconds: f64,
     /// CPU seconds of the fitting thread (Linux: `/proc/thread-self/stat`, 10 ms resolution),
     /// `None` elsewhere; on a loaded machine this, not the wall clock, gives frames/s per core.
@@ -932,6 +934,9 @@ pub struct Options {
     pub weights: Weights,
     /// See [`Session::marker_cutoff`].
     pub marker_cutoff: f64,
+    /// After the fit, re-attach every face marker where it best follows the fitted motion
+    /// over the whole session ([`refine_markers`]) and fit again.
+    pub refine_markers: bool,
 }
 
 impl Default for Options {
@@ -939,8 +944,130 @@ impl Default for Options {
         Options {
             weights: Weights::default(),
             marker_cutoff: MARKER_CUTOFF,
+            refine_markers: false,
         }
     }
+}
+
+/// Radius around a marker's attachment in which [`refine_markers`] looks, mm.
+pub const REFINE_RADIUS: f32 = 5.0;
+
+/// Re-attaches every face marker (not the coils, which are midsagittal) where it best follows
+/// the fitted motion: over the triangles within [`REFINE_RADIUS`] of its vertex `v1` (on its
+/// own lip for a lip marker) and each choice of `v1` among their corners, the coordinates
+/// `(s, t, u)` of eq. 7 that minimise `Σ |q_i − p_i|²` over the fitted frames (every second
+/// speech frame, the model posed at the fit), and the attachment with the least residual. Eq. 7
+/// fixes `(s, t, u)` at one frame; a marker on a real face need not sit where the model's surface
+/// moves as it does, and the whole session says better where it does.
+pub fn refine_markers(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+) -> Vec<VirtualMarker> {
+    let model = &session.model;
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut rest = model.rest_pose();
+    model.deform(&yf, &mut rest);
+    // Candidates per marker: (vertices, rotation applied).
+    let mut cands: Vec<Vec<[u32; 3]>> = Vec::with_capacity(markers.len());
+    let planar = &prepared[session.reference.0].planar;
+    for (k, m) in markers.iter().enumerate() {
+        if planar.get(k).copied().unwrap_or(true) {
+            cands.push(Vec::new());
+            continue;
+        }
+        let name = &m.name;
+        let region = if name.starts_with("upper_lip") {
+            model.region("upper_lip").filter(|r| r.mesh == m.mesh)
+        } else if name.starts_with("lower_lip") {
+            model.region("lower_lip").filter(|r| r.mesh == m.mesh)
+        } else {
+            None
+        };
+        let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
+        let pos = &rest.positions[m.mesh];
+        let c = pos[m.vertices[0] as usize];
+        let mut list = Vec::new();
+        for t in &model.meshes[m.mesh].triangles {
+            if !t.iter().all(|&v| inside(v))
+                || !t
+                    .iter()
+                    .all(|&v| (pos[v as usize] - c).length() <= REFINE_RADIUS)
+            {
+                continue;
+            }
+            list.push([t[0], t[1], t[2]]);
+            list.push([t[1], t[2], t[0]]);
+            list.push([t[2], t[0], t[1]]);
+        }
+        cands.push(list);
+    }
+    // Normal equations per candidate: Σ AᵀA and Σ Aᵀ(p − v1), Σ |p − v1|².
+    type Acc = (glam::DMat3, DVec3, f64);
+    let mut acc: Vec<Vec<Acc>> = cands
+        .iter()
+        .map(|c| vec![(glam::DMat3::ZERO, DVec3::ZERO, 0.0); c.len()])
+        .collect();
+    let mut pose = model.rest_pose();
+    let mut y = vec![0.0f32; model.parameters.len()];
+    for (p, f) in prepared.iter().zip(fitted) {
+        for i in (0..p.points.len()).filter(|&i| p.speech[i]).step_by(2) {
+            if i >= f.track.len() {
+                break;
+            }
+            y.copy_from_slice(f.track.frame(i));
+            model.deform(&y, &mut pose);
+            for (k, m) in markers.iter().enumerate() {
+                let Some(target) = p.points[i].get(k).copied().flatten() else {
+                    continue;
+                };
+                let pos = &pose.positions[m.mesh];
+                let nrm = &pose.normals[m.mesh];
+                for (ci, v) in cands[k].iter().enumerate() {
+                    let v1 = pos[v[0] as usize].as_dvec3();
+                    let a = glam::DMat3::from_cols(
+                        pos[v[1] as usize].as_dvec3() - v1,
+                        pos[v[2] as usize].as_dvec3() - v1,
+                        nrm[v[0] as usize].as_dvec3().normalize_or_zero(),
+                    );
+                    let d = target - v1;
+                    let e = &mut acc[k][ci];
+                    e.0 += a.transpose() * a;
+                    e.1 += a.transpose() * d;
+                    e.2 += d.length_squared();
+                }
+            }
+        }
+    }
+    markers
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let mut best = (f64::INFINITY, m.clone());
+            for (ci, v) in cands[k].iter().enumerate() {
+                let (ata, atd, dd) = acc[k][ci];
+                if ata.determinant().abs() < 1e-9 {
+                    continue;
+                }
+                let c = ata.inverse() * atd;
+                // Σ |A c − d|² = cᵀ AᵀA c − 2 cᵀ Aᵀd + Σ |d|².
+                let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
+                if r < best.0 {
+                    best = (
+                        r,
+                        VirtualMarker {
+                            name: m.name.clone(),
+                            mesh: m.mesh,
+                            vertices: *v,
+                            coords: [c.x as f32, c.y as f32, c.z as f32],
+                        },
+                    );
+                }
+            }
+            best.1
+        })
+        .collect()
 }
 
 /// Runs sections 4.1–4.3 over a session: align, prepare, estimate inner lips, define virtual
@@ -998,22 +1125,29 @@ pub fn resynthesise(
             )));
         }
     }
-    let markers = virtual_markers(&session, &prepared[session.reference.0])?;
-    let obj = objective(&session, &markers, weights);
-    let mut opt = optimiser();
+    let mut markers = virtual_markers(&session, &prepared[session.reference.0])?;
     let total: usize = prepared
         .iter()
         .map(|p| p.speech.iter().filter(|&&s| s).count())
         .sum();
+    let passes = if options.refine_markers { 2 } else { 1 };
     let mut done = 0;
     let start = std::time::Instant::now();
     let cpu0 = thread_cpu_seconds();
     let mut fitted = Vec::new();
-    for p in &prepared {
-        fitted.push(fit_utterance(&session, &obj, &mut opt, p, || {
-            done += 1;
-            progress(done, total);
-        })?);
+    for pass in 0..passes {
+        if pass > 0 {
+            markers = refine_markers(&session, &prepared, &fitted, &markers);
+        }
+        let obj = objective(&session, &markers, weights);
+        let mut opt = optimiser();
+        fitted.clear();
+        for p in &prepared {
+            fitted.push(fit_utterance(&session, &obj, &mut opt, p, || {
+                done += 1;
+                progress(done, total * passes);
+            })?);
+        }
     }
     let fit_seconds = start.elapsed().as_secs_f64();
     let fit_cpu_seconds = match (cpu0, thread_cpu_seconds()) {
@@ -1027,6 +1161,7 @@ pub fn resynthesise(
         inner_lip_skipped,
         markers,
         fitted,
+        passes,
         fit_seconds,
         fit_cpu_seconds,
     })

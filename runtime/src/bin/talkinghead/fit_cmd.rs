@@ -194,6 +194,10 @@ pub struct ResynthArgs {
     /// Use squared distances in eq. 8.
     #[arg(long)]
     squared: bool,
+    /// After the fit, re-attach each face marker where the model's surface best follows it over
+    /// the whole session, and fit again (beyond the paper's eq. 7, which fixes it at one frame).
+    #[arg(long)]
+    refine_markers: bool,
     /// Cut-off of the low-pass filter on the face markers, Hz (0: none).
     #[arg(long, default_value_t = talkinghead::fit::pipeline::MARKER_CUTOFF)]
     marker_cutoff: f64,
@@ -396,6 +400,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         &Options {
             weights,
             marker_cutoff: a.marker_cutoff,
+            refine_markers: a.refine_markers,
         },
         |done, total| {
             let pct = done * 100 / total.max(1);
@@ -437,16 +442,23 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             il.mu.length()
         );
     }
+    // Every pass fits every frame: the speed counts them all.
+    let work = (frames * res.passes) as f64;
     println!(
-        "fitted {frames} frames in {:.2} s wall: {:.0} frames/s, {:.1} LM iterations and {:.1} evaluations a frame; CPU {}",
+        "fitted {frames} frames{} in {:.2} s wall: {:.0} frames/s, {:.1} LM iterations and {:.1} evaluations a frame; CPU {}",
+        if res.passes > 1 {
+            format!(" {} times (markers refined)", res.passes)
+        } else {
+            String::new()
+        },
         res.fit_seconds,
-        frames as f64 / res.fit_seconds.max(1e-9),
+        work / res.fit_seconds.max(1e-9),
         res.fitted.iter().map(|f| f.iterations).sum::<usize>() as f64 / frames.max(1) as f64,
         res.fitted.iter().map(|f| f.evaluations).sum::<usize>() as f64 / frames.max(1) as f64,
         match res.fit_cpu_seconds {
             Some(c) => format!(
                 "{c:.2} s: {:.0} frames/s per core",
-                frames as f64 / c.max(1e-9)
+                work / c.max(1e-9)
             ),
             None => "time unavailable".into(),
         }
