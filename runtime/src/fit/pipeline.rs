@@ -306,6 +306,38 @@ impl Session {
         }
         // EMA placement.
         if let Some(ema) = &recs[ri].ema {
+            if recs[ri].markers.is_none() {
+                // No markers, so no ICP: the model is scaled by the spread of the coils at the
+                // reference frame against that of their sites on the model.
+                let mut pose = model.rest_pose();
+                model.deform(&yf, &mut pose);
+                let ci = frame_index(&ema.times, t_ref);
+                let (mut e, mut m) = (Vec::new(), Vec::new());
+                for (c, name) in ema.names.iter().enumerate() {
+                    let site = point_mesh(model, name).and_then(|mesh| {
+                        model
+                            .landmark(point_landmark(name))
+                            .filter(|at| at.mesh == mesh)
+                    });
+                    if let (Some(at), Some(v)) = (site, ema.coils[c].get(ci).copied().flatten()) {
+                        let mut q = model.position(&pose, at).as_dvec3();
+                        q.x = 0.0;
+                        e.push(v);
+                        m.push(q);
+                    }
+                }
+                let spread = |p: &[DVec3]| {
+                    let c = p.iter().sum::<DVec3>() / p.len().max(1) as f64;
+                    p.iter().map(|v| (*v - c).length_squared()).sum::<f64>()
+                };
+                if e.len() >= 3 && spread(&m) > 1.0 {
+                    let k = (spread(&e) / spread(&m)).sqrt();
+                    if k.is_finite() && (0.5..2.0).contains(&k) {
+                        session.scale = k;
+                        session.model = scale_model(model, k as f32);
+                    }
+                }
+            }
             let mut pose = session.model.rest_pose();
             session.model.deform(&yf, &mut pose);
             let mut from = Vec::new();
@@ -325,11 +357,18 @@ impl Session {
                 }
             }
             let n_ui = from.len().max(1);
-            if let (Some(c), Some(p)) = (ema.index("lower_incisor"), mid("lower_incisor_tip")) {
-                if let Some(v) = ema.coils[c][ci] {
-                    for _ in 0..n_ui {
-                        from.push(v);
-                        to.push(p);
+            let mut at_reference = vec![("lower_incisor", "lower_incisor_tip")];
+            if recs[ri].markers.is_none() {
+                // Without the upper-lip marker, the coil meets the lip's site there too.
+                at_reference.push(("upper_lip", "upper_lip_outer_mid"));
+            }
+            for (coil, site) in at_reference {
+                if let (Some(c), Some(p)) = (ema.index(coil), mid(site)) {
+                    if let Some(v) = ema.coils[c][ci] {
+                        for _ in 0..n_ui {
+                            from.push(v);
+                            to.push(p);
+                        }
                     }
                 }
             }
@@ -790,8 +829,37 @@ pub struct Fitted {
     pub per_point: Vec<(f64, usize)>,
 }
 
+/// A parameter whose Jacobian (over all points, a coil's midsagittal components only) is below
+/// this fraction of the largest parameter's is not fitted.
+pub const OBSERVABLE: f64 = 0.02;
+
+/// Which parameters the points can see at the reference pose (see [`OBSERVABLE`]). The others
+/// (the jaw's lateral shift with coils alone, which moves them 0.2 mm per unit against the jaw
+/// opening's 34) stay at their reference values.
+pub fn observable(objective: &Objective, y_ref: &[f64], planar: &[bool]) -> Vec<bool> {
+    let mut st = super::sparse::SparseState::default();
+    objective.sparse.eval(y_ref, true, &mut st);
+    let np = y_ref.len();
+    let norms: Vec<f64> = (0..np)
+        .map(|k| {
+            let mut n = 0.0;
+            for (i, &pl) in planar.iter().enumerate() {
+                let mut d = st.dq.get(i * np + k).copied().unwrap_or_default();
+                if pl {
+                    d.x = 0.0;
+                }
+                n += d.length_squared();
+            }
+            n.sqrt()
+        })
+        .collect();
+    let top = norms.iter().copied().fold(0.0, f64::max);
+    (0..np).map(|k| norms[k] > OBSERVABLE * top).collect()
+}
+
 /// Fits every speech frame of `p`, warm-started from the previous frame (from `y_ref` at the
-/// start); pause frames hold the last value.
+/// start) moved on at its velocity; pause frames hold the last value. Parameters that no point
+/// sees ([`observable`]) stay at their reference values.
 pub fn fit_utterance(
     session: &Session,
     objective: &Objective,
@@ -799,6 +867,7 @@ pub fn fit_utterance(
     p: &Prepared,
     mut progress: impl FnMut(),
 ) -> Result<Fitted> {
+    let free = observable(objective, &session.y_ref, &p.planar);
     let mut track = Track::new(
         session
             .model
@@ -839,7 +908,7 @@ pub fn fit_utterance(
                     *v = (2.0 * *v - prev[k]).clamp(lo, hi);
                 }
             }
-            let r = optimiser.fit_frame(objective, &targets, &mut y, None);
+            let r = optimiser.fit_frame(objective, &targets, &mut y, Some(&free));
             last = Some(start);
             residual.push(r.mean_residual);
             iterations += r.iterations;

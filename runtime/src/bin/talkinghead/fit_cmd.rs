@@ -425,11 +425,15 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         std::fs::write(&rp, s).map_err(|e| io(&rp, e))?;
     }
     println!(
-        "reference: {} at {:.3} s; model scale {:.4}; ICP RMS {:.2} mm; {} virtual markers",
+        "reference: {} at {:.3} s; model scale {:.4} ({}); {} virtual markers",
         loaded.recs[res.session.reference.0].name,
         res.session.reference.1,
         res.session.scale,
-        res.session.icp_rms,
+        if res.session.mount.is_empty() {
+            "from the coils' spread: no markers".to_string()
+        } else {
+            format!("ICP RMS {:.2} mm", res.session.icp_rms)
+        },
         res.markers.len()
     );
     if let Some(why) = &res.inner_lip_skipped {
