@@ -331,3 +331,135 @@ fn the_simulate_resynth_and_correlate_commands_run_and_render_with_audio() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Mutations of a file's text: truncation, a changed, deleted or repeated character, a deleted
+/// or repeated line, a field replaced by something hostile.
+fn mutate(text: &str, rng: &mut talkinghead::fit::innerlip::Rng) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    let at =
+        |rng: &mut talkinghead::fit::innerlip::Rng, n: usize| (rng.uniform() * n as f64) as usize;
+    let lines: Vec<&str> = text.lines().collect();
+    match at(rng, 7) {
+        0 => chars[..at(rng, chars.len())].iter().collect(),
+        1 => {
+            let mut c = chars.clone();
+            let i = at(rng, c.len());
+            c[i] = ['\t', '\n', '-', '.', 'e', '9', 'N', 'x', ' ', '0', 'ä'][at(rng, 11)];
+            c.into_iter().collect()
+        }
+        2 => {
+            let mut c = chars.clone();
+            c.remove(at(rng, c.len()));
+            c.into_iter().collect()
+        }
+        3 => {
+            let mut l = lines.clone();
+            l.remove(at(rng, l.len()));
+            l.join("\n")
+        }
+        4 => {
+            let mut l = lines.clone();
+            let i = at(rng, l.len());
+            l.insert(i, lines[i]);
+            l.join("\n")
+        }
+        5 => {
+            let i = at(rng, lines.len());
+            let mut f: Vec<String> = lines[i].split('\t').map(String::from).collect();
+            let j = at(rng, f.len());
+            f[j] = [
+                "1e999",
+                "-1e308",
+                "NaN",
+                "",
+                "0",
+                "-0",
+                "inf",
+                "99999999999999999999",
+                "1e-320",
+            ][at(rng, 9)]
+            .to_string();
+            let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+            l[i] = f.join("\t");
+            l.join("\n")
+        }
+        _ => {
+            let mut c = chars.clone();
+            let i = at(rng, c.len());
+            let j = at(rng, c.len());
+            c.swap(i, j);
+            c.into_iter().collect()
+        }
+    }
+}
+
+#[test]
+fn the_recording_readers_and_the_pipeline_survive_mangled_files() {
+    use talkinghead::fit::innerlip::Rng;
+    use talkinghead::fit::EmaRecording;
+    let speaker = Speaker::new(Model::default_head()).unwrap();
+    let apa = vcv_words()
+        .into_iter()
+        .find(|u| u.name == "vcv_apa")
+        .unwrap();
+    let s = simulate(&speaker, &apa, 5).unwrap();
+    let (qtm, ema) = (s.markers.to_tsv(), s.ema.to_tsv());
+    let mut rng = Rng::new(11);
+    let (mut ok, mut err) = (0, 0);
+    for i in 0..3000 {
+        // Mutate one, two or three times.
+        let mut q = qtm.clone();
+        let mut e = ema.clone();
+        for _ in 0..1 + i % 3 {
+            if rng.uniform() < 0.5 {
+                q = mutate(&q, &mut rng);
+            } else {
+                e = mutate(&e, &mut rng);
+            }
+        }
+        let mr = MarkerRecording::parse("m.tsv", &q);
+        let er = EmaRecording::parse("e.tsv", &e);
+        for r in [mr.as_ref().err(), er.as_ref().err()].into_iter().flatten() {
+            let m = r.to_string();
+            assert!(m.contains("m.tsv") || m.contains("e.tsv"), "{m}");
+        }
+        match (&mr, &er) {
+            (Ok(m), Ok(e)) => {
+                ok += 1;
+                assert!(m.frames.iter().flatten().flatten().all(|p| p.is_finite()));
+                assert!(e.coils.iter().flatten().flatten().all(|p| p.is_finite()));
+                assert!(e.times.windows(2).all(|w| w[1] > w[0]));
+            }
+            _ => err += 1,
+        }
+        // The whole pipeline on some of the mangled pairs: a result or an error, never a panic.
+        if i % 75 == 0 {
+            if let (Ok(m), Ok(e)) = (mr, er) {
+                let rec = Recording {
+                    name: "apa".into(),
+                    corpus: "vcv".into(),
+                    markers: Some(m),
+                    ema: Some(e),
+                    labels: s.labels.clone(),
+                };
+                if let Ok(res) = resynthesise(
+                    &Model::default_head(),
+                    &[rec],
+                    None,
+                    &Options::default(),
+                    |_, _| {},
+                ) {
+                    for f in &res.fitted {
+                        assert!(f.track.len() > 0);
+                        assert!((0..f.track.len()).all(|i| f
+                            .track
+                            .frame(i)
+                            .iter()
+                            .all(|v| v.is_finite())));
+                    }
+                }
+            }
+        }
+    }
+    assert!(ok > 100 && err > 100, "{ok} parsed, {err} rejected");
+}
