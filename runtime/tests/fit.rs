@@ -450,7 +450,7 @@ fn the_recording_readers_and_the_pipeline_survive_mangled_files() {
                     |_, _| {},
                 ) {
                     for f in &res.fitted {
-                        assert!(f.track.len() > 0);
+                        assert!(!f.track.is_empty());
                         assert!((0..f.track.len()).all(|i| f
                             .track
                             .frame(i)
