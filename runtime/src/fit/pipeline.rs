@@ -59,7 +59,8 @@ pub struct Session {
     pub model: Model,
     /// The model scale applied.
     pub scale: f64,
-    /// The reference parameters (the coarticulation mapping at the reference time).
+    /// The model's parameters at the reference frame (given, estimated from the landmarks by
+    /// [`estimate_reference`], or the coarticulation mapping's at the reference time).
     pub y_ref: Vec<f64>,
     /// Reference utterance index and its reference time, s.
     pub reference: (usize, f64),
@@ -599,9 +600,9 @@ fn point_mesh(model: &Model, name: &str) -> Option<usize> {
 }
 
 /// The points of the reference frame: each point averaged over the frames of the middle half
-/// of the reference segment where it is present (the frame nearest the segment's middle when
-/// none falls inside), which keeps the marker noise of a single frame out of eq. 7's
-/// coordinates.
+/// of the reference segment (and the frame nearest its middle) where it is present, which
+/// keeps the marker noise of a single frame out of eq. 7's coordinates; where a gap covers
+/// those, over the whole segment; failing that, the nearest frame within 0.1 s of it.
 pub fn reference_row(session: &Session, reference: &Prepared) -> Vec<Option<DVec3>> {
     let (a, b) = session.reference_span;
     let n = reference.points.len();

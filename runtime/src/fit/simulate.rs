@@ -1,10 +1,12 @@
 //! A simulated speaker and recording session: a speaker whose static shape differs from the
 //! model (the default head's rest shape under a smooth, left–right symmetric non-rigid warp and
-//! an 8 % scale; its articulatory motion is the model's, scaled by 8 %), articulating phone sequences (the default coarticulation mapping plus smooth random
-//! variation of every parameter), with smooth head motion, 28 markers (3 on a head mount) at
-//! 60 Hz and 6 EMA coils at 200 Hz, noise (RMS position error 0.5 mm for the markers in 3D,
-//! 0.3 mm for the coils in the midsagittal plane: how measurement systems state their accuracy)
-//! and gaps.
+//! an 8 % scale; its articulatory motion is the model's, scaled by 8 %), saying the paper's
+//! corpora through eSpeak NG ([`speak`]: audio and phone labels) and articulating the labels
+//! (the default coarticulation mapping with token-to-token variation of the phone targets and
+//! smooth random variation of every parameter, under the mapping's constraints), with smooth
+//! head motion, 28 markers (3 on a head mount) at 60 Hz and 6 EMA coils at 200 Hz, noise (RMS
+//! position error 0.5 mm for the markers in 3D, 0.3 mm for the coils in the midsagittal plane:
+//! how measurement systems state their accuracy) and gaps.
 
 use glam::{DMat3, DVec3};
 
@@ -319,7 +321,6 @@ pub fn timeline_for(phones: &[String], rng: &mut Rng) -> Timeline {
     Timeline::from_segments(segs).unwrap_or_default()
 }
 
-/// Simulates one utterance with `seed`.
 /// Simulates one utterance with `seed`, its phones timed by [`timeline_for`].
 pub fn simulate(speaker: &Speaker, utt: &Utterance, seed: u64) -> Result<Simulated> {
     let mut rng = Rng::new(seed);
@@ -387,7 +388,7 @@ fn articulate(speaker: &Speaker, labels: Timeline, rng: &mut Rng) -> Result<Simu
     let model = &speaker.model;
     // The speaker's phone targets vary from token to token around the default mapping's (the
     // classic variability of speech): every target of every phone in this utterance moves by
-    // a normal deviate of 0.12 of its parameter's range, within the range.
+    // a normal deviate of `TARGET_SPREAD` of its parameter's range, reflected at its limits.
     let mut mapping = Mapping::default_mapping();
     let ranges: Vec<Option<(f32, f32)>> = mapping
         .parameters
