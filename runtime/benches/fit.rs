@@ -42,16 +42,24 @@ fn main() {
     let mut yr = vec![0.0f32; truth[ri].names().len()];
     truth[ri].sample(t, &mut yr);
     let true_ref: Vec<f64> = yr.iter().map(|&v| f64::from(v)).collect();
-    for (label, weights, y_ref) in [
+    for (label, weights, y_ref, refine) in [
         (
             "sum of distances, reference from the landmarks",
             Weights::default(),
             None,
+            0,
+        ),
+        (
+            "the same, markers refined 4 times",
+            Weights::default(),
+            None,
+            4,
         ),
         (
             "sum of distances, true reference",
             Weights::default(),
             Some(&true_ref[..]),
+            0,
         ),
         (
             "squared distances, true reference",
@@ -60,6 +68,7 @@ fn main() {
                 ..Weights::default()
             },
             Some(&true_ref[..]),
+            0,
         ),
     ] {
         let res = resynthesise(
@@ -68,6 +77,7 @@ fn main() {
             y_ref,
             &Options {
                 weights,
+                refine_markers: refine,
                 ..Options::default()
             },
             |_, _| {},
@@ -97,10 +107,11 @@ fn main() {
             iters as f64 / frames as f64
         );
         println!(
-            "{label}: {frames} frames in {:.3} s wall = {:.0} frames/s, {:.0} frames/s per CPU-second of the thread; correlation face {:.3} tongue {:.3}; marker residual {:.3} mm = {:.2} x the marker noise (RMS {:.2} mm); inner-lip error {:.2} mm ({:.2} mm without its constant offset)",
+            "{label}: {frames} frames x {} passes in {:.3} s wall = {:.0} frames/s, {:.0} frames/s per CPU-second of the thread; correlation face {:.3} tongue {:.3}; marker residual {:.3} mm = {:.2} x the marker noise (RMS {:.2} mm); inner-lip error {:.2} mm ({:.2} mm without its constant offset)",
+            res.passes,
             res.fit_seconds,
-            frames as f64 / res.fit_seconds,
-            frames as f64 / res.fit_cpu_seconds.unwrap_or(f64::NAN),
+            (frames * res.passes) as f64 / res.fit_seconds,
+            (frames * res.passes) as f64 / res.fit_cpu_seconds.unwrap_or(f64::NAN),
             acc.face,
             acc.tongue,
             acc.marker_residual,

@@ -131,7 +131,7 @@ fn simulate_resynth_correlate_end_to_end() {
         &recs,
         None,
         &Options {
-            refine_markers: true,
+            refine_markers: 1,
             ..Options::default()
         },
         |_, _| {},

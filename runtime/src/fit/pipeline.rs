@@ -977,7 +977,7 @@ pub struct Resynthesis {
     pub markers: Vec<VirtualMarker>,
     /// The fits, one per utterance.
     pub fitted: Vec<Fitted>,
-    /// Fitting passes over every frame (2 with [`Options::refine_markers`]).
+    /// Fitting passes over every frame (1 + [`Options::refine_markers`]).
     pub passes: usize,
     /// Wall-clock seconds spent in the per-frame fits of all passes (one thread).
     pub fit_seconds: f64,
@@ -1004,9 +1004,10 @@ pub struct Options {
     pub weights: Weights,
     /// See [`Session::marker_cutoff`].
     pub marker_cutoff: f64,
-    /// After the fit, re-attach every face marker where it best follows the fitted motion
-    /// over the whole session ([`refine_markers`]) and fit again.
-    pub refine_markers: bool,
+    /// Rounds of: re-attach every face marker where it best follows the fitted motion over the
+    /// whole session ([`refine_markers`]), fit again. 0 (the paper's eq. 7 as it stands) by
+    /// default; the alternation converges slowly, 4 rounds get most of it.
+    pub refine_markers: usize,
 }
 
 impl Default for Options {
@@ -1014,7 +1015,7 @@ impl Default for Options {
         Options {
             weights: Weights::default(),
             marker_cutoff: MARKER_CUTOFF,
-            refine_markers: false,
+            refine_markers: 0,
         }
     }
 }
@@ -1200,7 +1201,7 @@ pub fn resynthesise(
         .iter()
         .map(|p| p.speech.iter().filter(|&&s| s).count())
         .sum();
-    let passes = if options.refine_markers { 2 } else { 1 };
+    let passes = 1 + options.refine_markers;
     let mut done = 0;
     let start = std::time::Instant::now();
     let cpu0 = thread_cpu_seconds();

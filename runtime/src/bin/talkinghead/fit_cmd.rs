@@ -194,10 +194,11 @@ pub struct ResynthArgs {
     /// Use squared distances in eq. 8.
     #[arg(long)]
     squared: bool,
-    /// After the fit, re-attach each face marker where the model's surface best follows it over
-    /// the whole session, and fit again (beyond the paper's eq. 7, which fixes it at one frame).
-    #[arg(long)]
-    refine_markers: bool,
+    /// Rounds of: re-attach each face marker where the model's surface best follows it over the
+    /// whole session, fit again (beyond the paper's eq. 7, which fixes it at one frame; 4 gets
+    /// most of the gain).
+    #[arg(long, default_value_t = 0)]
+    refine_markers: usize,
     /// Cut-off of the low-pass filter on the face markers, Hz (0: none).
     #[arg(long, default_value_t = talkinghead::fit::pipeline::MARKER_CUTOFF)]
     marker_cutoff: f64,
@@ -451,7 +452,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     println!(
         "fitted {frames} frames{} in {:.2} s wall: {:.0} frames/s, {:.1} LM iterations and {:.1} evaluations a frame; CPU {}",
         if res.passes > 1 {
-            format!(" {} times (markers refined)", res.passes)
+            format!(" {} times (markers refined {} times)", res.passes, res.passes - 1)
         } else {
             String::new()
         },
