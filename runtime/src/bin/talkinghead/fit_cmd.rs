@@ -72,6 +72,18 @@ fn io(path: &Path, source: std::io::Error) -> Error {
 
 /// Runs `simulate`.
 pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
+    for (name, v) in [
+        ("--marker-noise", a.marker_noise),
+        ("--coil-noise", a.coil_noise),
+        ("--warp", a.warp),
+        ("--head-motion", a.head_motion),
+    ] {
+        if !v.is_finite() || v < 0.0 {
+            return Err(Error::Invalid(format!(
+                "{name} must be a non-negative number, not {v}"
+            )));
+        }
+    }
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
     // eSpeak NG speaks every utterance (its audio and timing) and phonemises the sentences.
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
@@ -97,18 +109,6 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     if let Some(apa) = apa {
         if !utts.iter().any(|u| u.name == apa.name) {
             utts.insert(0, apa);
-        }
-    }
-    for (name, v) in [
-        ("--marker-noise", a.marker_noise),
-        ("--coil-noise", a.coil_noise),
-        ("--warp", a.warp),
-        ("--head-motion", a.head_motion),
-    ] {
-        if !v.is_finite() || v < 0.0 {
-            return Err(Error::Invalid(format!(
-                "{name} must be a non-negative number, not {v}"
-            )));
         }
     }
     let mut speaker = Speaker::new(Model::default_head())?;
