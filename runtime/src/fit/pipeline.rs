@@ -378,17 +378,7 @@ impl Session {
                     .index("upper_lip")
                     .or_else(|| mk.index("upper_lip_outer_mid"));
                 if let Some(mi) = mi {
-                    let mut mframes = mk.frames.clone();
-                    let idx: Vec<usize> = session.mount_indices(mk)?;
-                    let refs: Vec<DVec3> = session.mount.iter().map(|m| m.1).collect();
-                    preprocess::normalise_head_motion(
-                        &mut mframes,
-                        &idx,
-                        &refs,
-                        mk.rate,
-                        MOUNT_CUTOFF,
-                    );
-                    for (i, row) in mframes.iter().enumerate() {
+                    for (i, row) in session.head_normalised(mk)?.iter().enumerate() {
                         let t = mk.time(i);
                         let ei = frame_index(&ema.times, t);
                         if let (Some(p), Some(e)) = (row[mi], ema.coils[c][ei]) {
@@ -403,6 +393,16 @@ impl Session {
             session.ema_place = Midsagittal::fit(&from, &to);
         }
         Ok(session)
+    }
+
+    /// `mk`'s frames with the head motion removed: each mapped by the rotation that puts the
+    /// (low-passed) mount markers on their reference positions.
+    fn head_normalised(&self, mk: &MarkerRecording) -> Result<Vec<Vec<Option<DVec3>>>> {
+        let idx = self.mount_indices(mk)?;
+        let refs: Vec<DVec3> = self.mount.iter().map(|m| m.1).collect();
+        let mut frames = mk.frames.clone();
+        preprocess::normalise_head_motion(&mut frames, &idx, &refs, mk.rate, MOUNT_CUTOFF);
+        Ok(frames)
     }
 
     fn mount_indices(&self, mk: &MarkerRecording) -> Result<Vec<usize>> {
@@ -436,10 +436,7 @@ impl Session {
         let mut points = vec![Vec::new(); nf];
         let mut measured = vec![Vec::new(); nf];
         if let Some(mk) = &rec.markers {
-            let idx = self.mount_indices(mk)?;
-            let refs: Vec<DVec3> = self.mount.iter().map(|m| m.1).collect();
-            let mut frames = mk.frames.clone();
-            preprocess::normalise_head_motion(&mut frames, &idx, &refs, mk.rate, MOUNT_CUTOFF);
+            let frames = self.head_normalised(mk)?;
             for (k, n) in mk.names.iter().enumerate() {
                 if n.starts_with("mount") {
                     continue;
@@ -641,6 +638,29 @@ pub fn reference_row(session: &Session, reference: &Prepared) -> Vec<Option<DVec
         .collect()
 }
 
+/// Triangle `t` rotated (same winding) to start with its vertex `v` (unchanged when `v` is not
+/// one of its corners).
+fn starting_at(t: &[u32; 3], v: u32) -> [u32; 3] {
+    match t.iter().position(|&x| x == v) {
+        Some(1) => [t[1], t[2], t[0]],
+        Some(2) => [t[2], t[0], t[1]],
+        _ => *t,
+    }
+}
+
+/// The lip region a marker named `upper_lip…` or `lower_lip…` stays on (at the bilabial
+/// reference both lips touch), if `mesh` has it.
+fn lip_region<'a>(model: &'a Model, name: &str, mesh: usize) -> Option<&'a crate::model::Region> {
+    let lip = if name.starts_with("upper_lip") {
+        "upper_lip"
+    } else if name.starts_with("lower_lip") {
+        "lower_lip"
+    } else {
+        return None;
+    };
+    model.region(lip).filter(|r| r.mesh == mesh)
+}
+
 /// A triangle of `mesh` at `v1`, rotated to start with it, on which eq. 7 is solvable for `p`.
 fn marker_at_vertex(
     name: &str,
@@ -655,12 +675,7 @@ fn marker_at_vertex(
         .iter()
         .filter(|t| t.contains(&v1))
         .find_map(|t| {
-            let rot = match t.iter().position(|&v| v == v1) {
-                Some(0) => [t[0], t[1], t[2]],
-                Some(1) => [t[1], t[2], t[0]],
-                _ => [t[2], t[0], t[1]],
-            };
-            VirtualMarker::fit(name, model, pose, mesh, rot, p.as_vec3()).ok()
+            VirtualMarker::fit(name, model, pose, mesh, starting_at(t, v1), p.as_vec3()).ok()
         })
 }
 
@@ -686,14 +701,7 @@ pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<Vi
             .landmark(point_landmark(name))
             .filter(|at| at.mesh == mesh)
             .map(|at| at.vertex);
-        // Lip markers attach to their own lip (at the bilabial reference both lips touch).
-        let region = if name.starts_with("upper_lip") {
-            model.region("upper_lip").filter(|r| r.mesh == mesh)
-        } else if name.starts_with("lower_lip") {
-            model.region("lower_lip").filter(|r| r.mesh == mesh)
-        } else {
-            None
-        };
+        let region = lip_region(model, name, mesh);
         let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
         let pos = &pose.positions[mesh];
         let v1 = landmark.unwrap_or_else(|| {
@@ -775,11 +783,7 @@ pub fn estimate_reference(
         else {
             continue;
         };
-        let rot = match t.iter().position(|&v| v == at.vertex) {
-            Some(0) => [t[0], t[1], t[2]],
-            Some(1) => [t[1], t[2], t[0]],
-            _ => [t[2], t[0], t[1]],
-        };
+        let rot = starting_at(t, at.vertex);
         let height =
             if reference.planar[k] || mesh != model.mesh_index("skin").unwrap_or(usize::MAX) {
                 0.0
@@ -859,16 +863,16 @@ pub fn observable(objective: &Objective, y_ref: &[f64], planar: &[bool]) -> Vec<
 }
 
 /// Fits every speech frame of `p`, warm-started from the previous frame (from `y_ref` at the
-/// start) moved on at its velocity; pause frames hold the last value. Parameters that no point
-/// sees ([`observable`]) stay at their reference values.
+/// start) moved on at its velocity; pause frames hold the last value. Only the parameters
+/// `free` marks are fitted (see [`observable`]); the others stay at their reference values.
 pub fn fit_utterance(
     session: &Session,
     objective: &Objective,
     optimiser: &mut Optimiser,
     p: &Prepared,
+    free: &[bool],
     mut progress: impl FnMut(),
 ) -> Result<Fitted> {
-    let free = observable(objective, &session.y_ref, &p.planar);
     let mut track = Track::new(
         session
             .model
@@ -909,7 +913,7 @@ pub fn fit_utterance(
                     *v = (2.0 * *v - prev[k]).clamp(lo, hi);
                 }
             }
-            let r = optimiser.fit_frame(objective, &targets, &mut y, Some(&free));
+            let r = optimiser.fit_frame(objective, &targets, &mut y, Some(free));
             last = Some(start);
             residual.push(r.mean_residual);
             iterations += r.iterations;
@@ -1048,14 +1052,7 @@ pub fn refine_markers(
             cands.push(Vec::new());
             continue;
         }
-        let name = &m.name;
-        let region = if name.starts_with("upper_lip") {
-            model.region("upper_lip").filter(|r| r.mesh == m.mesh)
-        } else if name.starts_with("lower_lip") {
-            model.region("lower_lip").filter(|r| r.mesh == m.mesh)
-        } else {
-            None
-        };
+        let region = lip_region(model, &m.name, m.mesh);
         let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
         let pos = &rest.positions[m.mesh];
         let c = pos[m.vertices[0] as usize];
@@ -1068,9 +1065,7 @@ pub fn refine_markers(
             {
                 continue;
             }
-            list.push([t[0], t[1], t[2]]);
-            list.push([t[1], t[2], t[0]]);
-            list.push([t[2], t[0], t[1]]);
+            list.extend(t.iter().map(|&v| starting_at(t, v)));
         }
         cands.push(list);
     }
@@ -1211,10 +1206,11 @@ pub fn resynthesise(
             markers = refine_markers(&session, &prepared, &fitted, &markers);
         }
         let obj = objective(&session, &markers, weights);
+        let free = observable(&obj, &session.y_ref, &prepared[session.reference.0].planar);
         let mut opt = optimiser();
         fitted.clear();
         for p in &prepared {
-            fitted.push(fit_utterance(&session, &obj, &mut opt, p, || {
+            fitted.push(fit_utterance(&session, &obj, &mut opt, p, &free, || {
                 done += 1;
                 progress(done, total * passes);
             })?);
