@@ -70,20 +70,24 @@ fn io(path: &Path, source: std::io::Error) -> Error {
     }
 }
 
+/// Checks that every option `(name, value)` is a finite, non-negative number.
+fn non_negative(options: &[(&str, f64)]) -> Result<()> {
+    match options.iter().find(|(_, v)| !v.is_finite() || *v < 0.0) {
+        Some((name, v)) => Err(Error::Invalid(format!(
+            "{name} must be a non-negative number, not {v}"
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Runs `simulate`.
 pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
-    for (name, v) in [
+    non_negative(&[
         ("--marker-noise", a.marker_noise),
         ("--coil-noise", a.coil_noise),
         ("--warp", a.warp),
         ("--head-motion", a.head_motion),
-    ] {
-        if !v.is_finite() || v < 0.0 {
-            return Err(Error::Invalid(format!(
-                "{name} must be a non-negative number, not {v}"
-            )));
-        }
-    }
+    ])?;
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
     // eSpeak NG speaks every utterance (its audio and timing) and phonemises the sentences.
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
@@ -353,13 +357,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             )));
         }
     }
-    for (name, v) in [("--marker-cutoff", a.marker_cutoff), ("--smooth", a.smooth)] {
-        if !v.is_finite() || v < 0.0 {
-            return Err(Error::Invalid(format!(
-                "{name} must be a non-negative number, not {v}"
-            )));
-        }
-    }
+    non_negative(&[("--marker-cutoff", a.marker_cutoff), ("--smooth", a.smooth)])?;
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
     let weights = Weights {
         distance: if a.squared {

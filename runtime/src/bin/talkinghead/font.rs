@@ -187,3 +187,18 @@ pub fn glyph(c: char) -> [u8; 13] {
         |(_, b)| *b,
     )
 }
+
+/// Draws `s` with its top-left corner at `(x, y)`: `put(px, py)` for every lit pixel.
+pub fn draw(x: i64, y: i64, s: &str, mut put: impl FnMut(i64, i64)) {
+    let mut cx = x;
+    for ch in s.chars() {
+        for (row, bits) in glyph(ch).iter().enumerate() {
+            for col in 0..WIDTH {
+                if bits >> (7 - col) & 1 == 1 {
+                    put(cx + col as i64, y + row as i64);
+                }
+            }
+        }
+        cx += WIDTH as i64;
+    }
+}

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use talkinghead::coart::{Evaluator, Mapping};
+use talkinghead::coart::{Evaluator, Fallback, Mapping};
 use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
 use talkinghead::phoneme::{read_file, Format, ReadOptions, SymbolSet, Timeline};
 use talkinghead::track::Track;
@@ -18,15 +18,8 @@ pub struct ParamsArgs {
     /// Label file: .pho, .lab, .TextGrid, .marks (Polly speech marks) or .json.
     #[arg(long)]
     phonemes: PathBuf,
-    /// Format of the label file when its extension does not say (pho, lab, textgrid, polly, json).
-    #[arg(long)]
-    label_format: Option<String>,
-    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak); the format's own by default.
-    #[arg(long)]
-    symbols: Option<String>,
-    /// TextGrid tier to read (default: `phones` or the first interval tier).
-    #[arg(long)]
-    tier: Option<String>,
+    #[command(flatten)]
+    labels: LabelArgs,
     /// Mapping file (JSON); the embedded default mapping when omitted.
     #[arg(long)]
     mapping: Option<PathBuf>,
@@ -58,6 +51,42 @@ pub fn load_mapping(path: Option<&PathBuf>) -> Result<Mapping> {
     match path {
         Some(p) => Mapping::read(p),
         None => Ok(Mapping::default_mapping()),
+    }
+}
+
+/// How to read a label file: the options `params` and `render` share.
+#[derive(Args)]
+pub struct LabelArgs {
+    /// Format of the label file when its extension does not say (pho, lab, textgrid, polly, json).
+    #[arg(long)]
+    label_format: Option<String>,
+    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak); the format's own by default.
+    #[arg(long)]
+    symbols: Option<String>,
+    /// TextGrid tier to read (default: `phones` or the first interval tier).
+    #[arg(long)]
+    tier: Option<String>,
+}
+
+impl LabelArgs {
+    /// Reads the label file `path` with these options.
+    pub fn read(&self, path: &Path) -> Result<Timeline> {
+        read_labels(
+            path,
+            self.label_format.as_deref(),
+            self.symbols.as_deref(),
+            self.tier.as_deref(),
+        )
+    }
+}
+
+/// Says on standard error which phones the mapping lacked and what stood in for them.
+pub fn note_fallbacks(fallbacks: &[Fallback]) {
+    for f in fallbacks {
+        eprintln!(
+            "talkinghead: note: `{}` is not in the mapping; using `{}`",
+            f.symbol, f.used
+        );
     }
 }
 
@@ -100,24 +129,14 @@ pub fn run(a: ParamsArgs) -> Result<()> {
             a.fps
         )));
     }
-    let timeline = read_labels(
-        &a.phonemes,
-        a.label_format.as_deref(),
-        a.symbols.as_deref(),
-        a.tier.as_deref(),
-    )?;
+    let timeline = a.labels.read(&a.phonemes)?;
     let mapping = load_mapping(a.mapping.as_ref())?;
     if let Some(p) = &a.save_mapping {
         std::fs::write(p, mapping.to_json()).map_err(|e| Error::io(p, e))?;
     }
     let model = load_model(a.model.as_ref())?;
     let ev = Evaluator::new(&mapping, &model)?.with_timeline(&timeline);
-    for f in ev.fallbacks() {
-        eprintln!(
-            "talkinghead: note: `{}` is not in the mapping; using `{}`",
-            f.symbol, f.used
-        );
-    }
+    note_fallbacks(ev.fallbacks());
     for p in ev.unmapped() {
         eprintln!("talkinghead: note: the model has no parameter `{p}`; it is ignored");
     }

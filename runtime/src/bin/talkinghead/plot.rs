@@ -86,18 +86,7 @@ impl Canvas {
     }
 
     fn text(&mut self, x: i64, y: i64, s: &str, c: Rgb) {
-        let mut cx = x;
-        for ch in s.chars() {
-            let g = font::glyph(ch);
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..font::WIDTH {
-                    if bits >> (7 - col) & 1 == 1 {
-                        self.blend(cx + col as i64, y + row as i64, c, 1.0);
-                    }
-                }
-            }
-            cx += font::WIDTH as i64;
-        }
+        font::draw(x, y, s, |px, py| self.blend(px, py, c, 1.0));
     }
 
     fn text_width(s: &str) -> i64 {

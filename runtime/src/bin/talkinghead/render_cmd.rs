@@ -12,7 +12,7 @@ use talkinghead::track::{Player, Track};
 use talkinghead::{Error, Result};
 
 use crate::model_cmd::load_model;
-use crate::params_cmd::{load_mapping, read_labels};
+use crate::params_cmd::{load_mapping, note_fallbacks, LabelArgs};
 use crate::progress;
 use crate::still_cmd::parse_cut;
 use crate::video_args::{check_fps, VideoArgs};
@@ -26,15 +26,8 @@ pub struct RenderArgs {
     /// Parameter track (.tsv), columns named after the model's parameters.
     #[arg(long)]
     track: Option<PathBuf>,
-    /// Format of the label file when its extension does not say (pho, lab, textgrid, polly, json).
-    #[arg(long)]
-    label_format: Option<String>,
-    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak).
-    #[arg(long)]
-    symbols: Option<String>,
-    /// TextGrid tier to read.
-    #[arg(long)]
-    tier: Option<String>,
+    #[command(flatten)]
+    labels: LabelArgs,
     /// A WAV file: muxed into an MP4, and the video lasts at least as long as it.
     #[arg(long)]
     audio: Option<PathBuf>,
@@ -111,20 +104,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
     }
     let (source, mut duration) = match (&a.phonemes, &a.track) {
         (Some(labels), _) => {
-            let timeline = read_labels(
-                labels,
-                a.label_format.as_deref(),
-                a.symbols.as_deref(),
-                a.tier.as_deref(),
-            )?;
+            let timeline = a.labels.read(labels)?;
             let mapping = load_mapping(a.mapping.as_ref())?;
             let ev = Evaluator::new(&mapping, &model)?.with_timeline(&timeline);
-            for f in ev.fallbacks() {
-                eprintln!(
-                    "talkinghead: note: `{}` is not in the mapping; using `{}`",
-                    f.symbol, f.used
-                );
-            }
+            note_fallbacks(ev.fallbacks());
             (Source::Labels(Box::new(ev)), timeline.end())
         }
         (None, Some(path)) => {

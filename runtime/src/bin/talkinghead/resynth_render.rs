@@ -54,18 +54,7 @@ impl Canvas {
     }
 
     fn text(&mut self, x: i64, y: i64, s: &str, c: [u8; 3]) {
-        let mut cx = x;
-        for ch in s.chars() {
-            let g = font::glyph(ch);
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..font::WIDTH {
-                    if bits >> (7 - col) & 1 == 1 {
-                        self.put(cx + col as i64, y + row as i64, c);
-                    }
-                }
-            }
-            cx += font::WIDTH as i64;
-        }
+        font::draw(x, y, s, |px, py| self.put(px, py, c));
     }
 
     fn blit(&mut self, x0: usize, img: &[u8], iw: usize, ih: usize) {
@@ -127,7 +116,8 @@ pub fn render(
     };
     let mut sink = open_sink(out, format, audio)?;
     let player = Player::new(track.clone(), r.model);
-    let mut y = r.model.neutral_values();
+    let neutral = r.model.neutral_values();
+    let mut y = neutral.clone();
     let mut pose = r.model.rest_pose();
     let mut canvas = Canvas {
         w: (half * 2) as usize,
@@ -136,7 +126,7 @@ pub fn render(
     };
     for i in 0..frames {
         let t = i as f64 / fps;
-        y.copy_from_slice(&r.model.neutral_values());
+        y.copy_from_slice(&neutral);
         player.sample(t, &mut y);
         r.model.deform(&y, &mut pose);
         let a = front.render_image(&pose)?;

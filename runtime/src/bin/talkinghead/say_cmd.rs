@@ -102,12 +102,7 @@ pub fn run(a: SayArgs) -> Result<()> {
     };
     let utt = speak(&mut engine, &a.text, &mapping, &model, timing)?;
     drop(engine);
-    for f in utt.stream.fallbacks() {
-        eprintln!(
-            "talkinghead: note: `{}` is not in the mapping; using `{}`",
-            f.symbol, f.used
-        );
-    }
+    crate::params_cmd::note_fallbacks(utt.stream.fallbacks());
     let duration = utt.audio.duration();
     if duration <= 0.0 {
         return Err(Error::Tts(format!(
