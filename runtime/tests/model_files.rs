@@ -244,3 +244,69 @@ fn bad_settings_in_pose_are_clear_errors() {
         assert!(text.contains(g), "missing `{g}`");
     }
 }
+
+/// A user's clone has nothing beside it: no test, example, script, build file or document
+/// names a path outside the repository (the development machine's data folder beside the
+/// checkout, or its absolute paths), and the ICT FaceKit data the importer tests read is in the project.
+#[test]
+fn nothing_needs_a_path_outside_the_repository() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    // Built from pieces so that this file does not match itself.
+    let needles = [
+        format!("..{}shared", '/'),
+        format!("{}work{}", '/', '/'),
+        format!("shared{}data", '/'),
+    ];
+    let checked = [
+        "rs", "sh", "c", "cpp", "h", "hpp", "txt", "cmake", "toml", "md", "mjs", "json", "in",
+    ];
+    let mut stack = vec![root.clone()];
+    let (mut files, mut hits) = (0, Vec::new());
+    while let Some(dir) = stack.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let p = entry.unwrap().path();
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            if p.is_dir() {
+                if !matches!(name.as_str(), "target" | ".git" | "third_party") {
+                    stack.push(p);
+                }
+                continue;
+            }
+            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+            if !checked.contains(&ext) && !name.starts_with("run") {
+                continue;
+            }
+            let Ok(text) = std::fs::read_to_string(&p) else {
+                continue;
+            };
+            files += 1;
+            for (i, line) in text.lines().enumerate() {
+                if needles.iter().any(|n| line.contains(n.as_str())) {
+                    hits.push(format!("{}:{}: {}", p.display(), i + 1, line.trim()));
+                }
+            }
+        }
+    }
+    assert!(
+        files > 100,
+        "only {files} files checked under {}",
+        root.display()
+    );
+    assert!(
+        hits.is_empty(),
+        "paths outside the repository:\n{}",
+        hits.join("\n")
+    );
+    let ict = root.join("data/third_party/ict-facekit");
+    for f in [
+        "LICENSE",
+        "SOURCE.md",
+        "FaceXModel/generic_neutral_mesh.obj.xz",
+    ] {
+        assert!(
+            ict.join(f).is_file(),
+            "{} is missing",
+            ict.join(f).display()
+        );
+    }
+}

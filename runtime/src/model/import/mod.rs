@@ -336,7 +336,8 @@ pub fn import_head(
                 ),
             ));
         }
-        if s.mesh.triangles.len() != base.triangles.len() {
+        // A blendshape with no faces (only `v` lines) takes the neutral's topology.
+        if !s.mesh.triangles.is_empty() && s.mesh.triangles.len() != base.triangles.len() {
             return Err(Error::parse(
                 &s.source,
                 format!(
@@ -348,7 +349,7 @@ pub fn import_head(
             ));
         }
         if let Some(t) =
-            (0..base.triangles.len()).find(|&t| s.mesh.triangles[t] != base.triangles[t])
+            (0..s.mesh.triangles.len()).find(|&t| s.mesh.triangles[t] != base.triangles[t])
         {
             return Err(Error::parse(
                 &s.source,

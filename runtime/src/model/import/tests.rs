@@ -181,17 +181,19 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// The ICT FaceKit head (../shared/data/ict_facekit_light): imports with the shipped ARKit
+/// The ICT FaceKit head's folder in the project (the neutral and the 18 shapes the ARKit
+/// mapping uses; see its SOURCE.md).
+fn ict_facekit() -> PathBuf {
+    repo().join("data/third_party/ict-facekit/FaceXModel")
+}
+
+/// The ICT FaceKit head (data/third_party/ict-facekit): imports with the shipped ARKit
 /// mapping and layout, opens its jaw to a 15–25 mm incisor gap, exports to a valid .glb and
-/// loads back. The data must be there (CI has it): the test fails, not skips, without it.
+/// loads back. The data is part of the repository: the test fails, not skips, without it.
 #[test]
 fn imports_the_ict_facekit_head() {
-    let dir = repo().join("../shared/data/ict_facekit_light/FaceXModel");
-    assert!(
-        dir.is_dir(),
-        "{} is missing (the shared test data)",
-        dir.display()
-    );
+    let dir = ict_facekit();
+    assert!(dir.is_dir(), "{} is missing", dir.display());
     let layout = MeshLayout::read(&repo().join("data/ict-facekit-layout.json")).unwrap();
     let opts = ImportOptions {
         name: "ICT FaceKit".into(),
@@ -216,7 +218,13 @@ fn imports_the_ict_facekit_head() {
         model.vertex_count() + report.dropped.0,
         26_719 + report.shared
     );
-    assert_eq!(report.shapes_used.len() + report.shapes_unused.len(), 29);
+    assert_eq!(report.shapes_used.len(), 18);
+    assert!(
+        report.shapes_unused.is_empty(),
+        "{:?}",
+        report.shapes_unused
+    );
+    assert_eq!(model.vertex_count(), 26_117);
     for p in &crate::model::ARTICULATORY_PARAMETERS[..8] {
         assert!(
             !report.undriven.contains(&p.to_string()),
@@ -279,7 +287,7 @@ fn truncated_and_corrupted_objs_are_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("line 3") && e.contains("out of range"), "{e}");
-    let xz = repo().join("../shared/data/ict_facekit_light/FaceXModel/jawOpen.obj.xz");
+    let xz = ict_facekit().join("jawOpen.obj.xz");
     let bytes = std::fs::read(&xz).unwrap();
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/tmp-import-test");
     std::fs::create_dir_all(&dir).unwrap();
