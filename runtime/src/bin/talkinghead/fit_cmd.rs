@@ -3,6 +3,7 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
+use crate::stdout::{out, outln};
 use clap::{Args, ValueEnum};
 use talkinghead::analysis::{format_table, table_row};
 use talkinghead::audio::WavFormat;
@@ -423,7 +424,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         let rp = base.with_extension("residual.tsv");
         std::fs::write(&rp, s).map_err(|e| io(&rp, e))?;
     }
-    println!(
+    outln!(
         "reference: {} at {:.3} s; model scale {:.4} ({}); {} virtual markers",
         loaded.recs[res.session.reference.0].name,
         res.session.reference.1,
@@ -439,7 +440,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         eprintln!("talkinghead: note: no inner-lip points: {why}");
     }
     if let Some(il) = &res.inner_lip {
-        println!(
+        outln!(
             "inner lips: {} bilabial training frames, lip thickness mu = {:.2} mm",
             il.bilabial_frames,
             il.mu.length()
@@ -447,7 +448,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     }
     // Every pass fits every frame: the speed counts them all.
     let work = (frames * res.passes) as f64;
-    println!(
+    outln!(
         "fitted {frames} frames{} in {:.2} s wall: {:.0} frames/s, {:.1} LM iterations and {:.1} evaluations a frame; CPU {}",
         if res.passes > 1 {
             format!(" {} times (markers refined {} times)", res.passes, res.passes - 1)
@@ -475,13 +476,13 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         });
         line.push_str(&format!(" {n} {:.2};", s / c.max(1) as f64));
     }
-    println!("{line}");
+    outln!("{line}");
     if loaded.truth.iter().any(|t| !t.is_empty()) {
         let acc = accuracy(&res, &loaded.recs, &loaded.truth, &loaded.inner);
         for (n, c) in &acc.per_parameter {
-            println!("  correlation {n:<22} {c:.3}");
+            outln!("  correlation {n:<22} {c:.3}");
         }
-        println!(
+        outln!(
             "parameter correlation: face {:.3}, tongue {:.3}; mean marker residual {:.3} mm{}; inner-lip error {:.2} mm ({:.2} mm without each point's constant offset)",
             acc.face,
             acc.tongue,
@@ -513,7 +514,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             };
             let audio = loaded.audio[u].as_deref();
             let n = crate::resynth_render::render(&gpu, &view, audio, &out, render_size, 60.0)?;
-            println!(
+            outln!(
                 "rendered {} ({n} frames{})",
                 out.display(),
                 if audio.is_some() { ", with audio" } else { "" }
@@ -563,6 +564,6 @@ pub fn correlate_cmd(a: CorrelateArgs) -> Result<()> {
     if corpora.len() > 1 {
         rows.push(table_row("all", &all.0, &all.1, &coils)?);
     }
-    print!("{}", format_table(&rows));
+    out!("{}", format_table(&rows));
     Ok(())
 }

@@ -2,6 +2,9 @@
 //!
 //! Every subcommand lives in its own module; errors are printed with their cause and the process
 //! exits with status 1 (2 for usage errors, from clap). Nothing a user passes may panic.
+//! Text goes to stdout through [`stdout`] (never `println!`, which panics on a closed or full
+//! stdout): a closed pipe ends the output quietly, a full disk is an error naming stdout.
+#![deny(clippy::print_stdout)]
 
 mod fit_cmd;
 mod font;
@@ -13,6 +16,7 @@ mod progress;
 mod render_cmd;
 mod resynth_render;
 mod say_cmd;
+mod stdout;
 mod still_cmd;
 mod train_cmd;
 mod video_args;
@@ -76,7 +80,15 @@ fn quiet_vulkan_loader() {
 
 fn main() -> ExitCode {
     quiet_vulkan_loader();
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // `--help` and `--version` print to stdout: through the writer that never panics.
+        Err(e) if !e.use_stderr() => {
+            stdout::out!("{}", e.render());
+            return finish(Ok(()));
+        }
+        Err(e) => e.exit(),
+    };
     let result = match cli.command {
         Command::Say(args) => say_cmd::run(args),
         Command::Play(args) => play_cmd::run(args),
@@ -89,11 +101,31 @@ fn main() -> ExitCode {
         Command::Resynth(a) => fit_cmd::resynth_cmd(a),
         Command::Correlate(a) => fit_cmd::correlate_cmd(a),
     };
+    finish(result)
+}
+
+/// The exit status of a command's result, after flushing stdout: 0, or 1 with the error
+/// printed; a video stream to a closed stdout pipe (`--out - | head -c 100`) ends quietly with
+/// 141, the status of a process ended by SIGPIPE.
+fn finish(result: talkinghead::Result<()>) -> ExitCode {
+    let flushed = stdout::finish();
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Err(talkinghead::Error::Io { path, source })
+            if path.as_os_str() == "<stdout>"
+                && source.kind() == std::io::ErrorKind::BrokenPipe =>
+        {
+            ExitCode::from(141)
+        }
         Err(e) => {
             eprintln!("talkinghead: error: {e}");
             ExitCode::FAILURE
         }
+        Ok(()) => match flushed {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("talkinghead: error: {e}");
+                ExitCode::FAILURE
+            }
+        },
     }
 }

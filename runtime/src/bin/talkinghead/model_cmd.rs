@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use crate::stdout::out;
 use clap::Subcommand;
 use talkinghead::model::file::{read_glb, write_glb};
 use talkinghead::model::import::{import_files, BlendshapeMapping, ImportOptions, MeshLayout};
@@ -80,7 +81,7 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
     match cmd {
         ModelCmd::Info { model } => {
             let model = load_model(model.as_ref())?;
-            print!("{}", info_text(&model));
+            out!("{}", info_text(&model));
             Ok(())
         }
         ModelCmd::Export { out, model } => {

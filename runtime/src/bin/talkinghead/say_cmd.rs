@@ -15,13 +15,14 @@ use talkinghead::{Error, Model, Result};
 use crate::model_cmd::load_model;
 use crate::params_cmd::load_mapping;
 use crate::progress;
+use crate::stdout::outln;
 use crate::video_args::{check_fps, VideoArgs};
 
 /// Arguments of `say`.
 #[derive(Args)]
 pub struct SayArgs {
-    /// The text to speak (UTF-8).
-    text: String,
+    /// The text to speak (UTF-8); not needed with `--voice list`.
+    text: Option<String>,
     /// eSpeak NG voice: a language (`sv`, `en`, `en-us`) or a voice name; `--voice list`
     /// lists the installed voices.
     #[arg(long, default_value = "sv")]
@@ -38,9 +39,9 @@ pub struct SayArgs {
     #[arg(long)]
     model: Option<PathBuf>,
     /// Output: FILE.mp4 (H.264 + AAC through ffmpeg), FILE.y4m, or a directory of PNG frames.
-    /// The WAV is written beside it (FILE.wav, or DIR/audio.wav).
+    /// The WAV is written beside it (FILE.wav, or DIR/audio.wav). Not needed with `--voice list`.
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// Also write the parameters and the articulatory measures (mm) of every frame (TSV).
     #[arg(long)]
     track_out: Option<PathBuf>,
@@ -73,25 +74,34 @@ pub fn list_voices(engine: &Espeak, voice: &str) -> bool {
     if voice.trim() != "list" {
         return false;
     }
-    println!(
+    outln!(
         "eSpeak NG {} voices (language, name, file):",
         engine.version()
     );
     for v in engine.voices() {
-        println!("{}\t{}\t{}", v.languages.join(","), v.name, v.identifier);
+        outln!("{}\t{}\t{}", v.languages.join(","), v.name, v.identifier);
     }
     true
 }
 
 /// Runs `say`.
-pub fn run(a: SayArgs) -> Result<()> {
+pub fn run(mut a: SayArgs) -> Result<()> {
+    if a.voice.trim() == "list" {
+        let engine = Espeak::lock(a.espeak_lib.as_deref())?;
+        list_voices(&engine, &a.voice);
+        return Ok(());
+    }
+    let (Some(text), Some(out)) = (a.text.take(), a.out.take()) else {
+        clap::Error::raw(
+            clap::error::ErrorKind::MissingRequiredArgument,
+            "`talkinghead say` needs TEXT and --out FILE (or --voice list)\n",
+        )
+        .exit()
+    };
     check_fps(a.fps)?;
     let (width, height) = a.video.size()?;
     let view = a.video.view()?;
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
-    if list_voices(&engine, &a.voice) {
-        return Ok(());
-    }
     engine.set_voice(&a.voice)?;
     let model = load_model(a.model.as_ref())?;
     let mapping = load_mapping(a.mapping.as_ref())?;
@@ -100,28 +110,27 @@ pub fn run(a: SayArgs) -> Result<()> {
     } else {
         EventTiming::ESPEAK_NG
     };
-    let utt = speak(&mut engine, &a.text, &mapping, &model, timing)?;
+    let utt = speak(&mut engine, &text, &mapping, &model, timing)?;
     drop(engine);
     crate::params_cmd::note_fallbacks(utt.stream.fallbacks());
     let duration = utt.audio.duration();
     if duration <= 0.0 {
         return Err(Error::Tts(format!(
             "eSpeak NG produced no audio for `{}`",
-            a.text
+            text
         )));
     }
     let is_dir = !matches!(
-        a.out
-            .extension()
+        out.extension()
             .and_then(|e| e.to_str())
             .map(str::to_ascii_lowercase)
             .as_deref(),
         Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") | Some("png")
     );
     if is_dir {
-        std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+        std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
     }
-    let wav = wav_path(&a.out);
+    let wav = wav_path(&out);
     utt.audio.write(&wav, WavFormat::Int16)?;
     let frames = frame_count(duration, a.fps);
     if let Some(t) = &a.track_out {
@@ -141,7 +150,7 @@ pub fn run(a: SayArgs) -> Result<()> {
         height,
         fps: a.fps,
     };
-    let mut sink = open_sink(&a.out, format, Some(&wav))?;
+    let mut sink = open_sink(&out, format, Some(&wav))?;
     let bar = progress::bar(frames, "rendering");
     let stream = &utt.stream;
     let stats = dump(
@@ -162,7 +171,7 @@ pub fn run(a: SayArgs) -> Result<()> {
     }
     eprintln!(
         "wrote {} ({} frames at {} fps for {:.3} s of audio, {} phonemes; {:.1} frames/s, {:.2}x real time) and {}",
-        a.out.display(),
+        out.display(),
         stats.frames,
         a.fps,
         duration,

@@ -9,6 +9,7 @@ use talkinghead::track::Track;
 use talkinghead::{Error, Result};
 
 use crate::params_cmd::{load_mapping, read_labels};
+use crate::stdout::outln;
 
 /// Arguments of `train`.
 #[derive(Args)]
@@ -95,21 +96,29 @@ pub fn run(a: TrainArgs) -> Result<()> {
     };
     let report = train(&initial, &data, &opts)?;
     std::fs::write(&a.out, report.mapping.to_json()).map_err(|e| Error::io(&a.out, e))?;
-    println!(
+    outln!(
         "trained on {} utterances ({} frames), held out {}: {}",
         data.len() - report.held_out.len(),
         report.training_frames,
         report.held_out.len(),
         report.held_out.join(" ")
     );
-    println!(
+    outln!(
         "{:<22} {:>10} {:>12} {:>14} {:>8}",
-        "parameter", "RMSE", "correlation", "RMSE initial", "frames"
+        "parameter",
+        "RMSE",
+        "correlation",
+        "RMSE initial",
+        "frames"
     );
     for s in &report.scores {
-        println!(
+        outln!(
             "{:<22} {:>10.4} {:>12.4} {:>14.4} {:>8}",
-            s.name, s.rmse, s.correlation, s.rmse_initial, s.frames
+            s.name,
+            s.rmse,
+            s.correlation,
+            s.rmse_initial,
+            s.frames
         );
     }
     eprintln!("wrote {}", a.out.display());
