@@ -178,7 +178,7 @@ typedef struct th_dump_options {
   uint32_t struct_size;
   // Size, view and multisampling of the frames (its own `struct_size` is checked too).
   struct th_render_options render;
-  // Frames per second, in (0, 1000] (default 60). Frame `i` shows `t = i / fps`.
+  // Frames per second, in [1, 1000] (default 60). Frame `i` shows `t = i / fps`.
   double fps;
   // Seconds to render; 0 for the whole source: the WAV's duration where `audio` is given,
   // else to the end of the pushed phonemes or the track.

@@ -285,7 +285,7 @@ pub struct th_dump_options {
     pub struct_size: u32,
     /// Size, view and multisampling of the frames (its own `struct_size` is checked too).
     pub render: th_render_options,
-    /// Frames per second, in (0, 1000] (default 60). Frame `i` shows `t = i / fps`.
+    /// Frames per second, in [1, 1000] (default 60). Frame `i` shows `t = i / fps`.
     pub fps: f64,
     /// Seconds to render; 0 for the whole source: the WAV's duration where `audio` is given,
     /// else to the end of the pushed phonemes or the track.

@@ -441,9 +441,9 @@ impl Head {
         out: &Path,
         audio: Option<&Path>,
     ) -> Result<DumpStats> {
-        if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
             return Err(Error::Invalid(format!(
-                "frame rate {fps} must be in (0, 1000]"
+                "frame rate {fps} must be in [1, 1000]"
             )));
         }
         let duration = match (duration, audio) {

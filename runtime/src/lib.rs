@@ -18,6 +18,7 @@ pub mod coart;
 pub mod error;
 pub mod fit;
 pub mod head;
+pub mod limits;
 pub mod measures;
 pub mod model;
 pub mod phoneme;

@@ -1,7 +1,9 @@
 //! The `talkinghead model` commands on model files: export, import, info and pose on .glb
 //! files, and bad input (truncated or malformed .glb and .obj, mismatched blendshape topology,
 //! unknown parameters in a mapping) giving an error that names the file, the place and the
-//! problem, with exit status 1 and no panic.
+//! problem, with exit status 1 and no panic. Also the CLI's hostile-input classes (a closed or
+//! full stdout, sizes from a file past the bounds of docs/formats.md) and the check that a
+//! user's clone needs nothing beside the repository.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -309,4 +311,130 @@ fn nothing_needs_a_path_outside_the_repository() {
             ict.join(f).display()
         );
     }
+}
+
+/// Runs the tool with stdout going to `stdout`; returns (exit code, stderr).
+fn run_to(args: &[&str], stdout: std::process::Stdio) -> (Option<i32>, String) {
+    let out = bin()
+        .args(args)
+        .stdout(stdout)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!err.contains("panicked"), "{args:?} panicked:\n{err}");
+    (out.status.code(), err)
+}
+
+/// Every command that prints to stdout ends quietly (status 0) when stdout is a pipe nobody
+/// reads, and fails naming stdout when it is full (`/dev/full`); `--voice list` needs no TEXT
+/// or `--out`.
+#[test]
+fn a_closed_or_full_stdout_is_not_a_panic() {
+    let commands: [&[&str]; 4] = [
+        &["model", "info"],
+        &["say", "--voice", "list"],
+        &["--help"],
+        &["--version"],
+    ];
+    for args in commands {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let (code, err) = run_to(args, writer.into());
+        assert_eq!(code, Some(0), "{args:?} into a closed pipe:\n{err}");
+        assert!(err.is_empty(), "{args:?} into a closed pipe:\n{err}");
+        let full = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap();
+        let (code, err) = run_to(args, full.into());
+        assert_eq!(code, Some(1), "{args:?} into /dev/full:\n{err}");
+        assert!(
+            err.contains("error: writing to stdout: No space left on device"),
+            "{args:?}: {err}"
+        );
+    }
+    let (code, err) = run_to(&["say", "--voice", "list"], std::process::Stdio::piped());
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err) = run_to(&["say", "hej"], std::process::Stdio::null());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("needs TEXT and --out"), "{err}");
+}
+
+/// Hostile sizes through the CLI end with an error naming the file, quickly, instead of
+/// growing or rendering for days: a label file read from `/dev/zero`, a phone lasting 1e9 s,
+/// a 1e300 ms phone, a track starting at 1e9 s, a WAV claiming a byte rate of 1, an
+/// unknown voice, `--fps 0.0001`.
+#[test]
+fn hostile_sizes_through_the_cli_are_errors() {
+    let t = std::time::Instant::now();
+    let out = tmp("hostile.tsv");
+    let o = s(&out);
+    fails_with(
+        &[
+            "params",
+            "--phonemes",
+            "/dev/zero",
+            "--label-format",
+            "lab",
+            "--out",
+            o,
+        ],
+        &["/dev/zero", "longer than 256 MiB"],
+    );
+    let pho = tmp("long.pho");
+    std::fs::write(&pho, "_ 50\na 1e12\n").unwrap();
+    fails_with(
+        &["params", "--phonemes", s(&pho), "--out", o],
+        &["long.pho: line 2", "24 h"],
+    );
+    std::fs::write(&pho, "a 1e300\n").unwrap();
+    fails_with(
+        &["params", "--phonemes", s(&pho), "--out", o],
+        &["long.pho: line 1", "24 h"],
+    );
+    let track = tmp("late.tsv");
+    std::fs::write(&track, "time\tjaw_open\n1e9\t0.5\n").unwrap();
+    let y4m = tmp("hostile.y4m");
+    fails_with(
+        &["render", "--track", s(&track), "--out", s(&y4m)],
+        &["late.tsv: line 2", "24 h"],
+    );
+    let labels = tmp("ok.pho");
+    std::fs::write(&labels, "_ 50\na 100\n_ 50\n").unwrap();
+    let wav = tmp("byte-rate-1.wav");
+    let mut b = b"RIFF\x2c\0\0\0WAVEfmt \x10\0\0\0\x01\0\x01\0\x80\x3e\0\0".to_vec();
+    b.extend(1u32.to_le_bytes()); // byte rate 1 (16000 Hz × 2 bytes is 32000)
+    b.extend(b"\x02\0\x10\0data\x08\0\0\0\0\0\0\0\0\0\0\0");
+    std::fs::write(&wav, &b).unwrap();
+    fails_with(
+        &[
+            "render",
+            "--phonemes",
+            s(&labels),
+            "--audio",
+            s(&wav),
+            "--out",
+            s(&y4m),
+        ],
+        &["byte-rate-1.wav", "byte rate 1,"],
+    );
+    fails_with(
+        &[
+            "render",
+            "--phonemes",
+            s(&labels),
+            "--fps",
+            "0.0001",
+            "--out",
+            s(&y4m),
+        ],
+        &["--fps 0.0001 must lie in [1, 1000]"],
+    );
+    fails_with(
+        &["say", "--voice", "no-such-voice", "hej", "--out", s(&y4m)],
+        &["no eSpeak NG voice `no-such-voice`"],
+    );
+    assert!(!y4m.exists(), "nothing is written on bad input");
+    assert!(t.elapsed().as_secs() < 60, "took {:?}", t.elapsed());
 }

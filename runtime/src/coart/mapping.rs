@@ -263,7 +263,7 @@ impl Mapping {
 
     /// Reads a mapping file.
     pub fn read(path: &std::path::Path) -> Result<Mapping> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::limits::read_text_file(path)?;
         let name = path.display().to_string();
         let text = crate::phoneme::read::decode_text(&name, &bytes)?;
         Mapping::from_json(&name, &text)

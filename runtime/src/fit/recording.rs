@@ -57,10 +57,7 @@ fn parse_err(name: &str, line: usize, message: impl Into<String>) -> Error {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes = crate::limits::read_text_file(path)?;
     crate::phoneme::read::decode_text(&path.display().to_string(), &bytes)
 }
 

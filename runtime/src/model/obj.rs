@@ -122,12 +122,13 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
 
 /// Reads an OBJ file; a `.xz` suffix is decompressed first.
 pub fn read_obj(path: &Path) -> Result<ObjMesh> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::limits::read_binary_file(path)?;
     let bytes = if path.extension().is_some_and(|e| e == "xz") {
-        let mut out = Vec::new();
+        // Decompressed into a writer that refuses to grow past the binary-file limit.
+        let mut out = crate::limits::Bounded::new(crate::limits::MAX_BINARY_FILE_BYTES);
         lzma_rs::xz_decompress(&mut &bytes[..], &mut out)
             .map_err(|e| Error::parse(path, format!("xz decompression failed: {e}")))?;
-        out
+        out.bytes
     } else {
         bytes
     };

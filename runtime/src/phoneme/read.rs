@@ -64,7 +64,7 @@ pub fn read_file(path: &Path, format: Option<Format>, options: &ReadOptions) -> 
             path.display()
         ))
     })?;
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::limits::read_text_file(path)?;
     read_bytes(&path.display().to_string(), &bytes, format, options)
 }
 
@@ -98,6 +98,8 @@ pub fn read_bytes(
     };
     let mut timeline = Timeline::new();
     for l in raw.labels {
+        crate::limits::check_time(l.end, "end time")
+            .map_err(|e| Error::parse(name, format!("{unit} {}: {e}", l.line)))?;
         let phones = set.to_ipa(&l.label);
         let n = phones.len().max(1) as f64;
         let step = (l.end - l.start) / n;

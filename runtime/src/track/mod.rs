@@ -193,7 +193,7 @@ impl Track {
 
     /// Reads a track file.
     pub fn read(path: &std::path::Path) -> Result<Track> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::limits::read_text_file(path)?;
         let name = path.display().to_string();
         let text = crate::phoneme::read::decode_text(&name, &bytes)?;
         read_tsv(&name, &text)

@@ -76,6 +76,7 @@ pub fn read_tsv(name: &str, text: &str) -> Result<Track> {
             Ok(v) if v.is_finite() => v,
             _ => return Err(err(n, format!("time `{}` is not a number", fields[0]))),
         };
+        crate::limits::check_time(t.abs(), "time").map_err(|m| err(n, m))?;
         let mut vals = Vec::with_capacity(h.len());
         for (k, f) in fields[1..].iter().enumerate() {
             match f.trim().parse::<f32>() {
@@ -100,6 +101,9 @@ pub fn read_tsv(name: &str, text: &str) -> Result<Track> {
         },
     };
     let start = rows.first().map_or(0.0, |r| r.1);
+    let last = start + rows.len() as f64 / rate;
+    crate::limits::check_time(last, "the track's end")
+        .map_err(|m| err(rows.last().map_or(0, |r| r.0), m))?;
     let mut track =
         Track::new(names, rate, start).map_err(|e| Error::parse(name, e.to_string()))?;
     for (i, (n, t, vals)) in rows.iter().enumerate() {

@@ -54,39 +54,9 @@ pub struct RenderArgs {
     out: PathBuf,
 }
 
-/// Duration of a PCM WAV file in seconds, from its header (`fmt ` byte rate, `data` size).
+/// Duration of a PCM WAV file in seconds, from its checked header (see `WavHeader`).
 pub fn wav_duration(path: &Path) -> Result<f64> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let bad = |m: &str| Error::parse(path, m.to_string());
-    if bytes.len() < 12 || &bytes[..4] != b"RIFF" || &bytes[8..12] != b"WAVE" {
-        return Err(bad("not a RIFF/WAVE file"));
-    }
-    let u32_at = |i: usize| -> Option<u32> {
-        bytes
-            .get(i..i + 4)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    };
-    let (mut pos, mut byte_rate, mut data) = (12usize, None, None);
-    while pos + 8 <= bytes.len() {
-        let id = &bytes[pos..pos + 4];
-        let size = u32_at(pos + 4).unwrap_or(0) as usize;
-        match id {
-            b"fmt " => {
-                byte_rate = u32_at(pos + 16).filter(|&r| r > 0);
-                if byte_rate.is_none() {
-                    return Err(bad(&format!("`fmt ` chunk at byte {pos} has no byte rate")));
-                }
-            }
-            b"data" => data = Some(size.min(bytes.len() - pos - 8)),
-            _ => {}
-        }
-        pos += 8 + size + (size & 1);
-    }
-    match (byte_rate, data) {
-        (Some(r), Some(d)) => Ok(d as f64 / r as f64),
-        (None, _) => Err(bad("no `fmt ` chunk")),
-        (_, None) => Err(bad("no `data` chunk")),
-    }
+    Ok(talkinghead::audio::wav::WavHeader::read(path)?.duration())
 }
 
 /// Runs `render`.

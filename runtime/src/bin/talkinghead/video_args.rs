@@ -36,10 +36,11 @@ impl VideoArgs {
     }
 }
 
-/// Checks a `--fps` value: finite, in (0, 1000].
+/// Checks a `--fps` value: finite, in [1, 1000] (below 1 fps no video format writes the rate
+/// exactly).
 pub fn check_fps(fps: f64) -> Result<()> {
-    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-        return Err(Error::Invalid(format!("--fps {fps} must lie in (0, 1000]")));
+    if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
+        return Err(Error::Invalid(format!("--fps {fps} must lie in [1, 1000]")));
     }
     Ok(())
 }

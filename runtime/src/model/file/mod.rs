@@ -40,7 +40,7 @@ pub fn write_glb(model: &Model, path: &Path) -> Result<()> {
 
 /// Reads a `.glb` model file written by [`write_glb`] (or by any tool that keeps its extras).
 pub fn read_glb(path: &Path) -> Result<Model> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::limits::read_binary_file(path)?;
     from_glb(&bytes, &path.display().to_string())
 }
 

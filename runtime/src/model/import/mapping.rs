@@ -115,7 +115,9 @@ impl BlendshapeMapping {
 
     /// Reads a mapping file.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let bytes = crate::limits::read_text_file(path)?;
+        let text = String::from_utf8(bytes)
+            .map_err(|e| Error::parse(path, format!("not UTF-8 text: {e}")))?;
         Self::from_json(&text, &path.display().to_string())
     }
 
