@@ -5,7 +5,7 @@
  * at 60 Hz on the audio clock and writes them as Y4M (and the speech as OUT.y4m.wav).
  *
  * Usage: dialogue (LABELS.pho | "text to say") OUT.y4m [--no-render]
- * Build: cc dialogue.c $(pkg-config --cflags --libs talkinghead) -o dialogue */
+ * Build: cc dialogue.c $(pkg-config --cflags --libs talkinghead) -lm -o dialogue */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>

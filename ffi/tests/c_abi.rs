@@ -59,6 +59,21 @@ fn lib_dir() -> &'static Path {
     })
 }
 
+/// A folder where the built library also goes by its SONAME (`libtalkinghead.so.0.1`, set by
+/// ffi/build.rs), which programs linked against it ask the loader for.
+fn link_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("c_abi-lib");
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        for name in [LIB, env!("TALKINGHEAD_SONAME")] {
+            std::os::unix::fs::symlink(lib_dir().join(LIB), d.join(name)).unwrap();
+        }
+        d
+    })
+}
+
 struct Fixtures {
     model: PathBuf,
     mapping: PathBuf,
@@ -144,9 +159,9 @@ fn build(sources: &[PathBuf], dir: &Path, name: &str, mode: Mode) -> PathBuf {
         ]);
     }
     cmd.arg("-L")
-        .arg(lib_dir())
+        .arg(link_dir())
         .arg("-ltalkinghead_ffi")
-        .arg(format!("-Wl,-rpath,{}", lib_dir().display()))
+        .arg(format!("-Wl,-rpath,{}", link_dir().display()))
         .arg("-lm");
     run(&mut cmd);
     exe
@@ -169,7 +184,7 @@ fn exec(exe: &Path, args: &[&std::ffi::OsStr], mode: Mode) -> String {
         _ => Command::new(exe),
     };
     // Cargo's LD_LIBRARY_PATH (which wins over the rpath) may hold an older copy.
-    cmd.args(args).env("LD_LIBRARY_PATH", lib_dir());
+    cmd.args(args).env("LD_LIBRARY_PATH", link_dir());
     if mode == Mode::Sanitizers {
         cmd.env("ASAN_OPTIONS", "detect_leaks=1:verify_asan_link_order=0")
             .env("UBSAN_OPTIONS", "print_stacktrace=1:halt_on_error=1");
@@ -367,15 +382,39 @@ fn installed_library_builds_with_pkg_config() {
         .arg(root().join("scripts/install-lib.sh"))
         .arg(&prefix)
         .env("TALKINGHEAD_LIB_DIR", lib_dir()));
+    let soname = env!("TALKINGHEAD_SONAME");
+    let real = format!("lib/libtalkinghead.so.{}", env!("CARGO_PKG_VERSION"));
     for p in [
+        real.as_str(),
+        &format!("lib/{soname}"),
         "lib/libtalkinghead.so",
         "lib/libtalkinghead.a",
         "include/talkinghead.h",
         "include/talkinghead.hpp",
         "lib/pkgconfig/talkinghead.pc",
+        "lib/pkgconfig/talkinghead-static.pc",
+        "lib/cmake/talkinghead/talkingheadConfig.cmake",
+        "lib/cmake/talkinghead/talkingheadConfigVersion.cmake",
     ] {
         assert!(prefix.join(p).exists(), "{p} was not installed");
     }
+    // The shared library carries its SONAME; the links point at the versioned file.
+    let dynamic = run(Command::new("readelf").arg("-d").arg(prefix.join(&real)));
+    assert!(
+        dynamic.contains(&format!("Library soname: [{soname}]")),
+        "{dynamic}"
+    );
+    assert_eq!(
+        std::fs::canonicalize(prefix.join("lib/libtalkinghead.so")).unwrap(),
+        std::fs::canonicalize(prefix.join(&real)).unwrap()
+    );
+    let pc = |args: &str| {
+        run(Command::new("sh")
+            .arg("-c")
+            .arg(format!("pkg-config {args}"))
+            .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")))
+    };
+    assert!(pc("--static --libs talkinghead").contains("-lasound"));
     // The program of docs/c-api.md.
     let app = dir.join("app.c");
     std::fs::write(&app, include_str!("c/app.c")).unwrap();
@@ -386,6 +425,54 @@ fn installed_library_builds_with_pkg_config() {
         .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
     let out = run(Command::new(dir.join("app")).env_remove("LD_LIBRARY_PATH"));
     assert!(out.contains("jaw_open"), "{out}");
+    let needed = run(Command::new("readelf").arg("-d").arg(dir.join("app")));
+    assert!(
+        needed.contains(&format!("Shared library: [{soname}]")),
+        "{needed}"
+    );
+    // Static: the archive, with what it needs (ALSA among it), and no libtalkinghead.so.
+    run(Command::new("sh")
+        .arg("-c")
+        .arg("cc app.c $(pkg-config --static --cflags --libs talkinghead-static) -o app_static")
+        .current_dir(&dir)
+        .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
+    let needed = run(Command::new("readelf")
+        .arg("-d")
+        .arg(dir.join("app_static")));
+    assert!(!needed.contains("libtalkinghead"), "{needed}");
+    let out = run(Command::new(dir.join("app_static")).env_remove("LD_LIBRARY_PATH"));
+    assert!(out.contains("jaw_open"), "{out}");
+    // examples/c/dialogue.c builds with the line its header documents.
+    let line = include_str!("../../examples/c/dialogue.c")
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("* Build: "))
+        .unwrap()
+        .trim_end_matches("*/")
+        .trim()
+        .to_string();
+    std::fs::copy(root().join("examples/c/dialogue.c"), dir.join("dialogue.c")).unwrap();
+    run(Command::new("sh")
+        .arg("-c")
+        .arg(&line)
+        .current_dir(&dir)
+        .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
+    // find_package(talkinghead): the shared and the static target.
+    let fp = dir.join("find-package");
+    run(Command::new("cmake")
+        .arg("-S")
+        .arg(root().join("examples/find-package"))
+        .arg("-B")
+        .arg(&fp)
+        .arg(format!("-DCMAKE_PREFIX_PATH={}", prefix.display())));
+    run(Command::new("cmake").arg("--build").arg(&fp));
+    for exe in ["params", "params_static"] {
+        let out = run(Command::new(fp.join(exe)).env_remove("LD_LIBRARY_PATH"));
+        assert!(out.contains("jaw_bone_deg"), "{exe}: {out}");
+    }
+    let needed = run(Command::new("readelf")
+        .arg("-d")
+        .arg(fp.join("params_static")));
+    assert!(!needed.contains("libtalkinghead"), "{needed}");
     // examples/CMakeLists.txt builds the examples against the same installation.
     let build = dir.join("cmake-build");
     run(Command::new("cmake")
