@@ -2,7 +2,9 @@
  * talkinghead: C API of an embeddable talking-head synthesis runtime.
  *
  * Conventions: every fallible call returns a th_status (TH_STATUS_OK is 0) and, on failure,
- * sets the calling thread's last error (th_last_error_message). Outputs are written only on
+ * sets the calling thread's last error (th_last_error_message); a successful call clears it.
+ * Size queries: a NULL buffer with capacity 0 asks for the size (the call succeeds and writes
+ * it); a buffer too small is TH_STATUS_BUFFER_TOO_SMALL. Outputs are written only on
  * success. Strings are (pointer, length) pairs of UTF-8 bytes, not NUL-terminated. Options
  * structs start with struct_size: initialise them with their TH_..._INIT macro or
  * th_..._default(). Times are seconds; positions millimetres in the head frame (x the
@@ -209,10 +211,11 @@ uint32_t th_abi_version(void);
 // `"TH_STATUS_UNKNOWN"` for a value that is none.
 const char *th_status_str(uint32_t status);
 
-// Copies the calling thread's last error message (empty if none) and a NUL into
-// `buf[0..cap]`. `*needed` (may be NULL) gets the size required, NUL included; pass `cap` 0 to
-// ask. Returns `TH_STATUS_BUFFER_TOO_SMALL` (buffer untouched) when `cap` is less. This call
-// does not change the last error.
+// Copies the calling thread's last error message (empty if none, and after any successful
+// call) and a NUL into `buf[0..cap]`. `*needed` (may be NULL) gets the size required, NUL
+// included; `buf` NULL with `cap` 0 asks for it (and succeeds). Returns
+// `TH_STATUS_BUFFER_TOO_SMALL` (buffer untouched) when `cap` is less. This call does not
+// change the last error.
 //
 // # Safety
 // `buf` must be NULL or valid for `cap` bytes; `needed` NULL or writable.
@@ -224,8 +227,9 @@ th_status th_last_error_message(char *buf, size_t cap, size_t *needed);
 // thread-safe if heads are used from several threads). Do not call this from the callback.
 th_status th_set_log_callback(th_log_callback callback, void *user_data, uint32_t max_level);
 
-// Reads a WAV file (integer PCM of 8–32 bits or 32-bit float, any rate and channel count).
-// On success `*out` gets the audio.
+// Reads a WAV file (integer PCM of 8–32 bits or 32-bit float, any channel count, 1 Hz to
+// 1 MHz, at most 24 h). A header whose fields disagree, and a NaN or infinite float sample,
+// are `TH_STATUS_PARSE` naming the field or the sample. On success `*out` gets the audio.
 //
 // # Safety
 // `path` readable for `len` bytes; `out` writable.
@@ -324,6 +328,9 @@ th_status th_head_set_source(struct th_head *head, uint32_t source);
 // Pushes a phoneme: IPA as UTF-8 bytes `ipa[0..len]`, onset and duration in seconds (finite,
 // duration > 0). Onsets must not go back; an onset before the previous phoneme's end cuts it.
 // A symbol the mapping lacks falls back to the nearest class (logged once, `TH_LOG_WARN`).
+// The head holds at most 65,536 phonemes ahead of its clock (over an hour of speech): call
+// `th_head_advance` as playback moves, and pushes past the cap are `TH_STATUS_INVALID_ARGUMENT`
+// saying so.
 //
 // # Safety
 // `head` a live handle; `ipa` readable for `len` bytes.
@@ -334,14 +341,15 @@ th_status th_head_push_phoneme(struct th_head *head,
                                double duration);
 
 // Pushes a phoneme event (onset only, seconds): it lasts until the next onset or
-// `th_head_finish`.
+// `th_head_finish`. The cap of `th_head_push_phoneme` applies.
 //
 // # Safety
 // `head` a live handle; `ipa` readable for `len` bytes.
 th_status th_head_push_event(struct th_head *head, const char *ipa, size_t len, double onset);
 
 // Ends the utterance at `end` seconds: every time is final; pushes fail until
-// `th_head_clear`.
+// `th_head_clear`. An `end` before the newest onset, and a second finish, are
+// `TH_STATUS_INVALID_ARGUMENT` (nothing changes).
 //
 // # Safety
 // `head` a live handle.
@@ -361,12 +369,14 @@ th_status th_head_clear(struct th_head *head);
 th_status th_head_advance(struct th_head *head, double t);
 
 // `*horizon` gets the latest time (seconds) whose parameters no later push can change: the
-// newest onset minus the look-ahead; `INFINITY` after `th_head_finish` or with a track;
+// newest onset (of `th_head_push_phoneme` or `th_head_push_event`) minus the look-ahead; `INFINITY` after `th_head_finish` or with a track;
 // `-INFINITY` before any phoneme. `*lookahead` (may be NULL) gets the look-ahead, seconds.
 //
 // # Safety
 // `head` a live handle; `horizon` writable; `lookahead` NULL or writable.
-th_status th_head_horizon(struct th_head *head, double *horizon, double *lookahead);
+th_status th_head_horizon(struct th_head *head,
+                          double *horizon,
+                          double *lookahead);
 
 // `*count` gets the number of parameters (the length of every parameter array).
 //
@@ -375,7 +385,7 @@ th_status th_head_horizon(struct th_head *head, double *horizon, double *lookahe
 th_status th_head_parameter_count(struct th_head *head, size_t *count);
 
 // Copies parameter `index`'s name and a NUL into `buf[0..cap]`; `*needed` (may be NULL) gets
-// the size required. Also `*min`/`*max` (each may be NULL): its valid range
+// the size required (`buf` NULL with `cap` 0 asks for it only, and succeeds). Also `*min`/`*max` (each may be NULL): its valid range
 // (dimensionless, 0 neutral).
 //
 // # Safety

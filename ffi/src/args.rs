@@ -144,8 +144,9 @@ pub unsafe fn out_slice<'a, T>(
 }
 
 /// Copies `s` and a terminating NUL into `buf[0..cap]`. `*needed` (if not NULL) always gets
-/// the size required, NUL included, so that a call with `cap` 0 is a size query; the buffer is
-/// written only when it is big enough.
+/// the size required, NUL included. The one rule for size queries: `buf` NULL with `cap` 0
+/// asks for the size and succeeds; a buffer that is too small is `BUFFER_TOO_SMALL`; the
+/// buffer is written only when it is big enough.
 ///
 /// # Safety
 /// `buf` must be NULL or valid for writing `cap` bytes; `needed` NULL or writable.
@@ -161,6 +162,9 @@ pub unsafe fn copy_string(
     unsafe { write_out(needed, need) };
     if buf.is_null() && cap != 0 {
         return Err(Failure::null(what));
+    }
+    if buf.is_null() {
+        return Ok(());
     }
     if cap < need {
         return Err(Failure::new(

@@ -40,8 +40,9 @@ unsafe fn with_audio(audio: *mut th_audio, body: impl FnOnce(&Audio) -> FfiResul
     boundary!(poisoned, { body(inner) })
 }
 
-/// Reads a WAV file (integer PCM of 8–32 bits or 32-bit float, any rate and channel count).
-/// On success `*out` gets the audio.
+/// Reads a WAV file (integer PCM of 8–32 bits or 32-bit float, any channel count, 1 Hz to
+/// 1 MHz, at most 24 h). A header whose fields disagree, and a NaN or infinite float sample,
+/// are `TH_STATUS_PARSE` naming the field or the sample. On success `*out` gets the audio.
 ///
 /// # Safety
 /// `path` readable for `len` bytes; `out` writable.

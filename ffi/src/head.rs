@@ -242,6 +242,9 @@ fn report_fallbacks(h: &Head, before: usize) {
 /// Pushes a phoneme: IPA as UTF-8 bytes `ipa[0..len]`, onset and duration in seconds (finite,
 /// duration > 0). Onsets must not go back; an onset before the previous phoneme's end cuts it.
 /// A symbol the mapping lacks falls back to the nearest class (logged once, `TH_LOG_WARN`).
+/// The head holds at most 65,536 phonemes ahead of its clock (over an hour of speech): call
+/// `th_head_advance` as playback moves, and pushes past the cap are `TH_STATUS_INVALID_ARGUMENT`
+/// saying so.
 ///
 /// # Safety
 /// `head` a live handle; `ipa` readable for `len` bytes.
@@ -268,7 +271,7 @@ pub unsafe extern "C" fn th_head_push_phoneme(
 }
 
 /// Pushes a phoneme event (onset only, seconds): it lasts until the next onset or
-/// `th_head_finish`.
+/// `th_head_finish`. The cap of `th_head_push_phoneme` applies.
 ///
 /// # Safety
 /// `head` a live handle; `ipa` readable for `len` bytes.
@@ -293,7 +296,8 @@ pub unsafe extern "C" fn th_head_push_event(
 }
 
 /// Ends the utterance at `end` seconds: every time is final; pushes fail until
-/// `th_head_clear`.
+/// `th_head_clear`. An `end` before the newest onset, and a second finish, are
+/// `TH_STATUS_INVALID_ARGUMENT` (nothing changes).
 ///
 /// # Safety
 /// `head` a live handle.
@@ -330,7 +334,7 @@ pub unsafe extern "C" fn th_head_advance(head: *mut th_head, t: f64) -> th_statu
 }
 
 /// `*horizon` gets the latest time (seconds) whose parameters no later push can change: the
-/// newest onset minus the look-ahead; `INFINITY` after `th_head_finish` or with a track;
+/// newest onset (of `th_head_push_phoneme` or `th_head_push_event`) minus the look-ahead; `INFINITY` after `th_head_finish` or with a track;
 /// `-INFINITY` before any phoneme. `*lookahead` (may be NULL) gets the look-ahead, seconds.
 ///
 /// # Safety
@@ -372,7 +376,7 @@ pub unsafe extern "C" fn th_head_parameter_count(
 }
 
 /// Copies parameter `index`'s name and a NUL into `buf[0..cap]`; `*needed` (may be NULL) gets
-/// the size required. Also `*min`/`*max` (each may be NULL): its valid range
+/// the size required (`buf` NULL with `cap` 0 asks for it only, and succeeds). Also `*min`/`*max` (each may be NULL): its valid range
 /// (dimensionless, 0 neutral).
 ///
 /// # Safety

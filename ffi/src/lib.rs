@@ -1,7 +1,9 @@
 //! C ABI of the talkinghead runtime (`libtalkinghead`), over [`talkinghead::Head`].
 //!
 //! Conventions: every fallible call returns a `th_status` (0 is success) and, on failure,
-//! sets the calling thread's last error (`th_last_error_message`). Outputs are written only on
+//! sets the calling thread's last error (`th_last_error_message`); a successful call clears it.
+//! Size queries follow one rule: a NULL buffer with capacity 0 asks for the size needed (the
+//! call succeeds and writes it); a buffer too small is `TH_STATUS_BUFFER_TOO_SMALL`. Outputs are written only on
 //! success. Strings are `(pointer, length)` pairs of UTF-8 bytes, not NUL-terminated. Options
 //! structs start with `struct_size`; initialise them with their `TH_..._INIT` macro or
 //! `th_..._default()`. Times are seconds, positions millimetres in the head frame (x the
@@ -70,10 +72,11 @@ pub extern "C" fn th_status_str(status: u32) -> *const c_char {
     })
 }
 
-/// Copies the calling thread's last error message (empty if none) and a NUL into
-/// `buf[0..cap]`. `*needed` (may be NULL) gets the size required, NUL included; pass `cap` 0 to
-/// ask. Returns `TH_STATUS_BUFFER_TOO_SMALL` (buffer untouched) when `cap` is less. This call
-/// does not change the last error.
+/// Copies the calling thread's last error message (empty if none, and after any successful
+/// call) and a NUL into `buf[0..cap]`. `*needed` (may be NULL) gets the size required, NUL
+/// included; `buf` NULL with `cap` 0 asks for it (and succeeds). Returns
+/// `TH_STATUS_BUFFER_TOO_SMALL` (buffer untouched) when `cap` is less. This call does not
+/// change the last error.
 ///
 /// # Safety
 /// `buf` must be NULL or valid for `cap` bytes; `needed` NULL or writable.

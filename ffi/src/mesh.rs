@@ -44,11 +44,7 @@ pub unsafe extern "C" fn th_head_mesh_info(
         with_head(head, |h| {
             let i = index(mesh, h.model().meshes.len(), "mesh")?;
             let m = &h.model().meshes[i];
-            if !(buf.is_null() && cap == 0) {
-                copy_string(&m.name, buf, cap, needed, "buf")?;
-            } else {
-                write_out(needed, m.name.len() + 1);
-            }
+            copy_string(&m.name, buf, cap, needed, "buf")?;
             write_out(vertices, m.positions.len());
             write_out(triangles, m.triangles.len());
             Ok(())

@@ -188,9 +188,9 @@ fn fail(f: Failure) -> th_status {
     f.status
 }
 
-/// Runs `body` inside the panic boundary: a returned failure becomes its status and the last
-/// error; a panic becomes [`th_status::Panic`], keeps its message and sets `poison`. A set
-/// `poison` refuses the call with [`th_status::Poisoned`].
+/// Runs `body` inside the panic boundary: success clears the last error; a returned failure
+/// becomes its status and the last error; a panic becomes [`th_status::Panic`], keeps its
+/// message and sets `poison`. A set `poison` refuses the call with [`th_status::Poisoned`].
 pub fn run(poison: Option<&AtomicBool>, body: impl FnOnce() -> FfiResult) -> th_status {
     if poison.is_some_and(|p| p.load(Ordering::Acquire)) {
         return fail(Failure::new(
@@ -199,7 +199,10 @@ pub fn run(poison: Option<&AtomicBool>, body: impl FnOnce() -> FfiResult) -> th_
         ));
     }
     match catch_unwind(AssertUnwindSafe(body)) {
-        Ok(Ok(())) => th_status::Ok,
+        Ok(Ok(())) => {
+            set_last_error("");
+            th_status::Ok
+        }
         Ok(Err(f)) => fail(f),
         Err(payload) => {
             if let Some(p) = poison {
@@ -264,6 +267,9 @@ mod tests {
         let s = run(None, || Err(Failure::invalid("bad thing")));
         assert_eq!(s, th_status::InvalidArgument);
         assert_eq!(last_error(), "bad thing");
+        assert_eq!(run(None, || Ok(())), th_status::Ok);
+        assert_eq!(last_error(), "", "a success clears the last error");
+        let _ = run(None, || Err(Failure::invalid("bad thing")));
         let other = std::thread::spawn(last_error).join().unwrap();
         assert_eq!(other, "");
     }

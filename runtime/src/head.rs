@@ -212,9 +212,20 @@ impl Head {
     }
 
     /// Ends the utterance at `end` seconds (closing an onset-only phoneme there); every time is
-    /// then final. Later pushes are rejected until [`Head::clear`].
+    /// then final. Later pushes are rejected until [`Head::clear`]. An `end` before the newest
+    /// onset, and a second finish, are errors.
     pub fn finish(&mut self, end: f64) -> Result<()> {
         check_time(end, "end")?;
+        if self.stream.is_finished() {
+            return Err(Error::Invalid(
+                "the utterance is already finished (clear the head to start a new one)".into(),
+            ));
+        }
+        if let Some(onset) = self.stream.last_onset().filter(|&o| end < o) {
+            return Err(Error::Invalid(format!(
+                "end {end} s is before the newest onset {onset} s"
+            )));
+        }
         self.stream.finish(Some(end));
         self.stream_end = self.stream_end.max(end);
         self.touched();

@@ -65,7 +65,7 @@ static void last_error(void) {
   EXPECT(th_head_new(TH_ABI_VERSION + 1, NULL, &h), TH_STATUS_ABI_MISMATCH);
   CHECK(h == NULL);
   /* Size query, short buffer (untouched), NULL buffer with a capacity, then the message. */
-  EXPECT(th_last_error_message(NULL, 0, &need), TH_STATUS_BUFFER_TOO_SMALL);
+  OK(th_last_error_message(NULL, 0, &need)); /* the one rule: NULL with 0 asks the size */
   CHECK(need > 10);
   memset(small, 'x', sizeof small);
   EXPECT(th_last_error_message(small, sizeof small, NULL), TH_STATUS_BUFFER_TOO_SMALL);
@@ -180,9 +180,23 @@ static void phonemes(th_head *h, struct log_count *log) {
   EXPECT(th_head_push_event(h, NULL, 0, 0.3), TH_STATUS_NULL_ARGUMENT);
   EXPECT(th_head_push_event(NULL, S("a"), 0.3), TH_STATUS_NULL_ARGUMENT);
   OK(th_head_push_event(h, S("a"), 0.3));
+  /* A successful call clears the last error of the failures above. */
+  {
+    char msg[8];
+    size_t need = 0;
+    OK(th_last_error_message(msg, sizeof msg, &need));
+    CHECK(need == 1 && msg[0] == 0);
+  }
+  /* The horizon follows the newest onset, as documented. */
+  OK(th_head_horizon(h, &hz, &la));
+  CHECK(fabs(hz - (0.3 - la)) < 1e-9);
   EXPECT(th_head_finish(h, NAN), TH_STATUS_INVALID_ARGUMENT);
   EXPECT(th_head_finish(NULL, 0.5), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_head_finish(h, 0.2), TH_STATUS_INVALID_ARGUMENT); /* before the newest onset */
+  CHECK(last_error_has("before the newest onset"));
   OK(th_head_finish(h, 0.5));
+  EXPECT(th_head_finish(h, 0.6), TH_STATUS_INVALID_ARGUMENT); /* twice */
+  CHECK(last_error_has("already finished"));
   EXPECT(th_head_push_phoneme(h, S("a"), 0.6, 0.1), TH_STATUS_INVALID_ARGUMENT); /* finished */
   OK(th_head_advance(h, 0.1));
   EXPECT(th_head_advance(h, NAN), TH_STATUS_INVALID_ARGUMENT);
@@ -205,6 +219,9 @@ static void parameters_and_measures(th_head *h) {
   EXPECT(th_head_parameter_info(h, 0, tiny, sizeof tiny, &need, NULL, NULL), TH_STATUS_BUFFER_TOO_SMALL);
   CHECK(need == 9);
   EXPECT(th_head_parameter_info(h, 0, NULL, 64, NULL, NULL, NULL), TH_STATUS_NULL_ARGUMENT);
+  need = 0; /* a size query, by the rule th_head_mesh_info follows too */
+  OK(th_head_parameter_info(h, 0, NULL, 0, &need, &lo, &hi));
+  CHECK(need == 9 && lo == 0.0f && hi == 1.0f);
   EXPECT(th_head_parameter_info(NULL, 0, name, sizeof name, NULL, NULL, NULL), TH_STATUS_NULL_ARGUMENT);
   for (i = 0; i < n; i++) {
     OK(th_head_parameter_info(h, i, name, sizeof name, NULL, NULL, NULL));
@@ -464,6 +481,8 @@ static void audio_and_tts(th_head *h, const char *wav, const char *labels) {
   s = th_head_speak(h, S("hello"), "e\0n", 3, &a); /* a NUL inside the voice */
   CHECK(s == TH_STATUS_INVALID_ARGUMENT);
   CHECK(a == NULL);
+  EXPECT(th_head_speak(h, S("hello"), S("no-such-voice"), &a), TH_STATUS_TTS);
+  CHECK(a == NULL && last_error_has("no-such-voice"));
   OK(th_head_speak(h, S("a papa"), S("en"), &a));
   CHECK(a != NULL);
   OK(th_audio_info(a, &rate, &ch, &frames));
@@ -477,6 +496,28 @@ static void audio_and_tts(th_head *h, const char *wav, const char *labels) {
   }
   CHECK(lo < 1.0f && hi > 4.0f); /* the lips close for [p] and open for [a] */
   th_audio_free(a);
+}
+
+/* A 32-bit float WAV whose third sample is NaN, written here from the RIFF layout: an error
+ * naming the sample, not NaN handed back. */
+static void nan_wav(const char *out_dir) {
+  static const unsigned char header[44] = {
+      'R', 'I', 'F', 'F', 52, 0, 0, 0, 'W', 'A', 'V', 'E', 'f', 'm', 't', ' ', 16, 0, 0, 0,
+      3, 0, 1, 0, 0x40, 0x1f, 0, 0, 0, 0x7d, 0, 0, 4, 0, 32, 0, 'd', 'a', 't', 'a', 16, 0, 0, 0};
+  float samples[4] = {0.5f, -0.5f, 0.0f, 0.25f};
+  char path[4096];
+  th_audio *a = NULL;
+  FILE *f;
+  samples[2] = NAN;
+  snprintf(path, sizeof path, "%s/nan.wav", out_dir);
+  f = fopen(path, "wb");
+  CHECK(f != NULL);
+  if (f == NULL) return;
+  CHECK(fwrite(header, 1, sizeof header, f) == sizeof header);
+  CHECK(fwrite(samples, sizeof samples[0], 4, f) == 4);
+  fclose(f);
+  EXPECT(th_wav_load(path, strlen(path), &a), TH_STATUS_PARSE);
+  CHECK(a == NULL && last_error_has("sample 2 (frame 2, channel 0) is NaN"));
 }
 
 int main(int argc, char **argv) {
@@ -499,6 +540,7 @@ int main(int argc, char **argv) {
   meshes(h);
   if (argc > 7 && strcmp(argv[7], "render") == 0) rendering(h, argv[6], argv[5]);
   audio_and_tts(h, argv[5], argv[4]);
+  nan_wav(argv[6]);
   th_head_free(h);
   OK(th_set_log_callback(NULL, NULL, 0));
   if (failures) {

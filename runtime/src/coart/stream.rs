@@ -28,7 +28,9 @@ use crate::phoneme::{Segment, PAUSE};
 
 /// Duration assumed for an onset-only segment until the next onset arrives, seconds.
 pub const OPEN_SEGMENT_S: f64 = 0.08;
-/// Most segments a stream holds (pushed ahead of the clock); more are rejected.
+/// Most segments a stream holds ahead of the clock (final segments not yet evicted by
+/// [`Stream::advance`]); a push beyond it is rejected. 65,536 segments are over an hour of
+/// speech at ~15 phones a second: a client that advances the clock as it plays never meets it.
 pub const MAX_PENDING: usize = 65_536;
 
 /// A streaming coarticulation evaluator (see the module documentation for its rules).
@@ -132,7 +134,7 @@ impl Stream {
         }
         if self.n_final >= MAX_PENDING {
             return Err(Rejected::Malformed(format!(
-                "more than {MAX_PENDING} segments ahead of the clock"
+                "more than {MAX_PENDING} segments ahead of the clock: advance the clock as playback moves (th_head_advance) so that past segments are dropped"
             )));
         }
         if let Some((_, o)) = &self.open {
@@ -191,11 +193,12 @@ impl Stream {
         if self.finished {
             return f64::INFINITY;
         }
+        // The open onset is the newest (the tail segment before it is closed at it).
         let newest = self
-            .tail
-            .first()
-            .map(|s| s.start)
-            .or(self.open.as_ref().map(|o| o.1));
+            .open
+            .as_ref()
+            .map(|o| o.1)
+            .or(self.tail.first().map(|s| s.start));
         match newest {
             Some(t) => t - self.compiled.reach,
             None => f64::NEG_INFINITY,
@@ -223,6 +226,19 @@ impl Stream {
         let mut frame = [0.0f32; MAX_PARAMETERS];
         self.compiled.eval(&self.segs, t, &mut frame);
         self.map.scatter(&frame, out);
+    }
+
+    /// Whether [`Stream::finish`] was called (and no push is accepted).
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+
+    /// The newest onset pushed, seconds (`None` before any, or once every segment is final).
+    pub fn last_onset(&self) -> Option<f64> {
+        self.open
+            .as_ref()
+            .map(|o| o.1)
+            .or(self.tail.last().map(|s| s.start))
     }
 
     /// The look-ahead, seconds (see [`super::Evaluator::lookahead`]).
