@@ -862,3 +862,103 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
         "{err}"
     );
 }
+
+#[test]
+fn culling_the_hidden_inside_of_the_mouth_changes_no_pixel() {
+    // The opaque views draw the cavity, tongue, teeth and gums only within the screen box of
+    // the mouth opening: the frames must be the same as drawing everything everywhere.
+    let model = Model::default_head();
+    let gpu = gpu();
+    let poses: [&[&str]; 5] = [
+        &[],
+        &["jaw_open=1"],
+        &["jaw_open=0.3", "lip_rounding=1"],
+        &[
+            "upper_lip_raise=1",
+            "lower_lip_depress=1",
+            "tongue_tip_raise=1",
+        ],
+        &["jaw_open=0.6", "jaw_shift=1", "tongue_dorsum_raise=1"],
+    ];
+    for view in [View::Front, View::Profile, View::ThreeQuarter] {
+        let base = RenderSettings {
+            width: 320,
+            height: 240,
+            samples: 1,
+            smooth_edges: false,
+            view,
+            ..Default::default()
+        };
+        let mut culled = Renderer::new(&gpu, &model, base.clone()).unwrap();
+        let mut full = Renderer::new(
+            &gpu,
+            &model,
+            RenderSettings {
+                cull_hidden: false,
+                ..base
+            },
+        )
+        .unwrap();
+        for set in poses {
+            let pose = posed(&model, set);
+            let (a, b) = (
+                culled.render_image(&pose).unwrap(),
+                full.render_image(&pose).unwrap(),
+            );
+            let differ = a
+                .rgba
+                .chunks_exact(4)
+                .zip(b.rgba.chunks_exact(4))
+                .filter(|(p, q)| p != q)
+                .count();
+            assert_eq!(differ, 0, "{view} {set:?}: {differ} pixels differ");
+        }
+    }
+}
+
+#[test]
+fn edge_smoothing_blends_edges_and_leaves_flat_areas() {
+    let model = Model::default_head();
+    let gpu = gpu();
+    let s = RenderSettings {
+        width: 320,
+        height: 240,
+        samples: 1,
+        smooth_edges: false,
+        ..Default::default()
+    };
+    let pose = posed(&model, &["jaw_open=0.5"]);
+    let plain = Renderer::new(&gpu, &model, s.clone())
+        .unwrap()
+        .render_image(&pose)
+        .unwrap();
+    let mut r = Renderer::new(
+        &gpu,
+        &model,
+        RenderSettings {
+            smooth_edges: true,
+            ..s
+        },
+    )
+    .unwrap();
+    // Through the frames-in-flight path (the one video uses), not only `render`.
+    let mut smooth = vec![0u8; r.frame_len()];
+    r.submit(&pose).unwrap();
+    assert!(r.receive(&mut smooth, 320 * 4).unwrap());
+    let changed = plain
+        .rgba
+        .chunks_exact(4)
+        .zip(smooth.chunks_exact(4))
+        .filter(|(p, q)| p != q)
+        .count();
+    let total = (320 * 240) as usize;
+    // Some edge pixels change, most pixels (background, smooth skin) do not.
+    assert!(
+        changed > 100 && changed * 10 < total,
+        "{changed} of {total}"
+    );
+    assert_eq!(
+        plain.pixel(2, 2).unwrap(),
+        [smooth[8], smooth[9], smooth[10], smooth[11]]
+    );
+}

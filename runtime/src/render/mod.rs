@@ -22,6 +22,7 @@
 //! [`Pose`]: crate::model::Pose
 
 pub mod dump;
+pub mod edge_aa;
 pub mod gpu;
 pub mod image;
 pub mod options;

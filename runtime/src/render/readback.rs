@@ -27,12 +27,23 @@ pub(crate) struct Readback {
     slots: Vec<Slot>,
     in_flight: VecDeque<usize>,
     width: u32,
+    height: u32,
     padded_row: u32,
+    /// Whether frames are copied out through the edge-smoothing filter ([`super::edge_aa`]).
+    smooth: bool,
+    luma: Vec<u8>,
 }
 
 impl Readback {
-    /// `count` buffers for frames of `width × height` pixels.
-    pub fn new(dev: &wgpu::Device, width: u32, height: u32, count: usize) -> Readback {
+    /// `count` buffers for frames of `width × height` pixels; `smooth` runs the edge filter
+    /// on each frame as it is copied out.
+    pub fn new(
+        dev: &wgpu::Device,
+        width: u32,
+        height: u32,
+        count: usize,
+        smooth: bool,
+    ) -> Readback {
         let padded_row = (width * 4).next_multiple_of(ROW_ALIGNMENT);
         let slots = (0..count)
             .map(|i| Slot {
@@ -50,7 +61,10 @@ impl Readback {
             slots,
             in_flight: VecDeque::new(),
             width,
+            height,
             padded_row,
+            smooth,
+            luma: Vec::new(),
         }
     }
 
@@ -97,6 +111,7 @@ impl Readback {
             return Ok(false);
         };
         let s = &self.slots[slot];
+        let (smooth, luma) = (self.smooth, &mut self.luma);
         if s.state.load(Ordering::SeqCst) == PENDING {
             gpu.wait(s.submission.clone())?;
         }
@@ -122,8 +137,13 @@ impl Readback {
                 .slice(..)
                 .get_mapped_range()
                 .map_err(|e| Error::Render(format!("reading the frame: {e}")))?;
-            for (y, src) in view.chunks_exact(padded).enumerate() {
-                out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
+            if smooth {
+                let (w, h) = (self.width as usize, self.height as usize);
+                super::edge_aa::smooth_copy(&view, padded, w, h, out, stride, luma);
+            } else {
+                for (y, src) in view.chunks_exact(padded).enumerate() {
+                    out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
+                }
             }
         }
         s.buffer.unmap();

@@ -34,6 +34,16 @@ pub struct RenderSettings {
     pub background: [u8; 3],
     /// Readback buffers, 1 ..= 8: how many frames may be submitted before one is received.
     pub frames_in_flight: usize,
+    /// With 1 sample per pixel: smooth the edges of each frame as it is read back (an
+    /// FXAA-style filter on the CPU, see [`edge_aa`](super::edge_aa)); a few per cent of the
+    /// frame's cost instead of the 2.5× of 4× multisampling on a software rasterizer.
+    /// Ignored with 4 samples.
+    pub smooth_edges: bool,
+    /// In the opaque views (front, profile, three-quarter), draw the inside of the mouth
+    /// (cavity, tongue, teeth, gums) only within the screen box of the mouth opening, through
+    /// which alone it can be seen: with closed lips it costs next to nothing. The frame is the
+    /// same either way; `false` draws everything everywhere.
+    pub cull_hidden: bool,
 }
 
 impl Default for RenderSettings {
@@ -47,6 +57,8 @@ impl Default for RenderSettings {
             cut: CutSide::Right,
             background: [236, 238, 242],
             frames_in_flight: 3,
+            smooth_edges: true,
+            cull_hidden: true,
         }
     }
 }
@@ -89,6 +101,86 @@ struct Draw {
     on_midline: bool,
     /// Whether the cut-away view caps it (a closed solid: tongue, teeth, gums).
     solid: bool,
+    /// Whether it lies inside the mouth (cavity, tongue, teeth, gums): seen in the opaque
+    /// views only through the mouth opening.
+    inner: bool,
+}
+
+/// The skin vertices around the mouth opening (a boundary loop of the lips' mesh), whose
+/// screen box bounds every pixel where the inside of the mouth can show in an opaque view.
+#[derive(Debug, Clone)]
+struct MouthOpening {
+    mesh: usize,
+    vertices: Vec<u32>,
+}
+
+impl MouthOpening {
+    /// The boundary loop of the mesh holding the inner-lip landmarks that passes closest to
+    /// them (within 8 mm); `None` when the model has no such landmarks or loop.
+    fn of(model: &Model) -> Option<MouthOpening> {
+        let up = model.landmark("upper_lip_inner_mid")?;
+        let lo = model.landmark("lower_lip_inner_mid")?;
+        if up.mesh != lo.mesh {
+            return None;
+        }
+        let mesh = model.meshes.get(up.mesh)?;
+        let p = |v: u32| mesh.positions.get(v as usize).copied();
+        let mid = (p(up.vertex)? + p(lo.vertex)?) * 0.5;
+        let mut edges: std::collections::HashMap<(u32, u32), u32> = Default::default();
+        for t in &mesh.triangles {
+            for (a, b) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+                *edges.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+            }
+        }
+        // Boundary edges (used by one triangle), grouped into connected loops.
+        let n = mesh.positions.len();
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        fn root(parent: &mut [u32], mut v: u32) -> u32 {
+            while parent[v as usize] != v {
+                let g = parent[parent[v as usize] as usize];
+                parent[v as usize] = g;
+                v = g;
+            }
+            v
+        }
+        let mut on_boundary = vec![false; n];
+        for (&(a, b), &c) in &edges {
+            if c == 1 && (a as usize) < n && (b as usize) < n {
+                on_boundary[a as usize] = true;
+                on_boundary[b as usize] = true;
+                let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+                parent[ra as usize] = rb;
+            }
+        }
+        let nearest = (0..n as u32)
+            .filter(|&v| on_boundary[v as usize])
+            .min_by(|&a, &b| {
+                let d = |v: u32| mesh.positions[v as usize].distance_squared(mid);
+                d(a).total_cmp(&d(b))
+            })?;
+        if mesh.positions[nearest as usize].distance(mid) > 8.0 {
+            return None;
+        }
+        let r = root(&mut parent, nearest);
+        let vertices: Vec<u32> = (0..n as u32)
+            .filter(|&v| on_boundary[v as usize] && root(&mut parent, v) == r)
+            .collect();
+        Some(MouthOpening {
+            mesh: up.mesh,
+            vertices,
+        })
+    }
+}
+
+/// Where the inside of the mouth is drawn in a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum InnerArea {
+    /// Everywhere (no culling).
+    All,
+    /// Nowhere: the opening is off screen or empty.
+    Nothing,
+    /// Within this scissor rectangle: x, y, width, height in pixels.
+    Rect([u32; 4]),
 }
 
 /// How close to x = 0 a mesh must come to be part of the cut-away view, millimetres.
@@ -104,6 +196,8 @@ pub struct Renderer {
     gpu: Gpu,
     settings: RenderSettings,
     bounds: Bounds,
+    face: Bounds,
+    shoulders: Bounds,
     tract: Bounds,
     vertex_counts: Vec<usize>,
     draws: Vec<Draw>,
@@ -121,6 +215,10 @@ pub struct Renderer {
     cap_box: Bounds,
     readback: Readback,
     scratch: Vec<u8>,
+    mouth: Option<MouthOpening>,
+    view_proj: glam::Mat4,
+    eye: glam::Vec3,
+    inner_area: InnerArea,
 }
 
 impl std::fmt::Debug for Renderer {
@@ -147,6 +245,8 @@ impl Renderer {
             max: glam::Vec3::splat(100.0),
         });
         let tract = Bounds::vocal_tract_of(model).unwrap_or(bounds);
+        let face = Bounds::face_of(model).unwrap_or(bounds);
+        let shoulders = Bounds::shoulders_of(model).unwrap_or(bounds);
         // The cap quad must cover every solid however it is deformed: all rest meshes, padded.
         let cap_box = Bounds::of_points(model.meshes.iter().flat_map(|m| &m.positions))
             .map(|b| Bounds {
@@ -178,6 +278,10 @@ impl Renderer {
                 material: mesh.material,
                 on_midline: mesh.positions.iter().any(|p| p.x.abs() < MIDLINE_REACH_MM),
                 solid: MaterialShading::of(mesh.material).cut == CutStyle::Solid,
+                inner: matches!(
+                    mesh.material,
+                    Material::Cavity | Material::Tongue | Material::Teeth | Material::Gums
+                ),
             });
             base += mesh.positions.len();
         }
@@ -291,7 +395,8 @@ impl Renderer {
                 });
                 let depth = texture("depth", DEPTH_FORMAT, settings.samples, attach)
                     .create_view(&Default::default());
-                let readback = Readback::new(dev, w, h, settings.frames_in_flight);
+                let smooth = settings.samples == 1 && settings.smooth_edges;
+                let readback = Readback::new(dev, w, h, settings.frames_in_flight, smooth);
                 let resolve_view = resolve.create_view(&Default::default());
                 (msaa, resolve, resolve_view, depth, readback)
             })?;
@@ -300,6 +405,8 @@ impl Renderer {
             gpu,
             settings,
             bounds,
+            face,
+            shoulders,
             tract,
             vertex_counts: model.meshes.iter().map(|m| m.positions.len()).collect(),
             draws,
@@ -317,6 +424,10 @@ impl Renderer {
             cap_box,
             readback,
             scratch: Vec::with_capacity(vertex_count * DYNAMIC_STRIDE as usize),
+            mouth: MouthOpening::of(model),
+            view_proj: glam::Mat4::IDENTITY,
+            eye: glam::Vec3::ZERO,
+            inner_area: InnerArea::All,
         };
         r.write_globals();
         r.ensure_cut_depth()?;
@@ -338,7 +449,9 @@ impl Renderer {
     /// In the cut-away view only the kept half counts.
     pub fn bounds(&self, framing: Framing) -> Bounds {
         let mut b = match framing {
+            Framing::Face => self.face,
             Framing::Head => self.bounds,
+            Framing::Shoulders => self.shoulders,
             Framing::VocalTract => self.tract,
         };
         if self.settings.view == View::Cutaway {
@@ -435,6 +548,58 @@ impl Renderer {
             &self.cap_box,
         );
         self.gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
+        self.view_proj = vp;
+        self.eye = eye;
+    }
+
+    /// Where the inside of the mouth can show in the frame of `pose`: within the screen box
+    /// of the mouth opening in the opaque views, everywhere in the others (and whenever the
+    /// camera could be inside the head or behind an opening vertex).
+    fn inner_area(&self, pose: &Pose) -> InnerArea {
+        let opaque = matches!(
+            self.settings.view,
+            View::Front | View::Profile | View::ThreeQuarter
+        );
+        let Some(mouth) = self
+            .mouth
+            .as_ref()
+            .filter(|_| opaque && self.settings.cull_hidden)
+        else {
+            return InnerArea::All;
+        };
+        let b = &self.bounds;
+        if self.eye.cmpge(b.min).all() && self.eye.cmple(b.max).all() {
+            return InnerArea::All;
+        }
+        let Some(points) = pose.positions.get(mouth.mesh) else {
+            return InnerArea::All;
+        };
+        let (w, h) = (self.settings.width as f32, self.settings.height as f32);
+        let (mut lo, mut hi) = (
+            glam::Vec2::splat(f32::INFINITY),
+            glam::Vec2::splat(f32::NEG_INFINITY),
+        );
+        for &v in &mouth.vertices {
+            let Some(p) = points.get(v as usize) else {
+                return InnerArea::All;
+            };
+            let c = self.view_proj * p.extend(1.0);
+            if !(c.w > 1e-3) || !c.is_finite() {
+                return InnerArea::All;
+            }
+            let q = glam::Vec2::new((c.x / c.w + 1.0) * 0.5 * w, (1.0 - c.y / c.w) * 0.5 * h);
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        // Two pixels of margin for rasterization at the box's edges.
+        let x0 = (lo.x - 2.0).floor().clamp(0.0, w) as u32;
+        let y0 = (lo.y - 2.0).floor().clamp(0.0, h) as u32;
+        let x1 = (hi.x + 2.0).ceil().clamp(0.0, w) as u32;
+        let y1 = (hi.y + 2.0).ceil().clamp(0.0, h) as u32;
+        if x1 <= x0 || y1 <= y0 {
+            return InnerArea::Nothing;
+        }
+        InnerArea::Rect([x0, y0, x1 - x0, y1 - y0])
     }
 
     /// Bytes of one tightly packed frame: `width * height * 4`.
@@ -490,6 +655,7 @@ impl Renderer {
         if !self.scratch.is_empty() {
             self.gpu.queue.write_buffer(&self.dynamic, 0, &self.scratch);
         }
+        self.inner_area = self.inner_area(pose);
         let mut encoder = self
             .gpu
             .device
@@ -609,8 +775,17 @@ impl Renderer {
                 }
             }
             _ => {
+                // The skin first, so that what it hides fails the depth test early.
                 pass.set_pipeline(&self.pipelines.opaque);
-                for d in &self.draws {
+                for d in self.draws.iter().filter(|d| !d.inner) {
+                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                }
+                match self.inner_area {
+                    InnerArea::Nothing => return,
+                    InnerArea::Rect([x, y, w, h]) => pass.set_scissor_rect(x, y, w, h),
+                    InnerArea::All => {}
+                }
+                for d in self.draws.iter().filter(|d| d.inner) {
                     pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
                 }
             }
@@ -692,5 +867,42 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("frames in flight"));
+    }
+}
+
+#[cfg(test)]
+mod culling_tests {
+    use super::*;
+
+    #[test]
+    fn the_inside_of_the_mouth_is_drawn_only_in_the_box_of_the_opening() {
+        let model = Model::default_head();
+        let mouth = MouthOpening::of(&model).expect("the default head's mouth opening");
+        assert!(mouth.vertices.len() >= 8, "{}", mouth.vertices.len());
+        let gpu = Gpu::new().expect("a Vulkan adapter (lavapipe)");
+        let settings = RenderSettings {
+            width: 640,
+            height: 480,
+            samples: 1,
+            ..Default::default()
+        };
+        let mut r = Renderer::new(&gpu, &model, settings).unwrap();
+        let mut pose = model.rest_pose();
+        let area = |r: &Renderer, pose: &Pose| match r.inner_area(pose) {
+            InnerArea::Rect([_, _, w, h]) => w * h,
+            InnerArea::Nothing => 0,
+            InnerArea::All => 640 * 480,
+        };
+        model.deform(&model.neutral_values(), &mut pose);
+        let closed = area(&r, &pose);
+        let mut open = model.neutral_values();
+        open[model.param_index("jaw_open").unwrap()] = 1.0;
+        model.deform(&open, &mut pose);
+        let wide = area(&r, &pose);
+        // A small part of the frame, larger with the jaw open.
+        assert!(closed < 640 * 480 / 20 && wide > closed, "{closed} {wide}");
+        // The x-ray and cut-away views draw everything everywhere.
+        r.set_view(View::Xray, None).unwrap();
+        assert_eq!(r.inner_area(&pose), InnerArea::All);
     }
 }

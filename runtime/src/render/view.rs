@@ -151,6 +151,51 @@ impl Bounds {
         })
     }
 
+    /// The box of the face of `model`: from below the chin to the forehead's hairline (from
+    /// the `chin` and `nasion` landmarks: 0.1 and 0.5 chin-to-nasion heights beyond them), as
+    /// wide as the head's box less its outer tenth on each side (the ears). `None` without
+    /// those landmarks.
+    pub fn face_of(model: &Model) -> Option<Bounds> {
+        let head = Bounds::head_of(model)?;
+        let y = |n: &str| {
+            model
+                .landmark(n)
+                .and_then(|v| model.meshes.get(v.mesh)?.positions.get(v.vertex as usize))
+                .map(|p| p.y)
+        };
+        let (chin, nasion) = (y("chin")?, y("nasion")?);
+        let u = nasion - chin;
+        if !(u > 1.0) {
+            return None;
+        }
+        let inset = 0.1 * (head.max.x - head.min.x);
+        Some(Bounds {
+            min: Vec3::new(head.min.x + inset, chin - 0.1 * u, head.min.z),
+            max: Vec3::new(
+                head.max.x - inset,
+                (nasion + 0.5 * u).min(head.max.y),
+                head.max.z,
+            ),
+        })
+    }
+
+    /// The box of a head-and-shoulders shot of `model`: the head's box extended down by 0.7
+    /// of its height and widened to 1.8 times its width about its centre (room for shoulders
+    /// whether or not the model has them).
+    pub fn shoulders_of(model: &Model) -> Option<Bounds> {
+        let head = Bounds::head_of(model)?;
+        let c = head.center();
+        let half = 0.9 * (head.max.x - head.min.x);
+        Some(Bounds {
+            min: Vec3::new(
+                c.x - half,
+                head.min.y - 0.7 * (head.max.y - head.min.y),
+                head.min.z,
+            ),
+            max: Vec3::new(c.x + half, head.max.y, head.max.z),
+        })
+    }
+
     /// The centre, millimetres.
     pub fn center(&self) -> Vec3 {
         (self.min + self.max) * 0.5
@@ -175,12 +220,65 @@ impl Bounds {
 /// What a camera fits into the image.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Framing {
+    /// The face, chin to hairline ([`Bounds::face_of`]); the head's box for a model without
+    /// `chin` and `nasion` landmarks.
+    Face,
     /// The whole head down to the top of the neck ([`Bounds::head_of`]).
     #[default]
     Head,
+    /// Head and shoulders ([`Bounds::shoulders_of`]): the head smaller, with room below.
+    Shoulders,
     /// The face and the vocal tract, from the nasion to below the tongue root
     /// ([`Bounds::vocal_tract_of`]); the head's box for a model without inner parts.
     VocalTract,
+}
+
+impl Framing {
+    /// Every framing, in the order of the CLI's help.
+    pub const ALL: [Framing; 4] = [
+        Framing::Face,
+        Framing::Head,
+        Framing::Shoulders,
+        Framing::VocalTract,
+    ];
+
+    /// The name used on the command line (`face`, `head`, `shoulders`, `vocal-tract`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Framing::Face => "face",
+            Framing::Head => "head",
+            Framing::Shoulders => "shoulders",
+            Framing::VocalTract => "vocal-tract",
+        }
+    }
+}
+
+impl fmt::Display for Framing {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Framing {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Framing> {
+        let key = s.trim().to_ascii_lowercase().replace('_', "-");
+        let alias = match key.as_str() {
+            "tract" | "mouth" | "vocaltract" => "vocal-tract",
+            "head-and-shoulders" | "bust" => "shoulders",
+            k => k,
+        };
+        Framing::ALL
+            .into_iter()
+            .find(|f| f.name() == alias)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Framing::ALL.iter().map(|f| f.name()).collect();
+                Error::Invalid(format!(
+                    "unknown framing `{s}`; valid framings: {}",
+                    names.join(", ")
+                ))
+            })
+    }
 }
 
 /// A camera that frames a bounding box: direction by azimuth and elevation, a perspective
@@ -245,20 +343,58 @@ impl Camera {
         }
     }
 
-    /// Checks the ranges stated on the fields.
+    /// Checks the ranges stated on the fields. The error names the field and, in brackets,
+    /// the command-line option that sets it.
     pub fn validate(&self) -> Result<()> {
-        let ok = self.azimuth_deg.is_finite()
-            && self.elevation_deg > -80.0
-            && self.elevation_deg < 80.0
-            && (1.0..=120.0).contains(&self.fov_deg)
-            && (0.0..=0.45).contains(&self.margin)
-            && (0.1..=20.0).contains(&self.zoom)
-            && self.offset.is_finite();
-        if ok {
-            Ok(())
-        } else {
-            Err(Error::Invalid(format!("camera out of range: {self:?}")))
+        let bad = |what: &str, value: String, want: &str, option: &str| {
+            Err(Error::Invalid(format!(
+                "camera {what} {value}: must be {want} ({option})"
+            )))
+        };
+        if !self.azimuth_deg.is_finite() {
+            return bad(
+                "azimuth",
+                format!("{}°", self.azimuth_deg),
+                "a finite number of degrees",
+                "--azimuth",
+            );
         }
+        if !(self.elevation_deg > -80.0 && self.elevation_deg < 80.0) {
+            return bad(
+                "elevation",
+                format!("{}°", self.elevation_deg),
+                "strictly between -80° and 80°",
+                "--elevation",
+            );
+        }
+        if !(1.0..=120.0).contains(&self.fov_deg) {
+            return bad(
+                "field of view",
+                format!("{}°", self.fov_deg),
+                "in [1°, 120°]",
+                "the camera's fov_deg",
+            );
+        }
+        if !(0.0..=0.45).contains(&self.margin) {
+            return bad(
+                "margin",
+                self.margin.to_string(),
+                "in [0, 0.45]",
+                "the camera's margin",
+            );
+        }
+        if !(0.1..=20.0).contains(&self.zoom) {
+            return bad("zoom", self.zoom.to_string(), "in [0.1, 20]", "--zoom");
+        }
+        if !self.offset.is_finite() {
+            return bad(
+                "offset",
+                format!("{}", self.offset),
+                "finite millimetres",
+                "the camera's offset",
+            );
+        }
+        Ok(())
     }
 
     /// Unit vector from the target towards the camera.
@@ -329,6 +465,53 @@ mod tests {
                 assert!(p.z > 0.0 && p.z < 1.0, "{v}: depth {}", p.z);
             }
         }
+    }
+
+    #[test]
+    fn camera_errors_name_the_option_not_the_struct() {
+        let d = Camera::for_view(View::Front, CutSide::Right);
+        let cases = [
+            (
+                Camera {
+                    azimuth_deg: f32::NAN,
+                    ..d
+                },
+                "--azimuth",
+            ),
+            (
+                Camera {
+                    elevation_deg: 85.0,
+                    ..d
+                },
+                "--elevation",
+            ),
+            (Camera { zoom: 0.0, ..d }, "--zoom"),
+            (Camera { fov_deg: 0.5, ..d }, "field of view"),
+        ];
+        for (c, want) in cases {
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains(want) && !e.contains("Camera {"), "{e}");
+        }
+        assert!(d.validate().is_ok());
+    }
+
+    #[test]
+    fn framings_parse_and_the_face_is_inside_the_head() {
+        for f in Framing::ALL {
+            assert_eq!(f.name().parse::<Framing>().unwrap(), f);
+        }
+        let e = "feet".parse::<Framing>().unwrap_err().to_string();
+        assert!(e.contains("feet") && e.contains("shoulders"), "{e}");
+        let m = Model::default_head();
+        let (head, face, sh) = (
+            Bounds::head_of(&m).unwrap(),
+            Bounds::face_of(&m).unwrap(),
+            Bounds::shoulders_of(&m).unwrap(),
+        );
+        let size = |b: &Bounds| b.max - b.min;
+        assert!(size(&face).y < 0.8 * size(&head).y && size(&face).x < size(&head).x);
+        assert!(face.min.cmpge(head.min).all() && face.max.cmple(head.max).all());
+        assert!(size(&sh).y > 1.5 * size(&head).y && size(&sh).x > 1.5 * size(&head).x);
     }
 
     #[test]

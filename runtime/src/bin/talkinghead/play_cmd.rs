@@ -189,6 +189,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
         height,
         samples: a.video.samples(&gpu),
         view,
+        camera: a.video.camera(view, Default::default())?,
         frames_in_flight: 1,
         ..Default::default()
     };

@@ -143,6 +143,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         height,
         samples: a.video.samples(&gpu),
         view,
+        camera: a.video.camera(view, cut)?,
         cut,
         background,
         ..Default::default()

@@ -133,6 +133,7 @@ pub fn run(a: SayArgs) -> Result<()> {
         height,
         samples: a.video.samples(&gpu),
         view,
+        camera: a.video.camera(view, Default::default())?,
         ..Default::default()
     };
     let mut renderer = Renderer::new(&gpu, &model, settings)?;

@@ -2,7 +2,7 @@
 //! the frame-rate check.
 
 use clap::Args;
-use talkinghead::render::{parse_size, Gpu, View};
+use talkinghead::render::{parse_size, Camera, CutSide, Framing, Gpu, View};
 use talkinghead::{Error, Result};
 
 /// View, image size and samples per pixel of a video command.
@@ -17,6 +17,10 @@ pub struct VideoArgs {
     /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
     #[arg(long)]
     pub samples: Option<u32>,
+    /// What the camera fits into the image: face, head, shoulders or vocal-tract; by default
+    /// the face (the vocal tract in the cut-away view).
+    #[arg(long)]
+    pub framing: Option<String>,
 }
 
 impl VideoArgs {
@@ -28,6 +32,18 @@ impl VideoArgs {
     /// The parsed size, (width, height).
     pub fn size(&self) -> Result<(u32, u32)> {
         parse_size(&self.size)
+    }
+
+    /// The camera: the view's default with the chosen framing (by default the face, or the
+    /// vocal tract in the cut-away view).
+    pub fn camera(&self, view: View, cut: CutSide) -> Result<Option<Camera>> {
+        let d = Camera::for_view(view, cut);
+        let framing = match &self.framing {
+            Some(f) => f.parse()?,
+            None if view == View::Cutaway => d.framing,
+            None => Framing::Face,
+        };
+        Ok(Some(Camera { framing, ..d }))
     }
 
     /// Samples per pixel: the user's, or the adapter's default for video.
