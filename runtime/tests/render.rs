@@ -962,3 +962,40 @@ fn edge_smoothing_blends_edges_and_leaves_flat_areas() {
         [smooth[8], smooth[9], smooth[10], smooth[11]]
     );
 }
+
+/// Run by [`no_wayland_error_on_stderr_without_a_session`] in a child process.
+#[test]
+fn child_opens_a_renderer() {
+    if std::env::var_os("TALKINGHEAD_TEST_CHILD").is_none() {
+        return;
+    }
+    let model = Model::default_head();
+    let mut r = Renderer::new(&gpu(), &model, settings(View::Front, 64, 48)).unwrap();
+    r.render_image(&model.rest_pose()).unwrap();
+}
+
+#[test]
+fn no_wayland_error_on_stderr_without_a_session() {
+    // Mesa's device-select layer made libwayland print "error: XDG_RUNTIME_DIR is invalid or
+    // not set" into the output of every program with a renderer (C programs included).
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "child_opens_a_renderer",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env("TALKINGHEAD_TEST_CHILD", "1")
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}\n{err}");
+    assert!(text.contains("1 passed"), "{text}");
+    assert!(
+        !err.contains("XDG_RUNTIME_DIR") && !text.contains("XDG_RUNTIME_DIR"),
+        "{err}"
+    );
+}

@@ -39,6 +39,33 @@ pub fn parse_backends(list: &str) -> Option<wgpu::Backends> {
     (!b.is_empty()).then_some(b)
 }
 
+/// Whether `XDG_RUNTIME_DIR` names a usable directory (an absolute path), as Wayland
+/// clients require.
+fn runtime_dir_is_valid(value: Option<&std::ffi::OsStr>) -> bool {
+    value.is_some_and(|v| std::path::Path::new(v).is_absolute())
+}
+
+/// Mesa's implicit Vulkan layer `VK_LAYER_MESA_device_select` connects to a Wayland display
+/// while the adapters are enumerated, and without a Wayland session (no valid
+/// `XDG_RUNTIME_DIR`: a server, a container, CI) libwayland prints
+/// `error: XDG_RUNTIME_DIR is invalid or not set in the environment.` on standard error for
+/// every enumeration, into the output of every program that links us. Without a session the
+/// layer has nothing to choose by but the device order, which wgpu's own adapter choice
+/// replaces; so then, unless the user set `NODEVICE_SELECT` or `MESA_VK_DEVICE_SELECT`
+/// themselves, this sets `NODEVICE_SELECT=1` (the layer's own off switch, read by the Vulkan
+/// loader) once, before the first instance is made.
+fn quiet_device_select_layer() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let session = runtime_dir_is_valid(std::env::var_os("XDG_RUNTIME_DIR").as_deref());
+        let chosen = std::env::var_os("NODEVICE_SELECT").is_some()
+            || std::env::var_os("MESA_VK_DEVICE_SELECT").is_some();
+        if !session && !chosen {
+            std::env::set_var("NODEVICE_SELECT", "1");
+        }
+    });
+}
+
 impl Gpu {
     /// Opens the default adapter: the backends named in `WGPU_BACKEND`, else Vulkan (which
     /// includes lavapipe). Fails with [`Error::Render`] saying what to install when there is none.
@@ -57,6 +84,7 @@ impl Gpu {
     /// Opens an adapter from `backends` only. This build has the Vulkan backend; any other
     /// set finds no adapter.
     pub fn with_backends(backends: wgpu::Backends) -> Result<Gpu> {
+        quiet_device_select_layer();
         let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
         desc.backends = backends;
         desc.flags = wgpu::InstanceFlags::from_build_config().with_env();
@@ -214,6 +242,15 @@ mod tests {
         let e = gpu.check("after a bad buffer").unwrap_err();
         assert!(matches!(e, Error::Render(_)), "{e}");
         assert!(gpu.check("again").is_ok(), "errors are reported once");
+    }
+
+    #[test]
+    fn only_an_absolute_runtime_dir_counts_as_a_session() {
+        use std::ffi::OsStr;
+        assert!(runtime_dir_is_valid(Some(OsStr::new("/run/user/1000"))));
+        assert!(!runtime_dir_is_valid(Some(OsStr::new("run/user"))));
+        assert!(!runtime_dir_is_valid(Some(OsStr::new(""))));
+        assert!(!runtime_dir_is_valid(None));
     }
 
     #[test]
