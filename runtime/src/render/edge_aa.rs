@@ -118,7 +118,18 @@ pub fn smooth_copy(
                 fl[i] = u8::from(hi - lo >= need);
             }
         }
-        for x in 1..w - 1 {
+        let mut x = 0i32;
+        while x < w - 2 {
+            // Skip runs of eight flat pixels at once.
+            let k = x as usize;
+            if k + 8 <= inner {
+                let chunk: [u8; 8] = flags[k..k + 8].try_into().unwrap_or([1; 8]);
+                if u64::from_ne_bytes(chunk) == 0 {
+                    x += 8;
+                    continue;
+                }
+            }
+            x += 1;
             if flags[x as usize - 1] == 0 {
                 continue;
             }

@@ -584,7 +584,7 @@ impl Renderer {
                 return InnerArea::All;
             };
             let c = self.view_proj * p.extend(1.0);
-            if !(c.w > 1e-3) || !c.is_finite() {
+            if !c.is_finite() || c.w <= 1e-3 {
                 return InnerArea::All;
             }
             let q = glam::Vec2::new((c.x / c.w + 1.0) * 0.5 * w, (1.0 - c.y / c.w) * 0.5 * h);

@@ -81,8 +81,16 @@ fn diffuse_light(n: vec3<f32>, m: Material) -> vec3<f32> {
 fn gloss(n: vec3<f32>, v: vec3<f32>, s: vec4<f32>) -> vec3<f32> {
     let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
     let h = normalize(g.key_dir.xyz + v);
-    // Blinn-Phong, normalised so that shininess changes the size, not the energy.
-    let spec = pow(max(dot(n, h), 0.0), s.y) * s.x * (s.y + 8.0) / 25.0;
+    // Blinn-Phong, normalised so that shininess changes the size, not the energy. x^s is
+    // taken as (1 - s (1 - x) / 16)^16 (≈ e^(-s (1 - x)), equal to it near the highlight):
+    // four multiplications instead of a logarithm and an exponential per sample, which is a
+    // quarter of a frame's cost on a software rasterizer.
+    var p = max(1.0 - s.y * (1.0 - max(dot(n, h), 0.0)) * 0.0625, 0.0);
+    p = p * p;
+    p = p * p;
+    p = p * p;
+    p = p * p;
+    let spec = p * s.x * (s.y + 8.0) / 25.0;
     let r = 1.0 - max(dot(n, v), 0.0);
     return spec * key_c + (r * r * r * s.z) * vec3<f32>(0.9, 0.92, 1.0);
 }

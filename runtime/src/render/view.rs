@@ -165,7 +165,7 @@ impl Bounds {
         };
         let (chin, nasion) = (y("chin")?, y("nasion")?);
         let u = nasion - chin;
-        if !(u > 1.0) {
+        if !u.is_finite() || u <= 1.0 {
             return None;
         }
         let inset = 0.1 * (head.max.x - head.min.x);
