@@ -144,8 +144,8 @@ fn downsample(big: &Image) -> Image {
             for dy in 0..SS {
                 for dx in 0..SS {
                     let i = (((y * SS + dy) * big.width + x * SS + dx) * 4) as usize;
-                    for c in 0..3 {
-                        acc[c] += to_linear(big.rgba[i + c]);
+                    for (c, a) in acc.iter_mut().enumerate() {
+                        *a += to_linear(big.rgba[i + c]);
                     }
                 }
             }
