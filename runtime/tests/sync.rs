@@ -58,6 +58,11 @@ struct Found {
 fn bilabial_closures(u: &Utterance) -> Vec<Found> {
     let x = u.audio.mono();
     let closures = find_closures(&x, u.audio.rate, &ClosureOptions::default());
+    let strict_options = ClosureOptions {
+        murmur_drop_db: ClosureOptions::default().drop_db,
+        ..Default::default()
+    };
+    let strict = find_closures(&x, u.audio.rate, &strict_options);
     let mut out = Vec::new();
     for (i, e) in u.events.iter().enumerate() {
         let Some((stop, voiced)) = bilabial(&e.ipa) else {
@@ -65,7 +70,22 @@ fn bilabial_closures(u: &Utterance) -> Vec<Found> {
         };
         let next = u.events.get(i + 1).map_or(u.audio.duration(), |n| n.time);
         let prev = if i > 0 { u.events[i - 1].time } else { 0.0 };
-        let found = if stop && !voiced {
+        let found = if stop && voiced {
+            // The voice bar or silence of a voiced stop (a strong high-band drop, not a
+            // murmur) either ends at its event (a release-aligned event, as after a nasal)
+            // or starts at it (the event at the start of the voice bar): the nearest one.
+            // A voice bar too weak for the strict test (at the start, after a pause) is
+            // found with the murmur criterion.
+            let nearest = |set: &[Closure]| {
+                set.iter()
+                    .filter(|c| c.end >= e.time - 0.03 && c.start <= next && c.end > prev)
+                    .map(|c| (c, (c.end - e.time).abs().min((c.start - e.time).abs())))
+                    .filter(|(_, d)| *d <= 0.04)
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .map(|(c, _)| *c)
+            };
+            nearest(&strict).or_else(|| nearest(&closures))
+        } else if stop {
             closures
                 .iter()
                 .filter(|c| c.end <= e.time + 0.012 && c.end >= e.time - 0.03 && c.end > prev)
@@ -119,7 +139,11 @@ fn closed_within_a_frame(u: &Utterance, t: f64) -> f32 {
 }
 
 fn check(voice: &str, text: &str) -> usize {
-    let u = utter(voice, text, EventTiming::ESPEAK_NG);
+    check_with(voice, text, EventTiming::ESPEAK_NG)
+}
+
+fn check_with(voice: &str, text: &str, timing: EventTiming) -> usize {
+    let u = utter(voice, text, timing);
     let found = bilabial_closures(&u);
     assert!(!found.is_empty(), "{text}: no bilabials");
     let mut failures = Vec::new();
@@ -158,6 +182,75 @@ fn lips_close_at_the_acoustic_closures_swedish() {
 #[test]
 fn lips_close_at_the_acoustic_closures_english() {
     assert!(check("en", "Peter put the paper by the bin, Bob") >= 7);
+}
+
+/// Voiced stops over their acoustic closures: after nasals (eSpeak NG renders a /b/ after /n/
+/// with a silent closure before its release-aligned event), after vowels (the event at the
+/// start of the voice bar) and after pauses, in Swedish and English.
+#[test]
+fn voiced_stops_close_the_lips_over_their_closures() {
+    // After a nasal.
+    assert_eq!(check("sv", "en bil"), 1);
+    assert_eq!(check("sv", "Han kom in baklänges"), 2);
+    assert!(check("en", "Ten boys came by") >= 3);
+    // After vowels.
+    assert_eq!(check("sv", "vi bor i Boden"), 2);
+    assert!(check("en", "a big bin, a baby") >= 4);
+    // After a pause (and at the start).
+    assert!(check("sv", "Bo. Bodil bad.") >= 3);
+    assert!(check("en", "Bob. Bill bit.") >= 3);
+}
+
+/// The voicing-class rule alone (no audio) leaves the lips open in the middle of the silent
+/// closure of a Swedish /b/ after /n/: the test above measures something.
+#[test]
+fn the_class_rule_misses_a_voiced_stop_after_a_nasal() {
+    let class_only = EventTiming {
+        acoustic_closures: false,
+        ..EventTiming::ESPEAK_NG
+    };
+    let u = utter("sv", "en bil", class_only);
+    let found = bilabial_closures(&u);
+    let b = found.iter().find(|f| f.ipa == "b").expect("the /b/");
+    let a = aperture(&u, b.closure.middle());
+    println!("class rule: /b/ aperture {a:.2} mm in the middle of its closure");
+    assert!(a > CLOSED_MM, "{a}");
+}
+
+/// Live (a `Feeder` given the audio buffer by buffer) and batch (`segments_with_audio`)
+/// place the stops alike.
+#[test]
+fn live_and_batch_timing_agree() {
+    use talkinghead::tts::timing::{is_stop, segments_with_audio};
+    for (voice, text) in [("sv", "Han kom in baklänges, en bil."), ("en", "Ten big boys")] {
+        let u = utter(voice, text, EventTiming::ESPEAK_NG);
+        let x = u.audio.mono();
+        let segs = segments_with_audio(
+            &u.events,
+            u.audio.duration(),
+            EventTiming::ESPEAK_NG,
+            &x,
+            u.audio.rate,
+        );
+        let mut stops = 0;
+        for (e, onset) in u.events.iter().zip(&u.onsets) {
+            if !is_stop(&e.ipa) {
+                continue;
+            }
+            stops += 1;
+            let s = segs
+                .iter()
+                .find(|s| s.phone == e.ipa && s.end >= e.time - 1e-9 && s.start <= e.time)
+                .unwrap_or_else(|| panic!("{text}: no segment for /{}/ at {}", e.ipa, e.time));
+            assert!(
+                (s.start - onset).abs() < 0.005,
+                "{text}: /{}/ live {onset:.3} batch {:.3}",
+                e.ipa,
+                s.start
+            );
+        }
+        assert!(stops >= 3, "{text}: {stops} stops");
+    }
 }
 
 /// Without the closure correction the articulation follows eSpeak's release-aligned /p/
@@ -302,3 +395,4 @@ fn voices_by_language_and_name_and_unknown_ones_fail() {
     assert!(m.contains("no-such-voice") && m.contains("sv"), "{m}");
     assert_eq!(e.sample_rate(), 22050);
 }
+

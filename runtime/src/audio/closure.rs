@@ -126,6 +126,32 @@ pub fn find_closures(samples: &[f32], rate: u32, o: &ClosureOptions) -> Vec<Clos
     out
 }
 
+/// How long before a stop's event its closure may start, seconds.
+pub const MAX_STOP_CLOSURE_S: f64 = 0.15;
+
+/// The acoustic closure that ends at the stop event at `t` seconds, if the event is
+/// release-aligned: a closure (a strong high-band drop, not a nasal murmur's smaller one)
+/// whose last window lies within 30 ms before to 12 ms after `t`. `samples` start at `t0`
+/// seconds (a window of the utterance is enough: from 0.3 s before `t` on); the returned
+/// times are absolute, the start at most [`MAX_STOP_CLOSURE_S`] before `t`. `None` when the
+/// audio before the event is not closed there (the event comes at the start of a voiced
+/// closure, or the stop is not audible as a closure).
+pub fn closure_before(samples: &[f32], t0: f64, rate: u32, t: f64) -> Option<Closure> {
+    let strict = ClosureOptions {
+        murmur_drop_db: ClosureOptions::default().drop_db,
+        ..Default::default()
+    };
+    find_closures(samples, rate, &strict)
+        .into_iter()
+        .map(|c| Closure {
+            start: (c.start + t0).max(t - MAX_STOP_CLOSURE_S),
+            end: c.end + t0,
+            silent: c.silent,
+        })
+        .filter(|c| c.end >= t - 0.030 && c.end <= t + 0.012 && c.start < c.end)
+        .max_by(|a, b| a.end.total_cmp(&b.end))
+}
+
 /// Second-order high-pass (RBJ biquad, Q = 1/√2).
 fn highpass(x: &[f32], rate: f64, f0: f64) -> Vec<f32> {
     let w = 2.0 * std::f64::consts::PI * (f0 / rate).clamp(1e-4, 0.49);

@@ -1,6 +1,15 @@
 //! Where a TTS's phoneme events sit relative to what the listener hears, and the feeder that
 //! turns events into timeline segments with that correction.
 //!
+//! Stops are placed over their **acoustic closure** where the audio is at hand (the batch
+//! [`segments_with_audio`] and a [`Feeder`] given the audio with [`Feeder::push_audio`]): a
+//! stop whose event comes right after a closure in the audio (silence, or a voice bar, ending
+//! at the event: [`closure_before`]) covers `[closure start, event]`, whatever its voicing;
+//! eSpeak NG renders /p t k/ so, and also many voiced stops (a /b/ after a nasal in Swedish
+//! and English: "en bil", "ten boys"). A stop with no closure before its event (a voiced stop
+//! after a vowel, whose event comes at the start of its voice bar) keeps its event as onset.
+//! Without audio, the voicing class decides, as measured:
+//!
 //! Measured on eSpeak NG 1.51 (voices `sv` and `en`, 22 050 Hz; see `runtime/tests/sync.rs`):
 //! the event of a voiceless stop (/p t k/) comes at its **release**, after the silent closure
 //! (35–45 ms of silence before each /p/ of "Pappa packar mamma", "Peter pratar", "Peter put
@@ -10,6 +19,7 @@
 //! the release; every other class keeps its event time as its onset.
 
 use super::PhonemeEvent;
+use crate::audio::closure::{closure_before, MAX_STOP_CLOSURE_S};
 use crate::coart::Stream;
 use crate::phoneme::inventory::{lookup, Features, Manner};
 use crate::phoneme::{Rejected, Segment, PAUSE};
@@ -20,16 +30,21 @@ pub struct EventTiming {
     /// Closure length assumed before a voiceless stop's release-aligned event, seconds (the
     /// stop's segment becomes `[event − this, event]`); 0 keeps the event as the onset.
     pub voiceless_stop_closure_s: f64,
+    /// Place every stop over the closure found in the audio before its event (where the
+    /// audio is given), instead of by voicing class.
+    pub acoustic_closures: bool,
 }
 
 impl EventTiming {
     /// eSpeak NG 1.51's timing (see the module documentation): 40 ms closures.
     pub const ESPEAK_NG: EventTiming = EventTiming {
         voiceless_stop_closure_s: 0.040,
+        acoustic_closures: true,
     };
     /// No correction: every event time is the onset.
     pub const NONE: EventTiming = EventTiming {
         voiceless_stop_closure_s: 0.0,
+        acoustic_closures: false,
     };
 }
 
@@ -51,6 +66,65 @@ pub fn is_voiceless_stop(ipa: &str) -> bool {
     )
 }
 
+/// Whether `ipa` names an oral stop (plosive), voiced or not.
+pub fn is_stop(ipa: &str) -> bool {
+    matches!(
+        lookup(ipa).map(|l| l.phone.features),
+        Some(Features::Consonant {
+            manner: Manner::Plosive,
+            ..
+        })
+    )
+}
+
+/// Audio kept before an event for finding its closure, seconds.
+const AUDIO_WINDOW_S: f64 = 0.3;
+
+/// The onset of the segment of `phone` whose event is at `time`, when it covers a closure
+/// before the event (`Some`; the next phone then starts at `time`, the release), or `None`
+/// when the event is the onset. `audio`: samples from `t0` seconds at `rate`, around the
+/// event, when the caller has them.
+fn stop_onset(
+    timing: EventTiming,
+    phone: &str,
+    time: f64,
+    last_onset: f64,
+    after_pause: bool,
+    audio: Option<(&[f32], f64, u32)>,
+) -> Option<f64> {
+    // The previous phone keeps at least 30 ms (or half of what it has).
+    let earliest = if last_onset.is_finite() {
+        last_onset + (0.5 * (time - last_onset)).clamp(0.0, 0.030).max(0.005)
+    } else {
+        f64::NEG_INFINITY
+    };
+    // After a pause (or at the start) the silence before a voiced stop is the pause: its
+    // event comes at the start of its voice bar, which is its closure.
+    let voiced_after_pause = after_pause && !is_voiceless_stop(phone);
+    if timing.acoustic_closures && is_stop(phone) && !voiced_after_pause {
+        if let Some((x, t0, rate)) = audio {
+            if let Some(c) = closure_before(x, t0, rate, time) {
+                let onset = c.start.max(earliest).max(time - MAX_STOP_CLOSURE_S);
+                if onset < time {
+                    return Some(onset);
+                }
+            }
+        }
+    }
+    let closure = timing.voiceless_stop_closure_s;
+    (closure > 0.0 && is_voiceless_stop(phone))
+        .then(|| (time - closure).max(last_onset + 0.005).min(time))
+}
+
+/// The samples of `audio` (mono, `rate` Hz, the first at `t0` seconds) from
+/// [`AUDIO_WINDOW_S`] before `time` to 20 ms after it, with the time of the first.
+fn window(audio: &[f32], t0: f64, rate: u32, time: f64) -> (&[f32], f64) {
+    let r = f64::from(rate.max(1));
+    let clamp = |t: f64| (((t - t0) * r).max(0.0) as usize).min(audio.len());
+    let (a, b) = (clamp(time - AUDIO_WINDOW_S), clamp(time + 0.020));
+    (&audio[a..b], t0 + a as f64 / r)
+}
+
 /// Feeds phoneme events, in order, into a [`Stream`] with an [`EventTiming`] correction.
 #[derive(Debug, Clone)]
 pub struct Feeder {
@@ -58,6 +132,13 @@ pub struct Feeder {
     last_onset: f64,
     release: Option<f64>,
     pushed: usize,
+    /// The latest audio given (at most [`AUDIO_WINDOW_S`] + 50 ms of it), its first
+    /// sample's time, and the rate.
+    audio: Vec<f32>,
+    audio_t0: f64,
+    rate: u32,
+    /// Whether the last phone pushed was a pause (or none was).
+    last_phone_pause: bool,
 }
 
 impl Feeder {
@@ -68,6 +149,32 @@ impl Feeder {
             last_onset: f64::NEG_INFINITY,
             release: None,
             pushed: 0,
+            audio: Vec::new(),
+            audio_t0: 0.0,
+            rate: 0,
+            last_phone_pause: true,
+        }
+    }
+
+    /// Gives the feeder the utterance's next `samples` (mono, `rate` Hz, continuing the ones
+    /// before; the first call starts at 0 s), so that stops pushed from now on are placed
+    /// over the closures in the audio. Push the samples up to an event before the event
+    /// (eSpeak NG delivers each buffer with the events in it). Keeps only the last 0.35 s.
+    pub fn push_audio(&mut self, samples: &[f32], rate: u32) {
+        if rate == 0 {
+            return;
+        }
+        if self.rate != rate {
+            self.audio_t0 += self.audio.len() as f64 / f64::from(rate);
+            self.audio.clear();
+            self.rate = rate;
+        }
+        self.audio.extend_from_slice(samples);
+        let keep = ((AUDIO_WINDOW_S + 0.05) * f64::from(rate)) as usize;
+        if self.audio.len() > 2 * keep {
+            let drop = self.audio.len() - keep;
+            self.audio.drain(..drop);
+            self.audio_t0 += drop as f64 / f64::from(rate);
         }
     }
 
@@ -75,10 +182,19 @@ impl Feeder {
     /// segment got.
     pub fn push(&mut self, stream: &mut Stream, ipa: &str, time: f64) -> Result<f64, Rejected> {
         let phone = if ipa.trim().is_empty() { PAUSE } else { ipa };
-        let closure = self.timing.voiceless_stop_closure_s;
-        let onset = if closure > 0.0 && is_voiceless_stop(phone) {
-            // The closure must not reach back over the previous phone's onset.
-            let onset = (time - closure).max(self.last_onset + 0.005).min(time);
+        let audio = (!self.audio.is_empty()).then(|| {
+            let (w, t0) = window(&self.audio, self.audio_t0, self.rate, time);
+            (w, t0, self.rate)
+        });
+        let after_pause = self.last_phone_pause;
+        let onset = if let Some(onset) = stop_onset(
+            self.timing,
+            phone,
+            time,
+            self.last_onset,
+            after_pause,
+            audio,
+        ) {
             if time > onset {
                 stream.push(phone, onset, time - onset)?;
             } else {
@@ -96,6 +212,7 @@ impl Feeder {
             onset
         };
         self.last_onset = onset;
+        self.last_phone_pause = phone == PAUSE;
         self.pushed += 1;
         Ok(onset)
     }
@@ -121,7 +238,27 @@ impl Feeder {
 /// phone lasts until the next one's onset, the last until `end` (the audio's end). Runs of
 /// pauses merge; segments shorter than a millisecond are dropped.
 pub fn segments(events: &[PhonemeEvent], end: f64, timing: EventTiming) -> Vec<Segment> {
-    let closure = timing.voiceless_stop_closure_s;
+    segments_impl(events, end, timing, None)
+}
+
+/// [`segments`] with every stop placed over its acoustic closure in `audio` (the utterance's
+/// mono samples at `rate` Hz, from 0 s), as a [`Feeder`] given the audio does.
+pub fn segments_with_audio(
+    events: &[PhonemeEvent],
+    end: f64,
+    timing: EventTiming,
+    audio: &[f32],
+    rate: u32,
+) -> Vec<Segment> {
+    segments_impl(events, end, timing, Some((audio, rate)))
+}
+
+fn segments_impl(
+    events: &[PhonemeEvent],
+    end: f64,
+    timing: EventTiming,
+    audio: Option<(&[f32], u32)>,
+) -> Vec<Segment> {
     let mut onsets: Vec<(String, f64)> = Vec::with_capacity(events.len());
     let mut last = f64::NEG_INFINITY;
     let mut release: Option<f64> = None;
@@ -131,12 +268,18 @@ pub fn segments(events: &[PhonemeEvent], end: f64, timing: EventTiming) -> Vec<S
         } else {
             e.ipa.as_str()
         };
-        let onset = if closure > 0.0 && is_voiceless_stop(phone) {
-            release = Some(e.time);
-            (e.time - closure).max(last + 0.005).min(e.time)
-        } else {
-            release.take().map_or(e.time, |r| r.min(e.time)).max(last)
-        };
+        let around = audio.map(|(x, rate)| {
+            let (w, t0) = window(x, 0.0, rate, e.time);
+            (w, t0, rate)
+        });
+        let after_pause = onsets.last().is_none_or(|(p, _)| p == PAUSE);
+        let onset =
+            if let Some(onset) = stop_onset(timing, phone, e.time, last, after_pause, around) {
+                release = Some(e.time);
+                onset
+            } else {
+                release.take().map_or(e.time, |r| r.min(e.time)).max(last)
+            };
         last = onset;
         onsets.push((phone.to_string(), onset));
     }
