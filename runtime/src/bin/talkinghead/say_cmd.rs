@@ -142,6 +142,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         height,
         samples: a.video.samples(&gpu),
         view,
+        camera: a.video.camera(view, Default::default())?,
         ..Default::default()
     };
     let mut renderer = Renderer::new(&gpu, &model, settings)?;
