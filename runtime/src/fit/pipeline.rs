@@ -59,6 +59,8 @@ pub struct Session {
     pub model: Model,
     /// The model scale applied.
     pub scale: f64,
+    /// The tongue's scale relative to the scaled model's (1: not estimated).
+    pub tongue_scale: f64,
     /// The model's parameters at the reference frame (given, estimated from the landmarks by
     /// [`estimate_reference`], or the coarticulation mapping's at the reference time).
     pub y_ref: Vec<f64>,
@@ -66,6 +68,10 @@ pub struct Session {
     pub reference: (usize, f64),
     /// Start and end of the reference segment, s.
     pub reference_span: (f64, f64),
+    /// How the reference frame was chosen.
+    pub reference_kind: ReferenceKind,
+    /// How the coils are attached (and so how the EMA is placed).
+    pub attach: Attach,
     /// Head-mount reference positions (raw, at the reference frame) and marker names.
     pub mount: Vec<(String, DVec3)>,
     /// Data (head-normalised) → model frame.
@@ -121,39 +127,126 @@ fn base(phone: &str) -> String {
     phone.replace('ː', "")
 }
 
-/// The reference frame: the middle of the [p] of [apa] (else of the first bilabial between
-/// vowels, else of the first bilabial).
+/// How the reference frame was chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReferenceKind {
+    /// At a time the user gave (`--reference-time`).
+    Given,
+    /// The [p] of [apa] (the paper's).
+    Apa,
+    /// A rest frame: the middle of the longest silent pause.
+    Rest,
+    /// A bilabial closure (between vowels where there is one).
+    Bilabial,
+}
+
+impl ReferenceKind {
+    /// A short description for reports.
+    pub fn describe(self) -> &'static str {
+        match self {
+            ReferenceKind::Given => "the given time",
+            ReferenceKind::Apa => "the [p] of [apa]",
+            ReferenceKind::Rest => "a rest frame (the middle of the longest pause)",
+            ReferenceKind::Bilabial => "a bilabial closure",
+        }
+    }
+}
+
+/// The reference frame: the middle of the segment [`find_reference_segment`] chooses.
 pub fn find_reference(recs: &[Recording]) -> Result<(usize, f64)> {
     let (ri, a, b) = find_reference_segment(recs)?;
     Ok((ri, (a + b) / 2.0))
 }
 
 /// The reference segment: the utterance index and the start and end of the [p] of [apa] (else
-/// of the first bilabial between vowels, else of the first bilabial), seconds.
+/// a rest frame from the longest pause, else the first bilabial between vowels, else the first
+/// bilabial), seconds.
 pub fn find_reference_segment(recs: &[Recording]) -> Result<(usize, f64, f64)> {
+    choose_reference(recs, None).map(|(ri, a, b, _)| (ri, a, b))
+}
+
+/// The time span the recordings of `r` cover, seconds.
+fn recorded_span(r: &Recording) -> Option<(f64, f64)> {
+    match (&r.markers, &r.ema) {
+        (Some(m), _) if !m.frames.is_empty() => {
+            Some((0.0, (m.frames.len() - 1) as f64 / m.rate.max(1e-9)))
+        }
+        (_, Some(e)) if !e.times.is_empty() => Some((e.times[0], e.times[e.times.len() - 1])),
+        _ => None,
+    }
+}
+
+/// The reference segment and how it was chosen: `given` (utterance, time) if set (a 0.1 s
+/// span around it), else the [p] of [apa], else a rest frame (the middle 0.1 s of the longest
+/// silent pause the recordings cover, at least 0.06 s long), else a bilabial between vowels,
+/// else any bilabial.
+pub fn choose_reference(
+    recs: &[Recording],
+    given: Option<(usize, f64)>,
+) -> Result<(usize, f64, f64, ReferenceKind)> {
+    if let Some((ri, t)) = given {
+        let r = recs.get(ri).ok_or_else(|| {
+            Error::Invalid(format!(
+                "reference utterance {ri}: there are {}",
+                recs.len()
+            ))
+        })?;
+        let (a, b) = recorded_span(r)
+            .ok_or_else(|| Error::Invalid(format!("{}: no recorded frames", r.name)))?;
+        if !t.is_finite() || t < a || t > b {
+            return Err(Error::Invalid(format!(
+                "--reference-time {t} s is outside {}'s recording ({a:.3}-{b:.3} s)",
+                r.name
+            )));
+        }
+        return Ok((
+            ri,
+            (t - 0.05).max(a),
+            (t + 0.05).min(b),
+            ReferenceKind::Given,
+        ));
+    }
     for (ri, r) in recs.iter().enumerate() {
         let s = r.labels.segments();
         for w in s.windows(3) {
             if base(&w[0].phone) == "a" && base(&w[1].phone) == "p" && base(&w[2].phone) == "a" {
-                return Ok((ri, w[1].start, w[1].end));
+                return Ok((ri, w[1].start, w[1].end, ReferenceKind::Apa));
             }
         }
+    }
+    let mut rest: Option<(f64, usize, f64, f64)> = None;
+    for (ri, r) in recs.iter().enumerate() {
+        let Some((lo, hi)) = recorded_span(r) else {
+            continue;
+        };
+        for s in r.labels.segments().iter().filter(|s| s.is_pause()) {
+            let (a, b) = (s.start.max(lo), s.end.min(hi));
+            let d = b - a;
+            if d >= 0.06 && rest.is_none_or(|x| d > x.0) {
+                let c = (a + b) / 2.0;
+                let h = (d / 4.0).min(0.05);
+                rest = Some((d, ri, c - h, c + h));
+            }
+        }
+    }
+    if let Some((_, ri, a, b)) = rest {
+        return Ok((ri, a, b, ReferenceKind::Rest));
     }
     for (ri, r) in recs.iter().enumerate() {
         let s = r.labels.segments();
         for w in s.windows(3) {
             if is_bilabial(&w[1].phone) && is_vowel(&w[0].phone) && is_vowel(&w[2].phone) {
-                return Ok((ri, w[1].start, w[1].end));
+                return Ok((ri, w[1].start, w[1].end, ReferenceKind::Bilabial));
             }
         }
     }
     for (ri, r) in recs.iter().enumerate() {
         if let Some(s) = r.labels.segments().iter().find(|s| is_bilabial(&s.phone)) {
-            return Ok((ri, s.start, s.end));
+            return Ok((ri, s.start, s.end, ReferenceKind::Bilabial));
         }
     }
     Err(Error::Invalid(
-        "no reference frame: no utterance has a bilabial ([apa] is preferred)".into(),
+        "no reference frame: no utterance has a pause of at least 0.06 s or a bilabial; give --reference-time".into(),
     ))
 }
 
@@ -202,7 +295,19 @@ impl Session {
     /// the model by hand to the reference segment), else the default coarticulation mapping's
     /// values at the reference time.
     pub fn align(model: &Model, recs: &[Recording], y_ref: Option<&[f64]>) -> Result<Session> {
-        let (ri, span_a, span_b) = find_reference_segment(recs)?;
+        Session::align_at(model, recs, y_ref, None, Attach::Landmarks)
+    }
+
+    /// [`Session::align`] with the reference frame at `given` (utterance, time) when set (see
+    /// [`choose_reference`]).
+    pub fn align_at(
+        model: &Model,
+        recs: &[Recording],
+        y_ref: Option<&[f64]>,
+        given: Option<(usize, f64)>,
+        attach: Attach,
+    ) -> Result<Session> {
+        let (ri, span_a, span_b, kind) = choose_reference(recs, given)?;
         let t_ref = (span_a + span_b) / 2.0;
         let mut yf = vec![0.0f32; model.parameters.len()];
         match y_ref {
@@ -230,9 +335,12 @@ impl Session {
         let mut session = Session {
             model: model.clone(),
             scale: 1.0,
+            tongue_scale: 1.0,
             y_ref,
             reference: (ri, t_ref),
             reference_span: (span_a, span_b),
+            reference_kind: kind,
+            attach,
             mount: Vec::new(),
             to_model: Similarity::IDENTITY,
             ema_place: None,
@@ -306,7 +414,75 @@ impl Session {
             session.model = scale_model(model, k as f32);
         }
         // EMA placement.
-        if let Some(ema) = &recs[ri].ema {
+        if let (Some(ema), Attach::Data) = (&recs[ri].ema, attach) {
+            // The coils' sites are unknown: only the head-fixed reference coils place the EMA
+            // (the upper incisor on the incisal edge, the nose bridge on the nasion), and with
+            // markers the upper-lip coil on its marker. One reference coil: the EMA's axes are
+            // kept (a head-corrected recording's x is about the occlusal plane's).
+            let mut pose = session.model.rest_pose();
+            session.model.deform(&yf, &mut pose);
+            let mid = |n: &str| {
+                session.model.landmark(n).map(|at| {
+                    let mut p = session.model.position(&pose, at).as_dvec3();
+                    p.x = 0.0;
+                    p
+                })
+            };
+            let mean_of = |coil: &str| -> Option<DVec3> {
+                let c = ema.index(coil)?;
+                let v: Vec<DVec3> = ema.coils[c].iter().flatten().copied().collect();
+                (!v.is_empty()).then(|| v.iter().sum::<DVec3>() / v.len() as f64)
+            };
+            let mut from = Vec::new();
+            let mut to = Vec::new();
+            for (coil, site) in [
+                ("upper_incisor", "upper_incisor_tip"),
+                ("nose_bridge", "nasion"),
+            ] {
+                if let (Some(e), Some(m)) = (mean_of(coil), mid(site)) {
+                    from.push(e);
+                    to.push(m);
+                }
+            }
+            session.ema_place = match from.len() {
+                0 => None,
+                1 => {
+                    let zero = Midsagittal {
+                        angle: 0.0,
+                        ty: 0.0,
+                        tz: 0.0,
+                    };
+                    let q = zero.apply(from[0]);
+                    Some(Midsagittal {
+                        angle: 0.0,
+                        ty: to[0].y - q.y,
+                        tz: to[0].z - q.z,
+                    })
+                }
+                _ => Midsagittal::fit(&from, &to),
+            };
+            if session.ema_place.is_none() {
+                // No reference coil: the coils' centroid on their sites' centroid.
+                let ci = frame_index(&ema.times, t_ref);
+                let (mut e, mut m) = (Vec::new(), Vec::new());
+                for (c, name) in ema.names.iter().enumerate() {
+                    if let (Some(v), Some(q)) = (
+                        ema.coils[c].get(ci).copied().flatten(),
+                        mid(point_landmark(name)),
+                    ) {
+                        e.push(v);
+                        m.push(q);
+                    }
+                }
+                let ce = e.iter().sum::<DVec3>() / e.len().max(1) as f64;
+                let cm = m.iter().sum::<DVec3>() / m.len().max(1) as f64;
+                session.ema_place = Some(Midsagittal {
+                    angle: 0.0,
+                    ty: cm.y - ce.y,
+                    tz: cm.z - ce.x,
+                });
+            }
+        } else if let Some(ema) = &recs[ri].ema {
             if recs[ri].markers.is_none() {
                 // No markers, so no ICP: the model is scaled by the spread of the coils at the
                 // reference frame against that of their sites on the model.
@@ -462,8 +638,8 @@ impl Session {
             });
             let dt = (ema.times[ema.times.len() - 1] - ema.times[0]) / (ema.times.len() - 1) as f64;
             for (c, n) in ema.names.iter().enumerate() {
-                if n == "upper_incisor" {
-                    continue; // head-fixed reference, used for the placement only
+                if !FITTED_COILS.contains(&n.as_str()) {
+                    continue; // head-fixed references (placement only) and unknown coils
                 }
                 let axis = |a: usize| -> Vec<Option<f64>> {
                     let raw: Vec<Option<f64>> =
@@ -565,6 +741,17 @@ pub fn add_inner_lips(prepared: &mut [Prepared], seed: u64) -> Result<InnerLipEs
     }
     Ok(est)
 }
+
+/// The coils fitted (on the tongue, jaw and lips); the others (`upper_incisor`, `nose_bridge`,
+/// the mastoids: head-fixed references; `velum` and unknown names) are not.
+pub const FITTED_COILS: [&str; 6] = [
+    "tongue_tip",
+    "tongue_body",
+    "tongue_dorsum",
+    "lower_incisor",
+    "upper_lip",
+    "lower_lip",
+];
 
 /// Height of a face marker's centre above the skin, mm, where a marker sits on a landmark
 /// (the simulator's markers; a typical 4 mm hemispherical marker on tape).
@@ -700,15 +887,20 @@ pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<Vi
         let landmark = model
             .landmark(point_landmark(name))
             .filter(|at| at.mesh == mesh)
+            .filter(|_| !(reference.planar[k] && session.attach == Attach::Data))
             .map(|at| at.vertex);
         let region = lip_region(model, name, mesh);
         let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
         let pos = &pose.positions[mesh];
         let v1 = landmark.unwrap_or_else(|| {
             if reference.planar[k] {
-                // A coil: the nearest vertex, across the midline counted three times over.
+                // A coil: the nearest vertex (of its lip for a lip coil), across the midline
+                // counted three times over.
                 let mut best = (f64::INFINITY, 0u32);
                 for (i, q) in pos.iter().enumerate() {
+                    if !inside(i as u32) {
+                        continue;
+                    }
                     let mut d = q.as_dvec3() - p;
                     d.x *= 3.0;
                     if d.length_squared() < best.0 {
@@ -758,6 +950,7 @@ pub fn estimate_reference(
     session: &Session,
     reference: &Prepared,
     weights: Weights,
+    coils: bool,
 ) -> Result<Vec<f64>> {
     let model = &session.model;
     let row = reference_row(session, reference);
@@ -767,7 +960,7 @@ pub fn estimate_reference(
         let (Some(p), Some(mesh)) = (row[k], point_mesh(model, name)) else {
             continue;
         };
-        if name.starts_with("inner_") {
+        if name.starts_with("inner_") || (reference.planar[k] && !coils) {
             continue;
         }
         let Some(at) = model
@@ -806,11 +999,20 @@ pub fn estimate_reference(
         return Ok(y);
     }
     let obj = objective(session, &markers, weights);
+    // What these points cannot see stays at its neutral value (not wherever the optimiser
+    // would push it).
+    let planar: Vec<bool> = targets.iter().map(|t| t.planar).collect();
+    let free = observable(&obj, &y, &planar);
+    for (k, f) in free.iter().enumerate() {
+        if !f {
+            y[k] = f64::from(model.parameters[k].neutral);
+        }
+    }
     let mut opt = Optimiser::new(Settings {
         max_iterations: 60,
         ..Settings::default()
     });
-    opt.fit_frame(&obj, &targets, &mut y, None);
+    opt.fit_frame(&obj, &targets, &mut y, Some(&free));
     Ok(y)
 }
 
@@ -832,6 +1034,9 @@ pub struct Fitted {
     pub evaluations: usize,
     /// Per point: the sum of its residuals (mm) and the number of frames it was present.
     pub per_point: Vec<(f64, usize)>,
+    /// `point_residual[i][k]`: point `k`'s residual at frame `i`, mm (NaN where not fitted or
+    /// missing; a coil's midsagittal components only).
+    pub point_residual: Vec<Vec<f64>>,
 }
 
 /// A parameter whose Jacobian (over all points, a coil's midsagittal components only) is below
@@ -892,6 +1097,7 @@ pub fn fit_utterance(
     let mut iterations = 0;
     let mut evaluations = 0;
     let mut per_point = vec![(0.0, 0usize); p.names.len()];
+    let mut point_residual = Vec::with_capacity(p.points.len());
     let mut last: Option<Vec<f64>> = None;
     for (i, row) in p.points.iter().enumerate() {
         if !p.speech[i] {
@@ -926,18 +1132,22 @@ pub fn fit_utterance(
                     n += 1;
                 }
             }
+            let mut pr = vec![f64::NAN; p.names.len()];
             for (k, t) in targets.iter().enumerate() {
                 if let Some(r) = Objective::residual(optimiser.markers()[k], t) {
                     per_point[k].0 += r.length();
                     per_point[k].1 += 1;
+                    pr[k] = r.length();
                 }
             }
+            point_residual.push(pr);
             marker_residual.push(if n > 0 { s / n as f64 } else { f64::NAN });
             fitted += 1;
             progress();
         } else {
             residual.push(f64::NAN);
             marker_residual.push(f64::NAN);
+            point_residual.push(vec![f64::NAN; p.names.len()]);
         }
         for (o, v) in yf.iter_mut().zip(&y) {
             *o = *v as f32;
@@ -952,6 +1162,7 @@ pub fn fit_utterance(
         iterations,
         evaluations,
         per_point,
+        point_residual,
     })
 }
 
@@ -981,8 +1192,11 @@ pub struct Resynthesis {
     pub markers: Vec<VirtualMarker>,
     /// The fits, one per utterance.
     pub fitted: Vec<Fitted>,
-    /// Fitting passes over every frame (1 + [`Options::refine_markers`]).
+    /// Fitting passes over every frame (1 + the most of [`Options::refine_markers`] and
+    /// [`Options::refine_coils`]).
     pub passes: usize,
+    /// Which parameters were fitted (see [`observable`]); the others held their reference value.
+    pub free: Vec<bool>,
     /// Wall-clock seconds spent in the per-frame fits of all passes (one thread).
     pub fit_seconds: f64,
     /// CPU seconds of the fitting thread (Linux: `/proc/thread-self/stat`, 10 ms resolution),
@@ -1012,6 +1226,27 @@ pub struct Options {
     /// whole session ([`refine_markers`]), fit again. 0 (the paper's eq. 7 as it stands) by
     /// default; the alternation converges slowly, 4 rounds get most of it.
     pub refine_markers: usize,
+    /// The reference frame (utterance index, time in seconds); `None` chooses one (see
+    /// [`choose_reference`]).
+    pub reference: Option<(usize, f64)>,
+    /// Where the EMA coils sit on the model.
+    pub attach: Attach,
+    /// Rounds of re-attaching every coil where the model's surface best follows it over the
+    /// session ([`refine_coils`]) and fitting again (with [`Attach::Data`]).
+    pub refine_coils: usize,
+}
+
+/// Where the EMA coils are attached on the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Attach {
+    /// At their conventional landmarks (`tongue_blade`, `tongue_body`, `tongue_dorsum`,
+    /// `lower_incisor_tip`…), which also set the reference pose: right only where the coils were
+    /// glued exactly there (the non-realistic simulator).
+    Landmarks,
+    /// Estimated from the data: each coil on the nearest surface of its articulator at the
+    /// reference frame, then refined over the session ([`refine_coils`]); the coils take no
+    /// part in estimating the reference pose.
+    Data,
 }
 
 impl Default for Options {
@@ -1020,6 +1255,9 @@ impl Default for Options {
             weights: Weights::default(),
             marker_cutoff: MARKER_CUTOFF,
             refine_markers: 0,
+            reference: None,
+            attach: Attach::Landmarks,
+            refine_coils: 3,
         }
     }
 }
@@ -1136,6 +1374,141 @@ pub fn refine_markers(
         .collect()
 }
 
+/// Half-width of the midsagittal strip in which [`refine_coils`] looks for a coil's site, mm
+/// (model scale 1).
+pub const COIL_STRIP: f32 = 3.0;
+
+/// Weight of a coil attachment's height `u` above its triangle in [`refine_coils`], per frame:
+/// a coil glued to a deformable surface sits on it (a rigid body's coil, the jaw's, may sit
+/// anywhere on it).
+pub const COIL_HEIGHT_WEIGHT: f64 = 0.2;
+
+/// Re-attaches every EMA coil where the model's surface best follows it over the session: over
+/// the triangles of its articulator's midsagittal strip ([`COIL_STRIP`]; the whole tongue
+/// length for a tongue coil, the lower teeth for the jaw coil, its own lip for a lip coil), the
+/// coordinates `(s, t, u)` of eq. 7 that minimise the midsagittal `Σ |q_i − p_i|²` over the
+/// fitted frames (every second speech frame), with a coil on a deformable surface kept near it
+/// and within its triangle, and the attachment with the least residual. Face markers are
+/// unchanged.
+pub fn refine_coils(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+) -> Vec<VirtualMarker> {
+    let model = &session.model;
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut rest = model.rest_pose();
+    model.deform(&yf, &mut rest);
+    let planar = &prepared[session.reference.0].planar;
+    let strip = COIL_STRIP * session.scale as f32;
+    let lower_teeth = model.mesh_index("lower_teeth");
+    let mut cands: Vec<Vec<[u32; 3]>> = Vec::with_capacity(markers.len());
+    for (k, m) in markers.iter().enumerate() {
+        if !planar.get(k).copied().unwrap_or(false) {
+            cands.push(Vec::new());
+            continue;
+        }
+        let region = lip_region(model, &m.name, m.mesh);
+        let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
+        let pos = &rest.positions[m.mesh];
+        let mut list = Vec::new();
+        for t in &model.meshes[m.mesh].triangles {
+            if t.iter()
+                .all(|&v| inside(v) && pos[v as usize].x.abs() <= strip)
+            {
+                list.extend(t.iter().map(|&v| starting_at(t, v)));
+            }
+        }
+        if list.is_empty() {
+            list.push(m.vertices);
+        }
+        cands.push(list);
+    }
+    type Acc = (glam::DMat3, DVec3, f64, usize);
+    let mut acc: Vec<Vec<Acc>> = cands
+        .iter()
+        .map(|c| vec![(glam::DMat3::ZERO, DVec3::ZERO, 0.0, 0); c.len()])
+        .collect();
+    let w = glam::DMat3::from_diagonal(DVec3::new(0.05, 1.0, 1.0));
+    let mut pose = model.rest_pose();
+    let mut y = vec![0.0f32; model.parameters.len()];
+    for (p, f) in prepared.iter().zip(fitted) {
+        for i in (0..p.points.len()).filter(|&i| p.speech[i]).step_by(2) {
+            if i >= f.track.len() {
+                break;
+            }
+            y.copy_from_slice(f.track.frame(i));
+            model.deform(&y, &mut pose);
+            for (k, m) in markers.iter().enumerate() {
+                if cands[k].is_empty() {
+                    continue;
+                }
+                let Some(target) = p.points[i].get(k).copied().flatten() else {
+                    continue;
+                };
+                let pos = &pose.positions[m.mesh];
+                let nrm = &pose.normals[m.mesh];
+                for (ci, v) in cands[k].iter().enumerate() {
+                    let v1 = pos[v[0] as usize].as_dvec3();
+                    let a = glam::DMat3::from_cols(
+                        pos[v[1] as usize].as_dvec3() - v1,
+                        pos[v[2] as usize].as_dvec3() - v1,
+                        nrm[v[0] as usize].as_dvec3().normalize_or_zero(),
+                    );
+                    let d = target - v1;
+                    let e = &mut acc[k][ci];
+                    e.0 += a.transpose() * w * a;
+                    e.1 += a.transpose() * (w * d);
+                    e.2 += d.dot(w * d);
+                    e.3 += 1;
+                }
+            }
+        }
+    }
+    markers
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let rigid = Some(m.mesh) == lower_teeth;
+            let mut best = (f64::INFINITY, m.clone());
+            for (ci, v) in cands[k].iter().enumerate() {
+                let (mut ata, atd, dd, n) = acc[k][ci];
+                if n == 0 {
+                    continue;
+                }
+                if !rigid {
+                    ata.z_axis.z += COIL_HEIGHT_WEIGHT * n as f64;
+                }
+                // A little ridge keeps (s, t) defined where the frames do not.
+                for c in 0..3 {
+                    ata.col_mut(c)[c] += 1e-6 * n as f64;
+                }
+                if ata.determinant().abs() < 1e-12 {
+                    continue;
+                }
+                let c = ata.inverse() * atd;
+                if !rigid && (c.x < -0.25 || c.y < -0.25 || c.x + c.y > 1.25) {
+                    continue; // off its triangle: another candidate covers it
+                }
+                let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
+                if r < best.0 {
+                    best = (
+                        r,
+                        VirtualMarker {
+                            name: m.name.clone(),
+                            mesh: m.mesh,
+                            vertices: *v,
+                            coords: [c.x as f32, c.y as f32, c.z as f32],
+                        },
+                    );
+                }
+            }
+            best.1
+        })
+        .collect()
+}
+
 /// Runs sections 4.1–4.3 over a session: align, prepare, estimate inner lips, define virtual
 /// markers at the reference frame, fit every frame. `y_ref`: the model's parameters at the
 /// reference frame (the paper adjusts them by hand); `None` estimates them from the points
@@ -1149,17 +1522,30 @@ pub fn resynthesise(
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Resynthesis> {
     let weights = options.weights;
+    if recs.is_empty() {
+        return Err(Error::Invalid("an empty session: nothing to fit".into()));
+    }
     let align = |y: Option<&[f64]>| {
-        Session::align(model, recs, y).map(|mut s| {
+        Session::align_at(model, recs, y, options.reference, options.attach).map(|mut s| {
             s.marker_cutoff = options.marker_cutoff;
             s
         })
     };
     let mut session = align(y_ref)?;
+    let data = options.attach == Attach::Data;
     if y_ref.is_none() {
+        if data && session.reference_kind == ReferenceKind::Rest {
+            // At rest: the neutral pose, which the face markers (if any) then adjust.
+            let neutral: Vec<f64> = model
+                .parameters
+                .iter()
+                .map(|p| f64::from(p.neutral))
+                .collect();
+            session = align(Some(&neutral))?;
+        }
         for _ in 0..2 {
             let p = session.prepare(&recs[session.reference.0])?;
-            let y = estimate_reference(&session, &p, weights)?;
+            let y = estimate_reference(&session, &p, weights, !data)?;
             session = align(Some(&y))?;
         }
     }
@@ -1196,17 +1582,29 @@ pub fn resynthesise(
         .iter()
         .map(|p| p.speech.iter().filter(|&&s| s).count())
         .sum();
-    let passes = 1 + options.refine_markers;
+    let coil_rounds = if data && prepared[session.reference.0].planar.iter().any(|&p| p) {
+        options.refine_coils
+    } else {
+        0
+    };
+    let passes = 1 + options.refine_markers.max(coil_rounds);
     let mut done = 0;
     let start = std::time::Instant::now();
     let cpu0 = thread_cpu_seconds();
     let mut fitted = Vec::new();
+    let mut free_last = vec![true; model.parameters.len()];
     for pass in 0..passes {
         if pass > 0 {
-            markers = refine_markers(&session, &prepared, &fitted, &markers);
+            if pass <= options.refine_markers {
+                markers = refine_markers(&session, &prepared, &fitted, &markers);
+            }
+            if pass <= coil_rounds {
+                markers = refine_coils(&session, &prepared, &fitted, &markers);
+            }
         }
         let obj = objective(&session, &markers, weights);
         let free = observable(&obj, &session.y_ref, &prepared[session.reference.0].planar);
+        free_last.clone_from(&free);
         let mut opt = optimiser();
         fitted.clear();
         for p in &prepared {
@@ -1229,6 +1627,7 @@ pub fn resynthesise(
         markers,
         fitted,
         passes,
+        free: free_last,
         fit_seconds,
         fit_cpu_seconds,
     })

@@ -128,8 +128,15 @@ impl MarkerRecording {
                     }
                     "FREQUENCY" => {
                         let v = parse_num(name, line, fields.get(1).copied().unwrap_or(""))?;
-                        if v <= 0.0 {
-                            return Err(parse_err(name, line, "FREQUENCY must be positive"));
+                        if v <= 0.0 || v > super::formats::MAX_RATE {
+                            return Err(parse_err(
+                                name,
+                                line,
+                                format!(
+                                    "FREQUENCY {v} is not in (0, {}] Hz",
+                                    super::formats::MAX_RATE
+                                ),
+                            ));
                         }
                         rate = Some(v);
                     }
@@ -394,6 +401,13 @@ impl EmaRecording {
             return Err(Error::Parse {
                 path: name.into(),
                 message: "fewer than two samples".into(),
+            });
+        }
+        let span = times[times.len() - 1] - times[0];
+        if !(span.is_finite() && span <= 1e5) {
+            return Err(Error::Parse {
+                path: name.into(),
+                message: format!("the samples span {span} s (at most 100000 s)"),
             });
         }
         Ok(EmaRecording {

@@ -8,7 +8,7 @@ use talkinghead::analysis::{format_table, table_row};
 use talkinghead::audio::WavFormat;
 use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words, Utterance};
 use talkinghead::fit::pipeline::{
-    accuracy, correlation_rows, resynthesise, Options, Recording, Session,
+    accuracy, correlation_rows, resynthesise, Attach, Options, Recording, Session,
 };
 use talkinghead::fit::simulate::{simulate_labels, speak, Speaker, COILS};
 use talkinghead::fit::{Distance, EmaRecording, MarkerRecording, Weights};
@@ -221,14 +221,55 @@ pub struct ResynthArgs {
     /// paper's manual adjustment).
     #[arg(long)]
     true_reference: bool,
+    /// The reference frame: a time in seconds in the first utterance, or `NAME:SECONDS`
+    /// (default: the [p] of [apa], else the middle of the longest pause, else a bilabial).
+    #[arg(long)]
+    reference_time: Option<String>,
+    /// Where the EMA coils sit on the model: `data` estimates it (the nearest surface of each
+    /// coil's articulator at the reference frame, refined over the session), `landmarks` takes
+    /// the conventional sites (right only for coils glued exactly there).
+    #[arg(long, value_enum, default_value_t = AttachArg::Data)]
+    attach: AttachArg,
+    /// Rounds of re-attaching every coil where the model best follows it over the session
+    /// (with `--attach data`).
+    #[arg(long, default_value_t = 3)]
+    refine_coils: usize,
+    /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from
+    /// the extension and content).
+    #[arg(long)]
+    ema_format: Option<String>,
+    /// Channel-to-coil map of the --ema files, `COIL=X:Y,…` (channel names or 1-based
+    /// indices, `-` negates) or `COIL=SENSOR,…` for 3D sensor formats (default per format; see
+    /// docs/recordings.md).
+    #[arg(long)]
+    channels: Option<String>,
+    /// Millimetres per unit of the --ema files (default per format).
+    #[arg(long)]
+    ema_units: Option<f64>,
+    /// Axes of a 3D sensor format, `FORWARD,UP,LEFT` of its x y z (`-y,z,x`).
+    #[arg(long)]
+    axes: Option<String>,
+    /// No head correction from the reference coils (nose bridge and mastoids).
+    #[arg(long)]
+    no_head_correction: bool,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
 }
 
+/// Where the coils sit.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum AttachArg {
+    /// Estimated from the data.
+    Data,
+    /// At the conventional landmarks.
+    Landmarks,
+}
+
 struct Loaded {
     recs: Vec<Recording>,
-    truth: Vec<Track>,
+    /// The simulator's true parameters per utterance, where a `U.truth.tsv` is there.
+    truth: Vec<Option<Track>>,
     inner: Vec<Option<MarkerRecording>>,
     audio: Vec<Option<PathBuf>>,
     /// The simulated marker noise (RMS, mm), from a simulated session's simulation.json.
@@ -264,22 +305,28 @@ fn read_manifest(dir: &Path, with_markers: bool) -> Result<Loaded> {
         }
         let base = dir.join(f[0]);
         let labels = read_file(&base.with_extension("json"), None, &ReadOptions::default())?;
+        let ep = base.with_extension("ema.tsv");
+        let kp = base.with_extension("markers.tsv");
         l.recs.push(Recording {
             name: f[0].to_string(),
             corpus: f[1].to_string(),
-            markers: if with_markers {
-                Some(MarkerRecording::read(&base.with_extension("markers.tsv"))?)
+            markers: if with_markers && kp.exists() {
+                Some(MarkerRecording::read(&kp)?)
             } else {
                 None
             },
-            ema: Some(EmaRecording::read(&base.with_extension("ema.tsv"))?),
+            ema: if ep.exists() {
+                Some(EmaRecording::read(&ep)?)
+            } else {
+                None
+            },
             labels,
         });
         let tp = base.with_extension("truth.tsv");
         l.truth.push(if tp.exists() {
-            Track::read(&tp)?
+            Some(Track::read(&tp)?)
         } else {
-            Track::new(vec![], 60.0, 0.0)?
+            None
         });
         let wav = base.with_extension("wav");
         l.audio.push(wav.exists().then_some(wav));
@@ -323,25 +370,80 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         if a.markers.is_empty() && a.ema.is_empty() {
             return Err(Error::Invalid("give --markers, --ema or both".into()));
         }
+        let ema_options = talkinghead::fit::EmaOptions {
+            format: match &a.ema_format {
+                None => None,
+                Some(f) => Some(talkinghead::fit::EmaFormat::from_name(f).ok_or_else(|| {
+                    Error::Invalid(format!(
+                        "--ema-format {f}: expected tsv, est, mocha, pos, wave or txy"
+                    ))
+                })?),
+            },
+            channels: a.channels.clone().unwrap_or_default(),
+            mm_per_unit: match a.ema_units {
+                Some(u) if !(u.is_finite() && u > 0.0) => {
+                    return Err(Error::Invalid(format!(
+                        "--ema-units must be a positive number, not {u}"
+                    )))
+                }
+                u => u,
+            },
+            axes: a.axes.clone().unwrap_or_default(),
+            no_head_correction: a.no_head_correction,
+        };
         let mut recs = Vec::new();
         for i in 0..n {
             recs.push(Recording {
                 name: stem(&a.labels[i]),
                 corpus: "all".into(),
                 markers: match a.markers.get(i) {
-                    Some(p) if !a.ema_only => Some(MarkerRecording::read(p)?),
+                    Some(p) if !a.ema_only => Some(talkinghead::fit::read_markers(p)?),
                     _ => None,
                 },
-                ema: a.ema.get(i).map(|p| EmaRecording::read(p)).transpose()?,
-                labels: read_file(&a.labels[i], None, &ReadOptions::default())?,
+                ema: a
+                    .ema
+                    .get(i)
+                    .map(|p| talkinghead::fit::read_ema(p, &ema_options))
+                    .transpose()?,
+                labels: talkinghead::fit::labels::read_labels(&a.labels[i])?,
             });
         }
         Loaded {
-            truth: vec![Track::new(vec![], 60.0, 0.0)?; n],
+            truth: vec![None; n],
             inner: vec![None; n],
             audio: (0..n).map(|i| a.audio.get(i).cloned()).collect(),
             marker_noise: None,
             recs,
+        }
+    };
+    if loaded.recs.is_empty() {
+        std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
+        println!("an empty session (no utterances): nothing to fit");
+        return Ok(());
+    }
+    let reference = match &a.reference_time {
+        None => None,
+        Some(s) => {
+            let (name, t) = match s.rsplit_once(':') {
+                Some((n, t)) => (Some(n), t),
+                None => (None, s.as_str()),
+            };
+            let t: f64 = t.trim().parse().map_err(|_| {
+                Error::Invalid(format!(
+                    "--reference-time {s}: expected SECONDS or NAME:SECONDS"
+                ))
+            })?;
+            let ri = match name {
+                None => 0,
+                Some(n) => loaded
+                    .recs
+                    .iter()
+                    .position(|r| r.name == n)
+                    .ok_or_else(|| {
+                        Error::Invalid(format!("--reference-time {s}: no utterance `{n}`"))
+                    })?,
+            };
+            Some((ri, t))
         }
     };
     for audio in loaded.audio.iter().flatten() {
@@ -379,12 +481,11 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         )
     } else if a.true_reference {
         let (ri, t) = talkinghead::fit::pipeline::find_reference(&loaded.recs)?;
-        let tr = &loaded.truth[ri];
-        if tr.is_empty() {
+        let Some(tr) = loaded.truth[ri].as_ref().filter(|t| !t.is_empty()) else {
             return Err(Error::Invalid(
                 "--true-reference needs the simulator's truth files".into(),
             ));
-        }
+        };
         let mut y = vec![0.0f32; tr.names().len()];
         tr.sample(t, &mut y);
         Some(y.iter().map(|&v| f64::from(v)).collect())
@@ -400,6 +501,12 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             weights,
             marker_cutoff: a.marker_cutoff,
             refine_markers: a.refine_markers,
+            reference,
+            attach: match a.attach {
+                AttachArg::Data => Attach::Data,
+                AttachArg::Landmarks => Attach::Landmarks,
+            },
+            refine_coils: a.refine_coils,
         },
         |done, total| {
             let pct = done * 100 / total.max(1);
@@ -416,17 +523,31 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     for (r, f) in loaded.recs.iter().zip(&res.fitted) {
         let base = a.out.join(&r.name);
         f.track.write(&base.with_extension("track.tsv"))?;
-        let mut s = String::from("time\tresidual_mm\tmarker_residual_mm\n");
+        let names = &res.prepared[res.session.reference.0].names;
+        let mut s = String::from("time\tresidual_mm\tmarker_residual_mm");
+        for n in names {
+            s.push_str(&format!("\t{n}_mm"));
+        }
+        s.push('\n');
         for (i, (x, m)) in f.residual.iter().zip(&f.marker_residual).enumerate() {
-            s.push_str(&format!("{:.5}\t{x:.4}\t{m:.4}\n", i as f64 / 60.0));
+            s.push_str(&format!("{:.5}\t{x:.4}\t{m:.4}", i as f64 / 60.0));
+            for v in f.point_residual.get(i).into_iter().flatten() {
+                s.push_str(&format!("\t{v:.4}"));
+            }
+            s.push('\n');
         }
         let rp = base.with_extension("residual.tsv");
         std::fs::write(&rp, s).map_err(|e| io(&rp, e))?;
     }
+    let utt_names: Vec<String> = loaded.recs.iter().map(|r| r.name.clone()).collect();
+    let report = talkinghead::fit::report::report_json(&res, &utt_names);
+    let rp = a.out.join("report.json");
+    std::fs::write(&rp, format!("{report:#}\n")).map_err(|e| io(&rp, e))?;
     println!(
-        "reference: {} at {:.3} s; model scale {:.4} ({}); {} virtual markers",
+        "reference: {} at {:.3} s ({}); model scale {:.4} ({}); {} virtual markers",
         loaded.recs[res.session.reference.0].name,
         res.session.reference.1,
+        res.session.reference_kind.describe(),
         res.session.scale,
         if res.session.mount.is_empty() {
             "from the coils' spread: no markers".to_string()
@@ -476,8 +597,26 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         line.push_str(&format!(" {n} {:.2};", s / c.max(1) as f64));
     }
     println!("{line}");
-    if loaded.truth.iter().any(|t| !t.is_empty()) {
-        let acc = accuracy(&res, &loaded.recs, &loaded.truth, &loaded.inner);
+    print_plausibility(&res);
+    if loaded.truth.iter().flatten().any(|t| !t.is_empty()) {
+        // Utterances without a truth file count for nothing (an empty track of the model's
+        // parameters).
+        let none = Track::new(
+            res.session
+                .model
+                .parameters
+                .iter()
+                .map(|p| p.name.clone())
+                .collect(),
+            60.0,
+            0.0,
+        )?;
+        let truth: Vec<Track> = loaded
+            .truth
+            .iter()
+            .map(|t| t.clone().unwrap_or_else(|| none.clone()))
+            .collect();
+        let acc = accuracy(&res, &loaded.recs, &truth, &loaded.inner);
         for (n, c) in &acc.per_parameter {
             println!("  correlation {n:<22} {c:.3}");
         }
@@ -521,6 +660,52 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// Prints the session's plausibility report (all of it is in `report.json`).
+fn print_plausibility(res: &talkinghead::fit::pipeline::Resynthesis) {
+    use talkinghead::fit::report;
+    let p = report::plausibility(res, None);
+    let frozen = report::frozen(res);
+    if !frozen.is_empty() {
+        let list: Vec<String> = frozen
+            .iter()
+            .map(|(n, v)| format!("{n} = {v:.3}"))
+            .collect();
+        println!("held (the data cannot see them): {}", list.join(", "));
+    }
+    let mut line = String::from("frames at a hard limit (min/max %):");
+    for s in &p.saturation {
+        if s.at_min > 0.0 || s.at_max > 0.0 {
+            line.push_str(&format!(
+                " {} {:.1}/{:.1};",
+                s.name,
+                100.0 * s.at_min,
+                100.0 * s.at_max
+            ));
+        }
+    }
+    println!("{line}");
+    let mut line = String::from("attachments (mm from the conventional site):");
+    for (a, planar) in report::attachments(res)
+        .iter()
+        .zip(&res.prepared[res.session.reference.0].planar)
+    {
+        if *planar {
+            line.push_str(&format!(
+                " {} on {} ({});",
+                a.name,
+                a.mesh,
+                a.from_landmark
+                    .map(|d| format!("{d:.1}"))
+                    .unwrap_or_else(|| "-".into())
+            ));
+        }
+    }
+    println!("{line}");
+    for w in &p.warnings {
+        eprintln!("talkinghead: warning: {w}");
+    }
 }
 
 /// Arguments of `correlate`.

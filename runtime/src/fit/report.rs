@@ -1,0 +1,285 @@
+//! The plausibility report of a resynthesis: how well each measured point is followed, how often
+//! each parameter sits at a hard limit, which parameters the data could not see (held, and at
+//! what value), and where every point was attached on the model.
+
+use glam::DVec3;
+
+use super::pipeline::{point_landmark, Resynthesis};
+
+/// A mean residual above this is flagged, mm.
+pub const RESIDUAL_WARNING: f64 = 2.0;
+
+/// A parameter at a hard limit in more than this fraction of the fitted frames is flagged
+/// (unless that limit is its neutral value: a lip at rest).
+pub const SATURATION_WARNING: f64 = 0.05;
+
+/// One point's fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointFit {
+    /// Point name.
+    pub name: String,
+    /// Whether it is an EMA coil (midsagittal).
+    pub coil: bool,
+    /// Mean residual over the frames it was fitted in, mm.
+    pub mean_residual: f64,
+    /// Frames it was fitted in.
+    pub frames: usize,
+}
+
+/// One parameter's use of its range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Saturation {
+    /// Parameter name.
+    pub name: String,
+    /// Fraction of the fitted frames at the hard minimum, and at the hard maximum.
+    pub at_min: f64,
+    /// See `at_min`.
+    pub at_max: f64,
+    /// Whether the hard minimum (maximum) is the parameter's neutral value.
+    pub min_is_neutral: bool,
+    /// See `min_is_neutral`.
+    pub max_is_neutral: bool,
+}
+
+/// Where a point was attached (eq. 7).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Attachment {
+    /// Point name.
+    pub name: String,
+    /// Mesh name.
+    pub mesh: String,
+    /// `v1 v2 v3`.
+    pub vertices: [u32; 3],
+    /// `(s, t, u)`.
+    pub coords: [f32; 3],
+    /// Its position at the reference pose, model frame, mm.
+    pub position: DVec3,
+    /// Distance (midsagittal for a coil) from its conventional landmark, mm, where there is
+    /// one.
+    pub from_landmark: Option<f64>,
+}
+
+/// The report of one utterance or of a session.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plausibility {
+    /// Per point.
+    pub points: Vec<PointFit>,
+    /// Per parameter.
+    pub saturation: Vec<Saturation>,
+    /// Frames fitted.
+    pub frames: usize,
+    /// Warnings (residual above [`RESIDUAL_WARNING`], saturation above
+    /// [`SATURATION_WARNING`]).
+    pub warnings: Vec<String>,
+}
+
+/// The session's report (`None`) or utterance `u`'s.
+pub fn plausibility(res: &Resynthesis, u: Option<usize>) -> Plausibility {
+    let model = &res.session.model;
+    let names = &res.prepared[res.session.reference.0].names;
+    let planar = &res.prepared[res.session.reference.0].planar;
+    let utts: Vec<usize> = match u {
+        Some(u) => vec![u],
+        None => (0..res.fitted.len()).collect(),
+    };
+    let mut points: Vec<PointFit> = names
+        .iter()
+        .zip(planar)
+        .map(|(n, &c)| PointFit {
+            name: n.clone(),
+            coil: c,
+            mean_residual: 0.0,
+            frames: 0,
+        })
+        .collect();
+    let np = model.parameters.len();
+    let (mut lo, mut hi) = (vec![0usize; np], vec![0usize; np]);
+    let mut frames = 0usize;
+    for &u in &utts {
+        let f = &res.fitted[u];
+        for (k, (s, c)) in f.per_point.iter().enumerate() {
+            if let Some(p) = points.get_mut(k) {
+                p.mean_residual += s;
+                p.frames += c;
+            }
+        }
+        let speech = &res.prepared[u].speech;
+        for (i, _) in speech
+            .iter()
+            .enumerate()
+            .take(f.track.len())
+            .filter(|(_, &s)| s)
+        {
+            frames += 1;
+            for (k, (&v, p)) in f.track.frame(i).iter().zip(&model.parameters).enumerate() {
+                let tol = 1e-3 * (p.hard_max - p.hard_min);
+                if v <= p.hard_min + tol {
+                    lo[k] += 1;
+                }
+                if v >= p.hard_max - tol {
+                    hi[k] += 1;
+                }
+            }
+        }
+    }
+    for p in &mut points {
+        p.mean_residual = if p.frames > 0 {
+            p.mean_residual / p.frames as f64
+        } else {
+            f64::NAN
+        };
+    }
+    let saturation: Vec<Saturation> = model
+        .parameters
+        .iter()
+        .enumerate()
+        .map(|(k, p)| Saturation {
+            name: p.name.clone(),
+            at_min: lo[k] as f64 / frames.max(1) as f64,
+            at_max: hi[k] as f64 / frames.max(1) as f64,
+            min_is_neutral: p.hard_min == p.neutral,
+            max_is_neutral: p.hard_max == p.neutral,
+        })
+        .collect();
+    let mut warnings = Vec::new();
+    for p in &points {
+        if p.mean_residual > RESIDUAL_WARNING {
+            warnings.push(format!(
+                "{} `{}`: mean residual {:.2} mm (above {RESIDUAL_WARNING} mm)",
+                if p.coil { "coil" } else { "marker" },
+                p.name,
+                p.mean_residual
+            ));
+        }
+    }
+    for s in &saturation {
+        for (frac, neutral, which) in [
+            (s.at_min, s.min_is_neutral, "minimum"),
+            (s.at_max, s.max_is_neutral, "maximum"),
+        ] {
+            if frac > SATURATION_WARNING && !neutral {
+                warnings.push(format!(
+                    "`{}` at its hard {which} in {:.1} % of the fitted frames (above {:.0} %)",
+                    s.name,
+                    100.0 * frac,
+                    100.0 * SATURATION_WARNING
+                ));
+            }
+        }
+    }
+    Plausibility {
+        points,
+        saturation,
+        frames,
+        warnings,
+    }
+}
+
+/// The parameters held (not fitted: the data cannot see them) and their values.
+pub fn frozen(res: &Resynthesis) -> Vec<(String, f64)> {
+    res.session
+        .model
+        .parameters
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| !res.free.get(*k).copied().unwrap_or(true))
+        .map(|(k, p)| (p.name.clone(), res.session.y_ref[k]))
+        .collect()
+}
+
+/// Every point's attachment.
+pub fn attachments(res: &Resynthesis) -> Vec<Attachment> {
+    let model = &res.session.model;
+    let yf: Vec<f32> = res.session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut pose = model.rest_pose();
+    model.deform(&yf, &mut pose);
+    let planar = &res.prepared[res.session.reference.0].planar;
+    res.markers
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let position = m.position(&pose).as_dvec3();
+            let coil = planar.get(k).copied().unwrap_or(false);
+            let from_landmark = model
+                .landmark(point_landmark(&m.name))
+                .filter(|at| at.mesh == m.mesh)
+                .map(|at| {
+                    let mut d = model.position(&pose, at).as_dvec3() - position;
+                    if coil {
+                        d.x = 0.0;
+                    }
+                    d.length()
+                });
+            Attachment {
+                name: m.name.clone(),
+                mesh: model.meshes[m.mesh].name.clone(),
+                vertices: m.vertices,
+                coords: m.coords,
+                position,
+                from_landmark,
+            }
+        })
+        .collect()
+}
+
+fn num(v: f64) -> serde_json::Value {
+    if v.is_finite() {
+        serde_json::json!((v * 1e4).round() / 1e4)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+fn to_json(p: &Plausibility) -> serde_json::Value {
+    serde_json::json!({
+        "frames": p.frames,
+        "points": p.points.iter().map(|q| serde_json::json!({
+            "name": q.name,
+            "coil": q.coil,
+            "mean_residual_mm": num(q.mean_residual),
+            "frames": q.frames,
+        })).collect::<Vec<_>>(),
+        "at_hard_limit": p.saturation.iter().map(|s| serde_json::json!({
+            "name": s.name,
+            "at_min": num(s.at_min),
+            "at_max": num(s.at_max),
+            "min_is_neutral": s.min_is_neutral,
+            "max_is_neutral": s.max_is_neutral,
+        })).collect::<Vec<_>>(),
+        "warnings": p.warnings,
+    })
+}
+
+/// The whole report as JSON (`report.json` of `resynth`): the session's and every utterance's
+/// plausibility, the frozen parameters, the reference and the attachments.
+pub fn report_json(res: &Resynthesis, names: &[String]) -> serde_json::Value {
+    let s = &res.session;
+    serde_json::json!({
+        "format": "talkinghead-resynthesis-report",
+        "version": 1,
+        "reference": {
+            "utterance": names.get(s.reference.0),
+            "time_s": num(s.reference.1),
+            "chosen_as": s.reference_kind.describe(),
+            "parameters": s.model.parameters.iter().zip(&s.y_ref)
+                .map(|(p, v)| (p.name.clone(), num(*v))).collect::<serde_json::Map<_, _>>(),
+        },
+        "model_scale": num(s.scale),
+        "tongue_scale": num(s.tongue_scale),
+        "frozen": frozen(res).into_iter().map(|(n, v)| serde_json::json!({"name": n, "value": num(v)})).collect::<Vec<_>>(),
+        "attachments": attachments(res).into_iter().map(|a| serde_json::json!({
+            "name": a.name,
+            "mesh": a.mesh,
+            "vertices": a.vertices,
+            "coords": a.coords.map(|c| num(f64::from(c))),
+            "position_mm": [num(a.position.x), num(a.position.y), num(a.position.z)],
+            "from_landmark_mm": a.from_landmark.map(num),
+        })).collect::<Vec<_>>(),
+        "session": to_json(&plausibility(res, None)),
+        "utterances": (0..res.fitted.len()).map(|u| {
+            let mut v = to_json(&plausibility(res, Some(u)));
+            v["name"] = serde_json::json!(names.get(u));
+            v
+        }).collect::<Vec<_>>(),
+    })
+}
