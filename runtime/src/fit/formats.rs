@@ -221,7 +221,13 @@ fn check_rate(name: &str, place: String, rate: f64) -> Result<f64> {
 }
 
 /// Parses a 2D map `COIL=X:Y[:Z],…` against `ch`, scaling by `mm`.
-fn map_channels(name: &str, ch: &Channels, spec: &str, mm: f64) -> Result<EmaRecording> {
+fn map_channels(
+    name: &str,
+    ch: &Channels,
+    spec: &str,
+    mm: f64,
+    default: bool,
+) -> Result<EmaRecording> {
     let mut names = Vec::new();
     let mut coils = Vec::new();
     let mut has_z = false;
@@ -242,12 +248,21 @@ fn map_channels(name: &str, ch: &Channels, spec: &str, mm: f64) -> Result<EmaRec
             )));
         }
         let mut axes = Vec::new();
+        let mut absent = false;
         for p in &parts {
             let (sign, p) = match p.trim().strip_prefix('-') {
                 Some(r) => (-1.0, r),
                 None => (1.0, p.trim()),
             };
-            axes.push((ch.find(p, item)?, sign));
+            match ch.find(p, item) {
+                Ok(c) => axes.push((c, sign)),
+                // The format's default map names channels a file may lack.
+                Err(_) if default => absent = true,
+                Err(e) => return Err(whole_err(name, e.to_string())),
+            }
+        }
+        if absent {
+            continue;
         }
         has_z |= axes.len() == 3;
         let series: Vec<Option<DVec3>> = (0..ch.times.len())
@@ -307,6 +322,20 @@ fn parse_axes(spec: &str) -> Result<[(usize, f64); 3]> {
 /// Maps 3D sensors to coils (`COIL=SENSOR,…`), then head-corrects (nose bridge and both
 /// mastoids) or applies the axes.
 fn map_sensors(
+    name: &str,
+    s: &Sensors,
+    spec: &str,
+    axes: &str,
+    mm: f64,
+    head_correction: bool,
+) -> Result<EmaRecording> {
+    map_sensors_inner(name, s, spec, axes, mm, head_correction).map_err(|e| match e {
+        Error::Invalid(m) => whole_err(name, m),
+        e => e,
+    })
+}
+
+fn map_sensors_inner(
     name: &str,
     s: &Sensors,
     spec: &str,
@@ -953,6 +982,8 @@ pub fn parse_ema(
             options.channels.clone()
         }
     };
+    // `default`: the map is the format's own (absent channels skipped), not the user's.
+    let default_map = options.channels.trim().is_empty();
     let rec = match format {
         EmaFormat::Tsv => {
             let t = crate::phoneme::read::decode_text(name, bytes)?;
@@ -961,7 +992,13 @@ pub fn parse_ema(
         EmaFormat::Est => {
             let ch = parse_est(name, bytes)?;
             let (m, mm) = est_default(&ch);
-            map_channels(name, &ch, &map(m), options.mm_per_unit.unwrap_or(mm))?
+            map_channels(
+                name,
+                &ch,
+                &map(m),
+                options.mm_per_unit.unwrap_or(mm),
+                default_map,
+            )?
         }
         EmaFormat::MochaAscii => {
             let ch = parse_mocha_ascii(name, text()?)?;
@@ -970,6 +1007,7 @@ pub fn parse_ema(
                 &ch,
                 &map(MOCHA_MAP),
                 options.mm_per_unit.unwrap_or(0.01),
+                default_map,
             )?
         }
         EmaFormat::Xrmb => {
@@ -979,6 +1017,7 @@ pub fn parse_ema(
                 &ch,
                 &map(XRMB_MAP),
                 options.mm_per_unit.unwrap_or(0.001),
+                default_map,
             )?;
             // The coordinates' origin is the upper incisors' tip: a head-fixed reference coil.
             if r.index("upper_incisor").is_none() {
