@@ -61,6 +61,13 @@ pub struct Session {
     pub scale: f64,
     /// The tongue's scale relative to the scaled model's (1: not estimated).
     pub tongue_scale: f64,
+    /// What [`search_placement`] chose: the rotation of the EMA placement about the upper
+    /// incisor (degrees), the tongue scale, and their score (mm).
+    pub placement_search: Option<(f64, f64, f64)>,
+    /// How far [`search_placement`] moved the jaw's pivot (up, forward), mm.
+    pub jaw_pivot_move: (f64, f64),
+    /// The gains [`search_placement`] put on the lip and on the tongue displacement fields.
+    pub motion_gains: (f64, f64),
     /// The model's parameters at the reference frame (given, estimated from the landmarks by
     /// [`estimate_reference`], or the coarticulation mapping's at the reference time).
     pub y_ref: Vec<f64>,
@@ -336,6 +343,9 @@ impl Session {
             model: model.clone(),
             scale: 1.0,
             tongue_scale: 1.0,
+            placement_search: None,
+            jaw_pivot_move: (0.0, 0.0),
+            motion_gains: (1.0, 1.0),
             y_ref,
             reference: (ri, t_ref),
             reference_span: (span_a, span_b),
@@ -1234,6 +1244,9 @@ pub struct Options {
     /// Rounds of re-attaching every coil where the model's surface best follows it over the
     /// session ([`refine_coils`]) and fitting again (with [`Attach::Data`]).
     pub refine_coils: usize,
+    /// With [`Attach::Data`] and EMA alone: estimate the rotation of the EMA placement and the
+    /// tongue's scale ([`search_placement`]).
+    pub search_placement: bool,
 }
 
 /// Where the EMA coils are attached on the model.
@@ -1258,6 +1271,7 @@ impl Default for Options {
             reference: None,
             attach: Attach::Landmarks,
             refine_coils: 3,
+            search_placement: true,
         }
     }
 }
@@ -1509,6 +1523,261 @@ pub fn refine_coils(
         .collect()
 }
 
+/// The model with its tongue scaled by `k` about its root vertex (a per-session tongue
+/// length: the speaker's tongue is longer or shorter than the model's).
+pub fn scale_tongue(model: &Model, k: f32) -> Model {
+    let mut m = model.clone();
+    let Some(t) = m.tongue else {
+        return m;
+    };
+    let c = m.meshes[t.mesh].positions[t.root_vertex as usize];
+    for p in &mut m.meshes[t.mesh].positions {
+        *p = c + (*p - c) * k;
+    }
+    for f in m.displacements.iter_mut().filter(|f| f.mesh == t.mesh) {
+        for d in &mut f.deltas {
+            *d *= k;
+        }
+    }
+    m
+}
+
+/// The model with the pivot of every rotation driven by `jaw_open` moved by `(0, dy, dz)` mm
+/// (the speaker's condyle is not where the model's is).
+pub fn move_jaw_pivot(model: &Model, dy: f32, dz: f32) -> Model {
+    let mut m = model.clone();
+    let Ok(k) = m.param_index("jaw_open") else {
+        return m;
+    };
+    for j in &mut m.joints {
+        for mo in &mut j.motions {
+            if let crate::model::Motion::Rotation { param, pivot, .. } = mo {
+                if *param == k {
+                    pivot.y += dy;
+                    pivot.z += dz;
+                }
+            }
+        }
+    }
+    m
+}
+
+/// The model with the displacement fields of every parameter of `group` scaled by `k` (the
+/// speaker's lips or tongue move further per unit than the model's).
+pub fn scale_group(model: &Model, group: crate::model::ParamGroup, k: f32) -> Model {
+    let mut m = model.clone();
+    let params: Vec<usize> = (0..m.parameters.len())
+        .filter(|&i| m.parameters[i].group == group)
+        .collect();
+    for f in m
+        .displacements
+        .iter_mut()
+        .filter(|f| params.contains(&f.param))
+    {
+        for d in &mut f.deltas {
+            *d *= k;
+        }
+    }
+    m
+}
+
+/// Gains of the lip and of the tongue displacement fields [`search_placement`] tries.
+pub const MOTION_GAINS: [f64; 6] = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5];
+
+/// Moves of the jaw pivot (mm, up and forward) [`search_placement`] tries.
+pub const JAW_PIVOT_MOVES: [f64; 7] = [-18.0, -12.0, -6.0, 0.0, 6.0, 12.0, 18.0];
+
+/// `place` rotated by `angle` radians about the model point `c` (midsagittal `y`, `z`).
+fn rotate_place(place: Midsagittal, angle: f64, c: DVec3) -> Midsagittal {
+    let (s, co) = angle.sin_cos();
+    let (z, y) = (place.tz - c.z, place.ty - c.y);
+    Midsagittal {
+        angle: place.angle + angle,
+        tz: co * z - s * y + c.z,
+        ty: s * z + co * y + c.y,
+    }
+}
+
+/// Rotations (degrees) of the EMA placement [`search_placement`] tries in its first round.
+pub const PLACEMENT_ANGLES: [f64; 9] = [-16.0, -12.0, -8.0, -4.0, 0.0, 4.0, 8.0, 12.0, 16.0];
+
+/// Tongue scales [`search_placement`] tries.
+pub const TONGUE_SCALES: [f64; 7] = [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15];
+
+/// Millimetres of score per unit fraction of frames at a hard limit (not the neutral one), in
+/// [`search_placement`]'s score.
+pub const SATURATION_COST: f64 = 4.0;
+
+/// How well a session fits with its current placement and tongue: the mean over the coils of
+/// their mean residual (mm) plus [`SATURATION_COST`] times the summed fraction of frames at a
+/// hard limit other than a neutral one, after `rounds` rounds of coil refinement, on about
+/// `max_frames` frames.
+fn placement_score(
+    session: &Session,
+    recs: &[Recording],
+    weights: Weights,
+    rounds: usize,
+    max_frames: usize,
+) -> Result<f64> {
+    let mut prepared = recs
+        .iter()
+        .map(|r| session.prepare(r))
+        .collect::<Result<Vec<_>>>()?;
+    let total: usize = prepared
+        .iter()
+        .map(|p| p.speech.iter().filter(|&&s| s).count())
+        .sum();
+    let step = total.div_ceil(max_frames.max(1)).max(1);
+    for p in &mut prepared {
+        for (n, s) in p.speech.iter_mut().filter(|s| **s).enumerate() {
+            *s = n % step == 0;
+        }
+    }
+    let r = session.reference.0;
+    let mut markers = virtual_markers(session, &prepared[r])?;
+    let mut fitted = Vec::new();
+    for pass in 0..=rounds {
+        if pass > 0 {
+            markers = refine_coils(session, &prepared, &fitted, &markers);
+        }
+        let obj = objective(session, &markers, weights);
+        let free = observable(&obj, &session.y_ref, &prepared[r].planar);
+        let mut opt = optimiser();
+        fitted.clear();
+        for p in &prepared {
+            fitted.push(fit_utterance(session, &obj, &mut opt, p, &free, || {})?);
+        }
+    }
+    let planar = &prepared[r].planar;
+    let (mut res, mut nc, mut over) = (0.0, 0usize, 0.0);
+    for (k, _) in planar.iter().enumerate().filter(|(_, &p)| p) {
+        let (s, c) = fitted.iter().fold((0.0, 0usize), |a, f| {
+            (a.0 + f.per_point[k].0, a.1 + f.per_point[k].1)
+        });
+        if c > 0 {
+            res += s / c as f64;
+            over += (s / c as f64 - 1.8).max(0.0);
+            nc += 1;
+        }
+    }
+    let model = &session.model;
+    let (mut sat, mut frames) = (0.0, 0usize);
+    for (p, f) in prepared.iter().zip(&fitted) {
+        for (i, _) in p
+            .speech
+            .iter()
+            .enumerate()
+            .take(f.track.len())
+            .filter(|(_, &s)| s)
+        {
+            frames += 1;
+            for (&v, q) in f.track.frame(i).iter().zip(&model.parameters) {
+                let tol = 1e-3 * (q.hard_max - q.hard_min);
+                if (v <= q.hard_min + tol && q.hard_min != q.neutral)
+                    || (v >= q.hard_max - tol && q.hard_max != q.neutral)
+                {
+                    sat += 1.0;
+                }
+            }
+        }
+    }
+    Ok(res / nc.max(1) as f64 + 2.0 * over + SATURATION_COST * sat / frames.max(1) as f64)
+}
+
+/// Estimates, for a session of EMA without markers and coils attached from the data, the
+/// rotation of the EMA placement about the upper incisor (the EMA's axes need not be the
+/// model's) and the tongue's scale: the pair with the least [`placement_score`], searched over
+/// [`PLACEMENT_ANGLES`], then [`TONGUE_SCALES`], then finer angles about the best. Returns the
+/// session with both applied.
+pub fn search_placement(
+    session: Session,
+    recs: &[Recording],
+    weights: Weights,
+    rounds: usize,
+) -> Result<Session> {
+    let Some(base) = session.ema_place else {
+        return Ok(session);
+    };
+    let model0 = session.model.clone();
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut pose = model0.rest_pose();
+    model0.deform(&yf, &mut pose);
+    let centre = model0
+        .landmark("upper_incisor_tip")
+        .map(|at| {
+            let mut p = model0.position(&pose, at).as_dvec3();
+            p.x = 0.0;
+            p
+        })
+        .unwrap_or(DVec3::ZERO);
+    const FRAMES: usize = 600;
+    // (score, angle, tongue scale, pivot dy, pivot dz, lip gain, tongue gain)
+    type Best = (f64, f64, f64, f64, f64, f64, f64);
+    let with = |b: &Best| -> Session {
+        let mut s = session.clone();
+        s.ema_place = Some(rotate_place(base, b.1.to_radians(), centre));
+        let mut m = if b.2 != 1.0 {
+            scale_tongue(&model0, b.2 as f32)
+        } else {
+            model0.clone()
+        };
+        if b.3 != 0.0 || b.4 != 0.0 {
+            m = move_jaw_pivot(&m, b.3 as f32, b.4 as f32);
+        }
+        if b.5 != 1.0 {
+            m = scale_group(&m, crate::model::ParamGroup::Lips, b.5 as f32);
+        }
+        if b.6 != 1.0 {
+            m = scale_group(&m, crate::model::ParamGroup::Tongue, b.6 as f32);
+        }
+        s.model = m;
+        s.tongue_scale = b.2;
+        s.jaw_pivot_move = (b.3, b.4);
+        s.motion_gains = (b.5, b.6);
+        s
+    };
+    let mut best: Best = (f64::INFINITY, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0);
+    let try_one = |c: Best, best: &mut Best| -> Result<()> {
+        let sc = placement_score(&with(&c), recs, weights, rounds, FRAMES)?;
+        if sc < best.0 {
+            *best = (sc, c.1, c.2, c.3, c.4, c.5, c.6);
+        }
+        Ok(())
+    };
+    let start = |b: &Best| (0.0, b.1, b.2, b.3, b.4, b.5, b.6);
+    for a in PLACEMENT_ANGLES {
+        try_one((0.0, a, 1.0, 0.0, 0.0, 1.0, 1.0), &mut best)?;
+    }
+    // Two sweeps of coordinate descent: pivot, gains, tongue scale, finer angles.
+    for _ in 0..2 {
+        let b = start(&best);
+        for dy in JAW_PIVOT_MOVES {
+            for dz in JAW_PIVOT_MOVES {
+                try_one((0.0, b.1, b.2, dy, dz, b.5, b.6), &mut best)?;
+            }
+        }
+        let b = start(&best);
+        for g in MOTION_GAINS {
+            try_one((0.0, b.1, b.2, b.3, b.4, g, b.6), &mut best)?;
+        }
+        let b = start(&best);
+        for g in MOTION_GAINS {
+            try_one((0.0, b.1, b.2, b.3, b.4, b.5, g), &mut best)?;
+        }
+        let b = start(&best);
+        for k in TONGUE_SCALES {
+            try_one((0.0, b.1, k, b.3, b.4, b.5, b.6), &mut best)?;
+        }
+        let b = start(&best);
+        for d in [-6.0, -3.0, -1.5, 1.5, 3.0, 6.0] {
+            try_one((0.0, b.1 + d, b.2, b.3, b.4, b.5, b.6), &mut best)?;
+        }
+    }
+    let mut s = with(&best);
+    s.placement_search = Some((best.1, best.2, best.0));
+    Ok(s)
+}
+
 /// Runs sections 4.1–4.3 over a session: align, prepare, estimate inner lips, define virtual
 /// markers at the reference frame, fit every frame. `y_ref`: the model's parameters at the
 /// reference frame (the paper adjusts them by hand); `None` estimates them from the points
@@ -1548,6 +1817,13 @@ pub fn resynthesise(
             let y = estimate_reference(&session, &p, weights, !data)?;
             session = align(Some(&y))?;
         }
+    }
+    if data
+        && options.search_placement
+        && recs.iter().all(|r| r.markers.is_none())
+        && recs.iter().any(|r| r.ema.is_some())
+    {
+        session = search_placement(session, recs, weights, options.refine_coils)?;
     }
     let mut prepared = recs
         .iter()

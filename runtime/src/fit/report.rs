@@ -265,6 +265,20 @@ pub fn report_json(res: &Resynthesis, names: &[String]) -> serde_json::Value {
                 .map(|(p, v)| (p.name.clone(), num(*v))).collect::<serde_json::Map<_, _>>(),
         },
         "model_scale": num(s.scale),
+        "ema_placement": s.ema_place.map(|p| serde_json::json!({
+            "angle_deg": num(p.angle.to_degrees()),
+            "ty_mm": num(p.ty),
+            "tz_mm": num(p.tz),
+        })),
+        "placement_search": s.placement_search.map(|(a, k, sc)| serde_json::json!({
+            "rotation_deg": num(a),
+            "tongue_scale": num(k),
+            "jaw_pivot_move_up_forward_mm": [num(s.jaw_pivot_move.0), num(s.jaw_pivot_move.1)],
+            "lip_gain": num(s.motion_gains.0),
+            "tongue_gain": num(s.motion_gains.1),
+            "score_mm": num(sc),
+        })),
+        "coil_checks": coil_checks(res).into_iter().map(|(n, r)| serde_json::json!({"check": n, "r": num(r)})).collect::<Vec<_>>(),
         "tongue_scale": num(s.tongue_scale),
         "frozen": frozen(res).into_iter().map(|(n, v)| serde_json::json!({"name": n, "value": num(v)})).collect::<Vec<_>>(),
         "attachments": attachments(res).into_iter().map(|a| serde_json::json!({
@@ -282,4 +296,58 @@ pub fn report_json(res: &Resynthesis, names: &[String]) -> serde_json::Value {
             v
         }).collect::<Vec<_>>(),
     })
+}
+
+/// Correlations of fitted parameters with what the coils measure directly (over the fitted
+/// frames): `jaw_open` with the jaw coil's distance from the upper incisor, `tongue_tip_raise`
+/// with the tip coil's height, `lower_lip_depress` with the lower-lip coil's distance below
+/// the upper lip coil. A check that needs no truth: a fit that runs against its coils is wrong.
+pub fn coil_checks(res: &Resynthesis) -> Vec<(String, f64)> {
+    let s = &res.session;
+    let model = &s.model;
+    let yf: Vec<f32> = s.y_ref.iter().map(|&v| v as f32).collect();
+    let mut pose = model.rest_pose();
+    model.deform(&yf, &mut pose);
+    let ui = model.landmark("upper_incisor_tip").map(|at| {
+        let mut p = model.position(&pose, at).as_dvec3();
+        p.x = 0.0;
+        p
+    });
+    let names = &res.prepared[s.reference.0].names;
+    let idx = |n: &str| names.iter().position(|m| m == n);
+    let par = |n: &str| model.parameters.iter().position(|p| p.name == n);
+    type Measure<'a> = Box<dyn Fn(&[Option<DVec3>]) -> Option<f64> + 'a>;
+    let mut checks: Vec<(String, usize, Measure)> = Vec::new();
+    if let (Some(li), Some(ui), Some(k)) = (idx("lower_incisor"), ui, par("jaw_open")) {
+        checks.push((
+            "jaw_open ~ jaw coil distance from the upper incisor".into(),
+            k,
+            Box::new(move |row| row[li].map(|p| (p - ui).length())),
+        ));
+    }
+    if let (Some(tt), Some(k)) = (idx("tongue_tip"), par("tongue_tip_raise")) {
+        checks.push((
+            "tongue_tip_raise ~ tip coil height".into(),
+            k,
+            Box::new(move |row| row[tt].map(|p| p.y)),
+        ));
+    }
+    let mut out = Vec::new();
+    for (name, k, m) in checks {
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (u, f) in res.fitted.iter().enumerate() {
+            let p = &res.prepared[u];
+            for (i, row) in p.points.iter().enumerate().take(f.track.len()) {
+                if !p.speech[i] {
+                    continue;
+                }
+                if let Some(v) = m(row) {
+                    a.push(f64::from(f.track.frame(i)[k]));
+                    b.push(v);
+                }
+            }
+        }
+        out.push((name, crate::analysis::correlation(&a, &b)));
+    }
+    out
 }

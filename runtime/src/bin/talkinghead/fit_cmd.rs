@@ -234,6 +234,10 @@ pub struct ResynthArgs {
     /// (with `--attach data`).
     #[arg(long, default_value_t = 3)]
     refine_coils: usize,
+    /// With `--attach data` and EMA alone: do not search the rotation of the EMA placement
+    /// and the tongue's scale (keep the reference coils' placement and the model's tongue).
+    #[arg(long)]
+    no_placement_search: bool,
     /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from
     /// the extension and content).
     #[arg(long)]
@@ -507,6 +511,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
                 AttachArg::Landmarks => Attach::Landmarks,
             },
             refine_coils: a.refine_coils,
+            search_placement: !a.no_placement_search,
         },
         |done, total| {
             let pct = done * 100 / total.max(1);
@@ -703,6 +708,16 @@ fn print_plausibility(res: &talkinghead::fit::pipeline::Resynthesis) {
         }
     }
     println!("{line}");
+    if let Some((a, k, _)) = res.session.placement_search {
+        let (dy, dz) = res.session.jaw_pivot_move;
+        println!(
+            "EMA placement rotated {a:+.1} degrees about the upper incisor; tongue scale {k:.2}; jaw pivot moved {dy:+.0} mm up, {dz:+.0} mm forward; lip gain {:.1}, tongue gain {:.1}",
+            res.session.motion_gains.0, res.session.motion_gains.1
+        );
+    }
+    for (n, r) in report::coil_checks(res) {
+        println!("check: {n}: r = {r:.3}");
+    }
     for w in &p.warnings {
         eprintln!("talkinghead: warning: {w}");
     }
