@@ -10,7 +10,7 @@ cargo build --release -p talkinghead
 TH=target/release/talkinghead
 $TH simulate --corpus all --out "$OUT/session" --seed "$SEED"
 # --refine-markers 4: beyond the paper's eq. 7 (see docs/recordings.md); 0 fits exactly as the paper.
-$TH resynth --dir "$OUT/session" --out "$OUT/fitted" --refine-markers 4 \
+$TH resynth --dir "$OUT/session" --out "$OUT/fitted" --refine-markers 4 --attach landmarks \
     --render-only vcv_apa --render-only sent_00
 $TH correlate --dir "$OUT/session"
 echo "fitted tracks, residuals and the videos vcv_apa.mp4, sent_00.mp4 are in $OUT/fitted"
