@@ -16,6 +16,7 @@ pub mod analysis;
 pub mod audio;
 pub mod coart;
 pub mod error;
+pub mod evaluate;
 pub mod fit;
 pub mod head;
 pub mod measures;

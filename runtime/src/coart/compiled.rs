@@ -59,7 +59,26 @@ pub(crate) struct Compiled {
     pub constraints: Vec<CConstraint>,
     /// Largest reach of any dominance or constraint window, seconds.
     pub reach: f64,
+    /// How far before a segment's onset it can influence `y`, seconds (the look-ahead).
+    pub ahead: f64,
+    /// The mapping's `lookahead_s`: influence ends this far before an onset.
+    pub cut: Option<f32>,
     pub floor: f32,
+}
+
+/// The look-ahead taper: 1 up to 60 % of the lead `cut` before an onset, a raised cosine down to
+/// 0 at `cut`, 0 beyond. `lead` is seconds before the onset (negative after it).
+#[inline]
+pub(crate) fn taper(lead: f32, cut: f32) -> f32 {
+    let knee = 0.6 * cut;
+    if lead <= knee {
+        1.0
+    } else if lead >= cut {
+        0.0
+    } else {
+        let x = (lead - knee) / (cut - knee);
+        0.5 * (1.0 + (std::f32::consts::PI * x).cos())
+    }
 }
 
 fn reach(alpha: f32, theta: f32, c: f32, thr: f32) -> f32 {
@@ -133,6 +152,10 @@ impl Compiled {
                 }
             })
             .collect();
+        let reach = f64::from(reach_max.max(creach)) + 1e-6;
+        let ahead = m
+            .lookahead_s
+            .map_or(reach, |l| reach.min(f64::from(l) + 1e-6));
         Compiled {
             np,
             phones,
@@ -140,7 +163,9 @@ impl Compiled {
             index,
             rest: 0,
             constraints,
-            reach: f64::from(reach_max.max(creach)) + 1e-6,
+            reach,
+            ahead,
+            cut: m.lookahead_s,
             floor: thr,
         }
     }
@@ -234,6 +259,15 @@ impl Compiled {
         });
     }
 
+    /// The look-ahead taper of segment `s` at time `t` (1 without a `lookahead_s`).
+    #[inline]
+    pub fn gate(&self, s: &Seg, t: f64) -> f32 {
+        match self.cut {
+            Some(cut) => taper((s.start - t) as f32, cut),
+            None => 1.0,
+        }
+    }
+
     /// Evaluates the blend and the constraints at `t` over `segs` (ordered) into `out`
     /// (mapping order, at least `np` long).
     pub fn eval(&self, segs: &[Seg], t: f64, out: &mut [f32]) {
@@ -256,6 +290,10 @@ impl Compiled {
         let window = &segs[lo..hi];
         for s in window {
             let ph = &self.phones[s.phone as usize];
+            let gate = self.gate(s, t);
+            if gate <= 0.0 {
+                continue;
+            }
             let dt = (t - s.centre) as f32;
             let a = dt.abs();
             let (theta, reach) = if dt < 0.0 {
@@ -275,7 +313,7 @@ impl Compiled {
                 } else {
                     a.powf(c)
                 };
-                let d = ph.alpha[p] * (-theta[p] * x).exp();
+                let d = gate * ph.alpha[p] * (-theta[p] * x).exp();
                 num[p] += d * ph.target[p];
                 den[p] += d;
             }
@@ -288,17 +326,19 @@ impl Compiled {
             if ph.constraints.is_empty() {
                 continue;
             }
+            let gate = self.gate(s, t);
             let a = (t - s.centre).abs() as f32;
             for &ci in &ph.constraints {
                 let c = &self.constraints[ci];
                 let hold = (c.hold * 0.5 * (s.end - s.start) as f32).min(MAX_HOLD_S);
-                let w = if a <= hold {
-                    1.0
-                } else if c.ramp > 0.0 && a < hold + c.ramp {
-                    1.0 - (a - hold) / c.ramp
-                } else {
-                    0.0
-                };
+                let w = gate
+                    * if a <= hold {
+                        1.0
+                    } else if c.ramp > 0.0 && a < hold + c.ramp {
+                        1.0 - (a - hold) / c.ramp
+                    } else {
+                        0.0
+                    };
                 if w <= 0.0 {
                     continue;
                 }

@@ -50,6 +50,9 @@ const MAEDA_JAW: [(&str, f32); 11] = [
     ("œ", -1.0),
 ];
 
+/// The default mapping's streaming look-ahead, seconds.
+pub const DEFAULT_LOOKAHEAD_S: f32 = 0.15;
+
 struct Entry {
     target: [f32; N],
     dom: [(f32, f32); N],
@@ -332,5 +335,6 @@ pub fn default_mapping() -> Mapping {
         rest: rest(),
         phones,
         constraints: constraints(),
+        lookahead_s: Some(DEFAULT_LOOKAHEAD_S),
     }
 }

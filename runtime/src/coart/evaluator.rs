@@ -122,7 +122,7 @@ impl Evaluator {
     /// How far a segment's influence reaches from its centre, seconds: the look-ahead of the
     /// streaming mode (dominance truncated at the mapping's threshold, constraint windows).
     pub fn lookahead(&self) -> f64 {
-        self.compiled.reach
+        self.compiled.ahead
     }
 
     /// End of the timeline, seconds.

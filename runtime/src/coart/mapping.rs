@@ -32,6 +32,10 @@ pub const MAX_PARAMETERS: usize = 64;
 pub const MAX_HOLD_S: f32 = 0.25;
 /// Longest constraint ramp, seconds.
 pub const MAX_RAMP_S: f32 = 0.25;
+/// Shortest look-ahead a mapping may state, seconds.
+pub const MIN_LOOKAHEAD_S: f32 = 0.0;
+/// Longest look-ahead a mapping may state, seconds.
+pub const MAX_LOOKAHEAD_S: f32 = 2.0;
 
 /// Words of constraint classes: `vowel`, `consonant`, `rounded`, `unrounded`, `front`,
 /// `central`, `back`, `close`, `mid`, `open`, `voiced`, `voiceless`, `stop` (plosive or nasal),
@@ -241,6 +245,12 @@ pub struct Mapping {
     /// Post-blend constraints.
     #[serde(default)]
     pub constraints: Vec<Constraint>,
+    /// Truncates every segment's influence (dominance and constraint windows) to this many
+    /// seconds before its onset, in [[`MIN_LOOKAHEAD_S`], [`MAX_LOOKAHEAD_S`]]: the streaming
+    /// look-ahead. The dominance fades out over the last 40 % of that lead (a raised cosine) so
+    /// that `y(t)` stays continuous. Absent: only the threshold truncates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lookahead_s: Option<f32>,
 }
 
 impl Mapping {
@@ -309,6 +319,13 @@ impl Mapping {
         }
         if !(self.threshold > 0.0 && self.threshold < 1.0) {
             return Err(format!("`threshold` {} must lie in (0, 1)", self.threshold));
+        }
+        if let Some(l) = self.lookahead_s {
+            if !(MIN_LOOKAHEAD_S..=MAX_LOOKAHEAD_S).contains(&l) {
+                return Err(format!(
+                    "`lookahead_s` {l} must lie in [{MIN_LOOKAHEAD_S}, {MAX_LOOKAHEAD_S}]"
+                ));
+            }
         }
         self.check_entry("rest", &self.rest)?;
         for (k, e) in &self.phones {

@@ -197,7 +197,7 @@ impl Stream {
             .map(|s| s.start)
             .or(self.open.as_ref().map(|o| o.1));
         match newest {
-            Some(t) => t - self.compiled.reach,
+            Some(t) => t - self.compiled.ahead,
             None => f64::NEG_INFINITY,
         }
     }
@@ -227,7 +227,7 @@ impl Stream {
 
     /// The look-ahead, seconds (see [`super::Evaluator::lookahead`]).
     pub fn lookahead(&self) -> f64 {
-        self.compiled.reach
+        self.compiled.ahead
     }
 
     /// Segments held now (final and provisional, after diphthong splitting).

@@ -65,10 +65,52 @@ fn bilabial_centre_is_closed_and_vowels_coarticulate() {
     ev.eval(0.16, &mut y);
     assert!(y[3] > 0.6, "lip rounding carries through /t/: {}", y[3]);
     assert!(
-        ev.lookahead() > 0.2 && ev.lookahead() < 0.6,
+        (ev.lookahead() - f64::from(super::default::DEFAULT_LOOKAHEAD_S)).abs() < 1e-5,
         "{}",
         ev.lookahead()
     );
+}
+
+#[test]
+fn lookahead_truncates_influence_before_an_onset() {
+    for cut in [0.05f32, 0.1, 0.15, 0.3] {
+        let mut m = Mapping::default_mapping();
+        m.lookahead_s = Some(cut);
+        let with_p = timeline(&[("_", 0.2), ("a", 0.6), ("p", 0.1), ("a", 0.4), ("_", 0.2)]);
+        let without = timeline(&[("_", 0.2), ("a", 0.6), ("a", 0.1), ("a", 0.4), ("_", 0.2)]);
+        let a = Evaluator::for_mapping(&m).unwrap().with_timeline(&with_p);
+        let b = Evaluator::for_mapping(&m).unwrap().with_timeline(&without);
+        assert!((a.lookahead() - f64::from(cut)).abs() < 1e-5);
+        let (mut ya, mut yb) = (vec![0.0; 12], vec![0.0; 12]);
+        let onset = 0.8;
+        for i in 0..200 {
+            let t = onset - f64::from(cut) - 0.3 + i as f64 * 0.0015;
+            if t >= onset - f64::from(cut) {
+                break;
+            }
+            a.eval(t, &mut ya);
+            b.eval(t, &mut yb);
+            assert_eq!(
+                ya,
+                yb,
+                "look-ahead {cut}: /p/ is seen {} s ahead",
+                onset - t
+            );
+        }
+        // Within the look-ahead the /p/ starts to close the jaw.
+        let t = onset - 0.3 * f64::from(cut);
+        a.eval(t, &mut ya);
+        b.eval(t, &mut yb);
+        assert!(
+            ya[0] < yb[0] - 1e-3,
+            "look-ahead {cut}: {} vs {}",
+            ya[0],
+            yb[0]
+        );
+    }
+    let mut m = Mapping::default_mapping();
+    m.lookahead_s = Some(-0.1);
+    assert!(m.validate().unwrap_err().contains("lookahead_s"));
 }
 
 #[test]
@@ -104,7 +146,15 @@ fn unknown_symbols_fall_back_once() {
 
 #[test]
 fn streaming_equals_batch_with_eviction() {
-    let m = Mapping::default_mapping();
+    for lookahead in [None, Some(0.06), Some(0.15), Some(0.3)] {
+        let mut m = Mapping::default_mapping();
+        m.lookahead_s = lookahead;
+        streaming_equals_batch(&m);
+    }
+}
+
+fn streaming_equals_batch(m: &Mapping) {
+    let m = m.clone();
     let tl = random_timeline(300, 7);
     let batch = Evaluator::for_mapping(&m).unwrap().with_timeline(&tl);
     for onset_only in [false, true] {

@@ -226,6 +226,10 @@ fn fit_parameter(
             let mut num = floor * x[4 * rest_slot];
             let mut den = floor;
             for s in &ss[lo..hi] {
+                let gate = f64::from(compiled.gate(s, f.t));
+                if gate <= 0.0 {
+                    continue;
+                }
                 let sl = slot_of[&s.phone];
                 let dt = f.t - s.centre;
                 let (th, _) = if dt < 0.0 {
@@ -233,7 +237,7 @@ fn fit_parameter(
                 } else {
                     (x[4 * sl + 3], 3)
                 };
-                let d = (x[4 * sl + 1] - th.exp() * dt.abs().powf(expo[sl])).exp();
+                let d = gate * (x[4 * sl + 1] - th.exp() * dt.abs().powf(expo[sl])).exp();
                 num += d * x[4 * sl];
                 den += d;
             }
@@ -255,12 +259,16 @@ fn fit_parameter(
             };
             add(4 * rest_slot, floor / den, &mut row);
             for s in &ss[lo..hi] {
+                let gate = f64::from(compiled.gate(s, f.t));
+                if gate <= 0.0 {
+                    continue;
+                }
                 let sl = slot_of[&s.phone];
                 let dt = f.t - s.centre;
                 let side = if dt < 0.0 { 2 } else { 3 };
                 let th = x[4 * sl + side].exp();
                 let xa = dt.abs().powf(expo[sl]);
-                let d = (x[4 * sl + 1] - th * xa).exp();
+                let d = gate * (x[4 * sl + 1] - th * xa).exp();
                 let dy_dd = (x[4 * sl] - y) / den;
                 add(4 * sl, d / den, &mut row);
                 add(4 * sl + 1, dy_dd * d, &mut row);

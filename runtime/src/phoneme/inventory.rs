@@ -328,6 +328,7 @@ pub const INVENTORY: &[Phone] = &[
 /// Praat's empty interval, IPA `|`, `‖`). Compared case-insensitively.
 pub const PAUSE_SYMBOLS: &[&str] = &[
     "", "_", "#", "sil", "pau", "sp", "spn", "h#", "<p:>", "<sil>", "|", "‖", "%", "silence",
+    "breath",
 ];
 
 /// Whether `label` denotes silence.

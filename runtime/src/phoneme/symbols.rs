@@ -22,10 +22,14 @@ pub enum SymbolSet {
     Arpabet,
     /// eSpeak NG phoneme mnemonics (`espeak-ng -x`).
     Espeak,
+    /// The CSTR "mrpa" phone set of MOCHA-TIMIT and Festival's British voices (`ii`, `uh`,
+    /// `@@`, `ou`, `sil`, `breath`).
+    Mocha,
 }
 
 impl SymbolSet {
-    /// Parses `auto`, `ipa`, `x-sampa` (`xsampa`, `sampa`), `arpabet`, `espeak`.
+    /// Parses `auto`, `ipa`, `x-sampa` (`xsampa`, `sampa`), `arpabet`, `espeak`, `mocha`
+    /// (`mrpa`, `cstr`).
     pub fn from_name(name: &str) -> Option<SymbolSet> {
         Some(match name.to_ascii_lowercase().as_str() {
             "auto" => SymbolSet::Auto,
@@ -33,6 +37,7 @@ impl SymbolSet {
             "x-sampa" | "xsampa" | "sampa" => SymbolSet::XSampa,
             "arpabet" => SymbolSet::Arpabet,
             "espeak" => SymbolSet::Espeak,
+            "mocha" | "mrpa" | "cstr" => SymbolSet::Mocha,
             _ => return None,
         })
     }
@@ -48,6 +53,7 @@ impl SymbolSet {
             SymbolSet::XSampa => xsampa_to_ipa(label),
             SymbolSet::Arpabet => arpabet_to_ipa(label),
             SymbolSet::Espeak => espeak_to_ipa(label),
+            SymbolSet::Mocha => mocha_to_ipa(label),
             SymbolSet::Auto => {
                 if lookup(label).is_some() {
                     vec![label.to_string()]
@@ -358,6 +364,69 @@ pub fn espeak_to_ipa(label: &str) -> Vec<String> {
     out
 }
 
+/// The CSTR "mrpa" phone set (MOCHA-TIMIT's labels, Festival's British English voices) and its
+/// IPA. `iy` is MOCHA's unstressed final /i/ ("easy"); `breath` is silence for articulation.
+const MOCHA: &[(&str, &str)] = &[
+    ("uh", "ʌ"),
+    ("e", "ɛ"),
+    ("a", "æ"),
+    ("o", "ɒ"),
+    ("u", "ʊ"),
+    ("aa", "ɑː"),
+    ("ii", "iː"),
+    ("iy", "i"),
+    ("oo", "ɔː"),
+    ("@@", "ɜː"),
+    ("i", "ɪ"),
+    ("uu", "uː"),
+    ("@", "ə"),
+    ("ei", "eɪ"),
+    ("ai", "aɪ"),
+    ("oi", "ɔɪ"),
+    ("ou", "əʊ"),
+    ("au", "aʊ"),
+    ("i@", "ɪə"),
+    ("e@", "eə"),
+    ("u@", "ʊə"),
+    ("p", "p"),
+    ("t", "t"),
+    ("k", "k"),
+    ("b", "b"),
+    ("d", "d"),
+    ("g", "ɡ"),
+    ("s", "s"),
+    ("z", "z"),
+    ("sh", "ʃ"),
+    ("zh", "ʒ"),
+    ("f", "f"),
+    ("v", "v"),
+    ("th", "θ"),
+    ("dh", "ð"),
+    ("ch", "tʃ"),
+    ("jh", "dʒ"),
+    ("h", "h"),
+    ("m", "m"),
+    ("n", "n"),
+    ("ng", "ŋ"),
+    ("l", "l"),
+    ("r", "ɹ"),
+    ("w", "w"),
+    ("y", "j"),
+    ("breath", PAUSE),
+];
+
+/// Converts one MOCHA/CSTR (mrpa) label to IPA; a symbol it does not know passes through.
+pub fn mocha_to_ipa(label: &str) -> Vec<String> {
+    let l = label.trim().to_ascii_lowercase();
+    if is_pause(&l) {
+        return vec![PAUSE.to_string()];
+    }
+    match MOCHA.iter().find(|(k, _)| *k == l) {
+        Some((_, ipa)) => vec![ipa.to_string()],
+        None => vec![label.trim().to_string()],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -388,6 +457,25 @@ mod tests {
         assert_eq!(espeak_to_ipa("b'aUn"), ["b", "aʊ", "n"]);
         assert_eq!(espeak_to_ipa("sx'u-"), ["ɧ", "ʉ"]);
         assert_eq!(espeak_to_ipa("b'0t@L"), ["b", "ɒ", "t", "ə", "l"]);
+    }
+
+    #[test]
+    fn mocha_examples() {
+        let seq: Vec<String> = "dh i s w @ z ii z iy f @ r uh s sil breath @@ ou"
+            .split(' ')
+            .flat_map(mocha_to_ipa)
+            .collect();
+        assert_eq!(
+            seq,
+            [
+                "ð", "ɪ", "s", "w", "ə", "z", "iː", "z", "i", "f", "ə", "ɹ", "ʌ", "s", PAUSE,
+                PAUSE, "ɜː", "əʊ"
+            ]
+        );
+        assert_eq!(SymbolSet::from_name("mocha"), Some(SymbolSet::Mocha));
+        for (_, ipa) in MOCHA {
+            assert!(lookup(ipa).is_some(), "{ipa}");
+        }
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! Every subcommand lives in its own module; errors are printed with their cause and the process
 //! exits with status 1 (2 for usage errors, from clap). Nothing a user passes may panic.
 
+mod evaluate_cmd;
 mod fit_cmd;
 mod font;
 mod model_cmd;
@@ -49,6 +50,8 @@ enum Command {
     Params(params_cmd::ParamsArgs),
     /// Fit a coarticulation mapping to parameter tracks and their labels.
     Train(train_cmd::TrainArgs),
+    /// Score a mapping against measured articulography (EMA) of labelled utterances.
+    Evaluate(evaluate_cmd::EvaluateArgs),
     /// Simulate a speaker's marker and EMA recordings of the paper's corpora.
     Simulate(fit_cmd::SimulateArgs),
     /// Fit the model to marker and/or EMA recordings (sections 4.1-4.3).
@@ -83,6 +86,7 @@ fn main() -> ExitCode {
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Params(args) => params_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),
+        Command::Evaluate(args) => evaluate_cmd::run(args),
         Command::Still(args) => still_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),
         Command::Simulate(a) => fit_cmd::simulate_cmd(a),

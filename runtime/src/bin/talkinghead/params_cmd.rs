@@ -60,7 +60,7 @@ pub struct LabelArgs {
     /// Format of the label file when its extension does not say (pho, lab, textgrid, polly, json).
     #[arg(long)]
     label_format: Option<String>,
-    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak); the format's own by default.
+    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak, mocha); the format's own by default.
     #[arg(long)]
     symbols: Option<String>,
     /// TextGrid tier to read (default: `phones` or the first interval tier).
@@ -190,6 +190,7 @@ fn panels(track: &Track, model: &Model, np: usize) -> Vec<Panel> {
                     column: c,
                     lo: p.min,
                     hi: p.max,
+                    overlay: None,
                 }
             } else {
                 let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
@@ -207,6 +208,7 @@ fn panels(track: &Track, model: &Model, np: usize) -> Vec<Panel> {
                     column: c,
                     lo: lo.min(0.0),
                     hi: hi.max(lo + 1.0),
+                    overlay: None,
                 }
             }
         })

@@ -114,6 +114,8 @@ pub struct Panel {
     pub lo: f32,
     /// Highest value shown.
     pub hi: f32,
+    /// A second column drawn in the same panel (orange), e.g. a prediction over a measurement.
+    pub overlay: Option<usize>,
 }
 
 /// Draws `panels` of `track` with the phones of `timeline` into a PNG at `path`.
@@ -174,18 +176,22 @@ pub fn plot(track: &Track, timeline: &Timeline, panels: &[Panel], path: &Path) -
             let v = v.clamp(p.lo, p.hi);
             y0 as f32 + PANEL as f32 - 2.0 - (v - p.lo) / span * (PANEL as f32 - 4.0)
         };
-        let mut prev: Option<(f32, f32)> = None;
-        for i in 0..track.len() {
-            let v = track.frame(i)[p.column];
-            if !v.is_finite() {
-                prev = None;
-                continue;
+        let curves = std::iter::once((p.column, [20, 70, 180]))
+            .chain(p.overlay.map(|o| (o, [220, 110, 20])));
+        for (column, colour) in curves {
+            let mut prev: Option<(f32, f32)> = None;
+            for i in 0..track.len() {
+                let v = track.frame(i)[column];
+                if !v.is_finite() {
+                    prev = None;
+                    continue;
+                }
+                let pt = (x_of(track.time(i)) as f32, y_of(v));
+                if let Some(q) = prev {
+                    c.line(q.0, q.1, pt.0, pt.1, colour, 1.6);
+                }
+                prev = Some(pt);
             }
-            let pt = (x_of(track.time(i)) as f32, y_of(v));
-            if let Some(q) = prev {
-                c.line(q.0, q.1, pt.0, pt.1, [20, 70, 180], 1.6);
-            }
-            prev = Some(pt);
         }
     }
     // Time axis.

@@ -37,7 +37,7 @@ pub struct TrainArgs {
     /// Fit targets only (keep the initial dominance).
     #[arg(long)]
     targets_only: bool,
-    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak).
+    /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak, mocha).
     #[arg(long)]
     symbols: Option<String>,
 }
