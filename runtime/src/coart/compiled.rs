@@ -21,6 +21,8 @@ pub(crate) struct CPhone {
     pub reach_a: Vec<f32>,
     /// Indices of the constraints on this phone.
     pub constraints: Vec<usize>,
+    /// Whether the mapping's undershoot applies (vowels and diphthong halves).
+    pub vowel: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -63,6 +65,11 @@ pub(crate) struct Compiled {
     pub ahead: f64,
     /// The mapping's `lookahead_s`: influence ends this far before an onset.
     pub cut: Option<f32>,
+    /// Per parameter, the lead of the dominance centre, seconds.
+    pub lead: Vec<f32>,
+    /// Per parameter, undershoot time constant (0: none) and reduced position.
+    pub tau: Vec<f32>,
+    pub toward: Vec<f32>,
     pub floor: f32,
 }
 
@@ -119,6 +126,12 @@ impl Compiled {
                 })
                 .map(|(i, _)| i)
                 .collect();
+            let vowel = inventory::phone(&name).is_some_and(|p| {
+                matches!(
+                    p.features,
+                    Features::Vowel { .. } | Features::Diphthong { .. }
+                )
+            });
             index.entry(name.clone()).or_insert(phones.len() as u32);
             names.push(name);
             phones.push(CPhone {
@@ -130,6 +143,7 @@ impl Compiled {
                 reach_b,
                 reach_a,
                 constraints,
+                vowel,
             });
         }
         let mut creach = 0.0f32;
@@ -152,7 +166,13 @@ impl Compiled {
                 }
             })
             .collect();
-        let reach = f64::from(reach_max.max(creach)) + 1e-6;
+        let lead = m.lead_s.clone().unwrap_or_else(|| vec![0.0; np]);
+        let max_lead = lead.iter().fold(0.0f32, |a, b| a.max(b.abs()));
+        let (tau, toward) = match &m.undershoot {
+            Some(u) => (u.tau_s.clone(), u.toward.clone()),
+            None => (vec![0.0; np], vec![0.0; np]),
+        };
+        let reach = f64::from(reach_max.max(creach) + max_lead) + 1e-6;
         let ahead = m
             .lookahead_s
             .map_or(reach, |l| reach.min(f64::from(l) + 1e-6));
@@ -166,6 +186,9 @@ impl Compiled {
             reach,
             ahead,
             cut: m.lookahead_s,
+            lead,
+            tau,
+            toward,
             floor: thr,
         }
     }
@@ -259,6 +282,19 @@ impl Compiled {
         });
     }
 
+    /// The target phone `ph` aims at for parameter `p` in a segment lasting `dur` seconds
+    /// (after the undershoot of vowels).
+    #[inline]
+    pub fn target(&self, ph: &CPhone, p: usize, dur: f32) -> f32 {
+        let tau = self.tau[p];
+        if ph.vowel && tau > 0.0 {
+            let k = 1.0 - (-dur / tau).exp();
+            self.toward[p] + k * (ph.target[p] - self.toward[p])
+        } else {
+            ph.target[p]
+        }
+    }
+
     /// The look-ahead taper of segment `s` at time `t` (1 without a `lookahead_s`).
     #[inline]
     pub fn gate(&self, s: &Seg, t: f64) -> f32 {
@@ -294,14 +330,15 @@ impl Compiled {
             if gate <= 0.0 {
                 continue;
             }
-            let dt = (t - s.centre) as f32;
-            let a = dt.abs();
-            let (theta, reach) = if dt < 0.0 {
-                (&ph.theta_b, &ph.reach_b)
-            } else {
-                (&ph.theta_a, &ph.reach_a)
-            };
+            let dur = (s.end - s.start) as f32;
             for p in 0..np {
+                let dt = (t - s.centre) as f32 + self.lead[p];
+                let a = dt.abs();
+                let (theta, reach) = if dt < 0.0 {
+                    (&ph.theta_b, &ph.reach_b)
+                } else {
+                    (&ph.theta_a, &ph.reach_a)
+                };
                 if a > reach[p] {
                     continue;
                 }
@@ -314,7 +351,7 @@ impl Compiled {
                     a.powf(c)
                 };
                 let d = gate * ph.alpha[p] * (-theta[p] * x).exp();
-                num[p] += d * ph.target[p];
+                num[p] += d * self.target(ph, p, dur);
                 den[p] += d;
             }
         }

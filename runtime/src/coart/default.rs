@@ -3,15 +3,16 @@
 //!
 //! Targets follow the phone's features: bilabials close the lips, labiodentals bring the lower
 //! lip to the upper teeth, dentals and alveolars raise (and advance) the tongue tip, postalveolars
-//! and palatals the blade and body, velars the dorsum, rounded vowels round the lips. Vowel jaw
-//! openings come from Maeda's measured vowel targets (`maeda_vtcalcs`, jaw column `j`, as
-//! `jaw_open = 0.3 − 0.2·j`) where a vowel has a counterpart there, else from the vowel height.
-//! Consonants dominate strongly only the parameters their place of articulation defines; over
-//! the others they are weak, so vowels coarticulate through them.
+//! and palatals the blade and body, velars the dorsum, rounded vowels, /w/, /ɹ/ and the
+//! r-coloured vowels round the lips. Vowel jaw openings are careful-speech incisor openings per
+//! vowel ([`VOWEL_JAW_MM`], see `docs/coarticulation.md` for the sources), shrunk by a
+//! duration-dependent undershoot towards the jaw of /ə/ (Lindblom 1963); articulators lead the
+//! acoustic segment (the jaw most). Consonants dominate strongly only the parameters their place
+//! of articulation defines; over the others they are weak, so vowels coarticulate through them.
 
 use std::collections::BTreeMap;
 
-use super::mapping::{Bound, Constraint, Mapping, PhoneEntry, FORMAT, VERSION};
+use super::mapping::{Bound, Constraint, Mapping, PhoneEntry, Undershoot, FORMAT, VERSION};
 use crate::model::ARTICULATORY_PARAMETERS;
 use crate::phoneme::inventory::{phone, Features, Manner, Place, INVENTORY, PAUSE};
 
@@ -32,22 +33,52 @@ const STRONG: (f32, f32) = (1.0, 30.0);
 const MEDIUM: (f32, f32) = (0.4, 30.0);
 const WEAK: (f32, f32) = (0.05, 40.0);
 const VOWEL: (f32, f32) = (0.5, 18.0);
+/// The jaw moves slowly, at the rate of syllables: vowels dominate it broadly, consonants that
+/// do not need a raised jaw only moderately.
+const VOWEL_JAW: (f32, f32) = (0.6, 14.0);
+const CONSONANT_JAW: (f32, f32) = (0.35, 22.0);
 const REST: (f32, f32) = (0.6, 15.0);
 
-/// Maeda's vowel jaw values (`arcb.m`, in standard deviations) for the vowels with an IPA
-/// counterpart: iy ey eh ah aa ao oh uw iw ew oe.
-const MAEDA_JAW: [(&str, f32); 11] = [
-    ("i", 0.5),
-    ("e", 0.0),
-    ("ɛ", -1.0),
-    ("ʌ", -1.5),
-    ("ɑ", -1.5),
-    ("ɔ", -0.4),
-    ("o", -0.7),
-    ("u", 0.5),
-    ("y", 0.5),
-    ("ø", 0.0),
-    ("œ", -1.0),
+/// Careful-speech incisor opening per vowel, millimetres: the ordering of vowel jaw heights
+/// measured by Keating, Lindblom, Lubker & Kreiman (1994) and Lindblom & Sundberg (1971), close
+/// vowels about 5 mm and open ones about 14 mm; /ʌ/ is open-mid (9 mm), not /ɑ/. Vowels not
+/// listed take their height's value.
+pub const VOWEL_JAW_MM: [(&str, f32); 18] = [
+    ("i", 5.0),
+    ("y", 5.0),
+    ("u", 5.0),
+    ("ɪ", 6.5),
+    ("ʏ", 6.5),
+    ("ʊ", 6.5),
+    ("e", 7.5),
+    ("ø", 7.5),
+    ("o", 7.5),
+    ("ə", 7.0),
+    ("ɚ", 7.0),
+    ("ɛ", 10.0),
+    ("ɜ", 9.0),
+    ("ʌ", 9.0),
+    ("ɔ", 10.5),
+    ("æ", 12.5),
+    ("ɒ", 13.0),
+    ("ɑ", 14.0),
+];
+
+/// The default head's incisor gap is about `GAP_0_MM + GAP_MM · jaw_open`.
+const GAP_0_MM: f32 = 2.2;
+const GAP_MM: f32 = 18.9;
+
+/// How far each parameter's dominance centre leads the acoustic centre, seconds: jaw and tongue
+/// movements toward a segment start before its acoustic onset (the lips' closure timing is left
+/// on the acoustics, where the closure constraints hold it).
+const LEAD_S: [f32; N] = [
+    0.06, 0.0, 0.0, 0.03, 0.0, 0.0, 0.0, 0.0, 0.025, 0.025, 0.015, 0.015,
+];
+
+/// Undershoot time constants, seconds (0: none): a 70 ms vowel gets 63 % of its jaw excursion
+/// from /ə/, a 150 ms one 88 %, a 250 ms one 97 %.
+const UNDERSHOOT_TAU_S: [f32; N] = [
+    0.07, 0.0, 0.0, 0.05, 0.05, 0.05, 0.0, 0.0, 0.05, 0.05, 0.0, 0.0,
 ];
 
 /// The default mapping's streaming look-ahead, seconds.
@@ -85,23 +116,34 @@ impl Entry {
 fn vowel(ipa: &str, height: f32, backness: f32, rounded: bool, rhotic: bool) -> Entry {
     let mut e = Entry::new(0.0);
     e.dom = [VOWEL; N];
-    let jaw = MAEDA_JAW
+    e.dom[JAW] = VOWEL_JAW;
+    let mm = VOWEL_JAW_MM
         .iter()
         .find(|(v, _)| *v == ipa)
-        .map_or(0.12 + 0.5 * (1.0 - height), |(_, j)| 0.3 - 0.2 * j);
-    e.target[JAW] = jaw;
+        .map_or(5.0 + 9.0 * (1.0 - height), |(_, j)| *j);
+    e.target[JAW] = ((mm - GAP_0_MM) / GAP_MM).max(0.0);
+    let front = 1.0 - backness;
     e.target[ROUND] = if rounded { 0.4 + 0.6 * height } else { 0.0 };
-    let open_lips = if rounded { 0.05 } else { 0.25 };
+    // Spread front vowels part the lips more than central ones; rounded vowels narrow them.
+    let open_lips = if rounded {
+        0.05
+    } else {
+        0.12 + 0.18 * front + 0.08 * (1.0 - height)
+    };
     e.target[ULR] = open_lips;
     e.target[LLD] = open_lips;
-    let front = 1.0 - backness;
     e.target[BODY] = front * (1.4 * height - 0.6) - 0.3 * backness;
-    e.target[DORSUM] = backness * (1.3 * height - 0.4) + front * (0.3 * height - 0.2);
-    e.target[TIP] = -0.2;
+    // Front vowels raise the whole tongue towards the hard palate, the dorsum with the body.
+    e.target[DORSUM] = backness * (1.3 * height - 0.4) + front * (0.8 * height - 0.2);
+    e.target[TIP] = -0.1 - 0.3 * (1.0 - height);
     e.target[ADV] = 0.3 * front - 0.3 * backness;
     if rhotic {
+        // r-coloured vowels: bunched or retroflex tongue and lip rounding, as English /ɹ/.
         e.target[TIP] = 0.5;
         e.target[ADV] = -0.4;
+        e.target[ROUND] = 0.4;
+        e.target[ULR] = 0.1;
+        e.target[LLD] = 0.1;
     }
     // The jaw's lateral and forward motions are not used by speech sounds here.
     e.dom[1] = WEAK;
@@ -113,6 +155,7 @@ fn consonant(place: Place, manner: Manner) -> Entry {
     use Manner::*;
     use Place::*;
     let mut e = Entry::new(0.15);
+    e.dom[JAW] = CONSONANT_JAW;
     let s = match manner {
         Approximant | Lateral | Tap | Trill => MEDIUM,
         _ => STRONG,
@@ -142,9 +185,13 @@ fn consonant(place: Place, manner: Manner) -> Entry {
             e.set(JAW, jaw, s);
             match manner {
                 Approximant => {
+                    // English /ɹ/ is labialised: rounded, narrowed lips.
+                    e.set(JAW, 0.1, s);
                     e.set(TIP, 0.6, s);
                     e.set(ADV, -0.3, s);
-                    e.set(ROUND, 0.3, MEDIUM);
+                    e.set(ROUND, 0.6, (0.7, 30.0));
+                    e.set(ULR, 0.05, MEDIUM);
+                    e.set(LLD, 0.05, MEDIUM);
                 }
                 Lateral => {
                     e.set(JAW, 0.15, s);
@@ -188,6 +235,9 @@ fn consonant(place: Place, manner: Manner) -> Entry {
             e.set(JAW, 0.1, MEDIUM);
             let round = if fricative { 0.7 } else { 1.0 };
             e.set(ROUND, round, STRONG);
+            // /w/ narrows the lips more than any vowel (a small rounded opening).
+            e.set(ULR, 0.0, STRONG);
+            e.set(LLD, 0.0, STRONG);
             e.set(DORSUM, if fricative { 0.7 } else { 0.8 }, STRONG);
         }
         Uvular => {
@@ -262,7 +312,9 @@ fn constraints() -> Vec<Constraint> {
         Constraint {
             name: "bilabial closure".into(),
             phones: phones(&["p", "b", "m"]),
-            hold: 0.5,
+            // The whole segment: the lips are closed from the acoustic closure on, whatever the
+            // jaw's lead brings in from the next vowel.
+            hold: 1.0,
             class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
@@ -313,6 +365,7 @@ fn constraints() -> Vec<Constraint> {
 /// labiodentals, alveolars and velars.
 pub fn default_mapping() -> Mapping {
     let mut phones = BTreeMap::new();
+    let schwa = vowel("ə", 0.5, 0.5, false, false).into_phone_entry();
     for p in INVENTORY {
         if p.ipa == PAUSE {
             continue;
@@ -336,5 +389,10 @@ pub fn default_mapping() -> Mapping {
         phones,
         constraints: constraints(),
         lookahead_s: Some(DEFAULT_LOOKAHEAD_S),
+        lead_s: Some(LEAD_S.to_vec()),
+        undershoot: Some(Undershoot {
+            tau_s: UNDERSHOOT_TAU_S.to_vec(),
+            toward: schwa.target.clone(),
+        }),
     }
 }

@@ -36,6 +36,8 @@ pub const MAX_RAMP_S: f32 = 0.25;
 pub const MIN_LOOKAHEAD_S: f32 = 0.0;
 /// Longest look-ahead a mapping may state, seconds.
 pub const MAX_LOOKAHEAD_S: f32 = 2.0;
+/// Largest articulatory lead a mapping may state either way, seconds.
+pub const MAX_LEAD_S: f32 = 0.1;
 
 /// Words of constraint classes: `vowel`, `consonant`, `rounded`, `unrounded`, `front`,
 /// `central`, `back`, `close`, `mid`, `open`, `voiced`, `voiceless`, `stop` (plosive or nasal),
@@ -251,6 +253,28 @@ pub struct Mapping {
     /// that `y(t)` stays continuous. Absent: only the threshold truncates.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lookahead_s: Option<f32>,
+    /// Per parameter, how far every segment's dominance centre is moved before its acoustic
+    /// centre, seconds, in [−[`MAX_LEAD_S`], [`MAX_LEAD_S`]]: articulators lead the acoustics
+    /// (the jaw most). Absent: 0. Constraints stay on the acoustic segment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lead_s: Option<Vec<f32>>,
+    /// Duration-dependent vowel undershoot (see [`Undershoot`]). Absent: targets are reached
+    /// as far as the blend lets them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub undershoot: Option<Undershoot>,
+}
+
+/// Duration-dependent undershoot of vowel targets (Lindblom 1963): a vowel segment of duration
+/// `d` aims at `toward + (1 − exp(−d / tau_s)) · (T − toward)` instead of its target `T`, per
+/// parameter; `tau_s` 0 leaves the parameter's targets as they are. Short vowels of fast,
+/// connected speech thus aim nearer the reduced position `toward` than long careful ones.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Undershoot {
+    /// Time constants, seconds, in [0, 1], one per parameter.
+    pub tau_s: Vec<f32>,
+    /// The reduced position undershoot moves towards, one value per parameter.
+    pub toward: Vec<f32>,
 }
 
 impl Mapping {
@@ -324,6 +348,28 @@ impl Mapping {
             if !(MIN_LOOKAHEAD_S..=MAX_LOOKAHEAD_S).contains(&l) {
                 return Err(format!(
                     "`lookahead_s` {l} must lie in [{MIN_LOOKAHEAD_S}, {MAX_LOOKAHEAD_S}]"
+                ));
+            }
+        }
+        let n = self.parameters.len();
+        if let Some(l) = &self.lead_s {
+            if l.len() != n || l.iter().any(|v| !(v.abs() <= MAX_LEAD_S)) {
+                return Err(format!(
+                    "`lead_s` needs {n} values in [-{MAX_LEAD_S}, {MAX_LEAD_S}]"
+                ));
+            }
+        }
+        if let Some(u) = &self.undershoot {
+            if u.tau_s.len() != n || u.tau_s.iter().any(|v| !(0.0..=1.0).contains(v)) {
+                return Err(format!("`undershoot.tau_s` needs {n} values in [0, 1]"));
+            }
+            if u.toward.len() != n
+                || u.toward
+                    .iter()
+                    .any(|v| !(v.is_finite() && v.abs() <= 100.0))
+            {
+                return Err(format!(
+                    "`undershoot.toward` needs {n} finite values within ±100"
                 ));
             }
         }

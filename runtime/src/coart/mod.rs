@@ -17,7 +17,7 @@ pub mod train;
 pub use compiled::Fallback;
 pub use default::default_mapping;
 pub use evaluator::Evaluator;
-pub use mapping::{Bound, Constraint, Mapping, PhoneEntry};
+pub use mapping::{Bound, Constraint, Mapping, PhoneEntry, Undershoot};
 pub use stream::{Stream, MAX_PENDING, OPEN_SEGMENT_S};
 
 #[cfg(test)]

@@ -203,6 +203,17 @@ fn fit_parameter(
         e
     };
     let floor = f64::from(compiled.floor);
+    let lead = f64::from(compiled.lead[p]);
+    // Undershoot: a vowel segment aims at `base + k·T` (k = 1, base = 0 otherwise).
+    let under = |s: &Seg| -> (f64, f64) {
+        let tau = f64::from(compiled.tau[p]);
+        if tau > 0.0 && compiled.phones[s.phone as usize].vowel {
+            let k = 1.0 - (-(s.end - s.start) / tau).exp();
+            (k, (1.0 - k) * f64::from(compiled.toward[p]))
+        } else {
+            (1.0, 0.0)
+        }
+    };
     let reg = opts.regularisation.max(0.0);
     let active = |i: usize| opts.fit_dominance || i % 4 == 0;
 
@@ -231,14 +242,15 @@ fn fit_parameter(
                     continue;
                 }
                 let sl = slot_of[&s.phone];
-                let dt = f.t - s.centre;
+                let dt = f.t - s.centre + lead;
                 let (th, _) = if dt < 0.0 {
                     (x[4 * sl + 2], 2)
                 } else {
                     (x[4 * sl + 3], 3)
                 };
                 let d = gate * (x[4 * sl + 1] - th.exp() * dt.abs().powf(expo[sl])).exp();
-                num += d * x[4 * sl];
+                let (k, base) = under(s);
+                num += d * (base + k * x[4 * sl]);
                 den += d;
             }
             let y = num / den;
@@ -264,13 +276,14 @@ fn fit_parameter(
                     continue;
                 }
                 let sl = slot_of[&s.phone];
-                let dt = f.t - s.centre;
+                let dt = f.t - s.centre + lead;
                 let side = if dt < 0.0 { 2 } else { 3 };
                 let th = x[4 * sl + side].exp();
                 let xa = dt.abs().powf(expo[sl]);
                 let d = gate * (x[4 * sl + 1] - th * xa).exp();
-                let dy_dd = (x[4 * sl] - y) / den;
-                add(4 * sl, d / den, &mut row);
+                let (k, base) = under(s);
+                let dy_dd = (base + k * x[4 * sl] - y) / den;
+                add(4 * sl, k * d / den, &mut row);
                 add(4 * sl + 1, dy_dd * d, &mut row);
                 add(4 * sl + side, dy_dd * d * (-th * xa), &mut row);
             }
