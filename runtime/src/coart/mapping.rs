@@ -353,7 +353,7 @@ impl Mapping {
         }
         let n = self.parameters.len();
         if let Some(l) = &self.lead_s {
-            if l.len() != n || l.iter().any(|v| !(v.abs() <= MAX_LEAD_S)) {
+            if l.len() != n || l.iter().any(|v| v.is_nan() || v.abs() > MAX_LEAD_S) {
                 return Err(format!(
                     "`lead_s` needs {n} values in [-{MAX_LEAD_S}, {MAX_LEAD_S}]"
                 ));
