@@ -272,3 +272,70 @@ fn fuzz_seeds_and_hostile_inputs() {
         }
     }
 }
+
+/// Sample text a language: a sentence with many of its speech sounds.
+const LANGUAGES: [(&str, &str); 21] = [
+    ("sv", "Sju sjösjuka sjömän på skeppet Shanghai tjöt över kärringens rätter, göra, färja."),
+    ("en-gb", "The little people thought about a cheap journey; the church bell rang, and yellow birds sang."),
+    ("en-us", "Your poor tourist is sure the little purple bottle fell; their church bird sings."),
+    ("de", "Zwölf Boxkämpfer jagen Viktor quer über den großen Sylter Deich; Öl, Bücher, ich, ach."),
+    ("fr", "Le cœur des bûcherons joue un vieux air; un bon vin blanc, la grenouille et le peuple."),
+    ("es", "El veloz murciélago hindú comía feliz cardillo y kiwi; la cigüeña tocaba el saxofón."),
+    ("it", "Quel vituperabile xenofobo zelante assaggia il whisky ed esclama: alleluia! Gli gnomi."),
+    ("pt", "À noite, vovô Kowalsky vê o ímã cair no pé do pinguim queixoso; manhã, pão, coração."),
+    ("nl", "Pa's wijze lynx bezag vroom het fikse aquaduct; de goede jongen, scheveningen, ui."),
+    ("fi", "Törkylempijävongahdus; hyvää yötä, äiti, öljy, kuusi, pöytä ja ruisleipä."),
+    ("pl", "Pchnąć w tę łódź jeża lub ośm skrzyń fig; źdźbło, chrząszcz, dzień, więcej."),
+    ("ru", "Съешь же ещё этих мягких французских булок да выпей чаю; щука, жизнь, цирк."),
+    ("cs", "Příliš žluťoučký kůň úpěl ďábelské ódy; čtvrť, smrt, hřích, dcera."),
+    ("tr", "Pijamalı hasta yağız şoföre çabucak güvendi; göz, ılık, öğretmen."),
+    ("el", "Ξεσκεπάζω την ψυχοφθόρα βδελυγμία; γάλα, χέρι, δέντρο, θάλασσα, μπαμπάς."),
+    ("hi", "ऋषियों को सताने वाले दुष्ट राक्षसों के राजा रावण का सर्वनाश करने वाले विष्णुवतार भगवान श्रीराम।"),
+    ("cmn", "我能吞下玻璃而不伤身体。中国人喜欢吃饺子和绿茶，日出江花红胜火。"),
+    ("ja", "いろはにほへと ちりぬるを わかよたれそ つねならむ。こんにちは、ありがとう、りんご。"),
+    ("ar", "نص حكيم له سر قاطع وذو شأن عظيم مكتوب على ثوب أخضر ومغلف بجلد أزرق"),
+    ("sw", "Habari za asubuhi; ngoma, nyumba, mchwa, ng'ombe, shule, ghali, dhambi na thelathini."),
+    ("vi", "Tiếng Việt có sáu thanh; người, nghiêng, trường, khuya, quả, giặt, phở, nhà."),
+];
+
+/// Every speech sound eSpeak NG's voices produce for sample text in 21 languages reaches a
+/// target of the default mapping: none but a pause falls back to the rest position, and no
+/// language-switch marker or stress mark arrives as a phone.
+#[test]
+fn every_espeak_speech_sound_reaches_a_target() {
+    use talkinghead::phoneme::inventory::lookup;
+    use talkinghead::tts::{Espeak, EventTiming, Feeder};
+    let mut e = Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
+    let mapping = Mapping::default_mapping();
+    let names: Vec<&str> = mapping.parameters.iter().map(String::as_str).collect();
+    let mut failures = Vec::new();
+    for (voice, text) in LANGUAGES {
+        e.set_voice(voice)
+            .unwrap_or_else(|err| panic!("voice {voice}: {err}"));
+        let syn = e.synthesize(text).unwrap();
+        let mut stream = Stream::for_parameters(&mapping, &names, vec![0.0; names.len()]).unwrap();
+        let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
+        let speech = syn
+            .events
+            .iter()
+            .filter(|ev| lookup(&ev.ipa).is_none_or(|l| l.phone.ipa != "_"))
+            .count();
+        assert!(speech > 20, "{voice}: only {speech} speech events");
+        for ev in &syn.events {
+            feeder.push(&mut stream, &ev.ipa, ev.time).unwrap();
+        }
+        feeder.finish(&mut stream, syn.audio.duration());
+        for f in stream.fallbacks() {
+            if f.used == "_" {
+                failures.push(format!("{voice}: `{}` falls back to rest", f.symbol));
+            }
+        }
+        let symbols: Vec<&str> = syn.events.iter().map(|e| e.ipa.as_str()).collect();
+        println!(
+            "{voice}: {} events; fallbacks {:?}",
+            symbols.len(),
+            stream.fallbacks()
+        );
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}

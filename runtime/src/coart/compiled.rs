@@ -273,6 +273,26 @@ impl Compiled {
                 }
             }
         }
+        if !self.index.contains_key(&seg.phone) && inventory::lookup(&seg.phone).is_none() {
+            let parts = inventory::phones_of(&seg.phone);
+            // A marker (`(en)`) is no phone: its time goes to its neighbours' blend.
+            if parts.is_empty() {
+                return;
+            }
+            if parts.len() > 1 || parts[0] != seg.phone {
+                let step = (seg.end - seg.start) / parts.len() as f64;
+                for (k, p) in parts.iter().enumerate() {
+                    let start = seg.start + step * k as f64;
+                    let end = if k + 1 == parts.len() {
+                        seg.end
+                    } else {
+                        start + step
+                    };
+                    self.compile_segment(&Segment::new(p, start, end), cache, fallbacks, out);
+                }
+                return;
+            }
+        }
         let phone = self.resolve(&seg.phone, cache, fallbacks);
         out.push(Seg {
             start: seg.start,

@@ -216,6 +216,10 @@ pub const INVENTORY: &[Phone] = &[
     c("dʒ", Postalveolar, Affricate, true),
     c("ts", Alveolar, Affricate, false),
     c("dz", Alveolar, Affricate, true),
+    c("tɕ", AlveoloPalatal, Affricate, false),
+    c("dʑ", AlveoloPalatal, Affricate, true),
+    c("tʂ", Retroflex, Affricate, false),
+    c("dʐ", Retroflex, Affricate, true),
     // eSpeak's Swedish sj-sound, printed as `sx` by 1.51 (see `lookup`).
     c("ɧ", LabialVelar, Fricative, false),
     // Vowels.
@@ -389,6 +393,54 @@ pub fn lookup(symbol: &str) -> Option<Lookup> {
     phone(&base).map(|phone| Lookup { phone, long })
 }
 
+/// The inventory phones an IPA symbol from a TTS engine or a label stands for, in order: the
+/// symbol itself when the inventory knows it; nothing for a language-switch marker such as
+/// eSpeak NG's `(en)`; otherwise the symbol cleaned of markers (`-`, `.`, a `.h` aspiration,
+/// `ᵝ`), of centralisation (`ä` → `a`), a lone palatalisation `ʲ` as /j/, a doubled consonant as
+/// one long one (`ss` → `sː`), and a sequence of known phones split into them (`əl` → /ə l/,
+/// `ʊɹ` → /ʊ ɹ/, Finnish `yø` → /y ø/). A symbol that stays unknown is returned cleaned, for the
+/// caller's fallback by features.
+pub fn phones_of(symbol: &str) -> Vec<String> {
+    if lookup(symbol).is_some() {
+        return vec![symbol.trim().to_string()];
+    }
+    let mut cleaned = String::new();
+    let mut depth = 0usize;
+    for ch in symbol.replace(".h", "ʰ").chars() {
+        match ch {
+            '(' => depth += 1,
+            ')' => depth = depth.saturating_sub(1),
+            _ if depth > 0 => {}
+            '-' | '.' | 'ᵝ' | '^' | '!' | '=' | '%' | '|' => {}
+            'ä' => cleaned.push('a'),
+            'ë' => cleaned.push('e'),
+            'ï' => cleaned.push('i'),
+            'ö' => cleaned.push('o'),
+            'ü' => cleaned.push('u'),
+            _ => cleaned.push(ch),
+        }
+    }
+    let cleaned = cleaned.trim().to_string();
+    if cleaned.is_empty() {
+        return Vec::new();
+    }
+    if cleaned == "ʲ" {
+        return vec!["j".to_string()];
+    }
+    if lookup(&cleaned).is_some() {
+        return vec![cleaned];
+    }
+    let chars: Vec<char> = cleaned.chars().collect();
+    if chars.len() == 2 && chars[0] == chars[1] && lookup(&chars[0].to_string()).is_some() {
+        return vec![format!("{}ː", chars[0])];
+    }
+    let parts = split_ipa(&cleaned);
+    if parts.len() > 1 && parts.iter().all(|p| lookup(p).is_some()) {
+        return parts;
+    }
+    vec![cleaned]
+}
+
 /// Splits an IPA transcription (as `espeak-ng --ipa` prints a word, `kˈatːən`) into phone
 /// symbols, longest match first, keeping length marks with their phone (`tː`). Characters that
 /// start no known phone become one-character unknown symbols, so nothing is lost.
@@ -492,6 +544,25 @@ pub fn feature_distance(a: &Features, b: &Features) -> f32 {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn phones_of_parses_markers_and_sequences() {
+        let v = |s: &str| phones_of(s);
+        assert_eq!(v("a"), ["a"]);
+        assert!(v("(en)").is_empty());
+        assert_eq!(v("əl"), ["ə", "l"]);
+        assert_eq!(v("ʊɹ"), ["ʊ", "ɹ"]);
+        assert_eq!(v("ə-"), ["ə"]);
+        assert_eq!(v("ss"), ["sː"]);
+        assert_eq!(v("ʲ"), ["j"]);
+        assert_eq!(v("ä"), ["a"]);
+        assert_eq!(v("ts.h"), ["tsʰ"]);
+        assert_eq!(v("tɕ"), ["tɕ"]);
+        assert_eq!(v("(sv)ɧ"), ["ɧ"]);
+        assert_eq!(v("yø"), ["y", "ø"]);
+        // Something that stays unknown comes back cleaned, for the fallback by features.
+        assert_eq!(v("Q#-"), ["Q#"]);
+    }
+
     use super::*;
 
     #[test]
