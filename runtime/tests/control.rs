@@ -339,3 +339,168 @@ fn every_espeak_speech_sound_reaches_a_target() {
     }
     assert!(failures.is_empty(), "{failures:#?}");
 }
+
+/// `evaluate` against a recording made from the model itself (the coils at the virtual coil
+/// sites, scaled by 0.5 about the origin, 30 ms later than the prediction, with gaps and no
+/// lower-lip coil): r 1 at the found lag, gain 0.5, lag −30 ms, the lip channels left out.
+#[test]
+fn evaluate_recovers_a_known_relation() {
+    use glam::DVec3;
+    use talkinghead::evaluate::{evaluate, Options, CHANNELS};
+    use talkinghead::fit::recording::EmaRecording;
+    let rig = Rig::new();
+    let mut tl = Timeline::new();
+    let mut at = 0.0;
+    for (p, d) in [
+        ("_", 0.2),
+        ("a", 0.14),
+        ("p", 0.08),
+        ("i", 0.12),
+        ("s", 0.1),
+        ("u", 0.15),
+        ("t", 0.07),
+        ("ɑ", 0.13),
+        ("k", 0.09),
+        ("o", 0.16),
+        ("l", 0.06),
+        ("e", 0.12),
+        ("_", 0.25),
+    ] {
+        tl.push(talkinghead::Segment::new(p, at, at + d)).unwrap();
+        at += d;
+    }
+    let ev = Evaluator::new(&rig.mapping, &rig.model)
+        .unwrap()
+        .with_timeline(&tl);
+    let sites = [
+        "upper_incisor_tip",
+        "lower_incisor_tip",
+        "upper_lip_outer_mid",
+        "tongue_blade",
+        "tongue_body",
+        "tongue_dorsum",
+    ];
+    let coils = [
+        "upper_incisor",
+        "lower_incisor",
+        "upper_lip",
+        "tongue_tip",
+        "tongue_body",
+        "tongue_dorsum",
+    ];
+    let refs: Vec<_> = sites
+        .iter()
+        .map(|s| rig.model.landmark(s).unwrap())
+        .collect();
+    let mut rec = EmaRecording {
+        names: coils.iter().map(|s| s.to_string()).collect(),
+        times: Vec::new(),
+        coils: vec![Vec::new(); coils.len()],
+        has_z: false,
+    };
+    let mut y = vec![0.0; rig.model.parameters.len()];
+    let mut pose = rig.model.rest_pose();
+    for i in 0..(at * 250.0) as usize {
+        let t = i as f64 / 250.0;
+        ev.eval(t - 0.03, &mut y);
+        rig.model.deform(&y, &mut pose);
+        rec.times.push(t);
+        for (c, r) in refs.iter().enumerate() {
+            let p = rig.model.position(&pose, *r);
+            let gap = c == 3 && i % 97 == 5;
+            rec.coils[c]
+                .push((!gap).then(|| DVec3::new(0.5 * f64::from(p.z), 0.5 * f64::from(p.y), 0.0)));
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("th-evaluate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    rec.write(&dir.join("u.ema.tsv")).unwrap();
+    let back = EmaRecording::read(&dir.join("u.ema.tsv")).unwrap();
+    let score = evaluate("u", &rig.model, &ev, &tl, &back, &Options::default()).unwrap();
+    for (k, c) in score.channels.iter().enumerate() {
+        let name = CHANNELS[k];
+        if name.starts_with("lip_") {
+            assert!(c.is_none(), "{name} needs the lower-lip coil");
+            continue;
+        }
+        let c = c.unwrap_or_else(|| panic!("{name} missing"));
+        assert!((c.lag_s + 0.03).abs() < 0.004, "{name}: lag {}", c.lag_s);
+        assert!(c.r_at_lag > 0.99, "{name}: r at lag {}", c.r_at_lag);
+        assert!(c.r < c.r_at_lag, "{name}");
+    }
+    // Without the shift the relation is linear: r 1, gain 0.5, RMSE 0 (up to the file's
+    // 0.001 mm and the averaging of the 250 Hz samples onto the 200 Hz grid).
+    let ev0 = Evaluator::new(&rig.mapping, &rig.model)
+        .unwrap()
+        .with_timeline(&tl);
+    let mut rec0 = back.clone();
+    for (i, t) in rec0.times.clone().iter().enumerate() {
+        ev0.eval(*t, &mut y);
+        rig.model.deform(&y, &mut pose);
+        for (c, r) in refs.iter().enumerate() {
+            let p = rig.model.position(&pose, *r);
+            if rec0.coils[c][i].is_some() {
+                rec0.coils[c][i] =
+                    Some(DVec3::new(0.5 * f64::from(p.z), 0.5 * f64::from(p.y), 0.0));
+            }
+        }
+    }
+    let s0 = evaluate("u0", &rig.model, &ev0, &tl, &rec0, &Options::default()).unwrap();
+    for c in s0.channels.iter().flatten() {
+        assert!(c.r > 0.999 && (c.gain - 0.5).abs() < 5e-3, "{c:?}");
+        assert!(c.rmse_mm < 0.05 && c.lag_s.abs() < 1e-3, "{c:?}");
+    }
+    // The command: table, JSON and plot.
+    std::fs::write(
+        dir.join("u.lab"),
+        tl.segments()
+            .iter()
+            .map(|s| {
+                format!(
+                    "{:.3} {:.3} {}\n",
+                    s.start,
+                    s.end,
+                    if s.is_pause() { "sil" } else { &s.phone }
+                )
+            })
+            .collect::<String>(),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args(["evaluate", "--symbols", "ipa", "--ema"])
+        .arg(dir.join("u.ema.tsv"))
+        .arg("--labels")
+        .arg(dir.join("u.lab"))
+        .arg("--json")
+        .arg(dir.join("s.json"))
+        .arg("--plot")
+        .arg(dir.join("s.png"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("tongue_tip_height_mm") && text.contains("-30."),
+        "{text}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("s.json")).unwrap()).unwrap();
+    assert_eq!(
+        json["utterances"][0]["channels"].as_array().unwrap().len(),
+        4
+    );
+    assert_eq!(&std::fs::read(dir.join("s.png")).unwrap()[1..4], b"PNG");
+    // A recording that does not overlap the labels is a clear error.
+    let mut late = back.clone();
+    late.times.iter_mut().for_each(|t| *t += 100.0);
+    let e = evaluate("late", &rig.model, &ev, &tl, &late, &Options::default()).unwrap_err();
+    assert!(
+        e.to_string().contains("late") && e.to_string().contains("overlap"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
