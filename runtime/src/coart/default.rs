@@ -339,12 +339,26 @@ fn constraints() -> Vec<Constraint> {
         },
         Constraint {
             name: "alveolar constriction".into(),
-            phones: phones(&["t", "d", "n", "s", "z", "l", "ts", "dz", "ɬ", "ɮ"]),
+            phones: phones(&["t", "d", "s", "z", "ts", "dz", "ɬ", "ɮ"]),
             hold: 0.5,
             class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
                 ("jaw_open", max(0.03)),
+                ("tongue_tip_raise", min(1.0)),
+                ("tongue_tip_advance", value(0.3)),
+            ]),
+        },
+        // /n l/ need the tip contact but not the high jaw of the obstruents (Keating et al.
+        // 1994: jaw height varies far more for sonorants than for /s/).
+        Constraint {
+            name: "alveolar contact".into(),
+            phones: phones(&["n", "l"]),
+            hold: 0.5,
+            class: Vec::new(),
+            ramp_s: 0.03,
+            params: bounds(&[
+                ("jaw_open", max(0.08)),
                 ("tongue_tip_raise", min(1.0)),
                 ("tongue_tip_advance", value(0.3)),
             ]),

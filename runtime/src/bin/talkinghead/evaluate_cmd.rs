@@ -15,6 +15,14 @@ use crate::model_cmd::load_model;
 use crate::params_cmd::{load_mapping, note_fallbacks, LabelArgs};
 use crate::plot::{plot, Panel};
 
+/// `println!` that ignores a closed standard output (`evaluate … | head`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
 /// Arguments of `evaluate`.
 #[derive(Args)]
 pub struct EvaluateArgs {
@@ -98,7 +106,7 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
     let base = Evaluator::new(&mapping, &model)?;
     let mut scores: Vec<UtteranceScore> = Vec::new();
     let mut json_utts = Vec::new();
-    println!(
+    out!(
         "mapping: {} (look-ahead {:.0} ms)",
         a.mapping
             .as_ref()
@@ -112,14 +120,20 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
         note_fallbacks(ev.fallbacks());
         let name = utterance_name(ema_path);
         let score = evaluate(&name, &model, &ev, &timeline, &ema, &options)?;
-        println!("\n{name}: speech {:.3}-{:.3} s", score.span.0, score.span.1);
-        println!(
+        out!("\n{name}: speech {:.3}-{:.3} s", score.span.0, score.span.1);
+        out!(
             "{:<26} {:>7} {:>7} {:>9} {:>8} {:>8} {:>7}",
-            "channel", "r", "gain", "offset mm", "RMSE mm", "lag ms", "r@lag"
+            "channel",
+            "r",
+            "gain",
+            "offset mm",
+            "RMSE mm",
+            "lag ms",
+            "r@lag"
         );
         for (k, c) in score.channels.iter().enumerate() {
             match c {
-                Some(c) => println!(
+                Some(c) => out!(
                     "{:<26} {:>7.3} {:>7.3} {:>9.2} {:>8.2} {:>+8.1} {:>7.3}",
                     c.channel,
                     c.r,
@@ -129,7 +143,7 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
                     c.lag_s * 1000.0,
                     c.r_at_lag
                 ),
-                None => println!("{:<26} (no coils, or a constant side)", CHANNELS[k]),
+                None => out!("{:<26} (no coils, or a constant side)", CHANNELS[k]),
             }
         }
         if let Some(p) = &a.plot {
@@ -148,13 +162,19 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
     }
     let m = means(&scores);
     if scores.len() > 1 {
-        println!("\nmeans over {} utterances", scores.len());
-        println!(
+        out!("\nmeans over {} utterances", scores.len());
+        out!(
             "{:<26} {:>4} {:>7} {:>7} {:>8} {:>8} {:>9}",
-            "channel", "n", "r", "gain", "RMSE mm", "lag ms", "|lag| ms"
+            "channel",
+            "n",
+            "r",
+            "gain",
+            "RMSE mm",
+            "lag ms",
+            "|lag| ms"
         );
         for c in &m {
-            println!(
+            out!(
                 "{:<26} {:>4} {:>7.3} {:>7.3} {:>8.2} {:>+8.1} {:>9.1}",
                 c.channel,
                 c.utterances,
