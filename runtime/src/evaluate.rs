@@ -47,6 +47,9 @@ pub const CHANNELS: [&str; 6] = [
 
 const NC: usize = CHANNELS.len();
 
+/// Most grid samples one utterance may have (about 2.8 hours at 200 Hz).
+pub const MAX_SAMPLES: usize = 2_000_000;
+
 /// How to score.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Options {
@@ -368,6 +371,13 @@ pub fn evaluate(
         )));
     }
     let n = ((t1 - t0) / step).floor() as usize + 1;
+    if n > MAX_SAMPLES {
+        return Err(Error::Invalid(format!(
+            "{name}: a speech span of {:.0} s at {} Hz is more than {MAX_SAMPLES} samples",
+            t1 - t0,
+            options.rate_hz
+        )));
+    }
     let k_lag = (options.max_lag_s / step).floor() as usize;
     let times: Vec<f64> = (0..n).map(|i| t0 + i as f64 * step).collect();
     let coils = Coils::new(ema);
