@@ -272,3 +272,235 @@ fn fuzz_seeds_and_hostile_inputs() {
         }
     }
 }
+
+/// Sample text a language: a sentence with many of its speech sounds.
+const LANGUAGES: [(&str, &str); 21] = [
+    ("sv", "Sju sjösjuka sjömän på skeppet Shanghai tjöt över kärringens rätter, göra, färja."),
+    ("en-gb", "The little people thought about a cheap journey; the church bell rang, and yellow birds sang."),
+    ("en-us", "Your poor tourist is sure the little purple bottle fell; their church bird sings."),
+    ("de", "Zwölf Boxkämpfer jagen Viktor quer über den großen Sylter Deich; Öl, Bücher, ich, ach."),
+    ("fr", "Le cœur des bûcherons joue un vieux air; un bon vin blanc, la grenouille et le peuple."),
+    ("es", "El veloz murciélago hindú comía feliz cardillo y kiwi; la cigüeña tocaba el saxofón."),
+    ("it", "Quel vituperabile xenofobo zelante assaggia il whisky ed esclama: alleluia! Gli gnomi."),
+    ("pt", "À noite, vovô Kowalsky vê o ímã cair no pé do pinguim queixoso; manhã, pão, coração."),
+    ("nl", "Pa's wijze lynx bezag vroom het fikse aquaduct; de goede jongen, scheveningen, ui."),
+    ("fi", "Törkylempijävongahdus; hyvää yötä, äiti, öljy, kuusi, pöytä ja ruisleipä."),
+    ("pl", "Pchnąć w tę łódź jeża lub ośm skrzyń fig; źdźbło, chrząszcz, dzień, więcej."),
+    ("ru", "Съешь же ещё этих мягких французских булок да выпей чаю; щука, жизнь, цирк."),
+    ("cs", "Příliš žluťoučký kůň úpěl ďábelské ódy; čtvrť, smrt, hřích, dcera."),
+    ("tr", "Pijamalı hasta yağız şoföre çabucak güvendi; göz, ılık, öğretmen."),
+    ("el", "Ξεσκεπάζω την ψυχοφθόρα βδελυγμία; γάλα, χέρι, δέντρο, θάλασσα, μπαμπάς."),
+    ("hi", "ऋषियों को सताने वाले दुष्ट राक्षसों के राजा रावण का सर्वनाश करने वाले विष्णुवतार भगवान श्रीराम।"),
+    ("cmn", "我能吞下玻璃而不伤身体。中国人喜欢吃饺子和绿茶，日出江花红胜火。"),
+    ("ja", "いろはにほへと ちりぬるを わかよたれそ つねならむ。こんにちは、ありがとう、りんご。"),
+    ("ar", "نص حكيم له سر قاطع وذو شأن عظيم مكتوب على ثوب أخضر ومغلف بجلد أزرق"),
+    ("sw", "Habari za asubuhi; ngoma, nyumba, mchwa, ng'ombe, shule, ghali, dhambi na thelathini."),
+    ("vi", "Tiếng Việt có sáu thanh; người, nghiêng, trường, khuya, quả, giặt, phở, nhà."),
+];
+
+/// Every speech sound eSpeak NG's voices produce for sample text in 21 languages reaches a
+/// target of the default mapping: none but a pause falls back to the rest position, and no
+/// language-switch marker or stress mark arrives as a phone.
+#[test]
+fn every_espeak_speech_sound_reaches_a_target() {
+    use talkinghead::phoneme::inventory::lookup;
+    use talkinghead::tts::{Espeak, EventTiming, Feeder};
+    let mut e = Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
+    let mapping = Mapping::default_mapping();
+    let names: Vec<&str> = mapping.parameters.iter().map(String::as_str).collect();
+    let mut failures = Vec::new();
+    for (voice, text) in LANGUAGES {
+        e.set_voice(voice)
+            .unwrap_or_else(|err| panic!("voice {voice}: {err}"));
+        let syn = e.synthesize(text).unwrap();
+        let mut stream = Stream::for_parameters(&mapping, &names, vec![0.0; names.len()]).unwrap();
+        let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
+        let speech = syn
+            .events
+            .iter()
+            .filter(|ev| lookup(&ev.ipa).is_none_or(|l| l.phone.ipa != "_"))
+            .count();
+        assert!(speech > 20, "{voice}: only {speech} speech events");
+        for ev in &syn.events {
+            feeder.push(&mut stream, &ev.ipa, ev.time).unwrap();
+        }
+        feeder.finish(&mut stream, syn.audio.duration());
+        for f in stream.fallbacks() {
+            if f.used == "_" {
+                failures.push(format!("{voice}: `{}` falls back to rest", f.symbol));
+            }
+        }
+        let symbols: Vec<&str> = syn.events.iter().map(|e| e.ipa.as_str()).collect();
+        println!(
+            "{voice}: {} events; fallbacks {:?}",
+            symbols.len(),
+            stream.fallbacks()
+        );
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// `evaluate` against a recording made from the model itself (the coils at the virtual coil
+/// sites, scaled by 0.5 about the origin, 30 ms later than the prediction, with gaps and no
+/// lower-lip coil): r 1 at the found lag, gain 0.5, lag −30 ms, the lip channels left out.
+#[test]
+fn evaluate_recovers_a_known_relation() {
+    use glam::DVec3;
+    use talkinghead::evaluate::{evaluate, Options, CHANNELS};
+    use talkinghead::fit::recording::EmaRecording;
+    let rig = Rig::new();
+    let mut tl = Timeline::new();
+    let mut at = 0.0;
+    for (p, d) in [
+        ("_", 0.2),
+        ("a", 0.14),
+        ("p", 0.08),
+        ("i", 0.12),
+        ("s", 0.1),
+        ("u", 0.15),
+        ("t", 0.07),
+        ("ɑ", 0.13),
+        ("k", 0.09),
+        ("o", 0.16),
+        ("l", 0.06),
+        ("e", 0.12),
+        ("_", 0.25),
+    ] {
+        tl.push(talkinghead::Segment::new(p, at, at + d)).unwrap();
+        at += d;
+    }
+    let ev = Evaluator::new(&rig.mapping, &rig.model)
+        .unwrap()
+        .with_timeline(&tl);
+    let sites = [
+        "upper_incisor_tip",
+        "lower_incisor_tip",
+        "upper_lip_outer_mid",
+        "tongue_blade",
+        "tongue_body",
+        "tongue_dorsum",
+    ];
+    let coils = [
+        "upper_incisor",
+        "lower_incisor",
+        "upper_lip",
+        "tongue_tip",
+        "tongue_body",
+        "tongue_dorsum",
+    ];
+    let refs: Vec<_> = sites
+        .iter()
+        .map(|s| rig.model.landmark(s).unwrap())
+        .collect();
+    let mut rec = EmaRecording {
+        names: coils.iter().map(|s| s.to_string()).collect(),
+        times: Vec::new(),
+        coils: vec![Vec::new(); coils.len()],
+        has_z: false,
+    };
+    let mut y = vec![0.0; rig.model.parameters.len()];
+    let mut pose = rig.model.rest_pose();
+    for i in 0..(at * 250.0) as usize {
+        let t = i as f64 / 250.0;
+        ev.eval(t - 0.03, &mut y);
+        rig.model.deform(&y, &mut pose);
+        rec.times.push(t);
+        for (c, r) in refs.iter().enumerate() {
+            let p = rig.model.position(&pose, *r);
+            let gap = c == 3 && i % 97 == 5;
+            rec.coils[c]
+                .push((!gap).then(|| DVec3::new(0.5 * f64::from(p.z), 0.5 * f64::from(p.y), 0.0)));
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("th-evaluate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    rec.write(&dir.join("u.ema.tsv")).unwrap();
+    let back = EmaRecording::read(&dir.join("u.ema.tsv")).unwrap();
+    let score = evaluate("u", &rig.model, &ev, &tl, &back, &Options::default()).unwrap();
+    for (k, c) in score.channels.iter().enumerate() {
+        let name = CHANNELS[k];
+        if name.starts_with("lip_") {
+            assert!(c.is_none(), "{name} needs the lower-lip coil");
+            continue;
+        }
+        let c = c.unwrap_or_else(|| panic!("{name} missing"));
+        assert!((c.lag_s + 0.03).abs() < 0.004, "{name}: lag {}", c.lag_s);
+        assert!(c.r_at_lag > 0.99, "{name}: r at lag {}", c.r_at_lag);
+        assert!(c.r < c.r_at_lag, "{name}");
+    }
+    // Without the shift the relation is linear: r 1, gain 0.5, RMSE 0 (up to the file's
+    // 0.001 mm and the averaging of the 250 Hz samples onto the 200 Hz grid).
+    let ev0 = Evaluator::new(&rig.mapping, &rig.model)
+        .unwrap()
+        .with_timeline(&tl);
+    let mut rec0 = back.clone();
+    for (i, t) in rec0.times.clone().iter().enumerate() {
+        ev0.eval(*t, &mut y);
+        rig.model.deform(&y, &mut pose);
+        for (c, r) in refs.iter().enumerate() {
+            let p = rig.model.position(&pose, *r);
+            if rec0.coils[c][i].is_some() {
+                rec0.coils[c][i] =
+                    Some(DVec3::new(0.5 * f64::from(p.z), 0.5 * f64::from(p.y), 0.0));
+            }
+        }
+    }
+    let s0 = evaluate("u0", &rig.model, &ev0, &tl, &rec0, &Options::default()).unwrap();
+    for c in s0.channels.iter().flatten() {
+        assert!(c.r > 0.999 && (c.gain - 0.5).abs() < 5e-3, "{c:?}");
+        assert!(c.rmse_mm < 0.05 && c.lag_s.abs() < 1e-3, "{c:?}");
+    }
+    // The command: table, JSON and plot.
+    std::fs::write(
+        dir.join("u.lab"),
+        tl.segments()
+            .iter()
+            .map(|s| {
+                format!(
+                    "{:.3} {:.3} {}\n",
+                    s.start,
+                    s.end,
+                    if s.is_pause() { "sil" } else { &s.phone }
+                )
+            })
+            .collect::<String>(),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args(["evaluate", "--symbols", "ipa", "--ema"])
+        .arg(dir.join("u.ema.tsv"))
+        .arg("--labels")
+        .arg(dir.join("u.lab"))
+        .arg("--json")
+        .arg(dir.join("s.json"))
+        .arg("--plot")
+        .arg(dir.join("s.png"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("tongue_tip_height_mm") && text.contains("-30."),
+        "{text}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("s.json")).unwrap()).unwrap();
+    assert_eq!(
+        json["utterances"][0]["channels"].as_array().unwrap().len(),
+        4
+    );
+    assert_eq!(&std::fs::read(dir.join("s.png")).unwrap()[1..4], b"PNG");
+    // A recording that does not overlap the labels is a clear error.
+    let mut late = back.clone();
+    late.times.iter_mut().for_each(|t| *t += 100.0);
+    let e = evaluate("late", &rig.model, &ev, &tl, &late, &Options::default()).unwrap_err();
+    assert!(
+        e.to_string().contains("late") && e.to_string().contains("overlap"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

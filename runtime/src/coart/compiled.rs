@@ -21,6 +21,8 @@ pub(crate) struct CPhone {
     pub reach_a: Vec<f32>,
     /// Indices of the constraints on this phone.
     pub constraints: Vec<usize>,
+    /// Whether the mapping's undershoot applies (vowels and diphthong halves).
+    pub vowel: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -59,7 +61,31 @@ pub(crate) struct Compiled {
     pub constraints: Vec<CConstraint>,
     /// Largest reach of any dominance or constraint window, seconds.
     pub reach: f64,
+    /// How far before a segment's onset it can influence `y`, seconds (the look-ahead).
+    pub ahead: f64,
+    /// The mapping's `lookahead_s`: influence ends this far before an onset.
+    pub cut: Option<f32>,
+    /// Per parameter, the lead of the dominance centre, seconds.
+    pub lead: Vec<f32>,
+    /// Per parameter, undershoot time constant (0: none) and reduced position.
+    pub tau: Vec<f32>,
+    pub toward: Vec<f32>,
     pub floor: f32,
+}
+
+/// The look-ahead taper: 1 up to 60 % of the lead `cut` before an onset, a raised cosine down to
+/// 0 at `cut`, 0 beyond. `lead` is seconds before the onset (negative after it).
+#[inline]
+pub(crate) fn taper(lead: f32, cut: f32) -> f32 {
+    let knee = 0.6 * cut;
+    if lead <= knee {
+        1.0
+    } else if lead >= cut {
+        0.0
+    } else {
+        let x = (lead - knee) / (cut - knee);
+        0.5 * (1.0 + (std::f32::consts::PI * x).cos())
+    }
 }
 
 fn reach(alpha: f32, theta: f32, c: f32, thr: f32) -> f32 {
@@ -100,6 +126,12 @@ impl Compiled {
                 })
                 .map(|(i, _)| i)
                 .collect();
+            let vowel = inventory::phone(&name).is_some_and(|p| {
+                matches!(
+                    p.features,
+                    Features::Vowel { .. } | Features::Diphthong { .. }
+                )
+            });
             index.entry(name.clone()).or_insert(phones.len() as u32);
             names.push(name);
             phones.push(CPhone {
@@ -111,6 +143,7 @@ impl Compiled {
                 reach_b,
                 reach_a,
                 constraints,
+                vowel,
             });
         }
         let mut creach = 0.0f32;
@@ -133,6 +166,16 @@ impl Compiled {
                 }
             })
             .collect();
+        let lead = m.lead_s.clone().unwrap_or_else(|| vec![0.0; np]);
+        let max_lead = lead.iter().fold(0.0f32, |a, b| a.max(b.abs()));
+        let (tau, toward) = match &m.undershoot {
+            Some(u) => (u.tau_s.clone(), u.toward.clone()),
+            None => (vec![0.0; np], vec![0.0; np]),
+        };
+        let reach = f64::from(reach_max.max(creach) + max_lead) + 1e-6;
+        let ahead = m
+            .lookahead_s
+            .map_or(reach, |l| reach.min(f64::from(l) + 1e-6));
         Compiled {
             np,
             phones,
@@ -140,7 +183,12 @@ impl Compiled {
             index,
             rest: 0,
             constraints,
-            reach: f64::from(reach_max.max(creach)) + 1e-6,
+            reach,
+            ahead,
+            cut: m.lookahead_s,
+            lead,
+            tau,
+            toward,
             floor: thr,
         }
     }
@@ -225,6 +273,26 @@ impl Compiled {
                 }
             }
         }
+        if !self.index.contains_key(&seg.phone) && inventory::lookup(&seg.phone).is_none() {
+            let parts = inventory::phones_of(&seg.phone);
+            // A marker (`(en)`) is no phone: its time goes to its neighbours' blend.
+            if parts.is_empty() {
+                return;
+            }
+            if parts.len() > 1 || parts[0] != seg.phone {
+                let step = (seg.end - seg.start) / parts.len() as f64;
+                for (k, p) in parts.iter().enumerate() {
+                    let start = seg.start + step * k as f64;
+                    let end = if k + 1 == parts.len() {
+                        seg.end
+                    } else {
+                        start + step
+                    };
+                    self.compile_segment(&Segment::new(p, start, end), cache, fallbacks, out);
+                }
+                return;
+            }
+        }
         let phone = self.resolve(&seg.phone, cache, fallbacks);
         out.push(Seg {
             start: seg.start,
@@ -232,6 +300,28 @@ impl Compiled {
             centre: seg.centre(),
             phone,
         });
+    }
+
+    /// The target phone `ph` aims at for parameter `p` in a segment lasting `dur` seconds
+    /// (after the undershoot of vowels).
+    #[inline]
+    pub fn target(&self, ph: &CPhone, p: usize, dur: f32) -> f32 {
+        let tau = self.tau[p];
+        if ph.vowel && tau > 0.0 {
+            let k = 1.0 - (-dur / tau).exp();
+            self.toward[p] + k * (ph.target[p] - self.toward[p])
+        } else {
+            ph.target[p]
+        }
+    }
+
+    /// The look-ahead taper of segment `s` at time `t` (1 without a `lookahead_s`).
+    #[inline]
+    pub fn gate(&self, s: &Seg, t: f64) -> f32 {
+        match self.cut {
+            Some(cut) => taper((s.start - t) as f32, cut),
+            None => 1.0,
+        }
     }
 
     /// Evaluates the blend and the constraints at `t` over `segs` (ordered) into `out`
@@ -256,14 +346,19 @@ impl Compiled {
         let window = &segs[lo..hi];
         for s in window {
             let ph = &self.phones[s.phone as usize];
-            let dt = (t - s.centre) as f32;
-            let a = dt.abs();
-            let (theta, reach) = if dt < 0.0 {
-                (&ph.theta_b, &ph.reach_b)
-            } else {
-                (&ph.theta_a, &ph.reach_a)
-            };
+            let gate = self.gate(s, t);
+            if gate <= 0.0 {
+                continue;
+            }
+            let dur = (s.end - s.start) as f32;
             for p in 0..np {
+                let dt = (t - s.centre) as f32 + self.lead[p];
+                let a = dt.abs();
+                let (theta, reach) = if dt < 0.0 {
+                    (&ph.theta_b, &ph.reach_b)
+                } else {
+                    (&ph.theta_a, &ph.reach_a)
+                };
                 if a > reach[p] {
                     continue;
                 }
@@ -275,8 +370,8 @@ impl Compiled {
                 } else {
                     a.powf(c)
                 };
-                let d = ph.alpha[p] * (-theta[p] * x).exp();
-                num[p] += d * ph.target[p];
+                let d = gate * ph.alpha[p] * (-theta[p] * x).exp();
+                num[p] += d * self.target(ph, p, dur);
                 den[p] += d;
             }
         }
@@ -288,17 +383,19 @@ impl Compiled {
             if ph.constraints.is_empty() {
                 continue;
             }
+            let gate = self.gate(s, t);
             let a = (t - s.centre).abs() as f32;
             for &ci in &ph.constraints {
                 let c = &self.constraints[ci];
                 let hold = (c.hold * 0.5 * (s.end - s.start) as f32).min(MAX_HOLD_S);
-                let w = if a <= hold {
-                    1.0
-                } else if c.ramp > 0.0 && a < hold + c.ramp {
-                    1.0 - (a - hold) / c.ramp
-                } else {
-                    0.0
-                };
+                let w = gate
+                    * if a <= hold {
+                        1.0
+                    } else if c.ramp > 0.0 && a < hold + c.ramp {
+                        1.0 - (a - hold) / c.ramp
+                    } else {
+                        0.0
+                    };
                 if w <= 0.0 {
                     continue;
                 }

@@ -200,7 +200,7 @@ impl Stream {
             .map(|o| o.1)
             .or(self.tail.first().map(|s| s.start));
         match newest {
-            Some(t) => t - self.compiled.reach,
+            Some(t) => t - self.compiled.ahead,
             None => f64::NEG_INFINITY,
         }
     }
@@ -243,7 +243,7 @@ impl Stream {
 
     /// The look-ahead, seconds (see [`super::Evaluator::lookahead`]).
     pub fn lookahead(&self) -> f64 {
-        self.compiled.reach
+        self.compiled.ahead
     }
 
     /// Segments held now (final and provisional, after diphthong splitting).

@@ -6,6 +6,7 @@
 //! stdout): a closed pipe ends the output quietly, a full disk is an error naming stdout.
 #![deny(clippy::print_stdout)]
 
+mod evaluate_cmd;
 mod fit_cmd;
 mod font;
 mod model_cmd;
@@ -53,6 +54,8 @@ enum Command {
     Params(params_cmd::ParamsArgs),
     /// Fit a coarticulation mapping to parameter tracks and their labels.
     Train(train_cmd::TrainArgs),
+    /// Score a mapping against measured articulography (EMA) of labelled utterances.
+    Evaluate(evaluate_cmd::EvaluateArgs),
     /// Simulate a speaker's marker and EMA recordings of the paper's corpora.
     Simulate(fit_cmd::SimulateArgs),
     /// Fit the model to marker and/or EMA recordings (sections 4.1-4.3).
@@ -95,6 +98,7 @@ fn main() -> ExitCode {
         Command::Model(cmd) => model_cmd::run(cmd),
         Command::Params(args) => params_cmd::run(args),
         Command::Train(args) => train_cmd::run(args),
+        Command::Evaluate(args) => evaluate_cmd::run(args),
         Command::Still(args) => still_cmd::run(args),
         Command::Render(args) => render_cmd::run(args),
         Command::Simulate(a) => fit_cmd::simulate_cmd(a),
