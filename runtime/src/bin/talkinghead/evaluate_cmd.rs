@@ -12,7 +12,7 @@ use talkinghead::track::Track;
 use talkinghead::{Error, Result};
 
 use crate::model_cmd::load_model;
-use crate::params_cmd::{load_mapping, note_fallbacks, LabelArgs};
+use crate::params_cmd::{load_mapping, note_fallbacks, set_lookahead, LabelArgs};
 use crate::plot::{plot, Panel};
 
 /// `println!` that ignores a closed standard output (`evaluate … | head`).
@@ -94,14 +94,7 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
         max_lag_s: a.max_lag_ms / 1000.0,
     };
     let mut mapping = load_mapping(a.mapping.as_ref())?;
-    if let Some(ms) = a.lookahead_ms {
-        if !(ms.is_finite() && (0.0..=2000.0).contains(&ms)) {
-            return Err(Error::Invalid(format!(
-                "--lookahead-ms {ms} must lie in [0, 2000]"
-            )));
-        }
-        mapping.lookahead_s = Some((ms / 1000.0) as f32);
-    }
+    set_lookahead(&mut mapping, a.lookahead_ms)?;
     let model = load_model(a.model.as_ref())?;
     let base = Evaluator::new(&mapping, &model)?;
     let mut scores: Vec<UtteranceScore> = Vec::new();

@@ -44,6 +44,23 @@ pub struct ParamsArgs {
     /// Write the mapping used (JSON) to this file, e.g. to start editing the default.
     #[arg(long)]
     save_mapping: Option<PathBuf>,
+    /// Truncate every segment's influence to this many milliseconds before its onset (the
+    /// streaming look-ahead; replaces the mapping's `lookahead_s`), 0 to 2000.
+    #[arg(long)]
+    lookahead_ms: Option<f64>,
+}
+
+/// Applies `--lookahead-ms` to `mapping`.
+pub fn set_lookahead(mapping: &mut Mapping, ms: Option<f64>) -> Result<()> {
+    if let Some(ms) = ms {
+        if !(ms.is_finite() && (0.0..=2000.0).contains(&ms)) {
+            return Err(Error::Invalid(format!(
+                "--lookahead-ms {ms} must lie in [0, 2000]"
+            )));
+        }
+        mapping.lookahead_s = Some((ms / 1000.0) as f32);
+    }
+    Ok(())
 }
 
 /// Reads the mapping at `path`, or the embedded default.
@@ -130,7 +147,8 @@ pub fn run(a: ParamsArgs) -> Result<()> {
         )));
     }
     let timeline = a.labels.read(&a.phonemes)?;
-    let mapping = load_mapping(a.mapping.as_ref())?;
+    let mut mapping = load_mapping(a.mapping.as_ref())?;
+    set_lookahead(&mut mapping, a.lookahead_ms)?;
     if let Some(p) = &a.save_mapping {
         std::fs::write(p, mapping.to_json()).map_err(|e| Error::io(p, e))?;
     }
