@@ -395,11 +395,12 @@ pub fn lookup(symbol: &str) -> Option<Lookup> {
 
 /// The inventory phones an IPA symbol from a TTS engine or a label stands for, in order: the
 /// symbol itself when the inventory knows it; nothing for a language-switch marker such as
-/// eSpeak NG's `(en)`; otherwise the symbol cleaned of markers (`-`, `.`, a `.h` aspiration,
-/// `ᵝ`), of centralisation (`ä` → `a`), a lone palatalisation `ʲ` as /j/, a doubled consonant as
-/// one long one (`ss` → `sː`), and a sequence of known phones split into them (`əl` → /ə l/,
-/// `ʊɹ` → /ʊ ɹ/, Finnish `yø` → /y ø/). A symbol that stays unknown is returned cleaned, for the
-/// caller's fallback by features.
+/// eSpeak NG's `(en)` or a lone stress or length mark; otherwise the symbol cleaned of markers
+/// (`-`, `.`, a `.h` aspiration, `ᵝ`, stress and length marks) and of centralisation
+/// (`ä` → `a`), a lone palatalisation `ʲ` as /j/, a doubled consonant as one long one
+/// (`ss` → `sː`), and a sequence of known phones split into them (`əl` → /ə l/, `ʊɹ` → /ʊ ɹ/,
+/// Finnish `yø` → /y ø/). A symbol that stays unknown is returned cleaned, for the caller's
+/// fallback by features.
 pub fn phones_of(symbol: &str) -> Vec<String> {
     if lookup(symbol).is_some() {
         return vec![symbol.trim().to_string()];
@@ -411,7 +412,8 @@ pub fn phones_of(symbol: &str) -> Vec<String> {
             '(' => depth += 1,
             ')' => depth = depth.saturating_sub(1),
             _ if depth > 0 => {}
-            '-' | '.' | 'ᵝ' | '^' | '!' | '=' | '%' | '|' => {}
+            '-' | '.' | 'ᵝ' | '^' | '!' | '=' | '%' | '|' | 'ˈ' | 'ˌ' | 'ː' | 'ˑ' | '\'' | ',' =>
+                {}
             'ä' => cleaned.push('a'),
             'ë' => cleaned.push('e'),
             'ï' => cleaned.push('i'),
@@ -549,6 +551,8 @@ mod tests {
         let v = |s: &str| phones_of(s);
         assert_eq!(v("a"), ["a"]);
         assert!(v("(en)").is_empty());
+        assert!(v("ˈ").is_empty() && v("ˌ").is_empty() && v("ː").is_empty());
+        assert_eq!(v("ˈəl"), ["ə", "l"]);
         assert_eq!(v("əl"), ["ə", "l"]);
         assert_eq!(v("ʊɹ"), ["ʊ", "ɹ"]);
         assert_eq!(v("ə-"), ["ə"]);
