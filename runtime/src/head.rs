@@ -1,6 +1,9 @@
 //! The engine a dialogue system drives: a model, a source of parameters (a streaming phoneme
-//! timeline through the coarticulation evaluator, or a fitted track), an optional renderer, and
-//! evaluation at any time `t` into parameters, measures, deformed meshes or pixels.
+//! timeline through the coarticulation evaluator, a fitted track, or any
+//! [`ParamSource`]), a stack of layers over it (see [`crate::pipeline`]), an optional
+//! renderer, and evaluation at any time `t` into parameters, measures, deformed meshes or
+//! pixels. Every front end renders through [`Head::dump_to`] (the one frame driver) or
+//! [`Head::render_at`] (live).
 //!
 //! ```no_run
 //! use talkinghead::head::Head;
@@ -25,10 +28,9 @@ use crate::coart::{Fallback, Mapping, Stream, OPEN_SEGMENT_S};
 use crate::error::{Error, Result};
 use crate::measures::{MeasureSet, Measures};
 use crate::model::{Model, Pose};
-use crate::phoneme::{read_file, ReadOptions};
-use crate::render::{
-    dump, frame_count, open_sink, DumpStats, Gpu, RenderSettings, Renderer, VideoFormat,
-};
+use crate::phoneme::{read_file, ReadOptions, Timeline};
+use crate::pipeline::{self, DumpStats, Layer, ParamSource, Stack};
+use crate::render::{open_sink, FrameSink, Gpu, RenderSettings, Renderer, VideoFormat};
 use crate::track::{Player, Track};
 use crate::tts::{Espeak, EventTiming, Feeder};
 
@@ -39,6 +41,17 @@ pub enum Source {
     Phonemes,
     /// The loaded trajectory file (a fitted track), columns matched to parameters by name.
     Track,
+    /// A source set with [`Head::set_custom_source`] (a batch evaluator, a callback).
+    Custom,
+}
+
+/// A boxed custom source (printed by its end only).
+struct Custom(Box<dyn ParamSource>);
+
+impl std::fmt::Debug for Custom {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "ParamSource(end {})", self.0.end())
+    }
 }
 
 /// A talking head: model, parameter source, pose and (optionally) a renderer.
@@ -50,7 +63,11 @@ pub struct Head {
     /// End of the latest pushed segment (open ones counted at [`OPEN_SEGMENT_S`]), seconds.
     stream_end: f64,
     player: Option<Player>,
+    custom: Option<Custom>,
     source: Source,
+    /// Layers over the source, between its blend and its constraints.
+    layers: Stack,
+    neutral: Vec<f32>,
     measures: MeasureSet,
     values: Vec<f32>,
     pose: Pose,
@@ -85,6 +102,7 @@ impl Head {
         model.validate()?;
         let stream = Stream::new(&mapping, &model)?;
         let measures = MeasureSet::new(&model);
+
         let values = model.neutral_values();
         let pose = model.rest_pose();
         Ok(Head {
@@ -93,7 +111,10 @@ impl Head {
             stream,
             stream_end: 0.0,
             player: None,
+            custom: None,
             source: Source::Phonemes,
+            layers: Stack::new(),
+            neutral: values.clone(),
             measures,
             values,
             pose,
@@ -174,11 +195,51 @@ impl Head {
         self.player.as_ref().map(|p| p.track())
     }
 
-    /// Chooses the parameter source; [`Source::Track`] needs a track.
+    /// Makes `source` the head's parameter source ([`Source::Custom`]): a batch
+    /// [`crate::coart::Evaluator`], a callback ([`crate::pipeline::FnSource`]), anything
+    /// implementing [`ParamSource`]. Layers and the renderer stay.
+    pub fn set_custom_source(&mut self, source: Box<dyn ParamSource>) {
+        self.custom = Some(Custom(source));
+        self.source = Source::Custom;
+        self.touched();
+    }
+
+    /// Puts `layer` on top of the stack (or in the place of the layer with its name).
+    pub fn push_layer(&mut self, layer: Box<dyn Layer>) -> Result<()> {
+        self.layers.push(layer)?;
+        self.touched();
+        Ok(())
+    }
+
+    /// Removes the layer named `name`; returns whether there was one.
+    pub fn remove_layer(&mut self, name: &str) -> bool {
+        let removed = self.layers.remove(name);
+        self.touched();
+        removed
+    }
+
+    /// Removes every layer.
+    pub fn clear_layers(&mut self) {
+        self.layers.clear();
+        self.touched();
+    }
+
+    /// The layers, bottom first.
+    pub fn layers(&self) -> &Stack {
+        &self.layers
+    }
+
+    /// Chooses the parameter source; [`Source::Track`] needs a track, [`Source::Custom`] a
+    /// custom source.
     pub fn set_source(&mut self, source: Source) -> Result<()> {
         if source == Source::Track && self.player.is_none() {
             return Err(Error::Invalid(
                 "the track source needs a track: load a trajectory file first".into(),
+            ));
+        }
+        if source == Source::Custom && self.custom.is_none() {
+            return Err(Error::Invalid(
+                "the custom source needs one: set it with set_custom_source first".into(),
             ));
         }
         self.source = source;
@@ -225,6 +286,11 @@ impl Head {
     /// timeline and finishes it.
     pub fn load_phonemes(&mut self, path: &Path) -> Result<()> {
         let timeline = read_file(path, None, &ReadOptions::default())?;
+        self.set_timeline(&timeline)
+    }
+
+    /// Makes `timeline` the (cleared, then finished) phoneme timeline.
+    pub fn set_timeline(&mut self, timeline: &Timeline) -> Result<()> {
         self.clear();
         for s in timeline.segments() {
             self.push_phoneme(&s.phone, s.start, s.end - s.start)?;
@@ -259,6 +325,41 @@ impl Head {
         Ok((audio, rejected))
     }
 
+    /// Makes `stream` (built for this head's mapping and model, e.g. an utterance's finished
+    /// stream from [`crate::tts::speak`]) the phoneme timeline, lasting to `end` seconds, and
+    /// the source.
+    pub fn set_stream(&mut self, stream: Stream, end: f64) -> Result<()> {
+        check_time(end, "end")?;
+        self.stream = stream;
+        self.stream_end = end;
+        self.source = Source::Phonemes;
+        self.touched();
+        Ok(())
+    }
+
+    /// Pushes a TTS event through `feeder` (its timing correction) into the timeline, as
+    /// [`Feeder::push`] does into a stream (live playback).
+    pub fn feed(
+        &mut self,
+        feeder: &mut Feeder,
+        ipa: &str,
+        time: f64,
+    ) -> std::result::Result<f64, crate::phoneme::Rejected> {
+        let r = feeder.push(&mut self.stream, ipa, time);
+        if r.is_ok() {
+            self.stream_end = self.stream_end.max(time + OPEN_SEGMENT_S);
+        }
+        self.touched();
+        r
+    }
+
+    /// Finishes the fed utterance at `end` seconds ([`Feeder::finish`]).
+    pub fn feed_finish(&mut self, feeder: &mut Feeder, end: f64) {
+        feeder.finish(&mut self.stream, end);
+        self.stream_end = end;
+        self.touched();
+    }
+
     /// Empties the phoneme timeline (a new utterance; the clock starts over).
     pub fn clear(&mut self) {
         // The mapping was validated when the stream was first made from it.
@@ -278,10 +379,7 @@ impl Head {
     /// newest onset minus the look-ahead (`+∞` after [`Head::finish`], `−∞` when empty); with
     /// a track `+∞`.
     pub fn horizon(&self) -> f64 {
-        match self.source {
-            Source::Phonemes => self.stream.horizon(),
-            Source::Track => f64::INFINITY,
-        }
+        self.active().horizon()
     }
 
     /// How far ahead of a time the blend reads, seconds (the streaming look-ahead).
@@ -289,12 +387,22 @@ impl Head {
         self.stream.lookahead()
     }
 
-    /// The end of what the source holds, seconds: the latest pushed segment's end, or the
-    /// track's end.
+    /// The end of what the source holds, seconds: the latest pushed segment's end, the end
+    /// of the track's span (`start + frames / rate`: its last frame lasts one period), or the
+    /// custom source's end.
     pub fn end(&self) -> f64 {
-        match (self.source, &self.player) {
-            (Source::Track, Some(p)) => p.track().end(),
-            _ => self.stream_end,
+        match self.source {
+            Source::Phonemes => self.stream_end,
+            _ => self.active().end(),
+        }
+    }
+
+    /// The source in use.
+    fn active(&self) -> &dyn ParamSource {
+        match (self.source, &self.player, &self.custom) {
+            (Source::Track, Some(p), _) => p,
+            (Source::Custom, _, Some(c)) => c.0.as_ref(),
+            _ => &self.stream,
         }
     }
 
@@ -303,6 +411,7 @@ impl Head {
     pub fn advance(&mut self, t: f64) -> Result<()> {
         check_time(t, "time")?;
         self.stream.advance(t);
+        self.layers.advance(t);
         Ok(())
     }
 
@@ -316,10 +425,7 @@ impl Head {
                 self.parameter_count()
             )));
         }
-        match (self.source, &self.player) {
-            (Source::Track, Some(p)) => p.sample(t, out),
-            _ => self.stream.eval(t, out),
-        }
+        self.layers.params(self.active(), &self.neutral, t, out);
         Ok(())
     }
 
@@ -348,7 +454,13 @@ impl Head {
     pub fn attach_renderer(&mut self, settings: RenderSettings) -> Result<()> {
         settings.validate()?;
         let gpu = Gpu::new()?;
-        self.renderer = Some(Renderer::new(&gpu, &self.model, settings)?);
+        self.attach_renderer_on(&gpu, settings)
+    }
+
+    /// Attaches a renderer on an open `gpu` (see [`Head::attach_renderer`]).
+    pub fn attach_renderer_on(&mut self, gpu: &Gpu, settings: RenderSettings) -> Result<()> {
+        settings.validate()?;
+        self.renderer = Some(Renderer::new(gpu, &self.model, settings)?);
         self.in_flight.clear();
         Ok(())
     }
@@ -428,11 +540,55 @@ impl Head {
         self.in_flight.len()
     }
 
-    /// Renders the source from 0 to `duration` seconds (`None`: the WAV's duration where
-    /// `audio` is given, else to [`Head::end`]) at `fps`
-    /// into `out` (`.y4m`, `.mp4` with `audio` muxed in, `.png` still, `.rgba`, else a PNG
-    /// sequence directory), with a renderer of its own made from `settings`. Frame `i` shows
-    /// `t = i / fps`.
+    /// The number of frames the source gives at `fps` (the one rule of
+    /// [`crate::pipeline::driver`]): over `duration` when given, else to the later of
+    /// [`Head::end`] and `audio_end`.
+    pub fn frame_count(
+        &self,
+        fps: f64,
+        duration: Option<f64>,
+        audio_end: Option<f64>,
+    ) -> Result<u64> {
+        pipeline::check_fps(fps)?;
+        let d = pipeline::duration(duration, self.end(), audio_end)?;
+        Ok(pipeline::frame_count(d, fps))
+    }
+
+    /// Renders `frames` frames at `fps` (frame `i` at `t = i / fps`) with the attached
+    /// renderer into `sink` (finished at the end), keeping the renderer's frames in flight;
+    /// `progress(done)` after each frame. The one frame driver every front end uses.
+    pub fn dump_to(
+        &mut self,
+        frames: u64,
+        fps: f64,
+        sink: &mut dyn FrameSink,
+        progress: &mut dyn FnMut(u64),
+    ) -> Result<DumpStats> {
+        pipeline::check_fps(fps)?;
+        let Some(mut renderer) = self.renderer.take() else {
+            return Err(Error::Invalid("no renderer: attach one first".into()));
+        };
+        self.in_flight.clear();
+        let me = &*self;
+        let result = pipeline::dump(
+            &mut renderer,
+            &me.model,
+            frames,
+            fps,
+            |t, values| me.layers.params(me.active(), &me.neutral, t, values),
+            sink,
+            progress,
+        );
+        self.renderer = Some(renderer);
+        result
+    }
+
+    /// Renders the source from 0 at `fps` into `out` (any output of
+    /// [`crate::render::sink::open_staged_sink`], written under a temporary name and
+    /// renamed into place when complete), with a renderer of its own made from `settings`
+    /// (an attached one is kept and not used). The frames are [`Head::frame_count`]'s: over
+    /// `duration`, else to the later of [`Head::end`] and the WAV's end; `audio` is muxed into
+    /// a video container.
     pub fn dump(
         &mut self,
         settings: RenderSettings,
@@ -441,44 +597,27 @@ impl Head {
         out: &Path,
         audio: Option<&Path>,
     ) -> Result<DumpStats> {
-        if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-            return Err(Error::Invalid(format!(
-                "frame rate {fps} must be in (0, 1000]"
-            )));
-        }
-        let duration = match (duration, audio) {
-            (Some(d), _) => d,
-            (None, Some(wav)) => Audio::read(wav)?.duration(),
-            (None, None) => self.end(),
-        };
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(Error::Invalid(format!(
-                "duration {duration} s: it must be positive (push phonemes or load a track first)"
-            )));
-        }
+        pipeline::check_fps(fps)?;
+        let audio_end = audio
+            .map(|wav| Audio::read(wav).map(|a| a.duration()))
+            .transpose()?;
+        let frames = self.frame_count(fps, duration, audio_end)?;
         settings.validate()?;
         let gpu = Gpu::new()?;
-        let mut renderer = Renderer::new(&gpu, &self.model, settings.clone())?;
         let format = VideoFormat {
             width: settings.width,
             height: settings.height,
             fps,
         };
         let mut sink = open_sink(out, format, audio)?;
-        let frames = frame_count(duration, fps);
-        let me = &*self;
-        dump(
-            &mut renderer,
-            &self.model,
-            frames,
-            fps,
-            |t, values| {
-                // `values` has the model's length, and `t` is finite by construction.
-                let _ = me.params_at(t, values);
-            },
-            sink.as_mut(),
-            &mut |_| {},
-        )
+        let kept = self.renderer.take();
+        let kept_flight = std::mem::take(&mut self.in_flight);
+        let result = self
+            .attach_renderer_on(&gpu, settings)
+            .and_then(|()| self.dump_to(frames, fps, sink.as_mut(), &mut |_| {}));
+        self.renderer = kept;
+        self.in_flight = kept_flight;
+        result
     }
 }
 

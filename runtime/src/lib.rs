@@ -21,6 +21,7 @@ pub mod head;
 pub mod measures;
 pub mod model;
 pub mod phoneme;
+pub mod pipeline;
 pub mod render;
 pub mod track;
 pub mod tts;

@@ -243,6 +243,19 @@ impl Compiled {
     /// [`Compiled::eval`] with `offset` (mapping order) added to the blend before the
     /// constraints.
     pub fn eval_offset(&self, segs: &[Seg], t: f64, offset: Option<&[f32]>, out: &mut [f32]) {
+        self.blend(segs, t, offset, out);
+        self.constrain(segs, t, out);
+    }
+
+    /// The segments whose dominance can reach `t`.
+    fn window<'s>(&self, segs: &'s [Seg], t: f64) -> &'s [Seg] {
+        let lo = segs.partition_point(|s| s.centre < t - self.reach);
+        let hi = lo + segs[lo..].partition_point(|s| s.centre <= t + self.reach);
+        &segs[lo..hi]
+    }
+
+    /// The blend of [`Compiled::eval_offset`] without the constraints (mapping order).
+    pub fn blend(&self, segs: &[Seg], t: f64, offset: Option<&[f32]>, out: &mut [f32]) {
         let np = self.np;
         let mut num = [0.0f32; super::mapping::MAX_PARAMETERS];
         let mut den = [0.0f32; super::mapping::MAX_PARAMETERS];
@@ -251,10 +264,7 @@ impl Compiled {
             num[p] = self.floor * rest.target[p];
             den[p] = self.floor;
         }
-        let lo = segs.partition_point(|s| s.centre < t - self.reach);
-        let hi = lo + segs[lo..].partition_point(|s| s.centre <= t + self.reach);
-        let window = &segs[lo..hi];
-        for s in window {
+        for s in self.window(segs, t) {
             let ph = &self.phones[s.phone as usize];
             let dt = (t - s.centre) as f32;
             let a = dt.abs();
@@ -283,7 +293,12 @@ impl Compiled {
         for p in 0..np {
             out[p] = num[p] / den[p] + offset.and_then(|o| o.get(p)).copied().unwrap_or(0.0);
         }
-        for s in window {
+    }
+
+    /// Applies the post-blend constraints of the segments around `t` to `out` (mapping order):
+    /// whatever was added to the blend, a closure still closes.
+    pub fn constrain(&self, segs: &[Seg], t: f64, out: &mut [f32]) {
+        for s in self.window(segs, t) {
             let ph = &self.phones[s.phone as usize];
             if ph.constraints.is_empty() {
                 continue;
@@ -328,6 +343,30 @@ impl ParamMap {
             .map(|p| names.iter().position(|n| n == p))
             .collect();
         ParamMap { to_out, neutral }
+    }
+
+    /// The mapping-order values of `out` (model order) into `frame`, for the parameters the
+    /// model has (the others keep what `frame` holds).
+    pub fn gather(&self, out: &[f32], frame: &mut [f32]) {
+        for (i, o) in self.to_out.iter().enumerate() {
+            if let (Some(v), Some(f)) = (o.and_then(|o| out.get(o)), frame.get_mut(i)) {
+                *f = *v;
+            }
+        }
+    }
+
+    /// `constrain(frame)` on the model-order `out`: gathered, constrained, written back.
+    pub fn constrain_model_order(&self, out: &mut [f32], constrain: impl FnOnce(&mut [f32])) {
+        let mut frame = [0.0f32; super::mapping::MAX_PARAMETERS];
+        self.gather(out, &mut frame);
+        constrain(&mut frame);
+        for (i, o) in self.to_out.iter().enumerate() {
+            if let Some(o) = *o {
+                if o < out.len() {
+                    out[o] = frame[i];
+                }
+            }
+        }
     }
 
     pub fn scatter(&self, frame: &[f32], out: &mut [f32]) {

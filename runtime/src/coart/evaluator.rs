@@ -106,6 +106,21 @@ impl Evaluator {
         self.map.scatter(&frame, out);
     }
 
+    /// The blend of [`Evaluator::eval`] without the post-blend constraints (model order), for
+    /// layers to change before [`Evaluator::constrain`].
+    pub fn eval_blend(&self, t: f64, out: &mut [f32]) {
+        let mut frame = [0.0f32; MAX_PARAMETERS];
+        self.compiled.blend(&self.segs, t, None, &mut frame);
+        self.map.scatter(&frame, out);
+    }
+
+    /// Applies the post-blend constraints at `t` to `out` (model order): `eval_blend` then
+    /// `constrain` equals [`Evaluator::eval`].
+    pub fn constrain(&self, t: f64, out: &mut [f32]) {
+        self.map
+            .constrain_model_order(out, |f| self.compiled.constrain(&self.segs, t, f));
+    }
+
     /// Like [`Evaluator::eval`] but in the mapping's parameter order.
     pub fn eval_mapping_order(&self, t: f64, out: &mut [f32]) {
         let mut frame = [0.0f32; MAX_PARAMETERS];

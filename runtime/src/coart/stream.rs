@@ -225,6 +225,19 @@ impl Stream {
         self.map.scatter(&frame, out);
     }
 
+    /// The blend without the post-blend constraints (see [`super::Evaluator::eval_blend`]).
+    pub fn eval_blend(&self, t: f64, out: &mut [f32]) {
+        let mut frame = [0.0f32; MAX_PARAMETERS];
+        self.compiled.blend(&self.segs, t, None, &mut frame);
+        self.map.scatter(&frame, out);
+    }
+
+    /// The post-blend constraints at `t` on `out` (see [`super::Evaluator::constrain`]).
+    pub fn constrain(&self, t: f64, out: &mut [f32]) {
+        self.map
+            .constrain_model_order(out, |f| self.compiled.constrain(&self.segs, t, f));
+    }
+
     /// The look-ahead, seconds (see [`super::Evaluator::lookahead`]).
     pub fn lookahead(&self) -> f64 {
         self.compiled.reach

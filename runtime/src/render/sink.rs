@@ -9,6 +9,7 @@ use std::process::{Child, ChildStdin, Command, Stdio};
 
 use super::image::write_png;
 use crate::error::{Error, Result};
+use crate::pipeline::Staged;
 
 /// The shape and rate of a frame stream.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -324,8 +325,122 @@ pub fn ffmpeg_program() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("ffmpeg"))
 }
 
-/// MP4 (H.264, yuv420p; AAC audio from a WAV file when given) through an `ffmpeg` subprocess
-/// that reads raw RGBA on its standard input. Odd sizes are padded by one pixel.
+/// A container ffmpeg writes, with its codecs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Container {
+    /// `.mp4`: H.264 (yuv420p) + AAC.
+    Mp4,
+    /// `.mov`: H.264 (yuv420p) + AAC.
+    Mov,
+    /// `.mkv`: H.264 (yuv420p) + AAC in Matroska.
+    Mkv,
+    /// `.webm`: VP9 (yuv420p) + Opus.
+    Webm,
+    /// `.avi`: H.264 (yuv420p) + 16-bit PCM.
+    Avi,
+    /// `.gif`: a palette made for the whole clip; no audio.
+    Gif,
+}
+
+impl Container {
+    /// The container an extension (lower case, no dot) names.
+    pub fn from_extension(ext: &str) -> Option<Container> {
+        Some(match ext {
+            "mp4" => Container::Mp4,
+            "mov" => Container::Mov,
+            "mkv" => Container::Mkv,
+            "webm" => Container::Webm,
+            "avi" => Container::Avi,
+            "gif" => Container::Gif,
+            _ => return None,
+        })
+    }
+
+    /// ffmpeg's name of the format (`-f`), so that a temporary name needs no extension.
+    fn format(self) -> &'static str {
+        match self {
+            Container::Mp4 => "mp4",
+            Container::Mov => "mov",
+            Container::Mkv => "matroska",
+            Container::Webm => "webm",
+            Container::Avi => "avi",
+            Container::Gif => "gif",
+        }
+    }
+
+    fn video_args(self) -> &'static [&'static str] {
+        match self {
+            Container::Mp4 | Container::Mov => &[
+                "-vf",
+                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                "-c:v",
+                "libx264",
+                "-preset",
+                "veryfast",
+                "-crf",
+                "18",
+                "-pix_fmt",
+                "yuv420p",
+                "-movflags",
+                "+faststart",
+            ],
+            Container::Mkv | Container::Avi => &[
+                "-vf",
+                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                "-c:v",
+                "libx264",
+                "-preset",
+                "veryfast",
+                "-crf",
+                "18",
+                "-pix_fmt",
+                "yuv420p",
+            ],
+            Container::Webm => &[
+                "-vf",
+                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                "-c:v",
+                "libvpx-vp9",
+                "-b:v",
+                "0",
+                "-crf",
+                "32",
+                "-deadline",
+                "realtime",
+                "-cpu-used",
+                "8",
+                "-row-mt",
+                "1",
+                "-pix_fmt",
+                "yuv420p",
+            ],
+            Container::Gif => &[
+                "-vf",
+                "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer",
+            ],
+        }
+    }
+
+    fn audio_args(self) -> Option<&'static [&'static str]> {
+        match self {
+            Container::Mp4 | Container::Mov | Container::Mkv => {
+                Some(&["-c:a", "aac", "-b:a", "160k"])
+            }
+            Container::Webm => Some(&["-c:a", "libopus", "-b:a", "128k"]),
+            Container::Avi => Some(&["-c:a", "pcm_s16le"]),
+            Container::Gif => None,
+        }
+    }
+}
+
+/// The outputs [`open_sink`] writes, for error messages.
+pub const SUPPORTED_OUTPUTS: &str = "a folder (PNG frames), FILE.png (one frame), FILE.y4m, \
+     `-` (Y4M on standard output), FILE.rgba or FILE.raw (raw frames), and through ffmpeg \
+     FILE.mp4, FILE.mov, FILE.mkv, FILE.webm, FILE.avi, FILE.gif";
+
+/// A video through an `ffmpeg` subprocess that reads raw RGBA on its standard input: MP4 by
+/// default (H.264, yuv420p; AAC audio from a WAV file when given), or any [`Container`].
+/// Odd sizes are padded by one pixel.
 #[derive(Debug)]
 pub struct Mp4Sink {
     child: Child,
@@ -349,6 +464,19 @@ impl Mp4Sink {
         format: VideoFormat,
         audio: Option<&Path>,
     ) -> Result<Mp4Sink> {
+        Self::with_container(program, path, format, audio, Container::Mp4)
+    }
+
+    /// Starts `program` (ffmpeg) writing `container` to `path` (overwritten), muxing `audio`
+    /// where the container takes audio.
+    pub fn with_container(
+        program: &Path,
+        path: &Path,
+        format: VideoFormat,
+        audio: Option<&Path>,
+        container: Container,
+    ) -> Result<Mp4Sink> {
+        let audio = audio.filter(|_| container.audio_args().is_some());
         if let Some(a) = audio {
             if !a.is_file() {
                 return Err(Error::io(
@@ -368,20 +496,19 @@ impl Mp4Sink {
                 .arg(a)
                 .args(["-map", "0:v:0", "-map", "1:a:0"]);
         }
-        cmd.args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
-            .args(["-c:v", "libx264", "-preset", "veryfast", "-crf", "18"])
-            .args(["-pix_fmt", "yuv420p", "-movflags", "+faststart"]);
-        if audio.is_some() {
-            cmd.args(["-c:a", "aac", "-b:a", "160k"]);
+        cmd.args(container.video_args());
+        if let (Some(_), Some(a)) = (audio, container.audio_args()) {
+            cmd.args(a);
         }
-        cmd.arg(path)
+        cmd.args(["-f", container.format()])
+            .arg(path)
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::piped());
         let mut child = cmd.spawn().map_err(|e| {
             if e.kind() == std::io::ErrorKind::NotFound {
                 Error::Invalid(format!(
-                    "{}: MP4 output needs ffmpeg, and `{}` was not found; install it \
+                    "{}: video output needs ffmpeg, and `{}` was not found; install it \
                      (`apt-get install ffmpeg`) or set TALKINGHEAD_FFMPEG, or write .y4m instead",
                     path.display(),
                     program.display()
@@ -391,6 +518,7 @@ impl Mp4Sink {
             }
         })?;
         let stdin = child.stdin.take();
+        crate::pipeline::output::register_child(child.id());
         Ok(Mp4Sink {
             child,
             stdin,
@@ -404,6 +532,7 @@ impl Mp4Sink {
     fn ffmpeg_error(&mut self) -> Error {
         let _ = self.stdin.take();
         let status = self.child.wait();
+        crate::pipeline::output::unregister_child(self.child.id());
         let mut msg = String::new();
         if let Some(mut e) = self.child.stderr.take() {
             let _ = e.read_to_string(&mut msg);
@@ -458,7 +587,9 @@ impl FrameSink for Mp4Sink {
             return Ok(());
         };
         drop(stdin);
-        let status = self.child.wait().map_err(|e| Error::io(&self.path, e))?;
+        let status = self.child.wait();
+        crate::pipeline::output::unregister_child(self.child.id());
+        let status = status.map_err(|e| Error::io(&self.path, e))?;
         if status.success() {
             Ok(())
         } else {
@@ -483,38 +614,138 @@ impl Drop for Mp4Sink {
     fn drop(&mut self) {
         if self.stdin.take().is_some() {
             let _ = self.child.wait();
+            crate::pipeline::output::unregister_child(self.child.id());
         }
     }
 }
 
-/// Opens the sink an output name asks for: `-` is Y4M on standard output; `.y4m` a Y4M
-/// file; `.mp4` an MP4 through ffmpeg (with `audio` muxed in); `.rgba`/`.raw` raw frames;
-/// `.png` one still; anything else (an existing or new directory) a PNG sequence.
-pub fn open_sink(
-    out: &Path,
-    format: VideoFormat,
-    audio: Option<&Path>,
-) -> Result<Box<dyn FrameSink>> {
-    if !(format.fps.is_finite() && format.fps > 0.0) {
-        return Err(Error::Invalid(format!(
-            "frame rate {} must be a positive number",
-            format.fps
-        )));
-    }
+/// What an output name asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Stdout,
+    Y4m,
+    Raw,
+    Still,
+    Sequence,
+    Video(Container),
+}
+
+fn kind_of(out: &Path) -> Result<Kind> {
     if out == Path::new("-") {
-        return Ok(Box::new(Y4mSink::create(out, format)?));
+        return Ok(Kind::Stdout);
+    }
+    if out.is_dir() {
+        return Ok(Kind::Sequence);
     }
     let ext = out
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
     Ok(match ext.as_deref() {
-        Some("y4m") => Box::new(Y4mSink::create(out, format)?),
-        Some("mp4") => Box::new(Mp4Sink::create(out, format, audio)?),
-        Some("rgba") | Some("raw") => Box::new(RawSink::create(out, format)?),
-        Some("png") => Box::new(PngStill::new(out, format)),
-        _ => Box::new(PngSequence::new(out, format)?),
+        None => Kind::Sequence,
+        Some("y4m") => Kind::Y4m,
+        Some("rgba") | Some("raw") => Kind::Raw,
+        Some("png") => Kind::Still,
+        Some(e) => match Container::from_extension(e) {
+            Some(c) => Kind::Video(c),
+            None => return Err(Error::Invalid(format!(
+                "{}: `.{e}` is not an output this program writes; it writes {SUPPORTED_OUTPUTS}",
+                out.display()
+            ))),
+        },
     })
+}
+
+/// Whether `out` names a folder of PNG frames (an existing folder, or a name without an
+/// extension).
+pub fn is_frame_folder(out: &Path) -> bool {
+    kind_of(out).is_ok_and(|k| k == Kind::Sequence)
+}
+
+fn sink_at(
+    kind: Kind,
+    path: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+) -> Result<Box<dyn FrameSink>> {
+    Ok(match kind {
+        Kind::Stdout => Box::new(Y4mSink::create(Path::new("-"), format)?),
+        Kind::Y4m => Box::new(Y4mSink::create(path, format)?),
+        Kind::Raw => Box::new(RawSink::create(path, format)?),
+        Kind::Still => Box::new(PngStill::new(path, format)),
+        Kind::Sequence => Box::new(PngSequence::new(path, format)?),
+        Kind::Video(c) => Box::new(Mp4Sink::with_container(
+            &ffmpeg_program(),
+            path,
+            format,
+            audio,
+            c,
+        )?),
+    })
+}
+
+/// Opens the sink an output name asks for, writing under a temporary name (see
+/// [`crate::pipeline::output`]) and returning that [`Staged`] output for the caller to
+/// commit with its companions (a video and its WAV as a pair) after [`FrameSink::finish`].
+/// `None` for standard output. Names: `-` is Y4M on standard output; `.y4m` a Y4M file;
+/// `.mp4`, `.mov`, `.mkv`, `.webm`, `.avi`, `.gif` a video through ffmpeg (with `audio`
+/// muxed in where the container takes audio); `.rgba`/`.raw` raw frames; `.png` one still; an
+/// existing folder or a name without an extension a PNG sequence; any other extension is
+/// refused with the list of supported outputs.
+pub fn open_staged_sink(
+    out: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+) -> Result<(Box<dyn FrameSink>, Option<Staged>)> {
+    if !(format.fps.is_finite() && format.fps > 0.0) {
+        return Err(Error::Invalid(format!(
+            "frame rate {} must be a positive number",
+            format.fps
+        )));
+    }
+    let kind = kind_of(out)?;
+    let staged = match kind {
+        Kind::Stdout => None,
+        Kind::Sequence => Some(Staged::folder(out)?),
+        _ => Some(Staged::file(out)?),
+    };
+    let path = staged.as_ref().map_or(out, |s| s.path());
+    let sink = sink_at(kind, path, format, audio)?;
+    Ok((sink, staged))
+}
+
+/// A sink whose [`FrameSink::finish`] renames its staged output into place.
+struct Committing {
+    inner: Box<dyn FrameSink>,
+    staged: Option<Staged>,
+}
+
+impl FrameSink for Committing {
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
+        self.inner.write_frame(rgba, stride)
+    }
+    fn finish(&mut self) -> Result<()> {
+        self.inner.finish()?;
+        match self.staged.take() {
+            Some(s) => s.commit(),
+            None => Ok(()),
+        }
+    }
+    fn frames_written(&self) -> u64 {
+        self.inner.frames_written()
+    }
+}
+
+/// Opens the sink an output name asks for (the names of [`open_staged_sink`]); the output
+/// appears under its name only when [`FrameSink::finish`] succeeds (a failed or dropped sink
+/// leaves the previous file as it was).
+pub fn open_sink(
+    out: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+) -> Result<Box<dyn FrameSink>> {
+    let (inner, staged) = open_staged_sink(out, format, audio)?;
+    Ok(Box::new(Committing { inner, staged }))
 }
 
 #[cfg(test)]

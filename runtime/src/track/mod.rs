@@ -110,6 +110,14 @@ impl Track {
         self.time(self.len().saturating_sub(1))
     }
 
+    /// The end of the span the track covers, seconds: `start + len / rate` (its last frame
+    /// lasts one period). A track played at its own rate gives `len` frames (from `t = 0`
+    /// when `start` is 0); this is the end every renderer uses (see
+    /// [`crate::pipeline::frame_count`]).
+    pub fn span_end(&self) -> f64 {
+        self.start + self.len() as f64 / self.rate
+    }
+
     /// Frame `i`.
     pub fn frame(&self, i: usize) -> &[f32] {
         let n = self.names.len();
@@ -199,9 +207,13 @@ impl Track {
         read_tsv(&name, &text)
     }
 
-    /// Writes a track file.
+    /// Writes a track file (under a temporary name, renamed into place when complete: a
+    /// failed write leaves an earlier file as it was).
     pub fn write(&self, path: &std::path::Path) -> Result<()> {
-        std::fs::write(path, self.to_tsv()).map_err(|e| Error::io(path, e))
+        let text = self.to_tsv();
+        crate::pipeline::output::write_atomically(path, |p| {
+            std::fs::write(p, text).map_err(|e| Error::io(p, e))
+        })
     }
 }
 

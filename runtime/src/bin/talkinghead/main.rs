@@ -13,6 +13,7 @@ mod progress;
 mod render_cmd;
 mod resynth_render;
 mod say_cmd;
+mod signals;
 mod still_cmd;
 mod train_cmd;
 mod video_args;
@@ -76,6 +77,7 @@ fn quiet_vulkan_loader() {
 
 fn main() -> ExitCode {
     quiet_vulkan_loader();
+    signals::install();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Say(args) => say_cmd::run(args),

@@ -1,11 +1,13 @@
 //! `talkinghead model …`: info, export, import, pose.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Subcommand;
 use talkinghead::model::file::{read_glb, write_glb};
 use talkinghead::model::import::{import_files, BlendshapeMapping, ImportOptions, MeshLayout};
 use talkinghead::model::obj::pose_to_obj;
+use talkinghead::pipeline::output::write_atomically;
+use talkinghead::pipeline::refuse_overwrite;
 use talkinghead::{Error, Model, Result};
 
 /// `model` subcommands.
@@ -84,8 +86,12 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
             Ok(())
         }
         ModelCmd::Export { out, model } => {
+            refuse_overwrite(
+                &out,
+                &model.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+            )?;
             let model = load_model(model.as_ref())?;
-            write_glb(&model, &out)?;
+            write_atomically(&out, |p| write_glb(&model, p))?;
             eprintln!(
                 "wrote {} ({} meshes, {} vertices, {} morph targets, {} joints)",
                 out.display(),
@@ -105,6 +111,10 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
             name,
             out,
         } => {
+            let mut inputs: Vec<&Path> = vec![&neutral];
+            inputs.extend(shapes.iter().map(PathBuf::as_path));
+            inputs.extend(mapping.iter().chain(layout.iter()).map(PathBuf::as_path));
+            refuse_overwrite(&out, &inputs)?;
             let mapping = match mapping {
                 Some(p) => BlendshapeMapping::read(&p)?,
                 None => BlendshapeMapping::arkit(),
@@ -117,17 +127,24 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
                 ..ImportOptions::default()
             };
             let (model, report) = import_files(&neutral, &shapes, &mapping, &options)?;
-            write_glb(&model, &out)?;
+            write_atomically(&out, |p| write_glb(&model, p))?;
             eprint!("{report}");
             eprintln!("wrote {}", out.display());
             Ok(())
         }
         ModelCmd::Pose { model, set, out } => {
+            refuse_overwrite(
+                &out,
+                &model.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+            )?;
             let model = load_model(model.as_ref())?;
             let params = model.params_from_settings(&set)?;
             let mut pose = model.rest_pose();
             model.deform(&params, &mut pose);
-            std::fs::write(&out, pose_to_obj(&model, &pose)).map_err(|e| Error::io(&out, e))?;
+            let obj = pose_to_obj(&model, &pose);
+            write_atomically(&out, |p| {
+                std::fs::write(p, obj).map_err(|e| Error::io(p, e))
+            })?;
             eprintln!("wrote {}", out.display());
             Ok(())
         }

@@ -129,6 +129,14 @@ pub fn run(a: ParamsArgs) -> Result<()> {
             a.fps
         )));
     }
+    let mut inputs = vec![a.phonemes.as_path()];
+    inputs.extend(a.mapping.iter().chain(a.model.iter()).map(PathBuf::as_path));
+    for out in [Some(&a.out), a.plot.as_ref(), a.save_mapping.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        talkinghead::pipeline::refuse_overwrite(out, &inputs)?;
+    }
     let timeline = a.labels.read(&a.phonemes)?;
     let mapping = load_mapping(a.mapping.as_ref())?;
     if let Some(p) = &a.save_mapping {
@@ -259,5 +267,7 @@ fn write_track(track: &Track, path: &Path, format: Option<&str>) -> Result<()> {
             )))
         }
     };
-    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+    talkinghead::pipeline::output::write_atomically(path, |p| {
+        std::fs::write(p, text).map_err(|e| Error::io(p, e))
+    })
 }

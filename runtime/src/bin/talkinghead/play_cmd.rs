@@ -9,10 +9,10 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use talkinghead::audio::{Audio, Clock, OffsetReport, Playback, VirtualClock};
-use talkinghead::coart::Stream;
-use talkinghead::render::{open_sink, Gpu, RenderSettings, Renderer, VideoFormat};
+use talkinghead::pipeline::refuse_overwrite;
+use talkinghead::render::{open_sink, Gpu, RenderSettings, VideoFormat};
 use talkinghead::tts::{Espeak, EventTiming, Feeder, PhonemeEvent};
-use talkinghead::{Error, Result};
+use talkinghead::{Error, Head, Result};
 
 use crate::model_cmd::load_model;
 use crate::params_cmd::{load_mapping, read_labels};
@@ -95,11 +95,19 @@ pub fn run(a: PlayArgs) -> Result<()> {
     let offset = a.av_offset_ms / 1e3;
     let (width, height) = a.video.size()?;
     let view = a.video.view()?;
+    let inputs: Vec<&std::path::Path> = [&a.phonemes, &a.audio, &a.mapping, &a.model]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    refuse_overwrite(&a.out, &inputs)?;
     let model = load_model(a.model.as_ref())?;
     let mapping = load_mapping(a.mapping.as_ref())?;
-    let mut stream = Stream::new(&mapping, &model)?;
+    // The head: the live timeline, the --layer offsets, the renderer; one frame per tick.
+    let mut head = Head::with_mapping(model, mapping)?;
+    a.video.add_layers(&mut head)?;
     let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
-    let lookahead = stream.lookahead();
+    let lookahead = head.lookahead();
 
     // The source: a TTS thread streaming chunks, or a label file with its WAV.
     let (rate, mut source, mut pending_audio, mut duration): (u32, Source, Vec<f32>, f64);
@@ -146,7 +154,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
             let timeline = read_labels(labels, None, None, None)?;
             let audio = Audio::read(wav)?;
             for s in timeline.segments() {
-                if let Err(r) = stream.push(&s.phone, s.start, s.duration()) {
+                if let Err(r) = head.push_phoneme(&s.phone, s.start, s.duration()) {
                     eprintln!(
                         "talkinghead: note: {}: segment `{}` skipped: {r}",
                         labels.display(),
@@ -154,7 +162,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
                     );
                 }
             }
-            stream.finish(Some(audio.duration()));
+            head.finish(audio.duration())?;
             rate = audio.rate;
             duration = audio.duration();
             pending_audio = audio.mono();
@@ -192,7 +200,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
         frames_in_flight: 1,
         ..Default::default()
     };
-    let mut renderer = Renderer::new(&gpu, &model, settings)?;
+    head.attach_renderer_on(&gpu, settings)?;
     let mut sink = open_sink(
         &a.out,
         VideoFormat {
@@ -203,17 +211,14 @@ pub fn run(a: PlayArgs) -> Result<()> {
         None,
     )?;
     let stride = width as usize * 4;
-    let mut rgba = vec![0u8; renderer.frame_len()];
-    let neutral = model.neutral_values();
-    let mut values = neutral.clone();
-    let mut pose = model.rest_pose();
+    let mut rgba = vec![0u8; stride * height as usize];
 
     // Warm up (pipelines, first submissions) so the first timed frame is a typical one.
     let mut render_s = 0.0f64; // running estimate of the time from eval to a finished frame
-    for _ in 0..3 {
+    for i in 0..3 {
         let w = Instant::now();
-        model.deform(&neutral, &mut pose);
-        renderer.render(&pose, &mut rgba, stride)?;
+        // Times before the utterance: the rest pose (distinct times, so each one renders).
+        head.render_at(-10.0 - f64::from(i), &mut rgba, stride)?;
         render_s = w.elapsed().as_secs_f64();
     }
 
@@ -240,7 +245,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
                             if started {
                                 leads.push(e.time + offset - clock.time());
                             }
-                            match feeder.push(&mut stream, &e.ipa, e.time) {
+                            match head.feed(&mut feeder, &e.ipa, e.time) {
                                 Ok(_) if started => waiting.push((now, e.time)),
                                 Ok(_) => early += 1,
                                 Err(r) => {
@@ -253,7 +258,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
                     Err(mpsc::TryRecvError::Empty) => break,
                     Err(mpsc::TryRecvError::Disconnected) => {
                         duration = (pushed_frames + pending_audio.len()) as f64 / f64::from(rate);
-                        feeder.finish(&mut stream, duration);
+                        head.feed_finish(&mut feeder, duration);
                         source = Source::Done;
                         break;
                     }
@@ -298,11 +303,8 @@ pub fn run(a: PlayArgs) -> Result<()> {
         if matches!(source, Source::Done) && audio_t >= duration {
             break;
         }
-        stream.advance(t - lookahead.max(0.0) - 1.0);
-        values.copy_from_slice(&neutral);
-        stream.eval(t, &mut values);
-        model.deform(&values, &mut pose);
-        renderer.render(&pose, &mut rgba, stride)?;
+        head.advance(t - lookahead.max(0.0) - 1.0)?;
+        head.render_at(t, &mut rgba, stride)?;
         sink.write_frame(&rgba, stride)?;
         let done = Instant::now();
         report.add(t, clock.time());

@@ -5,11 +5,10 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use talkinghead::coart::Evaluator;
-use talkinghead::render::{
-    dump, frame_count, open_sink, parse_color, Gpu, RenderSettings, Renderer, VideoFormat,
-};
+use talkinghead::pipeline::refuse_overwrite;
+use talkinghead::render::{open_sink, parse_color, Gpu, RenderSettings, VideoFormat};
 use talkinghead::track::{Player, Track};
-use talkinghead::{Error, Result};
+use talkinghead::{Error, Head, Result, Source};
 
 use crate::model_cmd::load_model;
 use crate::params_cmd::{load_mapping, note_fallbacks, LabelArgs};
@@ -49,44 +48,15 @@ pub struct RenderArgs {
     #[arg(long, default_value = "right")]
     cut: String,
     /// A directory (PNG sequence frame_00001.png …), FILE.y4m, `-` (Y4M on standard output),
-    /// FILE.mp4 (through ffmpeg) or FILE.rgba (raw frames).
+    /// FILE.mp4/.mov/.mkv/.webm/.avi/.gif (through ffmpeg) or FILE.rgba (raw frames). Written
+    /// under a temporary name and renamed into place when complete.
     #[arg(long)]
     out: PathBuf,
 }
 
-/// Duration of a PCM WAV file in seconds, from its header (`fmt ` byte rate, `data` size).
+/// Duration of a WAV file in seconds (the library's one reader).
 pub fn wav_duration(path: &Path) -> Result<f64> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let bad = |m: &str| Error::parse(path, m.to_string());
-    if bytes.len() < 12 || &bytes[..4] != b"RIFF" || &bytes[8..12] != b"WAVE" {
-        return Err(bad("not a RIFF/WAVE file"));
-    }
-    let u32_at = |i: usize| -> Option<u32> {
-        bytes
-            .get(i..i + 4)
-            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-    };
-    let (mut pos, mut byte_rate, mut data) = (12usize, None, None);
-    while pos + 8 <= bytes.len() {
-        let id = &bytes[pos..pos + 4];
-        let size = u32_at(pos + 4).unwrap_or(0) as usize;
-        match id {
-            b"fmt " => {
-                byte_rate = u32_at(pos + 16).filter(|&r| r > 0);
-                if byte_rate.is_none() {
-                    return Err(bad(&format!("`fmt ` chunk at byte {pos} has no byte rate")));
-                }
-            }
-            b"data" => data = Some(size.min(bytes.len() - pos - 8)),
-            _ => {}
-        }
-        pos += 8 + size + (size & 1);
-    }
-    match (byte_rate, data) {
-        (Some(r), Some(d)) => Ok(d as f64 / r as f64),
-        (None, _) => Err(bad("no `fmt ` chunk")),
-        (_, None) => Err(bad("no `data` chunk")),
-    }
+    talkinghead::pipeline::wav_duration(path)
 }
 
 /// Runs `render`.
@@ -96,31 +66,34 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let (width, height) = a.video.size()?;
     let background = parse_color(&a.background)?;
     let cut = parse_cut(&a.cut)?;
+    let inputs: Vec<&Path> = [&a.phonemes, &a.track, &a.audio, &a.mapping, &a.model]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    refuse_overwrite(&a.out, &inputs)?;
     let model = load_model(a.model.as_ref())?;
-    // The source of parameters, and how long it lasts.
-    enum Source {
-        Labels(Box<Evaluator>),
-        Track(Player),
-    }
-    let (source, mut duration) = match (&a.phonemes, &a.track) {
+    let mut head = Head::new(model)?;
+    // The source of parameters: the labels through the batch evaluator, or the track.
+    match (&a.phonemes, &a.track) {
         (Some(labels), _) => {
             let timeline = a.labels.read(labels)?;
             let mapping = load_mapping(a.mapping.as_ref())?;
-            let ev = Evaluator::new(&mapping, &model)?.with_timeline(&timeline);
+            let ev = Evaluator::new(&mapping, head.model())?.with_timeline(&timeline);
             note_fallbacks(ev.fallbacks());
-            (Source::Labels(Box::new(ev)), timeline.end())
+            head.set_custom_source(Box::new(ev));
         }
         (None, Some(path)) => {
             let track = Track::read(path)?;
-            let d = track.start() + track.len() as f64 / track.rate();
-            let player = Player::new(track, &model);
-            if player.undriven() == model.parameters.len() {
+            let player = Player::new(track.clone(), head.model());
+            if player.undriven() == head.parameter_count() {
                 return Err(Error::Invalid(format!(
                     "{}: no column is named after a parameter of the model",
                     path.display()
                 )));
             }
-            (Source::Track(player), d)
+            head.set_track(track);
+            head.set_source(Source::Track)?;
         }
         (None, None) => {
             return Err(Error::Invalid(
@@ -128,15 +101,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
             ));
         }
     };
-    if let Some(wav) = &a.audio {
-        duration = duration.max(wav_duration(wav)?);
-    }
-    let frames = frame_count(duration, a.fps);
-    if frames == 0 {
-        return Err(Error::Invalid(
-            "the input lasts no time: nothing to render".into(),
-        ));
-    }
+    a.video.add_layers(&mut head)?;
+    let audio_end = a.audio.as_deref().map(wav_duration).transpose()?;
+    let frames = head.frame_count(a.fps, None, audio_end)?;
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,
@@ -147,7 +114,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         background,
         ..Default::default()
     };
-    let mut renderer = Renderer::new(&gpu, &model, settings)?;
+    head.attach_renderer_on(&gpu, settings)?;
     let format = VideoFormat {
         width,
         height,
@@ -155,23 +122,11 @@ pub fn run(a: RenderArgs) -> Result<()> {
     };
     let mut sink = open_sink(&a.out, format, a.audio.as_deref())?;
     let bar = progress::bar(frames, "rendering");
-    let params = |t: f64, p: &mut [f32]| match &source {
-        Source::Labels(ev) => ev.eval(t, p),
-        Source::Track(player) => player.sample(t, p),
-    };
-    let stats = dump(
-        &mut renderer,
-        &model,
-        frames,
-        a.fps,
-        params,
-        sink.as_mut(),
-        &mut |_| {
-            if let Some(b) = &bar {
-                b.inc(1);
-            }
-        },
-    )?;
+    let stats = head.dump_to(frames, a.fps, sink.as_mut(), &mut |_| {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    })?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

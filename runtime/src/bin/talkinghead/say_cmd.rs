@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use talkinghead::audio::WavFormat;
 use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
-use talkinghead::render::{
-    dump, frame_count, open_sink, Gpu, RenderSettings, Renderer, VideoFormat,
-};
+use talkinghead::pipeline::output::commit_all;
+use talkinghead::pipeline::{refuse_overwrite, Staged};
+use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
+use talkinghead::render::{Gpu, RenderSettings, VideoFormat};
 use talkinghead::track::Track;
-use talkinghead::tts::{speak, Espeak, EventTiming, Utterance};
-use talkinghead::{Error, Model, Result};
+use talkinghead::tts::{speak, Espeak, EventTiming};
+use talkinghead::{Error, Head, Result};
 
 use crate::model_cmd::load_model;
 use crate::params_cmd::load_mapping;
@@ -37,8 +38,9 @@ pub struct SayArgs {
     /// Model file (.glb); the built-in head when omitted.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Output: FILE.mp4 (H.264 + AAC through ffmpeg), FILE.y4m, or a directory of PNG frames.
-    /// The WAV is written beside it (FILE.wav, or DIR/audio.wav).
+    /// Output: FILE.mp4 (H.264 + AAC through ffmpeg; also .mov .mkv .webm .avi .gif), FILE.y4m,
+    /// or a directory of PNG frames. The WAV is written beside it (FILE.wav, or
+    /// DIR/audio.wav); both appear together when complete (temporary names until then).
     #[arg(long)]
     out: PathBuf,
     /// Also write the parameters and the articulatory measures (mm) of every frame (TSV).
@@ -52,18 +54,13 @@ pub struct SayArgs {
     raw_event_timing: bool,
 }
 
-/// Where the WAV goes for an output path.
+/// Where the WAV goes for an output path: FILE.wav beside a file, DIR/audio.wav in a folder
+/// of frames.
 pub fn wav_path(out: &Path) -> PathBuf {
-    match out
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") | Some("png") => {
-            out.with_extension("wav")
-        }
-        _ => out.join("audio.wav"),
+    if is_frame_folder(out) {
+        out.join("audio.wav")
+    } else {
+        out.with_extension("wav")
     }
 }
 
@@ -92,6 +89,23 @@ pub fn run(a: SayArgs) -> Result<()> {
     if list_voices(&engine, &a.voice) {
         return Ok(());
     }
+    if a.out == Path::new("-") {
+        return Err(Error::Invalid(
+            "say --out -: the WAV goes beside the video, so give a file or folder".into(),
+        ));
+    }
+    let wav = wav_path(&a.out);
+    let inputs: Vec<&Path> = [&a.mapping, &a.model]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    for out in [Some(&a.out), Some(&wav), a.track_out.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        refuse_overwrite(out, &inputs)?;
+    }
     engine.set_voice(&a.voice)?;
     let model = load_model(a.model.as_ref())?;
     let mapping = load_mapping(a.mapping.as_ref())?;
@@ -110,22 +124,41 @@ pub fn run(a: SayArgs) -> Result<()> {
             a.text
         )));
     }
-    let is_dir = !matches!(
-        a.out
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .as_deref(),
-        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") | Some("png")
-    );
-    if is_dir {
-        std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    let mut head = Head::with_mapping(model, mapping)?;
+    head.set_stream(utt.stream.clone(), duration)?;
+    a.video.add_layers(&mut head)?;
+    let frames = head.frame_count(a.fps, None, Some(duration))?;
+    let format = VideoFormat {
+        width,
+        height,
+        fps: a.fps,
+    };
+    // The video and its WAV are written under temporary names and renamed into place as a
+    // pair when both are complete; a folder of frames holds its WAV.
+    let folder = is_frame_folder(&a.out);
+    let staged_wav = if folder {
+        None
+    } else {
+        Some(Staged::file(&wav)?)
+    };
+    let (mut sink, staged_video, wav_now) = if folder {
+        // The folder is staged by the sink; the WAV goes inside it before the frames.
+        let (sink, staged) = open_staged_sink(&a.out, format, None)?;
+        let inside = staged.as_ref().map(|s| s.path().join("audio.wav"));
+        (sink, staged, inside.unwrap_or_else(|| wav.clone()))
+    } else {
+        let tmp_wav = staged_wav
+            .as_ref()
+            .map_or(wav.clone(), |s| s.path().to_path_buf());
+        utt.audio.write(&tmp_wav, WavFormat::Int16)?;
+        let (sink, staged) = open_staged_sink(&a.out, format, Some(&tmp_wav))?;
+        (sink, staged, tmp_wav)
+    };
+    if folder {
+        utt.audio.write(&wav_now, WavFormat::Int16)?;
     }
-    let wav = wav_path(&a.out);
-    utt.audio.write(&wav, WavFormat::Int16)?;
-    let frames = frame_count(duration, a.fps);
     if let Some(t) = &a.track_out {
-        write_track(&utt, &model, frames, a.fps, t)?;
+        write_track(&head, frames, a.fps, t)?;
     }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
@@ -135,28 +168,15 @@ pub fn run(a: SayArgs) -> Result<()> {
         view,
         ..Default::default()
     };
-    let mut renderer = Renderer::new(&gpu, &model, settings)?;
-    let format = VideoFormat {
-        width,
-        height,
-        fps: a.fps,
-    };
-    let mut sink = open_sink(&a.out, format, Some(&wav))?;
+    head.attach_renderer_on(&gpu, settings)?;
     let bar = progress::bar(frames, "rendering");
-    let stream = &utt.stream;
-    let stats = dump(
-        &mut renderer,
-        &model,
-        frames,
-        a.fps,
-        |t, v| stream.eval(t, v),
-        sink.as_mut(),
-        &mut |done| {
-            if let Some(b) = &bar {
-                b.set_position(done);
-            }
-        },
-    )?;
+    let stats = head.dump_to(frames, a.fps, sink.as_mut(), &mut |done| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    })?;
+    drop(sink);
+    commit_all(staged_wav.into_iter().chain(staged_video).collect())?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -174,8 +194,9 @@ pub fn run(a: SayArgs) -> Result<()> {
     Ok(())
 }
 
-/// Writes the parameters and measures of every frame.
-fn write_track(utt: &Utterance, model: &Model, frames: u64, fps: f64, path: &Path) -> Result<()> {
+/// Writes the parameters (with the layers) and measures of every frame.
+fn write_track(head: &Head, frames: u64, fps: f64, path: &Path) -> Result<()> {
+    let model = head.model();
     let mut names: Vec<String> = model
         .parameter_names()
         .iter()
@@ -186,12 +207,10 @@ fn write_track(utt: &Utterance, model: &Model, frames: u64, fps: f64, path: &Pat
     let mut track = Track::new(names, fps, 0.0)?;
     let set = MeasureSet::new(model);
     let mut pose = model.rest_pose();
-    let neutral = model.neutral_values();
     let mut frame = vec![0.0f32; np + MEASURE_NAMES.len()];
     for i in 0..frames {
         let t = i as f64 / fps;
-        frame[..np].copy_from_slice(&neutral);
-        utt.stream.eval(t, &mut frame[..np]);
+        head.params_at(t, &mut frame[..np])?;
         model.deform(&frame[..np], &mut pose);
         frame[np..].copy_from_slice(&set.measure(&pose).values());
         track.push_frame(&frame)?;

@@ -3,10 +3,12 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use talkinghead::pipeline::{refuse_overwrite, FnSource};
 use talkinghead::render::{
-    parse_color, parse_size, Camera, CutSide, Framing, Gpu, RenderSettings, Renderer, View,
+    open_sink, parse_color, parse_size, Camera, CutSide, Framing, Gpu, RenderSettings, VideoFormat,
+    View,
 };
-use talkinghead::{Error, Result};
+use talkinghead::{Error, Head, Result};
 
 use crate::model_cmd::load_model;
 use crate::progress;
@@ -86,7 +88,7 @@ fn output_for(out: &Path, view: View, all: bool) -> PathBuf {
     out.with_file_name(format!("{stem}-{}.png", view.name()))
 }
 
-/// Runs `still`.
+/// Runs `still`: one frame per view through the frame driver (a constant source).
 pub fn run(a: StillArgs) -> Result<()> {
     let all = a.view.trim() == "all";
     let views: Vec<View> = if all {
@@ -98,10 +100,17 @@ pub fn run(a: StillArgs) -> Result<()> {
     let background = parse_color(&a.background)?;
     let cut = parse_cut(&a.cut)?;
     let framing = a.framing.as_deref().map(parse_framing).transpose()?;
+    let inputs: Vec<&Path> = a.model.iter().map(PathBuf::as_path).collect();
+    for &view in &views {
+        refuse_overwrite(&output_for(&a.out, view, all), &inputs)?;
+    }
     let model = load_model(a.model.as_ref())?;
     let params = model.params_from_settings(&a.set)?;
-    let mut pose = model.rest_pose();
-    model.deform(&params, &mut pose);
+    let mut head = Head::new(model)?;
+    head.set_custom_source(Box::new(FnSource::new(
+        move |_, out: &mut [f32]| out.copy_from_slice(&params),
+        1.0,
+    )));
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,
@@ -113,7 +122,12 @@ pub fn run(a: StillArgs) -> Result<()> {
         frames_in_flight: 1,
         ..Default::default()
     };
-    let mut renderer = Renderer::new(&gpu, &model, settings)?;
+    head.attach_renderer_on(&gpu, settings)?;
+    let format = VideoFormat {
+        width,
+        height,
+        fps: 1.0,
+    };
     let bar = progress::bar(views.len() as u64, "rendering");
     for view in views {
         let custom = a.azimuth.is_some() || a.elevation.is_some() || a.zoom.is_some();
@@ -127,10 +141,24 @@ pub fn run(a: StillArgs) -> Result<()> {
                 ..d
             }
         });
-        renderer.set_view(view, camera)?;
-        let image = renderer.render_image(&pose)?;
+        if let Some(r) = head.renderer_mut() {
+            r.set_view(view, camera)?;
+        }
         let path = output_for(&a.out, view, all);
-        image.save_png(&path)?;
+        if path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+            != Some("png")
+        {
+            return Err(Error::Invalid(format!(
+                "{}: still writes PNG files; name the output FILE.png",
+                path.display()
+            )));
+        }
+        let mut sink = open_sink(&path, format, None)?;
+        head.dump_to(1, 1.0, sink.as_mut(), &mut |_| {})?;
         progress::println(&bar, &format!("wrote {}", path.display()));
         if let Some(b) = &bar {
             b.inc(1);

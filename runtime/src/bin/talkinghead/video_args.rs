@@ -1,11 +1,12 @@
-//! Options every video command (`say`, `play`, `render`) shares: view, size and samples, and
-//! the frame-rate check.
+//! Options every video command (`say`, `play`, `render`) shares: view, size, samples and
+//! layers, and the frame-rate check.
 
 use clap::Args;
+use talkinghead::pipeline::{parse_layer_arg, Offset};
 use talkinghead::render::{parse_size, Gpu, View};
-use talkinghead::{Error, Result};
+use talkinghead::{Head, Result};
 
-/// View, image size and samples per pixel of a video command.
+/// View, image size, samples per pixel and layers of a video command.
 #[derive(Args)]
 pub struct VideoArgs {
     /// front, profile, three-quarter, xray or cutaway.
@@ -17,6 +18,15 @@ pub struct VideoArgs {
     /// Samples per pixel (1 or 4); by default 4 on a GPU and 1 on a software rasterizer.
     #[arg(long)]
     pub samples: Option<u32>,
+    /// A layer over the speech: NAME=VALUE adds VALUE to parameter NAME throughout,
+    /// NAME=VALUE@START:END from START to END seconds (50 ms fades); repeatable, applied in
+    /// order, before the mapping's constraints (so /p b m/ still close the lips).
+    #[arg(
+        long = "layer",
+        value_name = "NAME=VALUE[@START:END]",
+        allow_hyphen_values = true
+    )]
+    pub layers: Vec<String>,
 }
 
 impl VideoArgs {
@@ -34,12 +44,25 @@ impl VideoArgs {
     pub fn samples(&self, gpu: &Gpu) -> u32 {
         self.samples.unwrap_or_else(|| gpu.default_video_samples())
     }
+
+    /// Puts the `--layer` offsets on `head` (named `layer1`, `layer2`, … in order).
+    pub fn add_layers(&self, head: &mut Head) -> Result<()> {
+        for (i, l) in self.layers.iter().enumerate() {
+            let (name, value, envelope) = parse_layer_arg(l)?;
+            let offset = Offset::new(
+                &format!("layer{}", i + 1),
+                head.model(),
+                &[(name.as_str(), value)],
+                envelope,
+            )?;
+            head.push_layer(Box::new(offset))?;
+        }
+        Ok(())
+    }
 }
 
 /// Checks a `--fps` value: finite, in (0, 1000].
 pub fn check_fps(fps: f64) -> Result<()> {
-    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
-        return Err(Error::Invalid(format!("--fps {fps} must lie in (0, 1000]")));
-    }
-    Ok(())
+    talkinghead::pipeline::check_fps(fps)
+        .map_err(|_| talkinghead::Error::Invalid(format!("--fps {fps} must lie in (0, 1000]")))
 }

@@ -1,0 +1,170 @@
+//! The one frame driver: deforms, renders and writes a sequence of frames, keeping several
+//! frames on the device so that the CPU's deformation and encoding overlap the rendering.
+//! `say`, `render`, `still` and the C ABI's `th_head_dump` all render through [`dump`] (by
+//! way of [`crate::Head::dump_to`]); `play` renders on the audio clock through
+//! [`crate::Head::render_at`], the same per-frame path.
+//!
+//! How many frames a source gives, one rule everywhere: frame `i` shows `t = i / fps`, and the
+//! frames cover `[0, d)` where `d` is [`duration`]: an explicit duration, else the later of
+//! the source's end ([`super::ParamSource::end`]: a track of `n` frames at rate `r` from
+//! `start` ends at `start + n / r`, a timeline at its last segment's end) and the audio's end.
+
+use std::time::Instant;
+
+use crate::error::{Error, Result};
+use crate::model::{Model, Pose};
+use crate::render::{FrameSink, Renderer};
+
+/// What a dump did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DumpStats {
+    /// Frames written to the sink.
+    pub frames: u64,
+    /// Wall-clock time of the whole dump, seconds.
+    pub seconds: f64,
+}
+
+impl DumpStats {
+    /// Frames per second of wall-clock time.
+    pub fn frames_per_second(&self) -> f64 {
+        if self.seconds > 0.0 {
+            self.frames as f64 / self.seconds
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The number of frames that cover `duration` seconds at `fps`: frame `i` shows `t = i / fps`,
+/// and the last frame is the last one with `t < duration` (so 1 s at 60 fps is 60 frames).
+pub fn frame_count(duration: f64, fps: f64) -> u64 {
+    if !(duration.is_finite() && fps.is_finite()) || duration <= 0.0 || fps <= 0.0 {
+        return 0;
+    }
+    (duration * fps - 1e-9).ceil().max(0.0) as u64
+}
+
+/// The span a render covers, seconds: `explicit` when given, else the later of `source_end`
+/// and `audio_end` (the WAV's duration). Errors when it is not a positive finite time.
+pub fn duration(explicit: Option<f64>, source_end: f64, audio_end: Option<f64>) -> Result<f64> {
+    let d = match explicit {
+        Some(d) => d,
+        None => source_end.max(audio_end.unwrap_or(f64::NEG_INFINITY)),
+    };
+    if !(d.is_finite() && d > 0.0) {
+        return Err(Error::Invalid(format!(
+            "duration {d} s: the input lasts no time, nothing to render (push phonemes or load \
+             a track first)"
+        )));
+    }
+    Ok(d)
+}
+
+/// The duration of a WAV file, seconds (frames / rate, as [`crate::audio::Audio`] reads it):
+/// the one way every front end measures audio.
+pub fn wav_duration(path: &std::path::Path) -> Result<f64> {
+    Ok(crate::audio::Audio::read(path)?.duration())
+}
+
+/// Checks a frame rate: finite, in (0, 1000].
+pub fn check_fps(fps: f64) -> Result<()> {
+    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        return Err(Error::Invalid(format!(
+            "frame rate {fps} must lie in (0, 1000]"
+        )));
+    }
+    Ok(())
+}
+
+/// Renders `frames` frames at `fps` into `sink`. Frame `i` shows `t = i / fps` seconds:
+/// `params(t, values)` fills the parameter vector (it starts at the model's neutral values
+/// every frame), the model is deformed, and the frame is rendered with `renderer` (made for
+/// `model`). `progress(done)` is called after each frame is written. The sink is finished at
+/// the end.
+pub fn dump<F>(
+    renderer: &mut Renderer,
+    model: &Model,
+    frames: u64,
+    fps: f64,
+    mut params: F,
+    sink: &mut dyn FrameSink,
+    progress: &mut dyn FnMut(u64),
+) -> Result<DumpStats>
+where
+    F: FnMut(f64, &mut [f32]),
+{
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(Error::Invalid(format!(
+            "frame rate {fps} must be a positive number"
+        )));
+    }
+    let start = Instant::now();
+    let neutral = model.neutral_values();
+    let mut values = neutral.clone();
+    let mut pose: Pose = model.rest_pose();
+    let stride = renderer.settings().width as usize * 4;
+    let mut frame = vec![0u8; renderer.frame_len()];
+    let depth = renderer.settings().frames_in_flight;
+    // Frames of an earlier use of the renderer are not ours.
+    while renderer.in_flight() > 0 {
+        renderer.receive(&mut frame, stride)?;
+    }
+    let mut done = 0u64;
+    for i in 0..frames {
+        let t = i as f64 / fps;
+        values.copy_from_slice(&neutral);
+        params(t, &mut values);
+        // Runs while the device renders the frames in flight.
+        model.deform(&values, &mut pose);
+        if renderer.in_flight() >= depth {
+            renderer.receive(&mut frame, stride)?;
+            sink.write_frame(&frame, stride)?;
+            done += 1;
+            progress(done);
+        }
+        renderer.submit(&pose)?;
+    }
+    while renderer.receive(&mut frame, stride)? {
+        sink.write_frame(&frame, stride)?;
+        done += 1;
+        progress(done);
+    }
+    sink.finish()?;
+    Ok(DumpStats {
+        frames: done,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_take_the_later_end_or_the_explicit_one() {
+        assert_eq!(duration(None, 1.0, Some(2.0)).unwrap(), 2.0);
+        assert_eq!(duration(None, 3.0, Some(2.0)).unwrap(), 3.0);
+        assert_eq!(duration(Some(0.5), 3.0, None).unwrap(), 0.5);
+        assert!(duration(None, 0.0, None).is_err());
+        assert!(duration(None, f64::NAN, None).is_err());
+        // A 60-frame track at 60 fps from 0 lasts 1 s: 60 frames at its own rate.
+        let mut t = crate::Track::new(vec!["jaw_open".into()], 60.0, 0.0).unwrap();
+        for _ in 0..60 {
+            t.push_frame(&[0.1]).unwrap();
+        }
+        assert_eq!(
+            frame_count(duration(None, t.span_end(), None).unwrap(), 60.0),
+            60
+        );
+        assert!(check_fps(0.0).is_err() && check_fps(60.0).is_ok());
+    }
+
+    #[test]
+    fn frame_counts_cover_the_duration() {
+        assert_eq!(frame_count(1.0, 60.0), 60);
+        assert_eq!(frame_count(1.001, 60.0), 61);
+        assert_eq!(frame_count(10.0, 25.0), 250);
+        assert_eq!(frame_count(0.0, 25.0), 0);
+        assert_eq!(frame_count(f64::NAN, 25.0), 0);
+    }
+}
