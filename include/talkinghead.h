@@ -43,6 +43,9 @@
 // Parameters come from the loaded trajectory file.
 #define TH_SOURCE_TRACK 1
 
+// Parameters come from the callback set with `th_head_set_callback_source`.
+#define TH_SOURCE_CALLBACK 2
+
 // Log level: a panic caught at the boundary, a device lost.
 #define TH_LOG_ERROR 1
 
@@ -152,6 +155,13 @@ typedef struct th_head_options {
   size_t mapping_path_len;
 } th_head_options;
 
+// A parameter source written in C: called with the time `t` (seconds) and the parameter
+// vector `values` (`count` floats, the model's parameters in `th_head_parameter_info`'s
+// order), which holds the neutral values on entry; it writes the values at `t`. It is called
+// on the thread using the head, from inside the head's calls (evaluation, rendering, dumps),
+// and must not call back into the same head.
+typedef void (*th_params_fn)(void *user, double t, float *values, size_t count);
+
 // Options of a renderer. Initialise with `TH_RENDER_OPTIONS_INIT` or
 // `th_render_options_default()`.
 typedef struct th_render_options {
@@ -180,16 +190,18 @@ typedef struct th_dump_options {
   struct th_render_options render;
   // Frames per second, in (0, 1000] (default 60). Frame `i` shows `t = i / fps`.
   double fps;
-  // Seconds to render; 0 for the whole source: the WAV's duration where `audio` is given,
-  // else to the end of the pushed phonemes or the track.
+  // Seconds to render; 0 for the whole source: to the later of the source's end (the
+  // pushed phonemes' end, or a track's `start + frames / rate`) and the WAV's end.
   double duration;
-  // Output as UTF-8 bytes: `*.y4m`, `*.mp4` (through ffmpeg), `*.png` (one still), `*.rgba`,
-  // else a directory of PNG frames.
+  // Output as UTF-8 bytes: `*.y4m`, `*.mp4` `*.mov` `*.mkv` `*.webm` `*.avi` `*.gif`
+  // (through ffmpeg), `*.png` (one still), `*.rgba`, or a directory of PNG frames (an
+  // existing one, or a name without extension); other extensions are refused. Written
+  // under a temporary name beside it and renamed into place when complete.
   const char *output;
   // Length of `output`.
   size_t output_len;
-  // A WAV file (it starts at t = 0): muxed into an MP4 output, and the length of the dump
-  // when `duration` is 0; NULL (length 0) for none.
+  // A WAV file (it starts at t = 0): muxed into a video output, and the dump lasts at
+  // least as long as it when `duration` is 0; NULL (length 0) for none.
   const char *audio;
   // Length of `audio`.
   size_t audio_len;
@@ -314,8 +326,8 @@ th_status th_head_load_track(struct th_head *head, const char *path, size_t len)
 // `head` a live handle; `path` readable for `len` bytes.
 th_status th_head_load_phonemes(struct th_head *head, const char *path, size_t len);
 
-// Chooses the parameter source: `TH_SOURCE_PHONEMES` or `TH_SOURCE_TRACK` (which needs a
-// loaded track).
+// Chooses the parameter source: `TH_SOURCE_PHONEMES`, `TH_SOURCE_TRACK` (which needs a
+// loaded track) or `TH_SOURCE_CALLBACK` (which needs `th_head_set_callback_source`).
 //
 // # Safety
 // `head` a live handle.
@@ -408,6 +420,46 @@ const char *th_measure_name(size_t index);
 // # Safety
 // `head` a live handle; `out` writable for `len` floats.
 th_status th_head_eval_measures(struct th_head *head, double t, float *out, size_t len);
+
+// Makes a C callback the head's parameter source (`TH_SOURCE_CALLBACK`); `end` (seconds,
+// > 0) is how long it lasts, for `th_head_dump`. Layers and the renderer stay. Values the
+// callback leaves NaN or infinite become 0. `th_head_set_source(h, TH_SOURCE_PHONEMES)`
+// goes back to the timeline, `TH_SOURCE_CALLBACK` to the callback.
+//
+// # Safety
+// `head` a live handle; `callback` callable with `user` as `th_params_fn` says, for as long
+// as it is the head's source.
+th_status th_head_set_callback_source(struct th_head *head,
+                                      th_params_fn callback,
+                                      void *user,
+                                      double end);
+
+// Puts a constant offset layer named `name` on the head: `value` is added to parameter
+// `param` at every time, after the source's blend and before the mapping's constraints (so
+// the lips still close for /p b m/). A layer of the same name is replaced; layers apply in
+// the order they were first added. `TH_STATUS_UNKNOWN_PARAMETER` when the model has no
+// `param`.
+//
+// # Safety
+// `head` a live handle; `name` and `param` readable for their lengths.
+th_status th_head_set_offset(struct th_head *head,
+                             const char *name,
+                             size_t name_len,
+                             const char *param,
+                             size_t param_len,
+                             float value);
+
+// Removes the layer named `name`; `TH_STATUS_INVALID_ARGUMENT` when there is none.
+//
+// # Safety
+// `head` a live handle; `name` readable for `name_len` bytes.
+th_status th_head_remove_layer(struct th_head *head, const char *name, size_t name_len);
+
+// Removes every layer.
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_clear_layers(struct th_head *head);
 
 // `*count` gets the number of meshes (skin, teeth, tongue, …).
 //

@@ -203,8 +203,8 @@ pub unsafe extern "C" fn th_head_load_phonemes(
     }
 }
 
-/// Chooses the parameter source: `TH_SOURCE_PHONEMES` or `TH_SOURCE_TRACK` (which needs a
-/// loaded track).
+/// Chooses the parameter source: `TH_SOURCE_PHONEMES`, `TH_SOURCE_TRACK` (which needs a
+/// loaded track) or `TH_SOURCE_CALLBACK` (which needs `th_head_set_callback_source`).
 ///
 /// # Safety
 /// `head` a live handle.
@@ -216,6 +216,7 @@ pub unsafe extern "C" fn th_head_set_source(head: *mut th_head, source: u32) -> 
             let s = match source {
                 TH_SOURCE_PHONEMES => Source::Phonemes,
                 TH_SOURCE_TRACK => Source::Track,
+                crate::layer::TH_SOURCE_CALLBACK => Source::Custom,
                 other => {
                     return Err(Failure::invalid(format!(
                         "`source` {other} is not a TH_SOURCE_ value"

@@ -18,6 +18,7 @@
 pub mod args;
 pub mod audio;
 pub mod head;
+pub mod layer;
 pub mod log;
 pub mod mesh;
 pub mod render;

@@ -287,16 +287,18 @@ pub struct th_dump_options {
     pub render: th_render_options,
     /// Frames per second, in (0, 1000] (default 60). Frame `i` shows `t = i / fps`.
     pub fps: f64,
-    /// Seconds to render; 0 for the whole source: the WAV's duration where `audio` is given,
-    /// else to the end of the pushed phonemes or the track.
+    /// Seconds to render; 0 for the whole source: to the later of the source's end (the
+    /// pushed phonemes' end, or a track's `start + frames / rate`) and the WAV's end.
     pub duration: f64,
-    /// Output as UTF-8 bytes: `*.y4m`, `*.mp4` (through ffmpeg), `*.png` (one still), `*.rgba`,
-    /// else a directory of PNG frames.
+    /// Output as UTF-8 bytes: `*.y4m`, `*.mp4` `*.mov` `*.mkv` `*.webm` `*.avi` `*.gif`
+    /// (through ffmpeg), `*.png` (one still), `*.rgba`, or a directory of PNG frames (an
+    /// existing one, or a name without extension); other extensions are refused. Written
+    /// under a temporary name beside it and renamed into place when complete.
     pub output: *const c_char,
     /// Length of `output`.
     pub output_len: usize,
-    /// A WAV file (it starts at t = 0): muxed into an MP4 output, and the length of the dump
-    /// when `duration` is 0; NULL (length 0) for none.
+    /// A WAV file (it starts at t = 0): muxed into a video output, and the dump lasts at
+    /// least as long as it when `duration` is 0; NULL (length 0) for none.
     pub audio: *const c_char,
     /// Length of `audio`.
     pub audio_len: usize,

@@ -406,14 +406,14 @@ static void rendering(th_head *h, const char *out_dir, const char *wav) {
   CHECK(frames == 0);
   OK(th_head_dump(h, &dump, &frames));
   CHECK(frames == 10); /* 0.4 s at 25 fps */
-  dump.audio = wav; /* its 0.1 s set the length */
+  dump.audio = wav; /* 0.1 s: the dump lasts to the later of the source's and its end */
   dump.audio_len = strlen(wav);
   OK(th_head_dump(h, &dump, &frames));
-  CHECK(frames == 3);
+  CHECK(frames == 10);
   dump.audio = "/nonexistent.wav";
   dump.audio_len = strlen(dump.audio);
   EXPECT(th_head_dump(h, &dump, &frames), TH_STATUS_IO);
-  CHECK(frames == 3);
+  CHECK(frames == 10);
 }
 
 static void audio_and_tts(th_head *h, const char *wav, const char *labels) {

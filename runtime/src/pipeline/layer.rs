@@ -419,24 +419,41 @@ mod tests {
             assert_eq!(plain, direct, "t = {t}");
         }
         let round = model.param_index("lip_rounding").unwrap();
-        let offset = Offset::new("r", &model, &[("lip_rounding", 0.4)], Envelope::ALWAYS).unwrap();
+        let jaw = model.param_index("jaw_open").unwrap();
+        let values = [("lip_rounding", 0.3), ("jaw_open", 0.4)];
+        let offset = Offset::new("r", &model, &values, Envelope::ALWAYS).unwrap();
         stack.push(Box::new(offset)).unwrap();
         let mut layered = vec![0.0; n];
         stack.params(&ev, &neutral, 0.05, &mut layered);
-        stack.params(&ev, &neutral, 0.05, &mut plain);
         let mut direct = neutral.clone();
         ev.eval(0.05, &mut direct);
-        assert!((layered[round] - direct[round] - 0.4).abs() < 1e-5);
-        // In the middle of /p/ the constraints still hold whatever the offset did.
-        let mut pose = model.rest_pose();
+        assert!((layered[round] - direct[round] - 0.3).abs() < 1e-5);
+        assert!((layered[jaw] - direct[jaw] - 0.4).abs() < 1e-5);
+        // In the middle of /p/ the closure constraint still closes the lips whatever the
+        // offset did; the rounding, which it does not bound, keeps its offset.
+        let measure = |v: &[f32]| {
+            let mut pose = model.rest_pose();
+            model.deform(v, &mut pose);
+            crate::measures::MeasureSet::new(&model)
+                .measure(&pose)
+                .lip_aperture_mm
+        };
         stack.params(&ev, &neutral, 0.25, &mut layered);
-        model.deform(&layered, &mut pose);
-        let closed = crate::measures::MeasureSet::new(&model)
-            .measure(&pose)
-            .lip_aperture_mm;
+        ev.eval(0.25, &mut direct);
         assert!(
-            closed < 1.0,
-            "lip aperture {closed} mm at /p/ with an offset"
+            measure(&layered) < 1.0,
+            "lip aperture {} mm",
+            measure(&layered)
+        );
+        assert!((layered[round] - direct[round] - 0.3).abs() < 1e-5);
+        // Without the constraints after the layers the same offset opens the lips.
+        let unconstrained =
+            super::super::FnSource::new(|t, out: &mut [f32]| ev.eval_blend(t, out), 1.0);
+        stack.params(&unconstrained, &neutral, 0.25, &mut layered);
+        assert!(
+            measure(&layered) > 2.0,
+            "lip aperture {} mm",
+            measure(&layered)
         );
         assert!(stack.remove("r") && stack.is_empty());
     }

@@ -648,10 +648,12 @@ fn kind_of(out: &Path) -> Result<Kind> {
         Some("png") => Kind::Still,
         Some(e) => match Container::from_extension(e) {
             Some(c) => Kind::Video(c),
-            None => return Err(Error::Invalid(format!(
+            None => {
+                return Err(Error::Invalid(format!(
                 "{}: `.{e}` is not an output this program writes; it writes {SUPPORTED_OUTPUTS}",
                 out.display()
-            ))),
+            )))
+            }
         },
     })
 }
