@@ -49,7 +49,7 @@ impl ParamSource for Callback {
 }
 
 /// Makes a C callback the head's parameter source (`TH_SOURCE_CALLBACK`); `end` (seconds,
-/// > 0) is how long it lasts, for `th_head_dump`. Layers and the renderer stay. Values the
+/// positive) is how long it lasts, for `th_head_dump`. Layers and the renderer stay. Values the
 /// callback leaves NaN or infinite become 0. `th_head_set_source(h, TH_SOURCE_PHONEMES)`
 /// goes back to the timeline, `TH_SOURCE_CALLBACK` to the callback.
 ///
