@@ -857,10 +857,7 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("apa.pho") && err.contains("WAV"),
-        "{err}"
-    );
+    assert!(err.contains("apa.pho") && err.contains("WAV"), "{err}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1234,4 +1231,33 @@ fn interrupted_renders_leave_no_partial_file_under_the_final_name() {
     let st = interrupt_render(&dir, &tsv, &y4m, "-KILL");
     assert_eq!(st.signal(), Some(9));
     assert_eq!(std::fs::read(&y4m).unwrap(), b"previous");
+}
+
+#[test]
+fn concurrent_says_to_one_output_leave_a_matching_video_and_wav() {
+    let dir = pipe_dir("say-pair");
+    let out = dir.join("s.y4m");
+    let s = out.to_str().unwrap().to_string();
+    let spawn = |text: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+            .args([
+                "say", text, "--voice", "en", "--size", "32x24", "--fps", "25",
+            ])
+            .args(["--samples", "1", "--out", &s])
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    for _ in 0..3 {
+        let (mut a, mut b) = (spawn("yes"), spawn("good morning to everyone here"));
+        assert!(a.wait().unwrap().success() && b.wait().unwrap().success());
+        let wav = talkinghead::audio::Audio::read(&dir.join("s.wav")).unwrap();
+        let frames = y4m_frames(&std::fs::read(&out).unwrap()) as u64;
+        assert_eq!(
+            frames,
+            talkinghead::pipeline::frame_count(wav.duration(), 25.0),
+            "the video is not the WAV's pair"
+        );
+    }
+    assert_eq!(listing(&dir), ["s.wav", "s.y4m"]);
 }

@@ -74,8 +74,18 @@ fn sibling(final_path: &Path, tag: &str) -> Result<PathBuf> {
             final_path.display()
         ))
     })?;
+    let dir = parent(final_path);
+    if !dir.is_dir() {
+        return Err(Error::io(
+            final_path,
+            std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("the folder {} does not exist", dir.display()),
+            ),
+        ));
+    }
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    Ok(parent(final_path).join(format!(
+    Ok(dir.join(format!(
         ".{}.{tag}-{}-{n}",
         name.to_string_lossy(),
         std::process::id()
