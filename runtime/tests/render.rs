@@ -929,6 +929,34 @@ fn cli_render_equals_the_library_dump_and_a_track_gives_its_own_frame_count() {
         &s(&out),
     ]);
     let from_cli = std::fs::read(&out).unwrap();
+    // The same offset as a JSON layer file gives the same frames.
+    let layers = dir.join("layers.json");
+    std::fs::write(
+        &layers,
+        r#"{"format":"talkinghead-layers","version":1,"layers":[
+            {"name":"round","kind":"offset","params":{"lip_rounding":0.3}}]}"#,
+    )
+    .unwrap();
+    let out2 = dir.join("cli2.rgba");
+    cli_ok(&[
+        "render",
+        "--track",
+        &s(&tsv),
+        "--fps",
+        "25",
+        "--size",
+        "48x32",
+        "--samples",
+        "1",
+        "--layers",
+        &s(&layers),
+        "--out",
+        &s(&out2),
+    ]);
+    assert!(
+        std::fs::read(&out2).unwrap() == from_cli,
+        "--layers differs from --layer"
+    );
     // 20 frames at 25 fps: the track's span is start + 20 / 25 (the rule of every front end).
     assert_eq!(from_cli.len(), 20 * 48 * 32 * 4);
     let mut head = talkinghead::Head::new(Model::default_head()).unwrap();

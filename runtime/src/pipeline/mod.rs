@@ -16,10 +16,12 @@
 
 pub mod driver;
 pub mod layer;
+pub mod layer_file;
 pub mod output;
 pub mod source;
 
 pub use driver::{check_fps, dump, duration, frame_count, wav_duration, DumpStats};
 pub use layer::{parse_layer_arg, Envelope, FnLayer, Layer, Offset, Override, Stack};
+pub use layer_file::read_layers;
 pub use output::{abandon_pending, refuse_overwrite, Staged};
 pub use source::{FnSource, ParamSource};

@@ -27,6 +27,10 @@ pub struct VideoArgs {
         allow_hyphen_values = true
     )]
     pub layers: Vec<String>,
+    /// A layer file (JSON timeline of offsets and overrides with weights and fades; see
+    /// docs/formats.md), applied after the --layer offsets.
+    #[arg(long = "layers", value_name = "FILE.json")]
+    pub layer_file: Option<std::path::PathBuf>,
 }
 
 impl VideoArgs {
@@ -56,6 +60,11 @@ impl VideoArgs {
                 envelope,
             )?;
             head.push_layer(Box::new(offset))?;
+        }
+        if let Some(path) = &self.layer_file {
+            for layer in talkinghead::pipeline::read_layers(path, head.model())? {
+                head.push_layer(layer)?;
+            }
         }
         Ok(())
     }
