@@ -88,19 +88,19 @@ impl Envelope {
     }
 }
 
-/// Looks `name` up among `model`'s parameters (the error lists the valid names).
-fn param_index(model: &Model, name: &str) -> Result<usize> {
-    model.param_index(name)
-}
-
-fn check_value(name: &str, v: f32) -> Result<()> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::Invalid(format!(
-            "layer value {v} for `{name}` must be finite"
-        )))
-    }
+/// The `(index, value)` pairs of `(parameter name, value)`s of `model` (finite values).
+fn resolve(model: &Model, values: &[(&str, f32)]) -> Result<Vec<(usize, f32)>> {
+    values
+        .iter()
+        .map(|&(name, v)| {
+            if !v.is_finite() {
+                return Err(Error::Invalid(format!(
+                    "layer value {v} for `{name}` must be finite"
+                )));
+            }
+            Ok((model.param_index(name)?, v))
+        })
+        .collect()
 }
 
 /// Adds values to parameters: `y += w(t) · v`.
@@ -120,13 +120,7 @@ impl Offset {
         envelope: Envelope,
     ) -> Result<Offset> {
         envelope.validate()?;
-        let values = values
-            .iter()
-            .map(|(p, v)| {
-                check_value(p, *v)?;
-                Ok((param_index(model, p)?, *v))
-            })
-            .collect::<Result<_>>()?;
+        let values = resolve(model, values)?;
         Ok(Offset {
             name: name.to_string(),
             values,
@@ -177,13 +171,7 @@ impl Override {
                 "override weight {weight} must lie in [0, 1]"
             )));
         }
-        let values = values
-            .iter()
-            .map(|(p, v)| {
-                check_value(p, *v)?;
-                Ok((param_index(model, p)?, *v))
-            })
-            .collect::<Result<_>>()?;
+        let values = resolve(model, values)?;
         Ok(Override {
             name: name.to_string(),
             values,

@@ -368,56 +368,42 @@ impl Container {
         }
     }
 
-    fn video_args(self) -> &'static [&'static str] {
+    /// Encoder arguments after the filter.
+    fn video_args(self) -> Vec<&'static str> {
+        let x264 = ["-c:v", "libx264", "-preset", "veryfast", "-crf", "18"];
+        let yuv = ["-pix_fmt", "yuv420p"];
         match self {
-            Container::Mp4 | Container::Mov => &[
-                "-vf",
-                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                "-c:v",
-                "libx264",
-                "-preset",
-                "veryfast",
-                "-crf",
-                "18",
-                "-pix_fmt",
-                "yuv420p",
-                "-movflags",
-                "+faststart",
-            ],
-            Container::Mkv | Container::Avi => &[
-                "-vf",
-                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                "-c:v",
-                "libx264",
-                "-preset",
-                "veryfast",
-                "-crf",
-                "18",
-                "-pix_fmt",
-                "yuv420p",
-            ],
-            Container::Webm => &[
-                "-vf",
-                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                "-c:v",
-                "libvpx-vp9",
-                "-b:v",
-                "0",
-                "-crf",
-                "32",
-                "-deadline",
-                "realtime",
-                "-cpu-used",
-                "8",
-                "-row-mt",
-                "1",
-                "-pix_fmt",
-                "yuv420p",
-            ],
-            Container::Gif => &[
-                "-vf",
-                "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer",
-            ],
+            Container::Mp4 | Container::Mov => {
+                [&x264[..], &yuv, &["-movflags", "+faststart"]].concat()
+            }
+            Container::Mkv | Container::Avi => [&x264[..], &yuv].concat(),
+            Container::Webm => [
+                &[
+                    "-c:v",
+                    "libvpx-vp9",
+                    "-b:v",
+                    "0",
+                    "-crf",
+                    "32",
+                    "-deadline",
+                    "realtime",
+                ][..],
+                &["-cpu-used", "8", "-row-mt", "1"],
+                &yuv,
+            ]
+            .concat(),
+            Container::Gif => Vec::new(),
+        }
+    }
+
+    /// The video filter: even sizes for the 4:2:0 codecs, a palette made for the whole clip
+    /// for GIF.
+    fn filter(self) -> &'static str {
+        match self {
+            Container::Gif => {
+                "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse=dither=bayer"
+            }
+            _ => "pad=ceil(iw/2)*2:ceil(ih/2)*2",
         }
     }
 
@@ -496,7 +482,8 @@ impl Mp4Sink {
                 .arg(a)
                 .args(["-map", "0:v:0", "-map", "1:a:0"]);
         }
-        cmd.args(container.video_args());
+        cmd.args(["-vf", container.filter()])
+            .args(container.video_args());
         if let (Some(_), Some(a)) = (audio, container.audio_args()) {
             cmd.args(a);
         }
