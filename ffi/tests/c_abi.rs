@@ -594,6 +594,19 @@ fn layers_and_callback_sources_from_c_and_the_dump_equals_the_librarys() {
     let tsv = dir.join("track.tsv");
     track.write(&tsv).unwrap();
     let from_c = dir.join("c.rgba");
+    // Under AddressSanitizer + UBSan first (the callback crosses the boundary both ways).
+    let checked = build(
+        &[root().join("ffi/tests/c/layer_test.c")],
+        &dir,
+        "layer_test_asan",
+        Mode::Sanitizers,
+    );
+    let out = exec(
+        &checked,
+        &[tsv.as_os_str(), from_c.as_os_str()],
+        Mode::Sanitizers,
+    );
+    assert!(out.contains("frames 20"), "{out}");
     let out = exec(&exe, &[tsv.as_os_str(), from_c.as_os_str()], Mode::Plain);
     assert!(out.contains("frames 20"), "{out}");
     let mut head = talkinghead::Head::new(talkinghead::Model::default_head()).unwrap();
