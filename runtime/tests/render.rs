@@ -1248,6 +1248,12 @@ fn interrupted_renders_leave_no_partial_file_under_the_final_name() {
     let st = interrupt_render(&dir, &tsv, &seq, "-INT");
     assert_eq!(st.code(), Some(130));
     assert!(!seq.exists());
+    // Through ffmpeg: the encoder is stopped and its temporary removed too.
+    let mp4 = dir.join("out.mp4");
+    let st = interrupt_render(&dir, &tsv, &mp4, "-TERM");
+    assert_eq!(st.code(), Some(143));
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert!(!mp4.exists());
     assert_eq!(
         listing(&dir),
         ["long.tsv"],
