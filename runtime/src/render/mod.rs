@@ -22,6 +22,7 @@
 //! [`Pose`]: crate::model::Pose
 
 pub mod dump;
+mod ffmpeg;
 pub mod gpu;
 pub mod image;
 pub mod options;
