@@ -23,6 +23,7 @@ pub mod limits;
 pub mod measures;
 pub mod model;
 pub mod phoneme;
+pub mod pipeline;
 pub mod render;
 pub mod track;
 pub mod tts;

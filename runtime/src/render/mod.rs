@@ -23,6 +23,7 @@
 
 pub mod dump;
 pub mod edge_aa;
+mod ffmpeg;
 pub mod gpu;
 pub mod image;
 pub mod options;

@@ -3,12 +3,14 @@
 //!
 //! [`Renderer`]: super::Renderer
 
-use std::io::{BufWriter, Read, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
 
 use super::image::write_png;
 use crate::error::{Error, Result};
+use crate::pipeline::Staged;
+
+pub use super::ffmpeg::{ffmpeg_program, Container, Mp4Sink, SUPPORTED_OUTPUTS};
 
 /// The shape and rate of a frame stream.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -22,7 +24,7 @@ pub struct VideoFormat {
 }
 
 impl VideoFormat {
-    fn check(&self, rgba: &[u8], stride: usize) -> Result<()> {
+    pub(super) fn check(&self, rgba: &[u8], stride: usize) -> Result<()> {
         let row = self.width as usize * 4;
         let need = stride * (self.height as usize).saturating_sub(1) + row;
         if stride < row || rgba.len() < need {
@@ -317,204 +319,135 @@ impl FrameSink for RawSink {
     }
 }
 
-/// The ffmpeg program [`Mp4Sink`] runs: `$TALKINGHEAD_FFMPEG`, else `ffmpeg` on the `PATH`.
-pub fn ffmpeg_program() -> PathBuf {
-    std::env::var_os("TALKINGHEAD_FFMPEG")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("ffmpeg"))
+/// What an output name asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Stdout,
+    Y4m,
+    Raw,
+    Still,
+    Sequence,
+    Video(Container),
 }
 
-/// MP4 (H.264, yuv420p; AAC audio from a WAV file when given) through an `ffmpeg` subprocess
-/// that reads raw RGBA on its standard input. Odd sizes are padded by one pixel.
-#[derive(Debug)]
-pub struct Mp4Sink {
-    child: Child,
-    stdin: Option<ChildStdin>,
-    path: PathBuf,
-    format: VideoFormat,
-    written: u64,
-    row: Vec<u8>,
-}
-
-impl Mp4Sink {
-    /// Starts ffmpeg writing `path` (overwritten), muxing `audio` (a WAV file) when given.
-    pub fn create(path: &Path, format: VideoFormat, audio: Option<&Path>) -> Result<Mp4Sink> {
-        Self::with_program(&ffmpeg_program(), path, format, audio)
-    }
-
-    /// Like [`Mp4Sink::create`] with an explicit ffmpeg executable.
-    pub fn with_program(
-        program: &Path,
-        path: &Path,
-        format: VideoFormat,
-        audio: Option<&Path>,
-    ) -> Result<Mp4Sink> {
-        if let Some(a) = audio {
-            if !a.is_file() {
-                return Err(Error::io(
-                    a,
-                    std::io::Error::new(std::io::ErrorKind::NotFound, "audio file not found"),
-                ));
-            }
-        }
-        let (n, d) = format.rate();
-        let mut cmd = Command::new(program);
-        cmd.args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y"])
-            .args(["-f", "rawvideo", "-pix_fmt", "rgba"])
-            .args(["-s", &format!("{}x{}", format.width, format.height)])
-            .args(["-framerate", &format!("{n}/{d}"), "-i", "pipe:0"]);
-        if let Some(a) = audio {
-            cmd.arg("-i")
-                .arg(a)
-                .args(["-map", "0:v:0", "-map", "1:a:0"]);
-        }
-        cmd.args(["-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2"])
-            .args(["-c:v", "libx264", "-preset", "veryfast", "-crf", "18"])
-            .args(["-pix_fmt", "yuv420p", "-movflags", "+faststart"]);
-        if audio.is_some() {
-            cmd.args(["-c:a", "aac", "-b:a", "160k"]);
-        }
-        cmd.arg(path)
-            .stdin(Stdio::piped())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped());
-        let mut child = cmd.spawn().map_err(|e| {
-            if e.kind() == std::io::ErrorKind::NotFound {
-                Error::Invalid(format!(
-                    "{}: MP4 output needs ffmpeg, and `{}` was not found; install it \
-                     (`apt-get install ffmpeg`) or set TALKINGHEAD_FFMPEG, or write .y4m instead",
-                    path.display(),
-                    program.display()
-                ))
-            } else {
-                Error::io(program, e)
-            }
-        })?;
-        let stdin = child.stdin.take();
-        Ok(Mp4Sink {
-            child,
-            stdin,
-            path: path.to_path_buf(),
-            format,
-            written: 0,
-            row: Vec::new(),
-        })
-    }
-
-    fn ffmpeg_error(&mut self) -> Error {
-        let _ = self.stdin.take();
-        let status = self.child.wait();
-        let mut msg = String::new();
-        if let Some(mut e) = self.child.stderr.take() {
-            let _ = e.read_to_string(&mut msg);
-        }
-        let status = match status {
-            Ok(s) => s.to_string(),
-            Err(e) => e.to_string(),
-        };
-        Error::Invalid(format!(
-            "{}: ffmpeg failed ({status}): {}",
-            self.path.display(),
-            msg.trim()
-        ))
-    }
-}
-
-impl FrameSink for Mp4Sink {
-    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
-        self.format.check(rgba, stride)?;
-        let row = self.format.width as usize * 4;
-        let Some(stdin) = self.stdin.as_mut() else {
-            return Err(Error::Invalid(format!(
-                "{}: the video is already finished",
-                self.path.display()
-            )));
-        };
-        let mut failed = false;
-        if stride == row {
-            failed = stdin
-                .write_all(&rgba[..row * self.format.height as usize])
-                .is_err();
-        } else {
-            for y in 0..self.format.height as usize {
-                self.row.clear();
-                self.row
-                    .extend_from_slice(&rgba[y * stride..y * stride + row]);
-                if stdin.write_all(&self.row).is_err() {
-                    failed = true;
-                    break;
-                }
-            }
-        }
-        if failed {
-            return Err(self.ffmpeg_error());
-        }
-        self.written += 1;
-        Ok(())
-    }
-
-    fn finish(&mut self) -> Result<()> {
-        let Some(stdin) = self.stdin.take() else {
-            return Ok(());
-        };
-        drop(stdin);
-        let status = self.child.wait().map_err(|e| Error::io(&self.path, e))?;
-        if status.success() {
-            Ok(())
-        } else {
-            let mut msg = String::new();
-            if let Some(mut e) = self.child.stderr.take() {
-                let _ = e.read_to_string(&mut msg);
-            }
-            Err(Error::Invalid(format!(
-                "{}: ffmpeg failed ({status}): {}",
-                self.path.display(),
-                msg.trim()
-            )))
-        }
-    }
-
-    fn frames_written(&self) -> u64 {
-        self.written
-    }
-}
-
-impl Drop for Mp4Sink {
-    fn drop(&mut self) {
-        if self.stdin.take().is_some() {
-            let _ = self.child.wait();
-        }
-    }
-}
-
-/// Opens the sink an output name asks for: `-` is Y4M on standard output; `.y4m` a Y4M
-/// file; `.mp4` an MP4 through ffmpeg (with `audio` muxed in); `.rgba`/`.raw` raw frames;
-/// `.png` one still; anything else (an existing or new directory) a PNG sequence.
-pub fn open_sink(
-    out: &Path,
-    format: VideoFormat,
-    audio: Option<&Path>,
-) -> Result<Box<dyn FrameSink>> {
-    if !(format.fps.is_finite() && format.fps > 0.0) {
-        return Err(Error::Invalid(format!(
-            "frame rate {} must be a positive number",
-            format.fps
-        )));
-    }
+fn kind_of(out: &Path) -> Result<Kind> {
     if out == Path::new("-") {
-        return Ok(Box::new(Y4mSink::create(out, format)?));
+        return Ok(Kind::Stdout);
+    }
+    if out.is_dir() {
+        return Ok(Kind::Sequence);
     }
     let ext = out
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
     Ok(match ext.as_deref() {
-        Some("y4m") => Box::new(Y4mSink::create(out, format)?),
-        Some("mp4") => Box::new(Mp4Sink::create(out, format, audio)?),
-        Some("rgba") | Some("raw") => Box::new(RawSink::create(out, format)?),
-        Some("png") => Box::new(PngStill::new(out, format)),
-        _ => Box::new(PngSequence::new(out, format)?),
+        None => Kind::Sequence,
+        Some("y4m") => Kind::Y4m,
+        Some("rgba") | Some("raw") => Kind::Raw,
+        Some("png") => Kind::Still,
+        Some(e) => match Container::from_extension(e) {
+            Some(c) => Kind::Video(c),
+            None => {
+                return Err(Error::Invalid(format!(
+                "{}: `.{e}` is not an output this program writes; it writes {SUPPORTED_OUTPUTS}",
+                out.display()
+            )))
+            }
+        },
     })
+}
+
+/// Whether `out` names a folder of PNG frames (an existing folder, or a name without an
+/// extension).
+pub fn is_frame_folder(out: &Path) -> bool {
+    kind_of(out).is_ok_and(|k| k == Kind::Sequence)
+}
+
+fn sink_at(
+    kind: Kind,
+    path: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+) -> Result<Box<dyn FrameSink>> {
+    Ok(match kind {
+        Kind::Stdout => Box::new(Y4mSink::create(Path::new("-"), format)?),
+        Kind::Y4m => Box::new(Y4mSink::create(path, format)?),
+        Kind::Raw => Box::new(RawSink::create(path, format)?),
+        Kind::Still => Box::new(PngStill::new(path, format)),
+        Kind::Sequence => Box::new(PngSequence::new(path, format)?),
+        Kind::Video(c) => Box::new(Mp4Sink::with_container(
+            &ffmpeg_program(),
+            path,
+            format,
+            audio,
+            c,
+        )?),
+    })
+}
+
+/// Opens the sink an output name asks for, writing under a temporary name (see
+/// [`crate::pipeline::output`]) and returning that [`Staged`] output for the caller to
+/// commit with its companions (a video and its WAV as a pair) after [`FrameSink::finish`].
+/// `None` for standard output. Names: `-` is Y4M on standard output; `.y4m` a Y4M file;
+/// `.mp4`, `.mov`, `.mkv`, `.webm`, `.avi`, `.gif` a video through ffmpeg (with `audio`
+/// muxed in where the container takes audio); `.rgba`/`.raw` raw frames; `.png` one still; an
+/// existing folder or a name without an extension a PNG sequence; any other extension is
+/// refused with the list of supported outputs.
+pub fn open_staged_sink(
+    out: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+) -> Result<(Box<dyn FrameSink>, Option<Staged>)> {
+    if !(format.fps.is_finite() && format.fps > 0.0) {
+        return Err(Error::Invalid(format!(
+            "frame rate {} must be a positive number",
+            format.fps
+        )));
+    }
+    let kind = kind_of(out)?;
+    let staged = match kind {
+        Kind::Stdout => None,
+        Kind::Sequence => Some(Staged::folder(out)?),
+        _ => Some(Staged::file(out)?),
+    };
+    let path = staged.as_ref().map_or(out, |s| s.path());
+    let sink = sink_at(kind, path, format, audio)?;
+    Ok((sink, staged))
+}
+
+/// A sink whose [`FrameSink::finish`] renames its staged output into place.
+struct Committing {
+    inner: Box<dyn FrameSink>,
+    staged: Option<Staged>,
+}
+
+impl FrameSink for Committing {
+    fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()> {
+        self.inner.write_frame(rgba, stride)
+    }
+    fn finish(&mut self) -> Result<()> {
+        self.inner.finish()?;
+        match self.staged.take() {
+            Some(s) => s.commit(),
+            None => Ok(()),
+        }
+    }
+    fn frames_written(&self) -> u64 {
+        self.inner.frames_written()
+    }
+}
+
+/// Opens the sink an output name asks for (the names of [`open_staged_sink`]); the output
+/// appears under its name only when [`FrameSink::finish`] succeeds (a failed or dropped sink
+/// leaves the previous file as it was).
+pub fn open_sink(
+    out: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+) -> Result<Box<dyn FrameSink>> {
+    let (inner, staged) = open_staged_sink(out, format, audio)?;
+    Ok(Box::new(Committing { inner, staged }))
 }
 
 #[cfg(test)]

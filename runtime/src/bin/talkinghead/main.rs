@@ -17,6 +17,7 @@ mod progress;
 mod render_cmd;
 mod resynth_render;
 mod say_cmd;
+mod signals;
 mod stdout;
 mod still_cmd;
 mod train_cmd;
@@ -83,6 +84,7 @@ fn quiet_vulkan_loader() {
 
 fn main() -> ExitCode {
     quiet_vulkan_loader();
+    signals::install();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         // `--help` and `--version` print to stdout: through the writer that never panics.

@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use talkinghead::audio::WavFormat;
 use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
-use talkinghead::render::{
-    dump, frame_count, open_sink, Gpu, RenderSettings, Renderer, VideoFormat,
-};
+use talkinghead::pipeline::output::commit_all;
+use talkinghead::pipeline::{refuse_overwrite, Staged};
+use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
+use talkinghead::render::{Gpu, RenderSettings, VideoFormat};
 use talkinghead::track::Track;
-use talkinghead::tts::{speak, Espeak, EventTiming, Utterance};
-use talkinghead::{Error, Model, Result};
+use talkinghead::tts::{speak, Espeak, EventTiming};
+use talkinghead::{Error, Head, Result};
 
 use crate::model_cmd::load_model;
 use crate::params_cmd::load_mapping;
@@ -38,8 +39,10 @@ pub struct SayArgs {
     /// Model file (.glb); the built-in head when omitted.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Output: FILE.mp4 (H.264 + AAC through ffmpeg), FILE.y4m, or a directory of PNG frames.
-    /// The WAV is written beside it (FILE.wav, or DIR/audio.wav). Not needed with `--voice list`.
+    /// Output: FILE.mp4 (H.264 + AAC through ffmpeg; also .mov .mkv .webm .avi .gif), FILE.y4m,
+    /// or a directory of PNG frames. The WAV is written beside it (FILE.wav, or
+    /// DIR/audio.wav); both appear together when complete (temporary names until then).
+    /// Not needed with `--voice list`.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Also write the parameters and the articulatory measures (mm) of every frame (TSV).
@@ -53,18 +56,13 @@ pub struct SayArgs {
     raw_event_timing: bool,
 }
 
-/// Where the WAV goes for an output path.
+/// Where the WAV goes for an output path: FILE.wav beside a file, DIR/audio.wav in a folder
+/// of frames.
 pub fn wav_path(out: &Path) -> PathBuf {
-    match out
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") | Some("png") => {
-            out.with_extension("wav")
-        }
-        _ => out.join("audio.wav"),
+    if is_frame_folder(out) {
+        out.join("audio.wav")
+    } else {
+        out.with_extension("wav")
     }
 }
 
@@ -102,6 +100,23 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     let (width, height) = a.video.size()?;
     let view = a.video.view()?;
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
+    if out == Path::new("-") {
+        return Err(Error::Invalid(
+            "say --out -: the WAV goes beside the video, so give a file or folder".into(),
+        ));
+    }
+    let wav = wav_path(&out);
+    let inputs: Vec<&Path> = [&a.mapping, &a.model]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    for out in [Some(&out), Some(&wav), a.track_out.as_ref()]
+        .into_iter()
+        .flatten()
+    {
+        refuse_overwrite(out, &inputs)?;
+    }
     engine.set_voice(&a.voice)?;
     let model = load_model(a.model.as_ref())?;
     let mapping = load_mapping(a.mapping.as_ref())?;
@@ -120,21 +135,41 @@ pub fn run(mut a: SayArgs) -> Result<()> {
             text
         )));
     }
-    let is_dir = !matches!(
-        out.extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .as_deref(),
-        Some("mp4") | Some("y4m") | Some("rgba") | Some("raw") | Some("png")
-    );
-    if is_dir {
-        std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
+    let mut head = Head::with_mapping(model, mapping)?;
+    head.set_stream(utt.stream.clone(), duration)?;
+    a.video.add_layers(&mut head)?;
+    let frames = head.frame_count(a.fps, None, Some(duration))?;
+    let format = VideoFormat {
+        width,
+        height,
+        fps: a.fps,
+    };
+    // The video and its WAV are written under temporary names and renamed into place as a
+    // pair when both are complete; a folder of frames holds its WAV.
+    let folder = is_frame_folder(&out);
+    let staged_wav = if folder {
+        None
+    } else {
+        Some(Staged::file(&wav)?)
+    };
+    let (mut sink, staged_video, wav_now) = if folder {
+        // The folder is staged by the sink; the WAV goes inside it before the frames.
+        let (sink, staged) = open_staged_sink(&out, format, None)?;
+        let inside = staged.as_ref().map(|s| s.path().join("audio.wav"));
+        (sink, staged, inside.unwrap_or_else(|| wav.clone()))
+    } else {
+        let tmp_wav = staged_wav
+            .as_ref()
+            .map_or(wav.clone(), |s| s.path().to_path_buf());
+        utt.audio.write(&tmp_wav, WavFormat::Int16)?;
+        let (sink, staged) = open_staged_sink(&out, format, Some(&tmp_wav))?;
+        (sink, staged, tmp_wav)
+    };
+    if folder {
+        utt.audio.write(&wav_now, WavFormat::Int16)?;
     }
-    let wav = wav_path(&out);
-    utt.audio.write(&wav, WavFormat::Int16)?;
-    let frames = frame_count(duration, a.fps);
     if let Some(t) = &a.track_out {
-        write_track(&utt, &model, frames, a.fps, t)?;
+        write_track(&head, frames, a.fps, t)?;
     }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
@@ -145,28 +180,15 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         camera: a.video.camera(view, Default::default())?,
         ..Default::default()
     };
-    let mut renderer = Renderer::new(&gpu, &model, settings)?;
-    let format = VideoFormat {
-        width,
-        height,
-        fps: a.fps,
-    };
-    let mut sink = open_sink(&out, format, Some(&wav))?;
+    head.attach_renderer_on(&gpu, settings)?;
     let bar = progress::bar(frames, "rendering");
-    let stream = &utt.stream;
-    let stats = dump(
-        &mut renderer,
-        &model,
-        frames,
-        a.fps,
-        |t, v| stream.eval(t, v),
-        sink.as_mut(),
-        &mut |done| {
-            if let Some(b) = &bar {
-                b.set_position(done);
-            }
-        },
-    )?;
+    let stats = head.dump_to(frames, a.fps, sink.as_mut(), &mut |done| {
+        if let Some(b) = &bar {
+            b.set_position(done);
+        }
+    })?;
+    drop(sink);
+    commit_all(staged_wav.into_iter().chain(staged_video).collect())?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -184,8 +206,9 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     Ok(())
 }
 
-/// Writes the parameters and measures of every frame.
-fn write_track(utt: &Utterance, model: &Model, frames: u64, fps: f64, path: &Path) -> Result<()> {
+/// Writes the parameters (with the layers) and measures of every frame.
+fn write_track(head: &Head, frames: u64, fps: f64, path: &Path) -> Result<()> {
+    let model = head.model();
     let mut names: Vec<String> = model
         .parameter_names()
         .iter()
@@ -196,12 +219,10 @@ fn write_track(utt: &Utterance, model: &Model, frames: u64, fps: f64, path: &Pat
     let mut track = Track::new(names, fps, 0.0)?;
     let set = MeasureSet::new(model);
     let mut pose = model.rest_pose();
-    let neutral = model.neutral_values();
     let mut frame = vec![0.0f32; np + MEASURE_NAMES.len()];
     for i in 0..frames {
         let t = i as f64 / fps;
-        frame[..np].copy_from_slice(&neutral);
-        utt.stream.eval(t, &mut frame[..np]);
+        head.params_at(t, &mut frame[..np])?;
         model.deform(&frame[..np], &mut pose);
         frame[np..].copy_from_slice(&set.measure(&pose).values());
         track.push_frame(&frame)?;

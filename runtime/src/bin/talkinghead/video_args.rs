@@ -1,11 +1,12 @@
-//! Options every video command (`say`, `play`, `render`) shares: view, size and samples, and
-//! the frame-rate check.
+//! Options every video command (`say`, `play`, `render`) shares: view, size, samples and
+//! layers, and the frame-rate check.
 
 use clap::Args;
+use talkinghead::pipeline::{parse_layer_arg, Offset};
 use talkinghead::render::{parse_size, Camera, CutSide, Framing, Gpu, View};
-use talkinghead::{Error, Result};
+use talkinghead::{Error, Head, Result};
 
-/// View, image size and samples per pixel of a video command.
+/// View, image size, samples per pixel and layers of a video command.
 #[derive(Args)]
 pub struct VideoArgs {
     /// front, profile, three-quarter, xray or cutaway.
@@ -21,6 +22,19 @@ pub struct VideoArgs {
     /// the face (the vocal tract in the cut-away view).
     #[arg(long)]
     pub framing: Option<String>,
+    /// A layer over the speech: NAME=VALUE adds VALUE to parameter NAME throughout,
+    /// NAME=VALUE@START:END from START to END seconds (50 ms fades); repeatable, applied in
+    /// order, before the mapping's constraints (so /p b m/ still close the lips).
+    #[arg(
+        long = "layer",
+        value_name = "NAME=VALUE[@START:END]",
+        allow_hyphen_values = true
+    )]
+    pub layers: Vec<String>,
+    /// A layer file (JSON timeline of offsets and overrides with weights and fades; see
+    /// docs/formats.md), applied after the --layer offsets.
+    #[arg(long = "layers", value_name = "FILE.json")]
+    pub layer_file: Option<std::path::PathBuf>,
 }
 
 impl VideoArgs {
@@ -50,13 +64,31 @@ impl VideoArgs {
     pub fn samples(&self, gpu: &Gpu) -> u32 {
         self.samples.unwrap_or_else(|| gpu.default_video_samples())
     }
+
+    /// Puts the `--layer` offsets on `head` (named `layer1`, `layer2`, … in order).
+    pub fn add_layers(&self, head: &mut Head) -> Result<()> {
+        for (i, l) in self.layers.iter().enumerate() {
+            let (name, value, envelope) = parse_layer_arg(l)?;
+            let offset = Offset::new(
+                &format!("layer{}", i + 1),
+                head.model(),
+                &[(name.as_str(), value)],
+                envelope,
+            )?;
+            head.push_layer(Box::new(offset))?;
+        }
+        if let Some(path) = &self.layer_file {
+            for layer in talkinghead::pipeline::read_layers(path, head.model())? {
+                head.push_layer(layer)?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Checks a `--fps` value: finite, in [1, 1000] (below 1 fps no video format writes the rate
 /// exactly).
 pub fn check_fps(fps: f64) -> Result<()> {
-    if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
-        return Err(Error::Invalid(format!("--fps {fps} must lie in [1, 1000]")));
-    }
-    Ok(())
+    talkinghead::pipeline::check_fps(fps)
+        .map_err(|_| Error::Invalid(format!("--fps {fps} must lie in [1, 1000]")))
 }
