@@ -1032,6 +1032,8 @@ fn no_wayland_error_on_stderr_without_a_session() {
         !err.contains("XDG_RUNTIME_DIR") && !text.contains("XDG_RUNTIME_DIR"),
         "{err}"
     );
+}
+
 fn listing(d: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(d)
         .unwrap()
