@@ -76,7 +76,9 @@ pub fn wav_duration(path: &std::path::Path) -> Result<f64> {
 /// exactly).
 pub fn check_fps(fps: f64) -> Result<()> {
     if !(fps.is_finite() && (1.0..=1000.0).contains(&fps)) {
-        return Err(Error::Invalid(format!("frame rate {fps} must lie in [1, 1000]")));
+        return Err(Error::Invalid(format!(
+            "frame rate {fps} must lie in [1, 1000]"
+        )));
     }
     Ok(())
 }
