@@ -6,8 +6,8 @@
 //!    `say` renders by default), deformed every frame, rendered offscreen and read back with
 //!    3 frames in flight, per method: 1 sample as the video commands rendered before
 //!    (everything drawn), 1 sample with the mouth's inside culled to the mouth opening,
-//!    1 sample culled and edge-smoothed (today's default on a software rasterizer), and 4×
-//!    multisampling (culled). Medians over batches, and the process's CPU time per frame (our
+//!    1 sample culled and edge-smoothed (today's default on a software rasterizer), the same
+//!    with the lip box multisampled (`lip_msaa`), and 4× multisampling (culled). Medians over batches, and the process's CPU time per frame (our
 //!    thread and lavapipe's, from `/proc/self/stat`): on a shared machine the wall clock
 //!    varies with the load, the ratios between methods much less.
 //! 2. **Quality**: the difference of each method's frame from a 16× supersampled reference
@@ -48,32 +48,44 @@ struct Method {
     samples: u32,
     smooth: bool,
     cull: bool,
+    lips: bool,
 }
 
-const METHODS: [Method; 4] = [
+const METHODS: [Method; 5] = [
     Method {
         name: "1x (before)",
         samples: 1,
         smooth: false,
         cull: false,
+        lips: false,
     },
     Method {
         name: "1x culled",
         samples: 1,
         smooth: false,
         cull: true,
+        lips: false,
     },
     Method {
-        name: "1x culled + edge smoothing (default)",
+        name: "default: 1x culled, edge smoothing",
         samples: 1,
         smooth: true,
         cull: true,
+        lips: false,
+    },
+    Method {
+        name: "1x culled, smoothing, 4x lip box",
+        samples: 1,
+        smooth: true,
+        cull: true,
+        lips: true,
     },
     Method {
         name: "4x MSAA culled",
         samples: 4,
         smooth: false,
         cull: true,
+        lips: false,
     },
 ];
 
@@ -91,6 +103,7 @@ fn settings(w: u32, h: u32, m: Method) -> RenderSettings {
         samples: m.samples,
         smooth_edges: m.smooth,
         cull_hidden: m.cull,
+        lip_msaa: m.lips,
         view: View::Front,
         camera: Some(face_camera()),
         ..Default::default()
@@ -308,6 +321,7 @@ fn quality(gpu: &Gpu, model: &Model) {
         samples: 1,
         smooth: false,
         cull: true,
+        lips: false,
     };
     let mut big = Renderer::new(gpu, model, settings(W * SS, H * SS, reference_method))
         .unwrap_or_else(|e| fail(e));
@@ -338,9 +352,10 @@ fn quality(gpu: &Gpu, model: &Model) {
                 off * 100.0
             );
             if shape == "open" {
-                let tag = match (m.samples, m.smooth) {
-                    (4, _) => "msaa4",
-                    (_, true) => "1x-smoothed",
+                let tag = match (m.samples, m.smooth, m.lips) {
+                    (4, _, _) => "msaa4",
+                    (_, true, true) => "1x-smoothed-lipbox",
+                    (_, true, false) => "1x-smoothed",
                     _ => "1x",
                 };
                 let _ = crop(&img, lips, 4).save_png(&dir.join(format!("lips-{tag}.png")));

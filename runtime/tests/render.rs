@@ -999,3 +999,60 @@ fn no_wayland_error_on_stderr_without_a_session() {
         "{err}"
     );
 }
+
+#[test]
+fn the_lip_box_is_multisampled_like_a_4x_frame() {
+    let model = Model::default_head();
+    let gpu = gpu();
+    let base = RenderSettings {
+        width: 320,
+        height: 240,
+        samples: 1,
+        ..Default::default()
+    };
+    let pose = posed(&model, &["jaw_open=0.5"]);
+    let render = |s: RenderSettings| {
+        let mut r = Renderer::new(&gpu, &model, s).unwrap();
+        let mut f = vec![0u8; r.frame_len()];
+        r.submit(&pose).unwrap();
+        r.receive(&mut f, 320 * 4).unwrap();
+        let lips = ["mouth_corner_left", "mouth_corner_right"]
+            .map(|n| model.landmark(n).unwrap())
+            .map(|v| {
+                r.project(pose.positions[v.mesh][v.vertex as usize])
+                    .unwrap()
+            });
+        (f, lips)
+    };
+    let (plain, lips) = render(base.clone());
+    let (boxed, _) = render(RenderSettings {
+        lip_msaa: true,
+        ..base.clone()
+    });
+    let (msaa, _) = render(RenderSettings { samples: 4, ..base });
+    // Mean difference over the band between the mouth corners.
+    let (x0, x1) = (
+        lips[0].x.min(lips[1].x) as usize,
+        lips[0].x.max(lips[1].x) as usize,
+    );
+    let yc = ((lips[0].y + lips[1].y) * 0.5) as usize;
+    let diff = |a: &[u8], b: &[u8]| {
+        let mut sum = 0u64;
+        let mut n = 0u64;
+        for y in yc.saturating_sub(6)..yc + 6 {
+            for x in x0..x1 {
+                let i = (y * 320 + x) * 4;
+                sum += (0..3)
+                    .map(|c| u64::from(a[i + c].abs_diff(b[i + c])))
+                    .sum::<u64>();
+                n += 3;
+            }
+        }
+        sum as f64 / n as f64
+    };
+    let (to_plain, to_msaa) = (diff(&boxed, &plain), diff(&boxed, &msaa));
+    assert!(
+        to_msaa < 0.5 && to_plain > 2.0 * to_msaa,
+        "to 1x {to_plain:.2}, to 4x {to_msaa:.2}"
+    );
+}

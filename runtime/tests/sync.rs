@@ -222,7 +222,10 @@ fn the_class_rule_misses_a_voiced_stop_after_a_nasal() {
 #[test]
 fn live_and_batch_timing_agree() {
     use talkinghead::tts::timing::{is_stop, segments_with_audio};
-    for (voice, text) in [("sv", "Han kom in baklänges, en bil."), ("en", "Ten big boys")] {
+    for (voice, text) in [
+        ("sv", "Han kom in baklänges, en bil."),
+        ("en", "Ten big boys"),
+    ] {
         let u = utter(voice, text, EventTiming::ESPEAK_NG);
         let x = u.audio.mono();
         let segs = segments_with_audio(
@@ -395,4 +398,3 @@ fn voices_by_language_and_name_and_unknown_ones_fail() {
     assert!(m.contains("no-such-voice") && m.contains("sv"), "{m}");
     assert_eq!(e.sample_rate(), 22050);
 }
-

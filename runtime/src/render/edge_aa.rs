@@ -65,8 +65,10 @@ fn luma_of(p: &[u8]) -> u8 {
 }
 
 /// Copies the `width × height` RGBA frame `src` (rows `src_stride` bytes apart) into `out`
-/// (rows `out_stride` apart) with its edges smoothed. `luma` is scratch space, reused.
-/// Returns how many pixels were changed.
+/// (rows `out_stride` apart) with its edges smoothed, except within `keep` (x, y, width,
+/// height: a part already anti-aliased). `luma` is scratch space, reused. Returns how many
+/// pixels were changed.
+#[allow(clippy::too_many_arguments)]
 pub fn smooth_copy(
     src: &[u8],
     src_stride: usize,
@@ -75,6 +77,7 @@ pub fn smooth_copy(
     out: &mut [u8],
     out_stride: usize,
     luma: &mut Vec<u8>,
+    keep: Option<[u32; 4]>,
 ) -> usize {
     let row = width * 4;
     luma.clear();
@@ -116,6 +119,14 @@ pub fn smooth_copy(
                 let lo = md[i].min(up[i]).min(dn[i]).min(wr[i]).min(er[i]);
                 let need = (EDGE_MIN as u8).max(hi >> EDGE_REL_SHIFT);
                 fl[i] = u8::from(hi - lo >= need);
+            }
+            if let Some([kx, ky, kw, kh]) = keep {
+                let (ky, kx) = (ky as i32, kx as usize);
+                if y >= ky && y < ky + kh as i32 {
+                    let a = kx.saturating_sub(1).min(inner);
+                    let b = (kx + kw as usize).saturating_sub(1).min(inner);
+                    fl[a..b].fill(0);
+                }
             }
         }
         let mut x = 0i32;
@@ -246,7 +257,7 @@ mod tests {
         let flat = frame(w, h, |_, _| 200);
         let mut out = vec![0u8; w * h * 4];
         assert_eq!(
-            smooth_copy(&flat, w * 4, w, h, &mut out, w * 4, &mut luma),
+            smooth_copy(&flat, w * 4, w, h, &mut out, w * 4, &mut luma, None),
             0
         );
         assert_eq!(out, flat);
@@ -254,7 +265,20 @@ mod tests {
         // towards the other side, more near the steps' middles; far from it nothing changes.
         let stairs = frame(w, h, |x, y| if (y * 8) < (x + 64) { 30 } else { 230 });
         let mut out = vec![0u8; w * h * 4];
-        let n = smooth_copy(&stairs, w * 4, w, h, &mut out, w * 4, &mut luma);
+        let n = smooth_copy(&stairs, w * 4, w, h, &mut out, w * 4, &mut luma, None);
+        // Nothing changes within a kept rectangle.
+        let mut kept = vec![0u8; w * h * 4];
+        smooth_copy(
+            &stairs,
+            w * 4,
+            w,
+            h,
+            &mut kept,
+            w * 4,
+            &mut luma,
+            Some([0, 0, w as u32, h as u32]),
+        );
+        assert_eq!(kept, stairs);
         assert!(n > 10, "{n} pixels changed");
         let mid: Vec<u8> = out
             .chunks_exact(4)
@@ -280,6 +304,7 @@ mod tests {
             &mut out2,
             w * 4 + 8,
             &mut luma,
+            None,
         );
         for y in 0..h {
             assert_eq!(

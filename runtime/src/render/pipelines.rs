@@ -127,6 +127,25 @@ impl Pipelines {
     }
 }
 
+/// The opaque pipeline alone, for `samples` per pixel (the multisampled mouth box).
+pub(crate) fn opaque(
+    dev: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    samples: u32,
+) -> wgpu::RenderPipeline {
+    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("shader.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+    });
+    build(
+        dev,
+        layout,
+        &module,
+        samples,
+        Kind::mesh("opaque (mouth box)", "fs_main"),
+    )
+}
+
 fn build(
     dev: &wgpu::Device,
     layout: &wgpu::PipelineLayout,

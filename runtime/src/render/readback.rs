@@ -20,6 +20,8 @@ struct Slot {
     buffer: wgpu::Buffer,
     state: Arc<AtomicU8>,
     submission: Option<wgpu::SubmissionIndex>,
+    /// A rectangle the edge smoothing leaves alone (already multisampled): x, y, w, h.
+    keep: Option<[u32; 4]>,
 }
 
 /// Readback buffers for `width × height` RGBA frames with rows padded to [`ROW_ALIGNMENT`].
@@ -55,6 +57,7 @@ impl Readback {
                 }),
                 state: Arc::new(AtomicU8::new(PENDING)),
                 submission: None,
+                keep: None,
             })
             .collect();
         Readback {
@@ -90,8 +93,15 @@ impl Readback {
 
     /// Records that buffer `slot` receives the frame of `submission`, and asks for it to be
     /// mapped when the device is done.
-    pub fn submitted(&mut self, slot: usize, submission: wgpu::SubmissionIndex) {
+    /// `keep`: a rectangle the edge smoothing leaves as it is.
+    pub fn submitted(
+        &mut self,
+        slot: usize,
+        submission: wgpu::SubmissionIndex,
+        keep: Option<[u32; 4]>,
+    ) {
         let s = &mut self.slots[slot];
+        s.keep = keep;
         s.state.store(PENDING, Ordering::SeqCst);
         let state = Arc::clone(&s.state);
         s.buffer.slice(..).map_async(
@@ -139,7 +149,7 @@ impl Readback {
                 .map_err(|e| Error::Render(format!("reading the frame: {e}")))?;
             if smooth {
                 let (w, h) = (self.width as usize, self.height as usize);
-                super::edge_aa::smooth_copy(&view, padded, w, h, out, stride, luma);
+                super::edge_aa::smooth_copy(&view, padded, w, h, out, stride, luma, s.keep);
             } else {
                 for (y, src) in view.chunks_exact(padded).enumerate() {
                     out[y * stride..y * stride + row].copy_from_slice(&src[..row]);

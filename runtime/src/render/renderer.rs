@@ -44,6 +44,12 @@ pub struct RenderSettings {
     /// which alone it can be seen: with closed lips it costs next to nothing. The frame is the
     /// same either way; `false` draws everything everywhere.
     pub cull_hidden: bool,
+    /// With 1 sample per pixel, smoothed edges and culling, in the opaque views: render the
+    /// box around the lips and teeth with 4× multisampling into the frame (the edge smoothing
+    /// leaves it alone). At the lips the frame is then as close to a 16× supersampled one as
+    /// 4× multisampling everywhere is, at about 1.6× the cost of a 1-sample frame on lavapipe
+    /// instead of 3× (`cargo bench --bench render`); off by default for that cost.
+    pub lip_msaa: bool,
 }
 
 impl Default for RenderSettings {
@@ -59,6 +65,7 @@ impl Default for RenderSettings {
             frames_in_flight: 3,
             smooth_edges: true,
             cull_hidden: true,
+            lip_msaa: false,
         }
     }
 }
@@ -172,6 +179,24 @@ impl MouthOpening {
     }
 }
 
+/// The box around the lips and teeth rendered with 4× multisampling into the 1-sample frame
+/// (with [`RenderSettings::smooth_edges`] in the opaque views): where aliasing shows most.
+struct MouthBox {
+    pipeline: wgpu::RenderPipeline,
+    uniforms: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    /// Targets of `capacity` pixels: multisampled colour and depth, resolved colour.
+    targets: Option<(
+        [u32; 2],
+        wgpu::TextureView,
+        wgpu::TextureView,
+        wgpu::Texture,
+        wgpu::TextureView,
+    )>,
+    /// This frame's box in the frame's pixels: x, y, width, height.
+    rect: Option<[u32; 4]>,
+}
+
 /// Where the inside of the mouth is drawn in a frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum InnerArea {
@@ -182,6 +207,9 @@ enum InnerArea {
     /// Within this scissor rectangle: x, y, width, height in pixels.
     Rect([u32; 4]),
 }
+
+/// Samples per pixel of the mouth box.
+const MOUTH_SAMPLES: u32 = 4;
 
 /// How close to x = 0 a mesh must come to be part of the cut-away view, millimetres.
 pub const MIDLINE_REACH_MM: f32 = 3.0;
@@ -216,9 +244,12 @@ pub struct Renderer {
     readback: Readback,
     scratch: Vec<u8>,
     mouth: Option<MouthOpening>,
+    /// The mouth corners and outer lip midpoints, for the mouth box.
+    lip_marks: Vec<crate::model::VertexRef>,
     view_proj: glam::Mat4,
     eye: glam::Vec3,
     inner_area: InnerArea,
+    mouth_box: Option<MouthBox>,
 }
 
 impl std::fmt::Debug for Renderer {
@@ -326,36 +357,62 @@ impl Renderer {
             gpu.queue.write_buffer(&index_buf, 0, &pad4(index_bytes));
         }
 
-        let (bind_group, pipelines) = gpu.scoped("creating the render pipelines", |dev| {
-            let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("globals"),
-                entries: &[wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                }],
-            });
-            let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("globals"),
-                layout: &layout,
-                entries: &[wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: uniforms.as_entire_binding(),
-                }],
-            });
-            let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("head"),
-                bind_group_layouts: &[Some(&layout)],
-                immediate_size: 0,
-            });
-            let pipelines = Pipelines::new(dev, &pl, settings.samples);
-            (bind_group, pipelines)
-        })?;
+        let (bind_group, pipelines, mouth_box) =
+            gpu.scoped("creating the render pipelines", |dev| {
+                let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                    label: Some("globals"),
+                    entries: &[wgpu::BindGroupLayoutEntry {
+                        binding: 0,
+                        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                        ty: wgpu::BindingType::Buffer {
+                            ty: wgpu::BufferBindingType::Uniform,
+                            has_dynamic_offset: false,
+                            min_binding_size: None,
+                        },
+                        count: None,
+                    }],
+                });
+                let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("globals"),
+                    layout: &layout,
+                    entries: &[wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: uniforms.as_entire_binding(),
+                    }],
+                });
+                let pl = dev.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                    label: Some("head"),
+                    bind_group_layouts: &[Some(&layout)],
+                    immediate_size: 0,
+                });
+                let pipelines = Pipelines::new(dev, &pl, settings.samples);
+                let mouth_box = (settings.samples == 1
+                    && settings.smooth_edges
+                    && settings.lip_msaa)
+                    .then(|| {
+                        let uniforms = buffer(
+                            "globals (mouth box)",
+                            GLOBALS_SIZE as u64,
+                            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                        );
+                        let bind_group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                            label: Some("globals (mouth box)"),
+                            layout: &layout,
+                            entries: &[wgpu::BindGroupEntry {
+                                binding: 0,
+                                resource: uniforms.as_entire_binding(),
+                            }],
+                        });
+                        MouthBox {
+                            pipeline: super::pipelines::opaque(dev, &pl, MOUTH_SAMPLES),
+                            uniforms,
+                            bind_group,
+                            targets: None,
+                            rect: None,
+                        }
+                    });
+                (bind_group, pipelines, mouth_box)
+            })?;
 
         let (w, h) = (settings.width, settings.height);
         let (msaa, resolve, resolve_view, depth, readback) =
@@ -382,7 +439,7 @@ impl Renderer {
                     "colour",
                     COLOR_FORMAT,
                     1,
-                    attach | wgpu::TextureUsages::COPY_SRC,
+                    attach | wgpu::TextureUsages::COPY_SRC | wgpu::TextureUsages::COPY_DST,
                 );
                 let msaa = (settings.samples > 1).then(|| {
                     texture(
@@ -425,9 +482,19 @@ impl Renderer {
             readback,
             scratch: Vec::with_capacity(vertex_count * DYNAMIC_STRIDE as usize),
             mouth: MouthOpening::of(model),
+            lip_marks: [
+                "mouth_corner_left",
+                "mouth_corner_right",
+                "upper_lip_outer_mid",
+                "lower_lip_outer_mid",
+            ]
+            .iter()
+            .filter_map(|n| model.landmark(n))
+            .collect(),
             view_proj: glam::Mat4::IDENTITY,
             eye: glam::Vec3::ZERO,
             inner_area: InnerArea::All,
+            mouth_box,
         };
         r.write_globals();
         r.ensure_cut_depth()?;
@@ -548,8 +615,202 @@ impl Renderer {
             &self.cap_box,
         );
         self.gpu.queue.write_buffer(&self.uniforms, 0, &bytes);
+        if let Some(m) = &self.mouth_box {
+            self.gpu.queue.write_buffer(&m.uniforms, 0, &bytes);
+        }
         self.view_proj = vp;
         self.eye = eye;
+    }
+
+    /// The frame's box around the lips (the mouth opening and the lip landmarks, padded):
+    /// `None` outside the opaque views, when it is off screen, or when it is over a quarter
+    /// of the frame (then edge smoothing alone is cheaper).
+    fn lip_rect(&self, pose: &Pose) -> Option<[u32; 4]> {
+        let (w, h) = (self.settings.width as f32, self.settings.height as f32);
+        let InnerArea::Rect([x, y, bw, bh]) = self.inner_area else {
+            return None;
+        };
+        let (mut lo, mut hi) = (
+            glam::Vec2::new(x as f32, y as f32),
+            glam::Vec2::new((x + bw) as f32, (y + bh) as f32),
+        );
+        for &v in &self.lip_marks {
+            let p = pose.positions.get(v.mesh)?.get(v.vertex as usize)?;
+            let c = self.view_proj * p.extend(1.0);
+            if !c.is_finite() || c.w <= 1e-3 {
+                return None;
+            }
+            let q = glam::Vec2::new((c.x / c.w + 1.0) * 0.5 * w, (1.0 - c.y / c.w) * 0.5 * h);
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        // Room for the lips' thickness beyond the landmarks and for the smoothing's reach.
+        let pad = 4.0 + 0.08 * (hi.x - lo.x);
+        let x0 = (lo.x - pad).floor().clamp(0.0, w) as u32;
+        let y0 = (lo.y - pad).floor().clamp(0.0, h) as u32;
+        let x1 = (hi.x + pad).ceil().clamp(0.0, w) as u32;
+        let y1 = (hi.y + pad).ceil().clamp(0.0, h) as u32;
+        let (bw, bh) = (x1.saturating_sub(x0), y1.saturating_sub(y0));
+        let frame = u64::from(self.settings.width) * u64::from(self.settings.height);
+        (bw > 0 && bh > 0 && u64::from(bw) * u64::from(bh) * 4 <= frame).then_some([x0, y0, bw, bh])
+    }
+
+    /// Chooses this frame's mouth box, (re)makes its targets when they are too small and
+    /// writes its projection (the frame's, cropped to the box).
+    fn prepare_mouth_box(&mut self, pose: &Pose) -> Result<()> {
+        if self.mouth_box.is_none() {
+            return Ok(());
+        }
+        let rect = self.lip_rect(pose);
+        let Some(m) = self.mouth_box.as_mut() else {
+            return Ok(());
+        };
+        m.rect = rect;
+        let Some([x0, y0, bw, bh]) = rect else {
+            return Ok(());
+        };
+        let fits = m
+            .targets
+            .as_ref()
+            .is_some_and(|t| t.0[0] >= bw && t.0[1] >= bh);
+        if !fits {
+            let old = m.targets.as_ref().map_or([0, 0], |t| t.0);
+            let cap = [
+                bw.max(old[0]).next_multiple_of(32),
+                bh.max(old[1]).next_multiple_of(32),
+            ];
+            let targets = self.gpu.scoped("creating the mouth box targets", |dev| {
+                let texture = |label, format, samples, usage| {
+                    dev.create_texture(&wgpu::TextureDescriptor {
+                        label: Some(label),
+                        size: wgpu::Extent3d {
+                            width: cap[0],
+                            height: cap[1],
+                            depth_or_array_layers: 1,
+                        },
+                        mip_level_count: 1,
+                        sample_count: samples,
+                        dimension: wgpu::TextureDimension::D2,
+                        format,
+                        usage,
+                        view_formats: &[],
+                    })
+                };
+                let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+                let msaa = texture(
+                    "mouth box (multisampled)",
+                    COLOR_FORMAT,
+                    MOUTH_SAMPLES,
+                    attach,
+                )
+                .create_view(&Default::default());
+                let depth = texture("mouth box depth", DEPTH_FORMAT, MOUTH_SAMPLES, attach)
+                    .create_view(&Default::default());
+                let resolve = texture(
+                    "mouth box",
+                    COLOR_FORMAT,
+                    1,
+                    attach | wgpu::TextureUsages::COPY_SRC,
+                );
+                let resolve_view = resolve.create_view(&Default::default());
+                (cap, msaa, depth, resolve, resolve_view)
+            })?;
+            m.targets = Some(targets);
+        }
+        // Clip space of the frame to clip space of the box (drawn at the viewport's origin).
+        let (w, h) = (self.settings.width as f32, self.settings.height as f32);
+        let (sx, sy) = (bw as f32 / w, bh as f32 / h);
+        let cx = (2.0 * x0 as f32 + bw as f32) / w - 1.0;
+        let cy = 1.0 - (2.0 * y0 as f32 + bh as f32) / h;
+        let crop = glam::Mat4::from_cols(
+            glam::Vec4::new(1.0 / sx, 0.0, 0.0, 0.0),
+            glam::Vec4::new(0.0, 1.0 / sy, 0.0, 0.0),
+            glam::Vec4::Z,
+            glam::Vec4::new(-cx / sx, -cy / sy, 0.0, 1.0),
+        );
+        let vp = crop * self.view_proj;
+        let bytes: Vec<u8> = vp
+            .to_cols_array()
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect();
+        self.gpu.queue.write_buffer(&m.uniforms, 0, &bytes);
+        Ok(())
+    }
+
+    /// Renders the mouth box with multisampling and copies it into the frame.
+    fn encode_mouth_box(&self, encoder: &mut wgpu::CommandEncoder) {
+        let Some(m) = &self.mouth_box else {
+            return;
+        };
+        let (Some([x0, y0, bw, bh]), Some((_, msaa, depth, resolve, resolve_view))) =
+            (m.rect, m.targets.as_ref())
+        else {
+            return;
+        };
+        let bg = self.settings.background.map(shading::srgb_to_linear);
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("mouth box"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: msaa,
+                    depth_slice: None,
+                    resolve_target: Some(resolve_view),
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg[0],
+                            g: bg[1],
+                            b: bg[2],
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Discard,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: depth,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_viewport(0.0, 0.0, bw as f32, bh as f32, 0.0, 1.0);
+            pass.set_scissor_rect(0, 0, bw, bh);
+            pass.set_bind_group(0, &m.bind_group, &[]);
+            pass.set_vertex_buffer(0, self.dynamic.slice(..));
+            pass.set_vertex_buffer(1, self.statics.slice(..));
+            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.set_pipeline(&m.pipeline);
+            for d in self.draws.iter().filter(|d| !d.inner) {
+                pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+            }
+            for d in self.draws.iter().filter(|d| d.inner) {
+                pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+            }
+        }
+        encoder.copy_texture_to_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: resolve,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.resolve,
+                mip_level: 0,
+                origin: wgpu::Origin3d { x: x0, y: y0, z: 0 },
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::Extent3d {
+                width: bw,
+                height: bh,
+                depth_or_array_layers: 1,
+            },
+        );
     }
 
     /// Where the inside of the mouth can show in the frame of `pose`: within the screen box
@@ -656,6 +917,7 @@ impl Renderer {
             self.gpu.queue.write_buffer(&self.dynamic, 0, &self.scratch);
         }
         self.inner_area = self.inner_area(pose);
+        self.prepare_mouth_box(pose)?;
         let mut encoder = self
             .gpu
             .device
@@ -663,6 +925,7 @@ impl Renderer {
                 label: Some("frame"),
             });
         self.encode_pass(&mut encoder);
+        self.encode_mouth_box(&mut encoder);
         let (w, h) = (self.settings.width, self.settings.height);
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
@@ -686,7 +949,8 @@ impl Renderer {
             },
         );
         let index = self.gpu.queue.submit([encoder.finish()]);
-        self.readback.submitted(slot, index);
+        let keep = self.mouth_box.as_ref().and_then(|m| m.rect);
+        self.readback.submitted(slot, index, keep);
         self.gpu.check("rendering a frame")
     }
 
