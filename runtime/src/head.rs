@@ -243,8 +243,11 @@ impl Head {
         let mut pcm: Vec<i16> = Vec::new();
         let mut rejected = 0;
         let stream = &mut self.stream;
+        let rate = engine.sample_rate();
         engine.synthesize_with(text, &mut |samples, events| {
             pcm.extend_from_slice(samples);
+            // Stops are placed over the acoustic closures in the audio (tts::timing).
+            feeder.push_audio_i16(samples, rate);
             for e in events {
                 if feeder.push(stream, &e.ipa, e.time).is_err() {
                     rejected += 1;

@@ -178,6 +178,12 @@ impl Feeder {
         }
     }
 
+    /// [`Feeder::push_audio`] for 16-bit samples (as eSpeak NG delivers them).
+    pub fn push_audio_i16(&mut self, samples: &[i16], rate: u32) {
+        let x: Vec<f32> = samples.iter().map(|&s| f32::from(s) / 32768.0).collect();
+        self.push_audio(&x, rate);
+    }
+
     /// Pushes the event of `ipa` (empty for a pause) at `time` seconds; returns the onset the
     /// segment got.
     pub fn push(&mut self, stream: &mut Stream, ipa: &str, time: f64) -> Result<f64, Rejected> {

@@ -44,13 +44,10 @@ pub fn speak(
     let mut arrivals = Vec::new();
     let start = Instant::now();
     let rate = engine.sample_rate();
-    let mut chunk: Vec<f32> = Vec::new();
     engine.synthesize_with(text, &mut |samples, evs| {
         pcm.extend_from_slice(samples);
         // The audio first: stops are placed over the closures it holds.
-        chunk.clear();
-        chunk.extend(samples.iter().map(|&s| f32::from(s) / 32768.0));
-        feeder.push_audio(&chunk, rate);
+        feeder.push_audio_i16(samples, rate);
         for e in evs {
             arrivals.push(start.elapsed().as_secs_f64());
             match feeder.push(&mut stream, &e.ipa, e.time) {
