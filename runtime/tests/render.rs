@@ -1056,3 +1056,55 @@ fn the_lip_box_is_multisampled_like_a_4x_frame() {
         "to 1x {to_plain:.2}, to 4x {to_msaa:.2}"
     );
 }
+
+#[test]
+fn framings_change_the_size_of_the_face_and_bad_ones_are_named() {
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    let dir = out_dir().join("cli-framing");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let pho = dir.join("a.pho");
+    std::fs::write(&pho, "_ 50\na 100\n").unwrap();
+    // Pixels that are not background in the first frame, per framing.
+    let covered = |framing: Option<&str>| -> usize {
+        let out = dir.join(format!("f-{}", framing.unwrap_or("default")));
+        let mut c = std::process::Command::new(exe);
+        c.args(["render", "--phonemes"]).arg(&pho);
+        c.args(["--fps", "10", "--size", "64x48", "--out"])
+            .arg(&out);
+        if let Some(f) = framing {
+            c.args(["--framing", f]);
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let img = Image::load_png(&out.join("frame_00001.png")).unwrap();
+        let bg = img.pixel(0, 0).unwrap();
+        img.rgba
+            .chunks_exact(4)
+            .filter(|p| p[..3] != bg[..3])
+            .count()
+    };
+    let (face, head, shoulders, default) = (
+        covered(Some("face")),
+        covered(Some("head")),
+        covered(Some("shoulders")),
+        covered(None),
+    );
+    assert!(face > head && head > shoulders, "{face} {head} {shoulders}");
+    assert_eq!(
+        default, face,
+        "the video commands frame the face by default"
+    );
+    let o = std::process::Command::new(exe)
+        .args(["render", "--phonemes"])
+        .arg(&pho)
+        .args(["--framing", "feet", "--out"])
+        .arg(dir.join("bad.y4m"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("feet") && err.contains("shoulders"),
+        "{err}"
+    );
+}

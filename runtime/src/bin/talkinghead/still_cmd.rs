@@ -45,8 +45,8 @@ pub struct StillArgs {
     /// Magnification after fitting the head into the image.
     #[arg(long)]
     zoom: Option<f32>,
-    /// What the camera fits into the image: `head` or `vocal-tract`; the view's default if
-    /// omitted (the cut-away frames the vocal tract, the others the head).
+    /// What the camera fits into the image: `face`, `head`, `shoulders` or `vocal-tract`; the
+    /// view's default if omitted (the cut-away frames the vocal tract, the others the head).
     #[arg(long)]
     framing: Option<String>,
     /// Output PNG file.
@@ -66,13 +66,7 @@ pub fn parse_cut(s: &str) -> Result<CutSide> {
 }
 
 fn parse_framing(s: &str) -> Result<Framing> {
-    match s.trim().to_ascii_lowercase().replace('_', "-").as_str() {
-        "head" => Ok(Framing::Head),
-        "vocal-tract" | "tract" | "mouth" => Ok(Framing::VocalTract),
-        _ => Err(Error::Invalid(format!(
-            "framing `{s}`: use `head` or `vocal-tract`"
-        ))),
-    }
+    s.parse()
 }
 
 fn output_for(out: &Path, view: View, all: bool) -> PathBuf {
