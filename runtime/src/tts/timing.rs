@@ -378,4 +378,62 @@ mod tests {
         f2.push(&mut s2, "a", 0.0).unwrap();
         assert_eq!(f2.push(&mut s2, "p", 0.2).unwrap(), 0.2);
     }
+
+    #[test]
+    fn a_voiced_stop_after_a_silent_closure_covers_it_given_the_audio() {
+        // A buzz with a 50 ms silence ending 5 ms before a /b/ event at 0.3 s (as eSpeak NG
+        // renders "en bil"), and another /b/ event at 0.6 s after a vowel with no gap.
+        let rate = 16000u32;
+        let buzz = |i: usize| if (i / 40) % 2 == 0 { 0.3f32 } else { -0.3 };
+        let x: Vec<f32> = (0..16000)
+            .map(|i| {
+                let t = i as f64 / f64::from(rate);
+                if (0.245..0.295).contains(&t) {
+                    0.0
+                } else {
+                    buzz(i)
+                }
+            })
+            .collect();
+        let ev = |ipa: &str, time: f64| PhonemeEvent {
+            ipa: ipa.into(),
+            sample: (time * f64::from(rate)) as u64,
+            time,
+        };
+        let events = [
+            ev("ɛ", 0.0),
+            ev("n", 0.15),
+            ev("b", 0.3),
+            ev("iː", 0.35),
+            ev("b", 0.6),
+            ev("a", 0.65),
+        ];
+        let with = segments_with_audio(&events, 1.0, EventTiming::ESPEAK_NG, &x, rate);
+        let without = segments(&events, 1.0, EventTiming::ESPEAK_NG);
+        let b = |s: &[Segment], k: usize| s.iter().filter(|s| s.phone == "b").nth(k).cloned();
+        let (b1, b2) = (b(&with, 0).unwrap(), b(&with, 1).unwrap());
+        assert!(
+            (b1.start - 0.25).abs() < 0.01 && (b1.end - 0.3).abs() < 1e-9,
+            "{b1:?}"
+        );
+        assert!((b2.start - 0.6).abs() < 1e-9, "no closure before: {b2:?}");
+        assert!((b(&without, 0).unwrap().start - 0.3).abs() < 1e-9);
+        // The live feeder, given the audio in buffers, places them alike.
+        let m = Mapping::default_mapping();
+        let names: Vec<&str> = m.parameters.iter().map(String::as_str).collect();
+        let mut st = Stream::for_parameters(&m, &names, vec![0.0; names.len()]).unwrap();
+        let mut f = Feeder::new(EventTiming::ESPEAK_NG);
+        let mut fed = 0usize;
+        for e in &events {
+            let upto = (((e.time + 0.05) * f64::from(rate)) as usize).min(x.len());
+            if upto > fed {
+                f.push_audio(&x[fed..upto], rate);
+                fed = upto;
+            }
+            let onset = f.push(&mut st, &e.ipa, e.time).unwrap();
+            if e.ipa == "b" && e.time < 0.5 {
+                assert!((onset - b1.start).abs() < 1e-6, "{onset} {}", b1.start);
+            }
+        }
+    }
 }
