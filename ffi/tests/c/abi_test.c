@@ -496,6 +496,18 @@ static void audio_and_tts(th_head *h, const char *wav, const char *labels) {
   }
   CHECK(lo < 1.0f && hi > 4.0f); /* the lips close for [p] and open for [a] */
   th_audio_free(a);
+  /* The same text again: eSpeak NG's waveform state carries over between utterances, so
+   * the length varies by a few pitch periods (docs/c-api.md), never more than 1 %. */
+  {
+    size_t first = frames, k;
+    for (k = 0; k < 2; k++) {
+      a = NULL;
+      OK(th_head_speak(h, S("a papa"), S("en"), &a));
+      OK(th_audio_info(a, &rate, &ch, &frames));
+      CHECK(frames * 100 > first * 99 && frames * 99 < first * 100);
+      th_audio_free(a);
+    }
+  }
 }
 
 /* A 32-bit float WAV whose third sample is NaN, written here from the RIFF layout: an error
