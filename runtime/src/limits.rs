@@ -7,9 +7,12 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// The most bytes a text input file (labels, tracks, mappings, layouts, recordings) may
-/// have: 256 MiB, several hours of the densest track a user writes.
+/// The most bytes a text input file (labels, tracks, mappings, layouts) may have: 256 MiB,
+/// several hours of the densest track a user writes.
 pub const MAX_TEXT_FILE_BYTES: u64 = 256 << 20;
+/// The most bytes a marker or EMA recording (text) may have: 2 GiB, about 1.5 h of 60 markers
+/// at 200 Hz.
+pub const MAX_RECORDING_FILE_BYTES: u64 = 2 << 30;
 /// The most bytes a binary input file (WAV, .glb, .obj, .obj.xz, and an .xz's decompressed
 /// contents) may have: 2 GiB (6 h of 48 kHz 16-bit mono audio).
 pub const MAX_BINARY_FILE_BYTES: u64 = 2 << 30;

@@ -57,7 +57,7 @@ fn parse_err(name: &str, line: usize, message: impl Into<String>) -> Error {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    let bytes = crate::limits::read_text_file(path)?;
+    let bytes = crate::limits::read_file(path, crate::limits::MAX_RECORDING_FILE_BYTES)?;
     crate::phoneme::read::decode_text(&path.display().to_string(), &bytes)
 }
 
