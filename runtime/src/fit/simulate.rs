@@ -107,6 +107,23 @@ pub struct Speaker {
     pub coil_noise: f64,
     /// Scale of the head motion (1: a few degrees and about a centimetre; 0: still).
     pub head_motion: f64,
+    /// Where each coil really sits, when not on its vertex (the realistic speaker, see
+    /// [`Speaker::realistic`]): one entry per coil, `None` for "on its vertex".
+    pub coil_sites: Vec<Option<crate::model::VirtualMarker>>,
+    /// How the realistic speaker differs from the model (for the record): tongue scale, jaw
+    /// pivot move (up, forward, mm), and each coil's offset from its conventional site (mm).
+    pub realism: Option<Realism>,
+}
+
+/// How a realistic speaker ([`Speaker::realistic`]) differs from the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Realism {
+    /// The speaker's tongue relative to the model's (about its root).
+    pub tongue_scale: f64,
+    /// The speaker's jaw pivot relative to the model's, mm (up, forward).
+    pub jaw_pivot_move: (f64, f64),
+    /// Per coil: its distance from its conventional site (midsagittal), mm.
+    pub coil_offsets: Vec<(String, f64)>,
 }
 
 fn skin_vertex(model: &Model, skin: usize, region: Option<&[u32]>, x: f32, y: f32) -> u32 {
@@ -208,7 +225,95 @@ impl Speaker {
             marker_noise: 0.5,
             coil_noise: 0.3,
             head_motion: 1.0,
+            coil_sites: Vec::new(),
+            realism: None,
         })
+    }
+
+    /// A speaker as real ones are: a tongue 0.9–1.1 times the model's length, the jaw's pivot
+    /// up to 6 mm from the model's, the jaw coil 5–10 mm below the incisal edge (on the gum,
+    /// moving with the jaw), the tongue coils on any vertex of the tongue's midline strip
+    /// (±3 mm, not facing down) within 10 mm of their conventional sites; the articulation is
+    /// still the model's parameters (the truth).
+    pub fn realistic(model: Model, seed: u64) -> Result<Speaker> {
+        let mut rng = super::innerlip::Rng::new(seed.wrapping_mul(7919).wrapping_add(13));
+        let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.uniform();
+        let tongue_scale = u(0.9, 1.1);
+        let pivot = (u(-6.0, 6.0), u(-6.0, 6.0));
+        let m = super::pipeline::move_jaw_pivot(
+            &super::pipeline::scale_tongue(&model, tongue_scale as f32),
+            pivot.0 as f32,
+            pivot.1 as f32,
+        );
+        let mut sp = Speaker::new(m)?;
+        let model = &sp.model;
+        let rest = model.rest_pose();
+        let mut sites = Vec::new();
+        let mut offsets = Vec::new();
+        for (name, at) in &sp.coils {
+            let site = model.position(&rest, *at).as_dvec3();
+            let mesh = &model.meshes[at.mesh];
+            let target = match name.as_str() {
+                "lower_incisor" => Some(site - DVec3::new(0.0, u(5.0, 10.0), u(0.0, 1.5))),
+                n if n.starts_with("tongue") => {
+                    // A midline vertex of the tongue's upper surface within 10 mm of the site.
+                    let cands: Vec<u32> = (0..mesh.positions.len() as u32)
+                        .filter(|&v| {
+                            let p = rest.positions[at.mesh][v as usize].as_dvec3();
+                            let nrm = rest.normals[at.mesh][v as usize];
+                            p.x.abs() < 3.0
+                                && nrm.y > -0.2
+                                && (DVec3::new(0.0, p.y, p.z) - DVec3::new(0.0, site.y, site.z))
+                                    .length()
+                                    < 10.0
+                        })
+                        .collect();
+                    if cands.is_empty() {
+                        None
+                    } else {
+                        let i = ((u(0.0, 1.0) * cands.len() as f64) as usize).min(cands.len() - 1);
+                        Some(rest.positions[at.mesh][cands[i] as usize].as_dvec3())
+                    }
+                }
+                _ => None,
+            };
+            let vm = target.and_then(|p| {
+                mesh.triangles
+                    .iter()
+                    .filter(|t| {
+                        t.iter().any(|&v| {
+                            (rest.positions[at.mesh][v as usize].as_dvec3() - p).length() < 4.0
+                        }) || name == "lower_incisor" && t.contains(&at.vertex)
+                    })
+                    .find_map(|t| {
+                        crate::model::VirtualMarker::fit(
+                            name,
+                            model,
+                            &rest,
+                            at.mesh,
+                            *t,
+                            p.as_vec3(),
+                        )
+                        .ok()
+                    })
+            });
+            let q = vm
+                .as_ref()
+                .map(|m| m.position(&rest).as_dvec3())
+                .unwrap_or(site);
+            offsets.push((
+                name.clone(),
+                (DVec3::new(0.0, q.y, q.z) - DVec3::new(0.0, site.y, site.z)).length(),
+            ));
+            sites.push(vm);
+        }
+        sp.coil_sites = sites;
+        sp.realism = Some(Realism {
+            tongue_scale,
+            jaw_pivot_move: pivot,
+            coil_offsets: offsets,
+        });
+        Ok(sp)
     }
 
     /// Where a point of the speaker is, given the model's point at rest `rest` and deformed
@@ -515,10 +620,18 @@ fn articulate(speaker: &Speaker, labels: Timeline, rng: &mut Rng) -> Result<Simu
     for i in 0..ne {
         let t = i as f64 / EMA_RATE;
         params_at(t, &mut y, &mut offset);
-        model.deform_positions(&y, &mut pose);
+        if speaker.coil_sites.iter().any(Option::is_some) {
+            model.deform(&y, &mut pose); // the off-surface sites need the normals
+        } else {
+            model.deform_positions(&y, &mut pose);
+        }
         times.push(t);
         for (ci, (_, at)) in speaker.coils.iter().enumerate() {
-            let mut v = speaker.place(at_rest(at, 0.0), model.position(&pose, *at).as_dvec3());
+            let (rest_p, moved) = match speaker.coil_sites.get(ci).and_then(Option::as_ref) {
+                Some(vm) => (vm.position(&rest).as_dvec3(), vm.position(&pose).as_dvec3()),
+                None => (at_rest(at, 0.0), model.position(&pose, *at).as_dvec3()),
+            };
+            let mut v = speaker.place(rest_p, moved);
             v.x = 0.0;
             // Speaker (z, y) → EMA (x, y): the inverse of the EMA frame's placement.
             let (s, c) = inv.angle.sin_cos();

@@ -61,6 +61,10 @@ pub struct SimulateArgs {
     /// Path of the eSpeak NG library (default: libespeak-ng.so.1 from the system).
     #[arg(long)]
     espeak_lib: Option<PathBuf>,
+    /// A speaker as real ones are: tongue length and jaw pivot differ from the model's, the jaw
+    /// coil 5-10 mm below the incisal edge, the tongue coils off their conventional sites.
+    #[arg(long)]
+    realistic: bool,
 }
 
 fn io(path: &Path, source: std::io::Error) -> Error {
@@ -115,7 +119,11 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
             utts.insert(0, apa);
         }
     }
-    let mut speaker = Speaker::new(Model::default_head())?;
+    let mut speaker = if a.realistic {
+        Speaker::realistic(Model::default_head(), a.seed)?
+    } else {
+        Speaker::new(Model::default_head())?
+    };
     speaker.marker_noise = a.marker_noise;
     speaker.coil_noise = a.coil_noise;
     speaker.warp_amplitude = a.warp;
@@ -153,6 +161,11 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
         "marker_rate_hz": talkinghead::fit::simulate::MARKER_RATE,
         "ema_rate_hz": talkinghead::fit::simulate::EMA_RATE,
         "espeak_ng": engine.version(),
+        "realistic": speaker.realism.as_ref().map(|r| serde_json::json!({
+            "tongue_scale": r.tongue_scale,
+            "jaw_pivot_move_up_forward_mm": [r.jaw_pivot_move.0, r.jaw_pivot_move.1],
+            "coil_offsets_mm": r.coil_offsets.iter().map(|(n, d)| (n.clone(), serde_json::json!(d))).collect::<serde_json::Map<_, _>>(),
+        })),
     });
     let sp = a.out.join("simulation.json");
     std::fs::write(&sp, format!("{sim:#}\n")).map_err(|e| io(&sp, e))?;
