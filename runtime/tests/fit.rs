@@ -1037,3 +1037,31 @@ fn ema_alone_without_apa_attaches_coils_from_the_data() {
     assert_eq!(json["utterances"].as_array().unwrap().len(), 4);
     assert!(json["session"]["points"].as_array().unwrap().len() >= 5);
 }
+
+#[test]
+fn the_realistic_speaker_puts_coils_off_their_sites() {
+    let model = Model::default_head();
+    for seed in 1..4 {
+        let sp = Speaker::realistic(model.clone(), seed).unwrap();
+        let r = sp.realism.clone().unwrap();
+        assert!((0.9..=1.1).contains(&r.tongue_scale));
+        assert!(r.jaw_pivot_move.0.abs() <= 6.0 && r.jaw_pivot_move.1.abs() <= 6.0);
+        for (n, d) in &r.coil_offsets {
+            match n.as_str() {
+                "lower_incisor" => assert!((5.0..11.6).contains(d), "{n} {d}"),
+                n if n.starts_with("tongue") => assert!(*d < 10.0, "{n} {d}"),
+                _ => assert_eq!(*d, 0.0),
+            }
+        }
+        let u = vcv_words().into_iter().next().unwrap();
+        let s = simulate(&sp, &u, seed).unwrap();
+        assert_eq!(s.ema.names.len(), 6);
+        assert!(s
+            .ema
+            .coils
+            .iter()
+            .flatten()
+            .flatten()
+            .all(|p| p.is_finite()));
+    }
+}
