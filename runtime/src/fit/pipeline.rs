@@ -1244,8 +1244,8 @@ pub struct Options {
     /// Rounds of re-attaching every coil where the model's surface best follows it over the
     /// session ([`refine_coils`]) and fitting again (with [`Attach::Data`]).
     pub refine_coils: usize,
-    /// With [`Attach::Data`] and EMA alone: estimate the rotation of the EMA placement and the
-    /// tongue's scale ([`search_placement`]).
+    /// With [`Attach::Data`]: estimate the EMA placement's rotation (EMA alone), the jaw pivot,
+    /// the motion gains and the tongue's scale ([`search_placement`]).
     pub search_placement: bool,
 }
 
@@ -1684,11 +1684,12 @@ fn placement_score(
     Ok(res / nc.max(1) as f64 + 2.0 * over + SATURATION_COST * sat / frames.max(1) as f64)
 }
 
-/// Estimates, for a session of EMA without markers and coils attached from the data, the
-/// rotation of the EMA placement about the upper incisor (the EMA's axes need not be the
-/// model's) and the tongue's scale: the pair with the least [`placement_score`], searched over
-/// [`PLACEMENT_ANGLES`], then [`TONGUE_SCALES`], then finer angles about the best. Returns the
-/// session with both applied.
+/// Estimates, for a session with coils attached from the data, the rotation of the EMA
+/// placement about the upper incisor (EMA alone: the EMA's axes need not be the model's), the
+/// jaw pivot ([`JAW_PIVOT_MOVES`]), the lip (EMA alone) and tongue motion gains
+/// ([`MOTION_GAINS`]) and the tongue's scale ([`TONGUE_SCALES`]): the combination with the least
+/// [`placement_score`], by coordinate descent (the angles, then two sweeps over the others and
+/// finer angles). Returns the session with them applied.
 pub fn search_placement(
     session: Session,
     recs: &[Recording],
@@ -1710,7 +1711,12 @@ pub fn search_placement(
             p
         })
         .unwrap_or(DVec3::ZERO);
-    const FRAMES: usize = 600;
+    // With markers every candidate fits the 25 face points too: fewer frames.
+    let frames = if recs.iter().any(|r| r.markers.is_some()) {
+        200
+    } else {
+        600
+    };
     // (score, angle, tongue scale, pivot dy, pivot dz, lip gain, tongue gain)
     type Best = (f64, f64, f64, f64, f64, f64, f64);
     let with = |b: &Best| -> Session {
@@ -1738,14 +1744,18 @@ pub fn search_placement(
     };
     let mut best: Best = (f64::INFINITY, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0);
     let try_one = |c: Best, best: &mut Best| -> Result<()> {
-        let sc = placement_score(&with(&c), recs, weights, rounds, FRAMES)?;
+        let sc = placement_score(&with(&c), recs, weights, rounds, frames)?;
         if sc < best.0 {
             *best = (sc, c.1, c.2, c.3, c.4, c.5, c.6);
         }
         Ok(())
     };
     let start = |b: &Best| (0.0, b.1, b.2, b.3, b.4, b.5, b.6);
-    for a in PLACEMENT_ANGLES {
+    // With markers the placement comes from the upper-lip coil's marker and the lips are seen
+    // by the markers: only the jaw pivot, the tongue's gain and its scale are searched.
+    let markers = recs.iter().any(|r| r.markers.is_some());
+    let angles: &[f64] = if markers { &[0.0] } else { &PLACEMENT_ANGLES };
+    for &a in angles {
         try_one((0.0, a, 1.0, 0.0, 0.0, 1.0, 1.0), &mut best)?;
     }
     // Two sweeps of coordinate descent: pivot, gains, tongue scale, finer angles.
@@ -1757,7 +1767,11 @@ pub fn search_placement(
             }
         }
         let b = start(&best);
-        for g in MOTION_GAINS {
+        for g in MOTION_GAINS
+            .iter()
+            .copied()
+            .filter(|&g| !markers || g == 1.0)
+        {
             try_one((0.0, b.1, b.2, b.3, b.4, g, b.6), &mut best)?;
         }
         let b = start(&best);
@@ -1769,7 +1783,12 @@ pub fn search_placement(
             try_one((0.0, b.1, k, b.3, b.4, b.5, b.6), &mut best)?;
         }
         let b = start(&best);
-        for d in [-6.0, -3.0, -1.5, 1.5, 3.0, 6.0] {
+        let fine: &[f64] = if markers {
+            &[]
+        } else {
+            &[-6.0, -3.0, -1.5, 1.5, 3.0, 6.0]
+        };
+        for &d in fine {
             try_one((0.0, b.1 + d, b.2, b.3, b.4, b.5, b.6), &mut best)?;
         }
     }
@@ -1818,11 +1837,7 @@ pub fn resynthesise(
             session = align(Some(&y))?;
         }
     }
-    if data
-        && options.search_placement
-        && recs.iter().all(|r| r.markers.is_none())
-        && recs.iter().any(|r| r.ema.is_some())
-    {
+    if data && options.search_placement && recs.iter().any(|r| r.ema.is_some()) {
         session = search_placement(session, recs, weights, options.refine_coils)?;
     }
     let mut prepared = recs

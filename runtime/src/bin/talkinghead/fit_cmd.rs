@@ -247,8 +247,8 @@ pub struct ResynthArgs {
     /// (with `--attach data`).
     #[arg(long, default_value_t = 3)]
     refine_coils: usize,
-    /// With `--attach data` and EMA alone: do not search the rotation of the EMA placement
-    /// and the tongue's scale (keep the reference coils' placement and the model's tongue).
+    /// With `--attach data`: do not search the EMA placement's rotation (EMA alone), the jaw
+    /// pivot, the lip (EMA alone) and tongue motion gains and the tongue's scale.
     #[arg(long)]
     no_placement_search: bool,
     /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from
