@@ -1606,7 +1606,7 @@ pub const TONGUE_SCALES: [f64; 7] = [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15];
 
 /// Millimetres of score per unit fraction of frames at a hard limit (not the neutral one), in
 /// [`search_placement`]'s score.
-pub const SATURATION_COST: f64 = 4.0;
+pub const SATURATION_COST: f64 = 10.0;
 
 /// How well a session fits with its current placement and tongue: the mean over the coils of
 /// their mean residual (mm) plus [`SATURATION_COST`] times the summed fraction of frames at a
