@@ -568,7 +568,10 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         res.session.reference_kind.describe(),
         res.session.scale,
         if res.session.mount.is_empty() {
-            "from the coils' spread: no markers".to_string()
+            match a.attach {
+                AttachArg::Landmarks => "from the coils' spread: no markers".to_string(),
+                AttachArg::Data => "no markers".to_string(),
+            }
         } else {
             format!("ICP RMS {:.2} mm", res.session.icp_rms)
         },
@@ -589,7 +592,11 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     println!(
         "fitted {frames} frames{} in {:.2} s wall: {:.0} frames/s, {:.1} LM iterations and {:.1} evaluations a frame; CPU {}",
         if res.passes > 1 {
-            format!(" {} times (markers refined {} times)", res.passes, res.passes - 1)
+            format!(
+                " {} times (markers or coils re-attached {} times)",
+                res.passes,
+                res.passes - 1
+            )
         } else {
             String::new()
         },
