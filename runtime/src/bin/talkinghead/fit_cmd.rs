@@ -62,6 +62,10 @@ pub struct SimulateArgs {
     /// Path of the eSpeak NG library (default: libespeak-ng.so.1 from the system).
     #[arg(long)]
     espeak_lib: Option<PathBuf>,
+    /// A speaker as real ones are: tongue length and jaw pivot differ from the model's, the jaw
+    /// coil 5-10 mm below the incisal edge, the tongue coils off their conventional sites.
+    #[arg(long)]
+    realistic: bool,
 }
 
 fn io(path: &Path, source: std::io::Error) -> Error {
@@ -116,7 +120,11 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
             utts.insert(0, apa);
         }
     }
-    let mut speaker = Speaker::new(Model::default_head())?;
+    let mut speaker = if a.realistic {
+        Speaker::realistic(Model::default_head(), a.seed)?
+    } else {
+        Speaker::new(Model::default_head())?
+    };
     speaker.marker_noise = a.marker_noise;
     speaker.coil_noise = a.coil_noise;
     speaker.warp_amplitude = a.warp;
@@ -154,6 +162,11 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
         "marker_rate_hz": talkinghead::fit::simulate::MARKER_RATE,
         "ema_rate_hz": talkinghead::fit::simulate::EMA_RATE,
         "espeak_ng": engine.version(),
+        "realistic": speaker.realism.as_ref().map(|r| serde_json::json!({
+            "tongue_scale": r.tongue_scale,
+            "jaw_pivot_move_up_forward_mm": [r.jaw_pivot_move.0, r.jaw_pivot_move.1],
+            "coil_offsets_mm": r.coil_offsets.iter().map(|(n, d)| (n.clone(), serde_json::json!(d))).collect::<serde_json::Map<_, _>>(),
+        })),
     });
     let sp = a.out.join("simulation.json");
     std::fs::write(&sp, format!("{sim:#}\n")).map_err(|e| io(&sp, e))?;
@@ -235,8 +248,8 @@ pub struct ResynthArgs {
     /// (with `--attach data`).
     #[arg(long, default_value_t = 3)]
     refine_coils: usize,
-    /// With `--attach data` and EMA alone: do not search the rotation of the EMA placement
-    /// and the tongue's scale (keep the reference coils' placement and the model's tongue).
+    /// With `--attach data`: do not search the EMA placement's rotation (EMA alone), the jaw
+    /// pivot, the lip (EMA alone) and tongue motion gains and the tongue's scale.
     #[arg(long)]
     no_placement_search: bool,
     /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from
@@ -556,7 +569,10 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
         res.session.reference_kind.describe(),
         res.session.scale,
         if res.session.mount.is_empty() {
-            "from the coils' spread: no markers".to_string()
+            match a.attach {
+                AttachArg::Landmarks => "from the coils' spread: no markers".to_string(),
+                AttachArg::Data => "no markers".to_string(),
+            }
         } else {
             format!("ICP RMS {:.2} mm", res.session.icp_rms)
         },
@@ -577,7 +593,11 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     outln!(
         "fitted {frames} frames{} in {:.2} s wall: {:.0} frames/s, {:.1} LM iterations and {:.1} evaluations a frame; CPU {}",
         if res.passes > 1 {
-            format!(" {} times (markers refined {} times)", res.passes, res.passes - 1)
+            format!(
+                " {} times (markers or coils re-attached {} times)",
+                res.passes,
+                res.passes - 1
+            )
         } else {
             String::new()
         },
