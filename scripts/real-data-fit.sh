@@ -5,12 +5,12 @@
 # opening, tongue_tip_raise against the tip coil's height).
 #
 # Usage: sh scripts/real-data-fit.sh [EMA LABELS [OUT]]
-# Default: the MOCHA-TIMIT development utterance in ../shared/data/mocha_timit_fsew0_001/
+# Default: the MOCHA-TIMIT development utterance fsew0_001 in the folder $TALKINGHEAD_DEV_DATA
 # (research-only licence: it is never copied into the project, and nothing computed from it is
 # committed); the script skips with a message when that folder is absent. Any format
 # `resynth --ema` reads works (see docs/recordings.md); extra resynth options go in $RESYNTH_ARGS.
 set -e
-DEV=../shared/data/mocha_timit_fsew0_001
+DEV=${TALKINGHEAD_DEV_DATA:-dev-data-not-set}
 EMA=${1:-$DEV/fsew0_001.ema}
 LABELS=${2:-$DEV/fsew0_001.lab}
 OUT=${3:-target/real-data-fit}

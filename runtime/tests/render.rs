@@ -1060,6 +1060,9 @@ fn cli_render_equals_the_library_dump_and_a_track_gives_its_own_frame_count() {
         "48x32",
         "--samples",
         "1",
+        // The library's default framing (the CLI's video default is the face).
+        "--framing",
+        "head",
         "--layer",
         "lip_rounding=0.3",
         "--out",
@@ -1085,6 +1088,8 @@ fn cli_render_equals_the_library_dump_and_a_track_gives_its_own_frame_count() {
         "48x32",
         "--samples",
         "1",
+        "--framing",
+        "head",
         "--layers",
         &s(&layers),
         "--out",

@@ -7,7 +7,6 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use talkinghead::coart::Evaluator;
 use talkinghead::evaluate::{evaluate, means, Options, UtteranceScore, CHANNELS};
-use talkinghead::fit::recording::EmaRecording;
 use talkinghead::track::Track;
 use talkinghead::{Error, Result};
 
@@ -26,10 +25,19 @@ macro_rules! out {
 /// Arguments of `evaluate`.
 #[derive(Args)]
 pub struct EvaluateArgs {
-    /// EMA recording (coil TSV, see docs/recordings.md); one per utterance, in the order of
-    /// `--labels`.
+    /// EMA recording, in any format `resynth --ema` reads (coil TSV, EST Track, MOCHA ASCII,
+    /// Carstens .pos, NDI Wave TSV, XRMB .txy; see docs/recordings.md); one per utterance, in
+    /// the order of `--labels`.
     #[arg(long, required = true)]
     ema: Vec<PathBuf>,
+    /// The EMA files' format (tsv, est, mocha, pos, wave, txy); from the extension and content
+    /// when omitted.
+    #[arg(long)]
+    ema_format: Option<String>,
+    /// Channel-to-coil map of the EMA files (`COIL=X:Y,…` or `COIL=SENSOR,…`; see
+    /// docs/recordings.md); the format's default when omitted.
+    #[arg(long, default_value = "")]
+    channels: String,
     /// Phone labels of the utterance (.lab, .TextGrid, .pho, .json, .marks); one per `--ema`.
     #[arg(long, required = true)]
     labels: Vec<PathBuf>,
@@ -106,8 +114,20 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
             .map_or_else(|| "default".to_string(), |p| p.display().to_string()),
         base.lookahead() * 1000.0
     );
+    let ema_options = talkinghead::fit::EmaOptions {
+        format: match &a.ema_format {
+            None => None,
+            Some(f) => Some(talkinghead::fit::EmaFormat::from_name(f).ok_or_else(|| {
+                talkinghead::Error::Invalid(format!(
+                    "--ema-format {f}: unknown (tsv, est, mocha, pos, wave, txy)"
+                ))
+            })?),
+        },
+        channels: a.channels.clone(),
+        ..Default::default()
+    };
     for (i, (ema_path, lab_path)) in a.ema.iter().zip(&a.labels).enumerate() {
-        let ema = EmaRecording::read(ema_path)?;
+        let ema = talkinghead::fit::read_ema(ema_path, &ema_options)?;
         let timeline = a.label_args.read(lab_path)?;
         let ev = base.clone().with_timeline(&timeline);
         note_fallbacks(ev.fallbacks());
