@@ -504,3 +504,159 @@ fn evaluate_recovers_a_known_relation() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The loop of docs/evaluate.md on a small simulated session: `simulate` (a realistic
+/// speaker), `resynth` (EMA alone, as for MOCHA), `train` on five utterances' fitted tracks,
+/// `evaluate` on the held-out sixth. The simulated speaker moves like the default mapping plus
+/// token-to-token and smooth random variation, so the default mapping is the baseline a trained
+/// one cannot beat by much here: the trained mapping must score within 0.1 of its r in every
+/// channel, and the parameters `resynth` held must keep the default mapping's values.
+#[test]
+fn fit_train_evaluate_loop_on_a_simulated_session() {
+    let exe = env!("CARGO_BIN_EXE_talkinghead");
+    let dir = std::env::temp_dir().join(format!("th-loop-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (sim, fit) = (dir.join("sim"), dir.join("fit"));
+    let run = |args: &[&std::ffi::OsStr]| -> String {
+        let out = std::process::Command::new(exe).args(args).output().unwrap();
+        assert!(
+            out.status.success(),
+            "{:?}: {}",
+            args,
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let os = |s: &str| std::ffi::OsString::from(s);
+    run(&[
+        &os("simulate"),
+        &os("--corpus"),
+        &os("vcv"),
+        &os("--max"),
+        &os("6"),
+        &os("--seed"),
+        &os("3"),
+        &os("--realistic"),
+        &os("--out"),
+        sim.as_os_str(),
+    ]);
+    run(&[
+        &os("resynth"),
+        &os("--dir"),
+        sim.as_os_str(),
+        &os("--ema-only"),
+        &os("--no-placement-search"),
+        &os("--out"),
+        fit.as_os_str(),
+    ]);
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(fit.join("report.json")).unwrap()).unwrap();
+    let frozen: Vec<String> = report["frozen"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["name"].as_str().unwrap().to_string())
+        .collect();
+    assert!(frozen.iter().any(|n| n == "jaw_shift"), "{frozen:?}");
+    // `train` reads resynth's folder (NAME.track.tsv beside NAME.residual.tsv and report.json)
+    // and the simulator's labels (NAME.json beside its other files).
+    let m = dir.join("m.json");
+    let text = run(&[
+        &os("train"),
+        &os("--tracks"),
+        fit.as_os_str(),
+        &os("--labels"),
+        sim.as_os_str(),
+        &os("--holdout-every"),
+        &os("0"),
+        &os("--hold-out"),
+        &os("vcv_ada"),
+        &os("--out"),
+        m.as_os_str(),
+    ]);
+    assert!(text.contains("trained on 5 utterances"), "{text}");
+    assert!(text.contains("held out 1: vcv_ada"), "{text}");
+    for n in &frozen {
+        assert!(
+            text.contains(&format!("{n}: resynth held it")),
+            "{n}: {text}"
+        );
+    }
+    // Held-out scores against the fitted track: the trained jaw is closer than the default's.
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("jaw_open "))
+        .unwrap_or_else(|| panic!("{text}"));
+    let v: Vec<f64> = line
+        .split_whitespace()
+        .skip(1)
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert!(v[0].is_finite() && v[0] < v[2], "{line}");
+    let trained = Mapping::read(&m).unwrap();
+    let default = Mapping::default_mapping();
+    let mut changed = 0;
+    for (k, p) in default.parameters.iter().enumerate() {
+        for (ph, e) in &default.phones {
+            let t = &trained.phones[ph];
+            let same = t.target[k] == e.target[k]
+                && t.alpha[k] == e.alpha[k]
+                && t.theta_before[k] == e.theta_before[k]
+                && t.theta_after[k] == e.theta_after[k];
+            if frozen.contains(p) {
+                assert!(same, "{ph} {p}: resynth held it, train changed it");
+            } else if !same {
+                changed += 1;
+            }
+        }
+    }
+    assert!(changed > 5, "training changed {changed} values");
+    // `evaluate` on the held-out utterance: the trained mapping against the default.
+    let score = |mapping: Option<&PathBuf>, json: &str| -> serde_json::Value {
+        let j = dir.join(json);
+        let mut args = vec![
+            os("evaluate"),
+            os("--ema"),
+            sim.join("vcv_ada.ema.tsv").into_os_string(),
+            os("--labels"),
+            sim.join("vcv_ada.json").into_os_string(),
+            os("--json"),
+            j.clone().into_os_string(),
+        ];
+        if let Some(m) = mapping {
+            args.push(os("--mapping"));
+            args.push(m.clone().into_os_string());
+        }
+        let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        run(&refs);
+        serde_json::from_slice(&std::fs::read(&j).unwrap()).unwrap()
+    };
+    let (st, sd) = (score(Some(&m), "trained.json"), score(None, "default.json"));
+    let channels = |s: &serde_json::Value| -> Vec<(String, f64)> {
+        s["utterances"][0]["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                (
+                    c["channel"].as_str().unwrap().to_string(),
+                    c["r"].as_f64().unwrap_or(f64::NAN),
+                )
+            })
+            .collect()
+    };
+    let (ct, cd) = (channels(&st), channels(&sd));
+    assert_eq!(ct.len(), cd.len());
+    assert!(ct.len() >= 4, "{ct:?}");
+    for ((n, rt), (_, rd)) in ct.iter().zip(&cd) {
+        assert!(rt.is_finite(), "{n}: trained r {rt}");
+        assert!(
+            *rt >= rd - 0.1,
+            "{n}: trained r {rt} against the default's {rd}"
+        );
+        if n == "jaw_opening_mm" || n == "tongue_tip_height_mm" {
+            assert!(*rt > 0.9, "{n}: trained r {rt}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

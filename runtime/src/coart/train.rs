@@ -8,6 +8,12 @@
 //! stays). Parameters are independent of each other, so each is fitted on its own. The blend
 //! is fitted without the mapping's constraints (they are kept in the output and apply when
 //! scoring). Dominance is not truncated while fitting.
+//!
+//! A parameter is trained only where the data saw it: one named in [`TrainOptions::hold`] (e.g.
+//! those `resynth` held at their reference value because the recording cannot see them), one
+//! that no track has, and one whose tracks never change over the training frames keep the
+//! initial mapping's targets and dominance (they are listed in [`TrainReport::held`]). Phones
+//! that occur in no training utterance keep theirs too.
 
 use std::collections::HashMap;
 
@@ -42,6 +48,10 @@ pub struct TrainOptions {
     pub iterations: usize,
     /// Fit dominance (α, θ±) as well as targets.
     pub fit_dominance: bool,
+    /// Utterances (by name) held out besides every `holdout_every`-th.
+    pub held_out: Vec<String>,
+    /// Parameters not trained: they keep the initial mapping's values.
+    pub hold: Vec<String>,
 }
 
 impl Default for TrainOptions {
@@ -51,6 +61,8 @@ impl Default for TrainOptions {
             regularisation: 0.1,
             iterations: 40,
             fit_dominance: true,
+            held_out: Vec::new(),
+            hold: Vec::new(),
         }
     }
 }
@@ -77,10 +89,15 @@ pub struct TrainReport {
     pub mapping: Mapping,
     /// Names of the held-out utterances.
     pub held_out: Vec<String>,
-    /// Held-out scores, per fitted parameter.
+    /// Held-out scores, per fitted parameter; in-sample (on the training utterances) when
+    /// nothing is held out (see `in_sample`).
     pub scores: Vec<ParamScore>,
+    /// Whether `scores` are in-sample (no utterance was held out).
+    pub in_sample: bool,
     /// Training frames used.
     pub training_frames: usize,
+    /// Parameters kept at the initial mapping's values, each with the reason.
+    pub held: Vec<(String, String)>,
 }
 
 const LN_ALPHA: (f64, f64) = (-6.9, 2.3);
@@ -112,13 +129,40 @@ pub fn train(initial: &Mapping, data: &[Utterance], opts: &TrainOptions) -> Resu
             out
         })
         .collect();
+    for name in &opts.held_out {
+        if !data.iter().any(|u| &u.name == name) {
+            return Err(Error::Invalid(format!(
+                "held-out utterance `{name}` is not among the training data"
+            )));
+        }
+    }
+    for name in &opts.hold {
+        if !initial.parameters.iter().any(|p| p == name) {
+            return Err(Error::Invalid(format!(
+                "held parameter `{name}` is not a parameter of the mapping"
+            )));
+        }
+    }
     let held: Vec<bool> = (0..data.len())
-        .map(|i| opts.holdout_every > 0 && (i + 1) % opts.holdout_every == 0 && data.len() > 1)
+        .map(|i| {
+            (opts.holdout_every > 0 && (i + 1) % opts.holdout_every == 0 && data.len() > 1)
+                || opts.held_out.contains(&data[i].name)
+        })
         .collect();
+    if held.iter().all(|&h| h) {
+        return Err(Error::Invalid(
+            "every utterance is held out: nothing is left to train on".into(),
+        ));
+    }
+    let mut held_params = Vec::new();
     let mut mapping = initial.clone();
     let mut training_frames = 0;
     let mut fitted = Vec::new();
     for (p, pname) in initial.parameters.iter().enumerate() {
+        if opts.hold.contains(pname) {
+            held_params.push((pname.clone(), "held by request".to_string()));
+            continue;
+        }
         let mut frames = Vec::new();
         for (ui, u) in data.iter().enumerate() {
             if held[ui] {
@@ -139,6 +183,19 @@ pub fn train(initial: &Mapping, data: &[Utterance], opts: &TrainOptions) -> Resu
             }
         }
         if frames.is_empty() {
+            held_params.push((pname.clone(), "no training track has it".to_string()));
+            continue;
+        }
+        let (lo, hi) = frames
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), f| {
+                (lo.min(f.y), hi.max(f.y))
+            });
+        if hi - lo < 1e-6 {
+            held_params.push((
+                pname.clone(),
+                format!("constant ({lo}) in every training track"),
+            ));
             continue;
         }
         training_frames = training_frames.max(frames.len());
@@ -146,9 +203,15 @@ pub fn train(initial: &Mapping, data: &[Utterance], opts: &TrainOptions) -> Resu
         fitted.push(p);
     }
     if fitted.is_empty() {
-        return Err(Error::Invalid(
-            "no track has a column named after a mapping parameter".into(),
-        ));
+        return Err(Error::Invalid(format!(
+            "nothing to train: no track has a column named after a mapping parameter that \
+                 changes and is not held ({})",
+            held_params
+                .iter()
+                .map(|(n, why)| format!("{n}: {why}"))
+                .collect::<Vec<_>>()
+                .join("; ")
+        )));
     }
     let held_out: Vec<String> = data
         .iter()
@@ -156,12 +219,20 @@ pub fn train(initial: &Mapping, data: &[Utterance], opts: &TrainOptions) -> Resu
         .filter(|(_, h)| **h)
         .map(|(u, _)| u.name.clone())
         .collect();
-    let scores = score(initial, &mapping, data, &held, &fitted)?;
+    let in_sample = held_out.is_empty();
+    let scored: Vec<bool> = if in_sample {
+        vec![true; data.len()]
+    } else {
+        held.clone()
+    };
+    let scores = score(initial, &mapping, data, &scored, &fitted)?;
     Ok(TrainReport {
         mapping,
         held_out,
         scores,
+        in_sample,
         training_frames,
+        held: held_params,
     })
 }
 
@@ -576,6 +647,75 @@ mod tests {
             }
         }
         assert!(checked > 50);
+    }
+
+    /// A held parameter and one whose tracks never change keep the initial values; the others
+    /// are trained; with nothing held out the scores are in-sample.
+    #[test]
+    fn held_and_constant_parameters_keep_the_initial_values() {
+        let initial = Mapping::default_mapping();
+        let names = initial.parameters.clone();
+        let mut tl = Timeline::new();
+        for (i, ph) in ["_", "a", "p", "i", "t", "u", "_"].iter().enumerate() {
+            let t = i as f64 * 0.1;
+            tl.push(Segment::new(ph, t, t + 0.1)).unwrap();
+        }
+        let mut ev = Evaluator::for_mapping(&initial).unwrap();
+        ev.set_timeline(&tl);
+        let mut track = Track::new(names.clone(), 100.0, 0.0).unwrap();
+        let mut y = vec![0.0; names.len()];
+        for i in 0..70 {
+            ev.eval(i as f64 / 100.0, &mut y);
+            // Not the default mapping's movement: the targets must move to follow it.
+            y[0] = 0.8 * y[0] + 0.1;
+            y[1] = 0.0; // jaw_shift: held at neutral, as resynth holds it
+            y[2] = 0.25; // jaw_thrust: constant
+            track.push_frame(&y).unwrap();
+        }
+        let data = [Utterance {
+            name: "u".into(),
+            timeline: tl,
+            track,
+        }];
+        let opts = TrainOptions {
+            holdout_every: 0,
+            hold: vec![names[1].clone()],
+            ..TrainOptions::default()
+        };
+        let r = train(&initial, &data, &opts).unwrap();
+        assert!(r.in_sample && r.held_out.is_empty());
+        let held: Vec<&str> = r.held.iter().map(|(n, _)| n.as_str()).collect();
+        // (The default mapping's retractions do not move in this utterance: held as well.)
+        assert_eq!(held[..2], [names[1].as_str(), names[2].as_str()]);
+        assert!(r.held[0].1.contains("request") && r.held[1].1.contains("constant"));
+        assert!(r
+            .scores
+            .iter()
+            .all(|s| s.name != names[1] && s.name != names[2]));
+        let (mut moved, mut kept) = (0, 0);
+        for (ph, e) in &initial.phones {
+            let t = &r.mapping.phones[ph];
+            for p in [1, 2] {
+                assert_eq!(
+                    (t.target[p], t.alpha[p], t.theta_before[p], t.theta_after[p]),
+                    (e.target[p], e.alpha[p], e.theta_before[p], e.theta_after[p]),
+                    "{ph} {}",
+                    names[p]
+                );
+                kept += 1;
+            }
+            if t.target[0] != e.target[0] {
+                moved += 1;
+            }
+        }
+        assert!(kept > 0 && moved >= 4, "{moved} jaw targets moved");
+        let jaw = &r.scores[0];
+        assert!(jaw.rmse < 0.8 * jaw.rmse_initial, "{jaw:?}");
+        let bad = TrainOptions {
+            held_out: vec!["u".into()],
+            ..opts
+        };
+        assert!(train(&initial, &data, &bad).is_err());
     }
 
     #[test]

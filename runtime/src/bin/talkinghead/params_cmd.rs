@@ -86,6 +86,11 @@ pub struct LabelArgs {
 }
 
 impl LabelArgs {
+    /// Whether `--label-format` was given (any file name is then a label file).
+    pub fn has_format(&self) -> bool {
+        self.label_format.is_some()
+    }
+
     /// Reads the label file `path` with these options.
     pub fn read(&self, path: &Path) -> Result<Timeline> {
         read_labels(
