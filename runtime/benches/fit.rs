@@ -2,9 +2,9 @@
 //! and reports fitting frames/s on one core with the accuracy figures of issue 7, item 8.
 //! `cargo bench -p talkinghead --bench fit [-- N]` (N utterances per corpus, default 6).
 use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words};
-use talkinghead::fit::pipeline::{accuracy, resynthesise, Options, Recording};
 use talkinghead::fit::simulate::{simulate_labels, speak, Speaker};
 use talkinghead::fit::Weights;
+use talkinghead::fit::{accuracy, resynthesise, Options, Recording};
 use talkinghead::tts::Espeak;
 use talkinghead::Model;
 
@@ -38,7 +38,7 @@ fn main() {
         truth.push(s.truth);
         inner.push(Some(s.inner));
     }
-    let (ri, t) = talkinghead::fit::pipeline::find_reference(&recs).expect("reference");
+    let (ri, t) = talkinghead::fit::find_reference(&recs).expect("reference");
     let mut yr = vec![0.0f32; truth[ri].names().len()];
     truth[ri].sample(t, &mut yr);
     let true_ref: Vec<f64> = yr.iter().map(|&v| f64::from(v)).collect();

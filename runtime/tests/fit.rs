@@ -3,12 +3,12 @@
 use glam::{DMat3, DVec3};
 use talkinghead::analysis::{column_correlations, format_table, jackknife, table_row};
 use talkinghead::fit::corpus::{cvc_words, vcv_words};
-use talkinghead::fit::pipeline::{
-    accuracy, correlation_rows, find_reference, resynthesise, Options, Recording,
-};
 use talkinghead::fit::preprocess::{kabsch, normalise_head_motion, Similarity};
 use talkinghead::fit::simulate::{simulate, Speaker};
 use talkinghead::fit::MarkerRecording;
+use talkinghead::fit::{
+    accuracy, correlation_rows, find_reference, resynthesise, Options, Recording,
+};
 use talkinghead::Model;
 
 #[test]
@@ -972,8 +972,8 @@ mod formats {
 /// sites (its coils sit on the landmarks) without being told them.
 #[test]
 fn ema_alone_without_apa_attaches_coils_from_the_data() {
-    use talkinghead::fit::pipeline::{choose_reference, Attach, ReferenceKind};
     use talkinghead::fit::report;
+    use talkinghead::fit::{choose_reference, Attach, ReferenceKind};
     let model = Model::default_head();
     let speaker = Speaker::new(model.clone()).unwrap();
     let utts: Vec<_> = vcv_words()

@@ -11,6 +11,8 @@
 
 use glam::DVec3;
 
+use super::session::Prepared;
+use super::simulate::OUTER_LIP;
 use crate::analysis::LinearEstimator;
 use crate::error::{Error, Result};
 
@@ -109,6 +111,61 @@ impl InnerLipEstimator {
 
 fn flatten(p: &[DVec3; 8]) -> Vec<f64> {
     p.iter().flat_map(|v| v.to_array()).collect()
+}
+
+/// The eight outer-lip points of each frame of `p`, if all are named and present.
+pub fn outer_lips(p: &Prepared) -> Vec<Option<[DVec3; 8]>> {
+    let idx: Option<Vec<usize>> = OUTER_LIP
+        .iter()
+        .map(|n| p.names.iter().position(|m| m == n))
+        .collect();
+    p.points
+        .iter()
+        .map(|row| {
+            let idx = idx.as_ref()?;
+            let mut o = [DVec3::ZERO; 8];
+            for (k, &i) in idx.iter().enumerate() {
+                o[k] = row[i]?;
+            }
+            Some(o)
+        })
+        .collect()
+}
+
+/// Trains the inner-lip estimator on every utterance's speech frames and appends `inner_upper`
+/// and `inner_lower` to each.
+pub fn add_inner_lips(prepared: &mut [Prepared], seed: u64) -> Result<InnerLipEstimator> {
+    let mut outer = Vec::new();
+    let mut bil = Vec::new();
+    for p in prepared.iter() {
+        for (i, o) in outer_lips(p).into_iter().enumerate() {
+            if p.speech[i] {
+                outer.push(o);
+                bil.push(p.bilabial[i]);
+            }
+        }
+    }
+    let est = InnerLipEstimator::train(&outer, &bil, seed)?;
+    for p in prepared.iter_mut() {
+        let ol = outer_lips(p);
+        let at = p.planar.iter().position(|&pl| pl).unwrap_or(p.names.len());
+        p.names.insert(at, "inner_upper".into());
+        p.names.insert(at + 1, "inner_lower".into());
+        p.planar.insert(at, false);
+        p.planar.insert(at + 1, false);
+        for (row, o) in p.points.iter_mut().zip(ol) {
+            let (a, b) = match o {
+                Some(o) => {
+                    let (a, b) = est.predict(&o);
+                    (Some(a), Some(b))
+                }
+                None => (None, None),
+            };
+            row.insert(at, a);
+            row.insert(at + 1, b);
+        }
+    }
+    Ok(est)
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 
-use super::pipeline::{point_landmark, Resynthesis};
+use super::{point_landmark, Resynthesis};
 
 /// A mean residual above this is flagged, mm.
 pub const RESIDUAL_WARNING: f64 = 2.0;

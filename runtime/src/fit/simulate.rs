@@ -240,8 +240,8 @@ impl Speaker {
         let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.uniform();
         let tongue_scale = u(0.9, 1.1);
         let pivot = (u(-6.0, 6.0), u(-6.0, 6.0));
-        let m = super::pipeline::move_jaw_pivot(
-            &super::pipeline::scale_tongue(&model, tongue_scale as f32),
+        let m = super::move_jaw_pivot(
+            &super::scale_tongue(&model, tongue_scale as f32),
             pivot.0 as f32,
             pivot.1 as f32,
         );

@@ -8,10 +8,10 @@ use clap::{Args, ValueEnum};
 use talkinghead::analysis::{format_table, table_row};
 use talkinghead::audio::WavFormat;
 use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words, Utterance};
-use talkinghead::fit::pipeline::{
+use talkinghead::fit::simulate::{simulate_labels, speak, Speaker, COILS};
+use talkinghead::fit::{
     accuracy, correlation_rows, resynthesise, Attach, Options, Recording, Session,
 };
-use talkinghead::fit::simulate::{simulate_labels, speak, Speaker, COILS};
 use talkinghead::fit::{Distance, EmaRecording, MarkerRecording, Weights};
 use talkinghead::phoneme::{read_file, ReadOptions};
 use talkinghead::track::Track;
@@ -218,7 +218,7 @@ pub struct ResynthArgs {
     #[arg(long, default_value_t = 0)]
     refine_markers: usize,
     /// Cut-off of the low-pass filter on the face markers, Hz (0: none).
-    #[arg(long, default_value_t = talkinghead::fit::pipeline::MARKER_CUTOFF)]
+    #[arg(long, default_value_t = talkinghead::fit::MARKER_CUTOFF)]
     marker_cutoff: f64,
     /// Weight of the squared change of every parameter from the previous frame (not in the
     /// paper, which fits every frame on its own: 0).
@@ -498,7 +498,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
                 .collect(),
         )
     } else if a.true_reference {
-        let (ri, t) = talkinghead::fit::pipeline::find_reference(&loaded.recs)?;
+        let (ri, t) = talkinghead::fit::find_reference(&loaded.recs)?;
         let Some(tr) = loaded.truth[ri].as_ref().filter(|t| !t.is_empty()) else {
             return Err(Error::Invalid(
                 "--true-reference needs the simulator's truth files".into(),
@@ -689,7 +689,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
 }
 
 /// Prints the session's plausibility report (all of it is in `report.json`).
-fn print_plausibility(res: &talkinghead::fit::pipeline::Resynthesis) {
+fn print_plausibility(res: &talkinghead::fit::Resynthesis) {
     use talkinghead::fit::report;
     let p = report::plausibility(res, None);
     let frozen = report::frozen(res);
@@ -765,7 +765,7 @@ pub fn correlate_cmd(a: CorrelateArgs) -> Result<()> {
     }
     let mut all = (Vec::new(), Vec::new());
     let mut rows = Vec::new();
-    let coils: Vec<String> = talkinghead::fit::pipeline::CORRELATION_COILS
+    let coils: Vec<String> = talkinghead::fit::CORRELATION_COILS
         .iter()
         .map(|s| s.to_string())
         .collect();

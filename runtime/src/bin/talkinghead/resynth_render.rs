@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use talkinghead::fit::pipeline::{Fitted, Prepared};
+use talkinghead::fit::{Fitted, Prepared};
 use talkinghead::model::VirtualMarker;
 use talkinghead::phoneme::Timeline;
 use talkinghead::render::{

@@ -1,0 +1,418 @@
+//! Where each point sits on the model (eq. 7): virtual markers at the reference frame, and their
+//! refinement over the whole session (face markers near their attachment, coils along their
+//! articulator's midsagittal strip).
+
+use glam::DVec3;
+
+use super::frames::Fitted;
+use super::reference::reference_row;
+use super::session::{Prepared, Session};
+use crate::error::{Error, Result};
+use crate::model::{Model, VirtualMarker};
+
+/// Where the EMA coils are attached on the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Attach {
+    /// At their conventional landmarks (`tongue_blade`, `tongue_body`, `tongue_dorsum`,
+    /// `lower_incisor_tip`…), which also set the reference pose: right only where the coils were
+    /// glued exactly there (the non-realistic simulator).
+    Landmarks,
+    /// Estimated from the data: each coil on the nearest surface of its articulator at the
+    /// reference frame, then refined over the session ([`refine_coils`]); the coils take no
+    /// part in estimating the reference pose.
+    Data,
+}
+
+/// Height of a face marker's centre above the skin, mm, where a marker sits on a landmark
+/// (the simulator's markers; a typical 4 mm hemispherical marker on tape).
+pub const MARKER_HEIGHT: f64 = 2.0;
+
+/// The model landmark a point is attached at: a face marker named after a landmark, or an EMA
+/// coil by its conventional site (`tongue_tip` is the front-most tongue coil, about 8 mm behind
+/// the tip: landmark `tongue_blade`).
+pub fn point_landmark(name: &str) -> &str {
+    match name {
+        "tongue_tip" => "tongue_blade",
+        "lower_incisor" => "lower_incisor_tip",
+        "upper_incisor" => "upper_incisor_tip",
+        "upper_lip" => "upper_lip_outer_mid",
+        "lower_lip" => "lower_lip_outer_mid",
+        "inner_upper" => "upper_lip_inner_mid",
+        "inner_lower" => "lower_lip_inner_mid",
+        other => other,
+    }
+}
+
+pub(super) fn point_mesh(model: &Model, name: &str) -> Option<usize> {
+    let m = match name {
+        "tongue_tip" | "tongue_body" | "tongue_dorsum" => "tongue",
+        "lower_incisor" => "lower_teeth",
+        "upper_incisor" => "upper_teeth",
+        _ => "skin",
+    };
+    model.mesh_index(m)
+}
+
+/// Triangle `t` rotated (same winding) to start with its vertex `v` (unchanged when `v` is not
+/// one of its corners).
+pub(super) fn starting_at(t: &[u32; 3], v: u32) -> [u32; 3] {
+    match t.iter().position(|&x| x == v) {
+        Some(1) => [t[1], t[2], t[0]],
+        Some(2) => [t[2], t[0], t[1]],
+        _ => *t,
+    }
+}
+
+/// The lip region a marker named `upper_lip…` or `lower_lip…` stays on (at the bilabial
+/// reference both lips touch), if `mesh` has it.
+fn lip_region<'a>(model: &'a Model, name: &str, mesh: usize) -> Option<&'a crate::model::Region> {
+    let lip = if name.starts_with("upper_lip") {
+        "upper_lip"
+    } else if name.starts_with("lower_lip") {
+        "lower_lip"
+    } else {
+        return None;
+    };
+    model.region(lip).filter(|r| r.mesh == mesh)
+}
+
+/// A triangle of `mesh` at `v1`, rotated to start with it, on which eq. 7 is solvable for `p`.
+fn marker_at_vertex(
+    name: &str,
+    model: &Model,
+    pose: &crate::model::Pose,
+    mesh: usize,
+    v1: u32,
+    p: DVec3,
+) -> Option<VirtualMarker> {
+    model.meshes[mesh]
+        .triangles
+        .iter()
+        .filter(|t| t.contains(&v1))
+        .find_map(|t| {
+            VirtualMarker::fit(name, model, pose, mesh, starting_at(t, v1), p.as_vec3()).ok()
+        })
+}
+
+/// Virtual markers (eq. 7) for the points of the reference utterance at the reference frame
+/// (see [`reference_row`]). A point named after a landmark (or a coil at its site, see
+/// [`point_landmark`]) is attached at that vertex; any other at the nearest surface triangle
+/// (lip markers only on their own lip, since both lips touch at the bilabial reference), its
+/// `v1` the triangle's vertex nearest the point.
+pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<VirtualMarker>> {
+    let model = &session.model;
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut pose = model.rest_pose();
+    model.deform(&yf, &mut pose);
+    let row = reference_row(session, reference);
+    let mut out = Vec::new();
+    for (k, name) in reference.names.iter().enumerate() {
+        let p = row[k].ok_or_else(|| {
+            Error::Invalid(format!("point `{name}` is missing at the reference frame"))
+        })?;
+        let mesh = point_mesh(model, name)
+            .ok_or_else(|| Error::Model(format!("no mesh for point `{name}`")))?;
+        let landmark = model
+            .landmark(point_landmark(name))
+            .filter(|at| at.mesh == mesh)
+            .filter(|_| !(reference.planar[k] && session.attach == Attach::Data))
+            .map(|at| at.vertex);
+        let region = lip_region(model, name, mesh);
+        let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
+        let pos = &pose.positions[mesh];
+        let v1 = landmark.unwrap_or_else(|| {
+            if reference.planar[k] {
+                // A coil: the nearest vertex (of its lip for a lip coil), across the midline
+                // counted three times over.
+                let mut best = (f64::INFINITY, 0u32);
+                for (i, q) in pos.iter().enumerate() {
+                    if !inside(i as u32) {
+                        continue;
+                    }
+                    let mut d = q.as_dvec3() - p;
+                    d.x *= 3.0;
+                    if d.length_squared() < best.0 {
+                        best = (d.length_squared(), i as u32);
+                    }
+                }
+                return best.1;
+            }
+            // The nearest surface triangle, and its vertex nearest the point.
+            let pf = p.as_vec3();
+            let mut best = (f32::INFINITY, 0u32);
+            for t in &model.meshes[mesh].triangles {
+                if !t.iter().all(|&v| inside(v)) {
+                    continue;
+                }
+                let [a, b, c] = t.map(|v| pos[v as usize]);
+                let cp = crate::model::geometry::closest_point_on_triangle(pf, a, b, c);
+                let d = (cp - pf).length_squared();
+                if d < best.0 {
+                    let v = *t
+                        .iter()
+                        .min_by(|&&x, &&y| {
+                            (pos[x as usize] - cp)
+                                .length_squared()
+                                .total_cmp(&(pos[y as usize] - cp).length_squared())
+                        })
+                        .unwrap_or(&t[0]);
+                    best = (d, v);
+                }
+            }
+            best.1
+        });
+        out.push(
+            marker_at_vertex(name, model, &pose, mesh, v1, p).ok_or_else(|| {
+                Error::Invalid(format!("no virtual marker could be attached for `{name}`"))
+            })?,
+        );
+    }
+    Ok(out)
+}
+
+/// Radius around a marker's attachment in which [`refine_markers`] looks, mm.
+pub const REFINE_RADIUS: f32 = 5.0;
+
+/// Re-attaches every face marker (not the coils, which are midsagittal) where it best follows
+/// the fitted motion: over the triangles within [`REFINE_RADIUS`] of its vertex `v1` (on its
+/// own lip for a lip marker) and each choice of `v1` among their corners, the coordinates
+/// `(s, t, u)` of eq. 7 that minimise `Σ |q_i − p_i|²` over the fitted frames (every second
+/// speech frame, the model posed at the fit), and the attachment with the least residual. Eq. 7
+/// fixes `(s, t, u)` at one frame; a marker on a real face need not sit where the model's surface
+/// moves as it does, and the whole session says better where it does.
+pub fn refine_markers(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+) -> Vec<VirtualMarker> {
+    let model = &session.model;
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut rest = model.rest_pose();
+    model.deform(&yf, &mut rest);
+    // Candidates per marker: (vertices, rotation applied).
+    let mut cands: Vec<Vec<[u32; 3]>> = Vec::with_capacity(markers.len());
+    let planar = &prepared[session.reference.0].planar;
+    for (k, m) in markers.iter().enumerate() {
+        if planar.get(k).copied().unwrap_or(true) {
+            cands.push(Vec::new());
+            continue;
+        }
+        let region = lip_region(model, &m.name, m.mesh);
+        let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
+        let pos = &rest.positions[m.mesh];
+        let c = pos[m.vertices[0] as usize];
+        let mut list = Vec::new();
+        for t in &model.meshes[m.mesh].triangles {
+            if !t.iter().all(|&v| inside(v))
+                || !t
+                    .iter()
+                    .all(|&v| (pos[v as usize] - c).length() <= REFINE_RADIUS)
+            {
+                continue;
+            }
+            list.extend(t.iter().map(|&v| starting_at(t, v)));
+        }
+        cands.push(list);
+    }
+    // Normal equations per candidate: Σ AᵀA and Σ Aᵀ(p − v1), Σ |p − v1|².
+    type Acc = (glam::DMat3, DVec3, f64);
+    let mut acc: Vec<Vec<Acc>> = cands
+        .iter()
+        .map(|c| vec![(glam::DMat3::ZERO, DVec3::ZERO, 0.0); c.len()])
+        .collect();
+    let mut pose = model.rest_pose();
+    let mut y = vec![0.0f32; model.parameters.len()];
+    for (p, f) in prepared.iter().zip(fitted) {
+        for i in (0..p.points.len()).filter(|&i| p.speech[i]).step_by(2) {
+            if i >= f.track.len() {
+                break;
+            }
+            y.copy_from_slice(f.track.frame(i));
+            model.deform(&y, &mut pose);
+            for (k, m) in markers.iter().enumerate() {
+                let Some(target) = p.points[i].get(k).copied().flatten() else {
+                    continue;
+                };
+                let pos = &pose.positions[m.mesh];
+                let nrm = &pose.normals[m.mesh];
+                for (ci, v) in cands[k].iter().enumerate() {
+                    let v1 = pos[v[0] as usize].as_dvec3();
+                    let a = glam::DMat3::from_cols(
+                        pos[v[1] as usize].as_dvec3() - v1,
+                        pos[v[2] as usize].as_dvec3() - v1,
+                        nrm[v[0] as usize].as_dvec3().normalize_or_zero(),
+                    );
+                    let d = target - v1;
+                    let e = &mut acc[k][ci];
+                    e.0 += a.transpose() * a;
+                    e.1 += a.transpose() * d;
+                    e.2 += d.length_squared();
+                }
+            }
+        }
+    }
+    markers
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let mut best = (f64::INFINITY, m.clone());
+            for (ci, v) in cands[k].iter().enumerate() {
+                let (ata, atd, dd) = acc[k][ci];
+                if ata.determinant().abs() < 1e-9 {
+                    continue;
+                }
+                let c = ata.inverse() * atd;
+                // Σ |A c − d|² = cᵀ AᵀA c − 2 cᵀ Aᵀd + Σ |d|².
+                let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
+                if r < best.0 {
+                    best = (
+                        r,
+                        VirtualMarker {
+                            name: m.name.clone(),
+                            mesh: m.mesh,
+                            vertices: *v,
+                            coords: [c.x as f32, c.y as f32, c.z as f32],
+                        },
+                    );
+                }
+            }
+            best.1
+        })
+        .collect()
+}
+
+/// Half-width of the midsagittal strip in which [`refine_coils`] looks for a coil's site, mm
+/// (model scale 1).
+pub const COIL_STRIP: f32 = 3.0;
+
+/// Weight of a coil attachment's height `u` above its triangle in [`refine_coils`], per frame:
+/// a coil glued to a deformable surface sits on it (a rigid body's coil, the jaw's, may sit
+/// anywhere on it).
+pub const COIL_HEIGHT_WEIGHT: f64 = 0.2;
+
+/// Re-attaches every EMA coil where the model's surface best follows it over the session: over
+/// the triangles of its articulator's midsagittal strip ([`COIL_STRIP`]; the whole tongue
+/// length for a tongue coil, the lower teeth for the jaw coil, its own lip for a lip coil), the
+/// coordinates `(s, t, u)` of eq. 7 that minimise the midsagittal `Σ |q_i − p_i|²` over the
+/// fitted frames (every second speech frame), with a coil on a deformable surface kept near it
+/// and within its triangle, and the attachment with the least residual. Face markers are
+/// unchanged.
+pub fn refine_coils(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+) -> Vec<VirtualMarker> {
+    let model = &session.model;
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut rest = model.rest_pose();
+    model.deform(&yf, &mut rest);
+    let planar = &prepared[session.reference.0].planar;
+    let strip = COIL_STRIP * session.scale as f32;
+    let lower_teeth = model.mesh_index("lower_teeth");
+    let mut cands: Vec<Vec<[u32; 3]>> = Vec::with_capacity(markers.len());
+    for (k, m) in markers.iter().enumerate() {
+        if !planar.get(k).copied().unwrap_or(false) {
+            cands.push(Vec::new());
+            continue;
+        }
+        let region = lip_region(model, &m.name, m.mesh);
+        let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
+        let pos = &rest.positions[m.mesh];
+        let mut list = Vec::new();
+        for t in &model.meshes[m.mesh].triangles {
+            if t.iter()
+                .all(|&v| inside(v) && pos[v as usize].x.abs() <= strip)
+            {
+                list.extend(t.iter().map(|&v| starting_at(t, v)));
+            }
+        }
+        if list.is_empty() {
+            list.push(m.vertices);
+        }
+        cands.push(list);
+    }
+    type Acc = (glam::DMat3, DVec3, f64, usize);
+    let mut acc: Vec<Vec<Acc>> = cands
+        .iter()
+        .map(|c| vec![(glam::DMat3::ZERO, DVec3::ZERO, 0.0, 0); c.len()])
+        .collect();
+    let w = glam::DMat3::from_diagonal(DVec3::new(0.05, 1.0, 1.0));
+    let mut pose = model.rest_pose();
+    let mut y = vec![0.0f32; model.parameters.len()];
+    for (p, f) in prepared.iter().zip(fitted) {
+        for i in (0..p.points.len()).filter(|&i| p.speech[i]).step_by(2) {
+            if i >= f.track.len() {
+                break;
+            }
+            y.copy_from_slice(f.track.frame(i));
+            model.deform(&y, &mut pose);
+            for (k, m) in markers.iter().enumerate() {
+                if cands[k].is_empty() {
+                    continue;
+                }
+                let Some(target) = p.points[i].get(k).copied().flatten() else {
+                    continue;
+                };
+                let pos = &pose.positions[m.mesh];
+                let nrm = &pose.normals[m.mesh];
+                for (ci, v) in cands[k].iter().enumerate() {
+                    let v1 = pos[v[0] as usize].as_dvec3();
+                    let a = glam::DMat3::from_cols(
+                        pos[v[1] as usize].as_dvec3() - v1,
+                        pos[v[2] as usize].as_dvec3() - v1,
+                        nrm[v[0] as usize].as_dvec3().normalize_or_zero(),
+                    );
+                    let d = target - v1;
+                    let e = &mut acc[k][ci];
+                    e.0 += a.transpose() * w * a;
+                    e.1 += a.transpose() * (w * d);
+                    e.2 += d.dot(w * d);
+                    e.3 += 1;
+                }
+            }
+        }
+    }
+    markers
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let rigid = Some(m.mesh) == lower_teeth;
+            let mut best = (f64::INFINITY, m.clone());
+            for (ci, v) in cands[k].iter().enumerate() {
+                let (mut ata, atd, dd, n) = acc[k][ci];
+                if n == 0 {
+                    continue;
+                }
+                if !rigid {
+                    ata.z_axis.z += COIL_HEIGHT_WEIGHT * n as f64;
+                }
+                // A little ridge keeps (s, t) defined where the frames do not.
+                for c in 0..3 {
+                    ata.col_mut(c)[c] += 1e-6 * n as f64;
+                }
+                if ata.determinant().abs() < 1e-12 {
+                    continue;
+                }
+                let c = ata.inverse() * atd;
+                if !rigid && (c.x < -0.25 || c.y < -0.25 || c.x + c.y > 1.25) {
+                    continue; // off its triangle: another candidate covers it
+                }
+                let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
+                if r < best.0 {
+                    best = (
+                        r,
+                        VirtualMarker {
+                            name: m.name.clone(),
+                            mesh: m.mesh,
+                            vertices: *v,
+                            coords: [c.x as f32, c.y as f32, c.z as f32],
+                        },
+                    );
+                }
+            }
+            best.1
+        })
+        .collect()
+}

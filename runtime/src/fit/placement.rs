@@ -1,0 +1,465 @@
+//! The EMA placement and the speaker's differences from the model: the EMA's midsagittal
+//! placement at alignment, and its search with the jaw pivot, the motion gains and the tongue's
+//! scale (coils attached from the data).
+
+use glam::DVec3;
+
+use super::attach::{point_landmark, point_mesh, refine_coils, virtual_markers};
+use super::frames::{fit_utterance, objective, observable, optimiser};
+use super::objective::Weights;
+use super::preprocess::Midsagittal;
+use super::recording::EmaRecording;
+use super::session::{frame_index, scale_model, Recording, Session};
+use crate::error::Result;
+use crate::model::Model;
+
+/// The model with its tongue scaled by `k` about its root vertex (a per-session tongue
+/// length: the speaker's tongue is longer or shorter than the model's).
+pub fn scale_tongue(model: &Model, k: f32) -> Model {
+    let mut m = model.clone();
+    let Some(t) = m.tongue else {
+        return m;
+    };
+    let c = m.meshes[t.mesh].positions[t.root_vertex as usize];
+    for p in &mut m.meshes[t.mesh].positions {
+        *p = c + (*p - c) * k;
+    }
+    for f in m.displacements.iter_mut().filter(|f| f.mesh == t.mesh) {
+        for d in &mut f.deltas {
+            *d *= k;
+        }
+    }
+    m
+}
+
+/// The model with the pivot of every rotation driven by `jaw_open` moved by `(0, dy, dz)` mm
+/// (the speaker's condyle is not where the model's is).
+pub fn move_jaw_pivot(model: &Model, dy: f32, dz: f32) -> Model {
+    let mut m = model.clone();
+    let Ok(k) = m.param_index("jaw_open") else {
+        return m;
+    };
+    for j in &mut m.joints {
+        for mo in &mut j.motions {
+            if let crate::model::Motion::Rotation { param, pivot, .. } = mo {
+                if *param == k {
+                    pivot.y += dy;
+                    pivot.z += dz;
+                }
+            }
+        }
+    }
+    m
+}
+
+/// The model with the displacement fields of every parameter of `group` scaled by `k` (the
+/// speaker's lips or tongue move further per unit than the model's).
+pub fn scale_group(model: &Model, group: crate::model::ParamGroup, k: f32) -> Model {
+    let mut m = model.clone();
+    let params: Vec<usize> = (0..m.parameters.len())
+        .filter(|&i| m.parameters[i].group == group)
+        .collect();
+    for f in m
+        .displacements
+        .iter_mut()
+        .filter(|f| params.contains(&f.param))
+    {
+        for d in &mut f.deltas {
+            *d *= k;
+        }
+    }
+    m
+}
+
+/// Gains of the lip and of the tongue displacement fields [`search_placement`] tries.
+pub const MOTION_GAINS: [f64; 6] = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5];
+
+/// Moves of the jaw pivot (mm, up and forward) [`search_placement`] tries.
+pub const JAW_PIVOT_MOVES: [f64; 7] = [-18.0, -12.0, -6.0, 0.0, 6.0, 12.0, 18.0];
+
+/// `place` rotated by `angle` radians about the model point `c` (midsagittal `y`, `z`).
+fn rotate_place(place: Midsagittal, angle: f64, c: DVec3) -> Midsagittal {
+    let (s, co) = angle.sin_cos();
+    let (z, y) = (place.tz - c.z, place.ty - c.y);
+    Midsagittal {
+        angle: place.angle + angle,
+        tz: co * z - s * y + c.z,
+        ty: s * z + co * y + c.y,
+    }
+}
+
+/// Rotations (degrees) of the EMA placement [`search_placement`] tries in its first round.
+pub const PLACEMENT_ANGLES: [f64; 9] = [-16.0, -12.0, -8.0, -4.0, 0.0, 4.0, 8.0, 12.0, 16.0];
+
+/// Tongue scales [`search_placement`] tries.
+pub const TONGUE_SCALES: [f64; 7] = [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15];
+
+/// Millimetres of score per unit fraction of frames at a hard limit (not the neutral one), in
+/// [`search_placement`]'s score.
+pub const SATURATION_COST: f64 = 10.0;
+
+/// How well a session fits with its current placement and tongue: the mean over the coils of
+/// their mean residual (mm) plus [`SATURATION_COST`] times the summed fraction of frames at a
+/// hard limit other than a neutral one, after `rounds` rounds of coil refinement, on about
+/// `max_frames` frames.
+fn placement_score(
+    session: &Session,
+    recs: &[Recording],
+    weights: Weights,
+    rounds: usize,
+    max_frames: usize,
+) -> Result<f64> {
+    let mut prepared = recs
+        .iter()
+        .map(|r| session.prepare(r))
+        .collect::<Result<Vec<_>>>()?;
+    let total: usize = prepared
+        .iter()
+        .map(|p| p.speech.iter().filter(|&&s| s).count())
+        .sum();
+    let step = total.div_ceil(max_frames.max(1)).max(1);
+    for p in &mut prepared {
+        for (n, s) in p.speech.iter_mut().filter(|s| **s).enumerate() {
+            *s = n % step == 0;
+        }
+    }
+    let r = session.reference.0;
+    let mut markers = virtual_markers(session, &prepared[r])?;
+    let mut fitted = Vec::new();
+    for pass in 0..=rounds {
+        if pass > 0 {
+            markers = refine_coils(session, &prepared, &fitted, &markers);
+        }
+        let obj = objective(session, &markers, weights);
+        let free = observable(&obj, &session.y_ref, &prepared[r].planar);
+        let mut opt = optimiser();
+        fitted.clear();
+        for p in &prepared {
+            fitted.push(fit_utterance(session, &obj, &mut opt, p, &free, || {})?);
+        }
+    }
+    let planar = &prepared[r].planar;
+    let (mut res, mut nc, mut over) = (0.0, 0usize, 0.0);
+    for (k, _) in planar.iter().enumerate().filter(|(_, &p)| p) {
+        let (s, c) = fitted.iter().fold((0.0, 0usize), |a, f| {
+            (a.0 + f.per_point[k].0, a.1 + f.per_point[k].1)
+        });
+        if c > 0 {
+            res += s / c as f64;
+            over += (s / c as f64 - 1.8).max(0.0);
+            nc += 1;
+        }
+    }
+    let model = &session.model;
+    let (mut sat, mut frames) = (0.0, 0usize);
+    for (p, f) in prepared.iter().zip(&fitted) {
+        for (i, _) in p
+            .speech
+            .iter()
+            .enumerate()
+            .take(f.track.len())
+            .filter(|(_, &s)| s)
+        {
+            frames += 1;
+            for (&v, q) in f.track.frame(i).iter().zip(&model.parameters) {
+                let tol = 1e-3 * (q.hard_max - q.hard_min);
+                if (v <= q.hard_min + tol && q.hard_min != q.neutral)
+                    || (v >= q.hard_max - tol && q.hard_max != q.neutral)
+                {
+                    sat += 1.0;
+                }
+            }
+        }
+    }
+    Ok(res / nc.max(1) as f64 + 2.0 * over + SATURATION_COST * sat / frames.max(1) as f64)
+}
+
+/// Estimates, for a session with coils attached from the data, the rotation of the EMA
+/// placement about the upper incisor (EMA alone: the EMA's axes need not be the model's), the
+/// jaw pivot ([`JAW_PIVOT_MOVES`]), the lip (EMA alone) and tongue motion gains
+/// ([`MOTION_GAINS`]) and the tongue's scale ([`TONGUE_SCALES`]): the combination with the least
+/// [`placement_score`], by coordinate descent (the angles, then two sweeps over the others and
+/// finer angles). Returns the session with them applied.
+pub fn search_placement(
+    session: Session,
+    recs: &[Recording],
+    weights: Weights,
+    rounds: usize,
+) -> Result<Session> {
+    let Some(base) = session.ema_place else {
+        return Ok(session);
+    };
+    let model0 = session.model.clone();
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut pose = model0.rest_pose();
+    model0.deform(&yf, &mut pose);
+    let centre = model0
+        .landmark("upper_incisor_tip")
+        .map(|at| {
+            let mut p = model0.position(&pose, at).as_dvec3();
+            p.x = 0.0;
+            p
+        })
+        .unwrap_or(DVec3::ZERO);
+    // With markers every candidate fits the 25 face points too: fewer frames.
+    let frames = if recs.iter().any(|r| r.markers.is_some()) {
+        200
+    } else {
+        600
+    };
+    // (score, angle, tongue scale, pivot dy, pivot dz, lip gain, tongue gain)
+    type Best = (f64, f64, f64, f64, f64, f64, f64);
+    let with = |b: &Best| -> Session {
+        let mut s = session.clone();
+        s.ema_place = Some(rotate_place(base, b.1.to_radians(), centre));
+        let mut m = if b.2 != 1.0 {
+            scale_tongue(&model0, b.2 as f32)
+        } else {
+            model0.clone()
+        };
+        if b.3 != 0.0 || b.4 != 0.0 {
+            m = move_jaw_pivot(&m, b.3 as f32, b.4 as f32);
+        }
+        if b.5 != 1.0 {
+            m = scale_group(&m, crate::model::ParamGroup::Lips, b.5 as f32);
+        }
+        if b.6 != 1.0 {
+            m = scale_group(&m, crate::model::ParamGroup::Tongue, b.6 as f32);
+        }
+        s.model = m;
+        s.tongue_scale = b.2;
+        s.jaw_pivot_move = (b.3, b.4);
+        s.motion_gains = (b.5, b.6);
+        s
+    };
+    let mut best: Best = (f64::INFINITY, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0);
+    let try_one = |c: Best, best: &mut Best| -> Result<()> {
+        let sc = placement_score(&with(&c), recs, weights, rounds, frames)?;
+        if sc < best.0 {
+            *best = (sc, c.1, c.2, c.3, c.4, c.5, c.6);
+        }
+        Ok(())
+    };
+    let start = |b: &Best| (0.0, b.1, b.2, b.3, b.4, b.5, b.6);
+    // With markers the placement comes from the upper-lip coil's marker and the lips are seen
+    // by the markers: only the jaw pivot, the tongue's gain and its scale are searched.
+    let markers = recs.iter().any(|r| r.markers.is_some());
+    let angles: &[f64] = if markers { &[0.0] } else { &PLACEMENT_ANGLES };
+    for &a in angles {
+        try_one((0.0, a, 1.0, 0.0, 0.0, 1.0, 1.0), &mut best)?;
+    }
+    // Two sweeps of coordinate descent: pivot, gains, tongue scale, finer angles.
+    for _ in 0..2 {
+        let b = start(&best);
+        for dy in JAW_PIVOT_MOVES {
+            for dz in JAW_PIVOT_MOVES {
+                try_one((0.0, b.1, b.2, dy, dz, b.5, b.6), &mut best)?;
+            }
+        }
+        let b = start(&best);
+        for g in MOTION_GAINS
+            .iter()
+            .copied()
+            .filter(|&g| !markers || g == 1.0)
+        {
+            try_one((0.0, b.1, b.2, b.3, b.4, g, b.6), &mut best)?;
+        }
+        let b = start(&best);
+        for g in MOTION_GAINS {
+            try_one((0.0, b.1, b.2, b.3, b.4, b.5, g), &mut best)?;
+        }
+        let b = start(&best);
+        for k in TONGUE_SCALES {
+            try_one((0.0, b.1, k, b.3, b.4, b.5, b.6), &mut best)?;
+        }
+        let b = start(&best);
+        let fine: &[f64] = if markers {
+            &[]
+        } else {
+            &[-6.0, -3.0, -1.5, 1.5, 3.0, 6.0]
+        };
+        for &d in fine {
+            try_one((0.0, b.1 + d, b.2, b.3, b.4, b.5, b.6), &mut best)?;
+        }
+    }
+    let mut s = with(&best);
+    s.placement_search = Some((best.1, best.2, best.0));
+    Ok(s)
+}
+
+/// Places the EMA for coils attached from the data ([`Attach::Data`](super::Attach::Data)):
+/// the coils' sites are unknown, so only the head-fixed reference coils place it (see the
+/// comment inside); sets `session.ema_place`.
+pub(super) fn place_from_references(
+    session: &mut Session,
+    ema: &EmaRecording,
+    yf: &[f32],
+    t_ref: f64,
+) {
+    // The coils' sites are unknown: only the head-fixed reference coils place the EMA
+    // (the upper incisor on the incisal edge, the nose bridge on the nasion), and with
+    // markers the upper-lip coil on its marker. One reference coil: the EMA's axes are
+    // kept (a head-corrected recording's x is about the occlusal plane's).
+    let mut pose = session.model.rest_pose();
+    session.model.deform(yf, &mut pose);
+    let mid = |n: &str| {
+        session.model.landmark(n).map(|at| {
+            let mut p = session.model.position(&pose, at).as_dvec3();
+            p.x = 0.0;
+            p
+        })
+    };
+    let mean_of = |coil: &str| -> Option<DVec3> {
+        let c = ema.index(coil)?;
+        let v: Vec<DVec3> = ema.coils[c].iter().flatten().copied().collect();
+        (!v.is_empty()).then(|| v.iter().sum::<DVec3>() / v.len() as f64)
+    };
+    let mut from = Vec::new();
+    let mut to = Vec::new();
+    for (coil, site) in [
+        ("upper_incisor", "upper_incisor_tip"),
+        ("nose_bridge", "nasion"),
+    ] {
+        if let (Some(e), Some(m)) = (mean_of(coil), mid(site)) {
+            from.push(e);
+            to.push(m);
+        }
+    }
+    session.ema_place = match from.len() {
+        0 => None,
+        1 => {
+            let zero = Midsagittal {
+                angle: 0.0,
+                ty: 0.0,
+                tz: 0.0,
+            };
+            let q = zero.apply(from[0]);
+            Some(Midsagittal {
+                angle: 0.0,
+                ty: to[0].y - q.y,
+                tz: to[0].z - q.z,
+            })
+        }
+        _ => Midsagittal::fit(&from, &to),
+    };
+    if session.ema_place.is_none() {
+        // No reference coil: the coils' centroid on their sites' centroid.
+        let ci = frame_index(&ema.times, t_ref);
+        let (mut e, mut m) = (Vec::new(), Vec::new());
+        for (c, name) in ema.names.iter().enumerate() {
+            if let (Some(v), Some(q)) = (
+                ema.coils[c].get(ci).copied().flatten(),
+                mid(point_landmark(name)),
+            ) {
+                e.push(v);
+                m.push(q);
+            }
+        }
+        let ce = e.iter().sum::<DVec3>() / e.len().max(1) as f64;
+        let cm = m.iter().sum::<DVec3>() / m.len().max(1) as f64;
+        session.ema_place = Some(Midsagittal {
+            angle: 0.0,
+            ty: cm.y - ce.y,
+            tz: cm.z - ce.x,
+        });
+    }
+}
+
+/// Places the EMA for coils at their landmarks: the upper-incisor coil on its site over every
+/// frame, the lower-incisor (and without markers the upper-lip) coil on its site at the
+/// reference frame, and with markers the upper-lip coil on its marker; without markers the
+/// model is first scaled by the coils' spread. Sets `session.ema_place` (and maybe the scale).
+pub(super) fn place_at_landmarks(
+    session: &mut Session,
+    model: &Model,
+    rec: &Recording,
+    ema: &EmaRecording,
+    yf: &[f32],
+    t_ref: f64,
+) -> Result<()> {
+    if rec.markers.is_none() {
+        // No markers, so no ICP: the model is scaled by the spread of the coils at the
+        // reference frame against that of their sites on the model.
+        let mut pose = model.rest_pose();
+        model.deform(yf, &mut pose);
+        let ci = frame_index(&ema.times, t_ref);
+        let (mut e, mut m) = (Vec::new(), Vec::new());
+        for (c, name) in ema.names.iter().enumerate() {
+            let site = point_mesh(model, name).and_then(|mesh| {
+                model
+                    .landmark(point_landmark(name))
+                    .filter(|at| at.mesh == mesh)
+            });
+            if let (Some(at), Some(v)) = (site, ema.coils[c].get(ci).copied().flatten()) {
+                let mut q = model.position(&pose, at).as_dvec3();
+                q.x = 0.0;
+                e.push(v);
+                m.push(q);
+            }
+        }
+        let spread = |p: &[DVec3]| {
+            let c = p.iter().sum::<DVec3>() / p.len().max(1) as f64;
+            p.iter().map(|v| (*v - c).length_squared()).sum::<f64>()
+        };
+        if e.len() >= 3 && spread(&m) > 1.0 {
+            let k = (spread(&e) / spread(&m)).sqrt();
+            if k.is_finite() && (0.5..2.0).contains(&k) {
+                session.scale = k;
+                session.model = scale_model(model, k as f32);
+            }
+        }
+    }
+    let mut pose = session.model.rest_pose();
+    session.model.deform(yf, &mut pose);
+    let mut from = Vec::new();
+    let mut to = Vec::new();
+    let mid = |n: &str| {
+        session.model.landmark(n).map(|at| {
+            let mut p = session.model.position(&pose, at).as_dvec3();
+            p.x = 0.0;
+            p
+        })
+    };
+    let ci = frame_index(&ema.times, t_ref);
+    if let (Some(c), Some(p)) = (ema.index("upper_incisor"), mid("upper_incisor_tip")) {
+        for v in ema.coils[c].iter().flatten() {
+            from.push(*v);
+            to.push(p);
+        }
+    }
+    let n_ui = from.len().max(1);
+    let mut at_reference = vec![("lower_incisor", "lower_incisor_tip")];
+    if rec.markers.is_none() {
+        // Without the upper-lip marker, the coil meets the lip's site there too.
+        at_reference.push(("upper_lip", "upper_lip_outer_mid"));
+    }
+    for (coil, site) in at_reference {
+        if let (Some(c), Some(p)) = (ema.index(coil), mid(site)) {
+            if let Some(v) = ema.coils[c][ci] {
+                for _ in 0..n_ui {
+                    from.push(v);
+                    to.push(p);
+                }
+            }
+        }
+    }
+    if let (Some(mk), Some(c)) = (&rec.markers, ema.index("upper_lip")) {
+        let mi = mk
+            .index("upper_lip")
+            .or_else(|| mk.index("upper_lip_outer_mid"));
+        if let Some(mi) = mi {
+            for (i, row) in session.head_normalised(mk)?.iter().enumerate() {
+                let t = mk.time(i);
+                let ei = frame_index(&ema.times, t);
+                if let (Some(p), Some(e)) = (row[mi], ema.coils[c][ei]) {
+                    let mut q = session.to_model.apply(p);
+                    q.x = 0.0;
+                    from.push(e);
+                    to.push(q);
+                }
+            }
+        }
+    }
+    session.ema_place = Midsagittal::fit(&from, &to);
+    Ok(())
+}
