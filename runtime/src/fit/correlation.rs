@@ -44,3 +44,39 @@ pub fn correlation_rows(p: &Prepared) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
     }
     (xs, ys)
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+
+    #[test]
+    fn rows_are_the_complete_speech_frames_face_xyz_and_coil_zy() {
+        let mut names: Vec<String> = vec!["m0".into(), "inner_upper".into()];
+        names.extend(CORRELATION_COILS.iter().map(|c| c.to_string()));
+        let planar: Vec<bool> = names
+            .iter()
+            .map(|n| n.contains('_') && n != "inner_upper")
+            .collect();
+        let row = |f: f64| -> Vec<Option<DVec3>> {
+            (0..names.len())
+                .map(|k| Some(DVec3::new(f, k as f64, 10.0 * k as f64)))
+                .collect()
+        };
+        let mut gap = row(2.0);
+        gap[3] = None; // a coil missing
+        let p = Prepared {
+            points: vec![row(0.0), row(1.0), gap, row(3.0)],
+            measured: vec![Vec::new(); 4],
+            speech: vec![true, false, true, true],
+            bilabial: vec![false; 4],
+            names,
+            planar,
+        };
+        let (xs, ys) = correlation_rows(&p);
+        assert_eq!(xs, vec![vec![0.0, 0.0, 0.0], vec![3.0, 0.0, 0.0]]);
+        let y: Vec<f64> = (2..7).flat_map(|k| [10.0 * k as f64, k as f64]).collect();
+        assert_eq!(ys, vec![y.clone(), y]);
+    }
+}

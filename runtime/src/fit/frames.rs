@@ -170,3 +170,39 @@ pub fn objective(session: &Session, markers: &[VirtualMarker], weights: Weights)
 pub fn optimiser() -> Optimiser {
     Optimiser::new(Settings::default())
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::*;
+    use crate::fit::optimiser::tests::{linear_markers, linear_model};
+    use crate::model::DisplacementField;
+
+    #[test]
+    fn observable_sees_what_moves_the_points_and_a_coil_sees_no_lateral_motion() {
+        let mut model = linear_model();
+        // Parameter 2 moves both triangles sideways only (x): a face marker sees it, a
+        // midsagittal coil does not.
+        model.displacements.push(DisplacementField {
+            name: "side".into(),
+            param: 2,
+            mesh: 0,
+            vertices: (0..6).collect(),
+            deltas: vec![Vec3::new(1.5, 0.0, 0.0); 6],
+        });
+        let markers = linear_markers(&model);
+        let y = vec![0.0; model.parameters.len()];
+        let obj = Objective::new(
+            &model,
+            SparseModel::new(&model, &markers),
+            &y,
+            Weights::default(),
+        );
+        let mut want = vec![false; y.len()];
+        want[..3].fill(true);
+        assert_eq!(observable(&obj, &y, &[false, false]), want);
+        want[2] = false;
+        assert_eq!(observable(&obj, &y, &[true, true]), want);
+    }
+}

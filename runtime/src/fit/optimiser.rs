@@ -257,3 +257,179 @@ impl Optimiser {
         &self.st.q
     }
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use glam::{DVec3, Vec3};
+
+    use super::*;
+    use crate::fit::objective::Weights;
+    use crate::fit::sparse::SparseModel;
+    use crate::model::{
+        standard_parameters, DisplacementField, Material, Mesh, Model, VirtualMarker,
+    };
+
+    /// How parameters 0 and 1 move triangle A (vertices 0–2) and triangle B (3–5): each a
+    /// uniform translation, so every marker moves linearly, `q(y) = q0 + J y`.
+    pub(crate) const MOVES: [[Vec3; 2]; 2] = [
+        [Vec3::new(2.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 0.0)],
+        [Vec3::new(1.0, 3.0, 0.0), Vec3::new(1.0, 0.0, -1.0)],
+    ];
+
+    /// A model whose two triangles only translate (no joints, no tongue), with the standard
+    /// parameter table, of which only the first two move anything; their limits ±5.
+    pub(crate) fn linear_model() -> Model {
+        let mesh = Mesh::new(
+            "plate",
+            Material::Other,
+            vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(10.0, 0.0, 0.0),
+                Vec3::new(0.0, 8.0, 0.0),
+                Vec3::new(0.0, 0.0, 20.0),
+                Vec3::new(0.0, 9.0, 20.0),
+                Vec3::new(0.0, 0.0, 30.0),
+            ],
+            vec![[0, 1, 2], [3, 4, 5]],
+        );
+        let mut parameters = standard_parameters();
+        for p in &mut parameters[..2] {
+            (p.min, p.max, p.hard_min, p.hard_max, p.neutral) = (-5.0, 5.0, -5.0, 5.0, 0.0);
+        }
+        let displacements = (0..2)
+            .map(|k| DisplacementField {
+                name: format!("d{k}"),
+                param: k,
+                mesh: 0,
+                vertices: (0..6).collect(),
+                deltas: (0..6).map(|v| MOVES[k][v / 3]).collect(),
+            })
+            .collect();
+        Model {
+            name: "linear".into(),
+            parameters,
+            meshes: vec![mesh],
+            displacements,
+            joints: Vec::new(),
+            landmarks: Vec::new(),
+            regions: Vec::new(),
+            markers: Vec::new(),
+            tongue: None,
+        }
+    }
+
+    /// A marker on each triangle (above it, off its plane), at the rest pose.
+    pub(crate) fn linear_markers(model: &Model) -> Vec<VirtualMarker> {
+        let rest = model.rest_pose();
+        vec![
+            VirtualMarker::fit("a", model, &rest, 0, [0, 1, 2], Vec3::new(2.0, 3.0, 1.5)).unwrap(),
+            VirtualMarker::fit("b", model, &rest, 0, [3, 4, 5], Vec3::new(1.0, 2.0, 24.0)).unwrap(),
+        ]
+    }
+
+    /// Squared distances, no volume or range term: eq. 12 is linear least squares.
+    fn least_squares(model: &Model) -> (Objective, Vec<DVec3>) {
+        let markers = linear_markers(model);
+        let y0 = vec![0.0; model.parameters.len()];
+        let weights = Weights {
+            volume: 0.0,
+            range: 0.0,
+            distance: Distance::Squared,
+            smooth: 0.0,
+        };
+        let obj = Objective::new(model, SparseModel::new(model, &markers), &y0, weights);
+        let rest = model.rest_pose();
+        let q0 = markers
+            .iter()
+            .map(|m| m.position(&rest).as_dvec3())
+            .collect();
+        (obj, q0)
+    }
+
+    fn tight() -> Optimiser {
+        Optimiser::new(Settings {
+            max_iterations: 100,
+            step_tolerance: 1e-12,
+            relative_decrease: 1e-14,
+            ..Settings::default()
+        })
+    }
+
+    /// Targets `q0 + J y + e` for a true `y` and a residual `e` the model cannot reach, and the
+    /// right-hand side `b = J y + e` of the normal equations.
+    fn targets(q0: &[DVec3], y: [f64; 2]) -> (Vec<Target>, [DVec3; 2]) {
+        let e = [DVec3::new(0.1, -0.2, 0.05), DVec3::new(-0.1, 0.3, 0.2)];
+        let mut b = [DVec3::ZERO; 2];
+        for i in 0..2 {
+            b[i] = MOVES[0][i].as_dvec3() * y[0] + MOVES[1][i].as_dvec3() * y[1] + e[i];
+        }
+        let t = (0..2)
+            .map(|i| Target {
+                p: Some(q0[i] + b[i]),
+                planar: false,
+            })
+            .collect();
+        (t, b)
+    }
+
+    /// `(JᵀJ, Jᵀb)` of the two moving parameters.
+    fn normal_equations(b: &[DVec3; 2]) -> ([[f64; 2]; 2], [f64; 2]) {
+        let col = |k: usize, i: usize| MOVES[k][i].as_dvec3();
+        let dot = |r: usize, c: usize| (0..2).map(|i| col(r, i).dot(col(c, i))).sum::<f64>();
+        let ata = [[dot(0, 0), dot(0, 1)], [dot(1, 0), dot(1, 1)]];
+        let atb = [0, 1].map(|r| (0..2).map(|i| col(r, i).dot(b[i])).sum::<f64>());
+        (ata, atb)
+    }
+
+    #[test]
+    fn linear_least_squares_reaches_the_closed_form_answer() {
+        let model = linear_model();
+        let (obj, q0) = least_squares(&model);
+        let (t, b) = targets(&q0, [0.7, -0.4]);
+        let (a, r) = normal_equations(&b);
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        let want = [
+            (a[1][1] * r[0] - a[0][1] * r[1]) / det,
+            (a[0][0] * r[1] - a[1][0] * r[0]) / det,
+        ];
+        let mut free = vec![false; model.parameters.len()];
+        free[..2].fill(true);
+        let mut y = vec![0.0; model.parameters.len()];
+        y[5] = 0.3; // held: not free
+        let fit = tight().fit_frame(&obj, &t, &mut y, Some(&free));
+        assert!((y[0] - want[0]).abs() < 1e-5, "{} vs {}", y[0], want[0]);
+        assert!((y[1] - want[1]).abs() < 1e-5, "{} vs {}", y[1], want[1]);
+        assert_eq!(y[5], 0.3);
+        for (k, &v) in y.iter().enumerate().skip(2) {
+            assert_eq!(v, if k == 5 { 0.3 } else { 0.0 }, "parameter {k} is held");
+        }
+        // The error at the optimum: Σ |J y* − b|².
+        let e: f64 = (0..2)
+            .map(|i| {
+                (MOVES[0][i].as_dvec3() * want[0] + MOVES[1][i].as_dvec3() * want[1] - b[i])
+                    .length_squared()
+            })
+            .sum();
+        assert!((fit.error - e).abs() < 1e-6, "{} vs {e}", fit.error);
+        assert!(fit.error > 0.01, "the residual e is not reachable");
+    }
+
+    #[test]
+    fn a_bound_holds_and_the_rest_is_optimal_on_it() {
+        let mut model = linear_model();
+        // The unconstrained optimum has y1 near −0.4: a lower limit of −0.2 is active.
+        model.parameters[1].hard_min = -0.2;
+        let (obj, q0) = least_squares(&model);
+        let (t, b) = targets(&q0, [0.7, -0.4]);
+        let (a, r) = normal_equations(&b);
+        let y1 = obj.hard[1].0; // −0.2 in f32
+        let y0 = (r[0] - a[0][1] * y1) / a[0][0];
+        let mut free = vec![false; model.parameters.len()];
+        free[..2].fill(true);
+        let mut y = vec![0.0; model.parameters.len()];
+        tight().fit_frame(&obj, &t, &mut y, Some(&free));
+        assert!(y[1] >= y1, "below its hard limit: {}", y[1]);
+        assert!((y[1] - y1).abs() < 1e-6, "{} vs {y1}", y[1]);
+        assert!((y[0] - y0).abs() < 1e-5, "{} vs {y0}", y[0]);
+    }
+}

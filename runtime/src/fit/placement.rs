@@ -463,3 +463,60 @@ pub(super) fn place_at_landmarks(
     session.ema_place = Midsagittal::fit(&from, &to);
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::optimiser::tests::linear_model;
+    use crate::model::ParamGroup;
+
+    #[test]
+    fn a_rotated_placement_rotates_every_placed_point_about_the_centre() {
+        let place = Midsagittal {
+            angle: 0.3,
+            ty: -4.0,
+            tz: 7.0,
+        };
+        let c = DVec3::new(0.0, 12.0, -30.0);
+        let a = 10f64.to_radians();
+        let r = rotate_place(place, a, c);
+        for e in [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(15.0, -3.0, 0.0),
+            DVec3::new(-40.0, 22.0, 0.0),
+        ] {
+            let q = place.apply(e);
+            let (s, co) = a.sin_cos();
+            let (z, y) = (q.z - c.z, q.y - c.y);
+            let want = DVec3::new(0.0, s * z + co * y + c.y, co * z - s * y + c.z);
+            assert!(
+                (r.apply(e) - want).length() < 1e-9,
+                "{} vs {want}",
+                r.apply(e)
+            );
+        }
+    }
+
+    #[test]
+    fn scale_group_scales_only_that_groups_fields() {
+        let mut model = linear_model();
+        model.parameters[1].group = ParamGroup::Lips;
+        let group = model.parameters[0].group;
+        let scaled = scale_group(&model, group, 2.5);
+        for (a, b) in model.displacements.iter().zip(&scaled.displacements) {
+            let k = if model.parameters[a.param].group == group {
+                2.5
+            } else {
+                1.0
+            };
+            for (da, db) in a.deltas.iter().zip(&b.deltas) {
+                assert!((*da * k - *db).length() < 1e-6);
+            }
+        }
+        assert_ne!(
+            model.parameters[1].group, group,
+            "the test needs two groups"
+        );
+        assert_eq!(scale_group(&model, ParamGroup::Tongue, 3.0), model);
+    }
+}

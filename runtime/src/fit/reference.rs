@@ -277,3 +277,82 @@ pub fn estimate_reference(
     opt.fit_frame(&obj, &targets, &mut y, Some(&free));
     Ok(y)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::recording::EmaRecording;
+    use crate::phoneme::{Segment, Timeline};
+
+    fn rec(segs: &[(&str, f64, f64)], ema_until: Option<f64>) -> Recording {
+        let labels =
+            Timeline::from_segments(segs.iter().map(|&(p, a, b)| Segment::new(p, a, b))).unwrap();
+        let ema = ema_until.map(|end| {
+            let times: Vec<f64> = (0..=(end * 100.0) as usize)
+                .map(|i| i as f64 / 100.0)
+                .collect();
+            EmaRecording {
+                names: vec!["tongue_tip".into()],
+                coils: vec![vec![Some(DVec3::ZERO); times.len()]],
+                times,
+                has_z: false,
+            }
+        });
+        Recording {
+            name: "u".into(),
+            corpus: "c".into(),
+            markers: None,
+            ema,
+            labels,
+        }
+    }
+
+    #[test]
+    fn the_p_of_apa_is_chosen_first() {
+        let recs = [
+            rec(
+                &[("_", 0.0, 0.5), ("t", 0.5, 0.6), ("a", 0.6, 0.8)],
+                Some(1.0),
+            ),
+            rec(&[("a", 0.0, 0.2), ("p", 0.2, 0.31), ("a", 0.31, 0.5)], None),
+        ];
+        assert_eq!(
+            choose_reference(&recs, None).unwrap(),
+            (1, 0.2, 0.31, ReferenceKind::Apa)
+        );
+        assert_eq!(find_reference(&recs).unwrap(), (1, (0.2 + 0.31) / 2.0));
+    }
+
+    #[test]
+    fn a_rest_frame_is_the_middle_of_the_longest_recorded_pause() {
+        // Pauses of 0.3 s and 0.8 s (the latter cut to 0.6 s by the recording's end at 2 s):
+        // the middle 0.1 s (d/4, at most 0.05 s either side) of 1.4–2.0 s.
+        let r = rec(
+            &[
+                ("_", 0.0, 0.3),
+                ("t", 0.3, 0.4),
+                ("a", 0.4, 1.4),
+                ("_", 1.4, 2.2),
+            ],
+            Some(2.0),
+        );
+        let (ri, a, b, kind) = choose_reference(&[r], None).unwrap();
+        assert_eq!((ri, kind), (0, ReferenceKind::Rest));
+        assert!(
+            (a - 1.65).abs() < 1e-9 && (b - 1.75).abs() < 1e-9,
+            "{a} {b}"
+        );
+    }
+
+    #[test]
+    fn a_given_time_is_checked_against_the_recording() {
+        let r = rec(&[("_", 0.0, 1.0)], Some(1.0));
+        let (ri, a, b, kind) = choose_reference(std::slice::from_ref(&r), Some((0, 0.98))).unwrap();
+        assert_eq!((ri, kind), (0, ReferenceKind::Given));
+        assert!((a - 0.93).abs() < 1e-9 && (b - 1.0).abs() < 1e-9, "{a} {b}");
+        assert!(choose_reference(std::slice::from_ref(&r), Some((0, 1.5))).is_err());
+        assert!(choose_reference(&[r], Some((1, 0.5))).is_err());
+        let none = rec(&[("t", 0.0, 0.1), ("a", 0.1, 0.3)], Some(0.3));
+        assert!(choose_reference(&[none], None).is_err());
+    }
+}
