@@ -112,68 +112,7 @@ impl Optimiser {
         while iterations < s.max_iterations {
             iterations += 1;
             // Normal equations of the reweighted surrogate.
-            h.fill(0.0);
-            g.fill(0.0);
-            for (i, t) in targets.iter().enumerate() {
-                let Some(r) = Objective::residual(self.st.q[i], t) else {
-                    continue;
-                };
-                let w = match obj.weights.distance {
-                    Distance::Euclidean => 1.0 / r.length().max(s.distance_floor),
-                    Distance::Squared => 2.0,
-                };
-                let jac = &self.st.dq[i * np..(i + 1) * np];
-                for a in 0..np {
-                    let mut ja = jac[a];
-                    if t.planar {
-                        ja.x = 0.0;
-                    }
-                    if ja == glam::DVec3::ZERO {
-                        continue;
-                    }
-                    g[a] += w * ja.dot(r);
-                    for b in a..np {
-                        h[(a, b)] += w * ja.dot(jac[b]);
-                    }
-                }
-            }
-            if obj.weights.volume > 0.0 && self.st.dvolume.iter().any(|&d| d != 0.0) {
-                let dv = self.st.volume - obj.v_ref;
-                let w = obj.weights.volume / dv.abs().max(s.volume_floor);
-                for a in 0..np {
-                    g[a] += w * self.st.dvolume[a] * dv;
-                    for b in a..np {
-                        h[(a, b)] += w * self.st.dvolume[a] * self.st.dvolume[b];
-                    }
-                }
-            }
-            for (a, r) in obj.ranges.iter().enumerate() {
-                if let Some((lo, hi)) = r {
-                    let ex = if y[a] < *lo {
-                        y[a] - lo
-                    } else if y[a] > *hi {
-                        y[a] - hi
-                    } else {
-                        0.0
-                    };
-                    let w = 2.0 * obj.weights.range;
-                    g[a] += w * ex;
-                    if ex != 0.0 {
-                        h[(a, a)] += w;
-                    }
-                }
-            }
-            if ws > 0.0 {
-                for a in 0..np {
-                    g[a] += 2.0 * ws * (y[a] - self.y_prev[a]);
-                    h[(a, a)] += 2.0 * ws;
-                }
-            }
-            for a in 0..np {
-                for b in 0..a {
-                    h[(a, b)] = h[(b, a)];
-                }
-            }
+            normal_equations(obj, &self.st, targets, y, &self.y_prev, s, &mut h, &mut g);
             // A parameter at a hard limit that the gradient pushes further out stays there this
             // iteration (the active set of bound-constrained Gauss–Newton); the others move.
             let fixed = |a: usize| {
@@ -255,6 +194,86 @@ impl Optimiser {
     /// The marker positions at the last solution, millimetres.
     pub fn markers(&self) -> &[glam::DVec3] {
         &self.st.q
+    }
+}
+
+/// The normal equations `h Δ = −g` of the reweighted surrogate of eq. 12 at `y` (evaluated into
+/// `st`): the distances (reweighted, or squared), the volume error, the soft ranges and the
+/// smoothness prior towards `y_prev`; `h` symmetric.
+#[allow(clippy::too_many_arguments)]
+fn normal_equations(
+    obj: &Objective,
+    st: &SparseState,
+    targets: &[Target],
+    y: &[f64],
+    y_prev: &[f64],
+    s: Settings,
+    h: &mut DMatrix<f64>,
+    g: &mut DVector<f64>,
+) {
+    let np = y.len();
+    let ws = obj.weights.smooth;
+    h.fill(0.0);
+    g.fill(0.0);
+    for (i, t) in targets.iter().enumerate() {
+        let Some(r) = Objective::residual(st.q[i], t) else {
+            continue;
+        };
+        let w = match obj.weights.distance {
+            Distance::Euclidean => 1.0 / r.length().max(s.distance_floor),
+            Distance::Squared => 2.0,
+        };
+        let jac = &st.dq[i * np..(i + 1) * np];
+        for a in 0..np {
+            let mut ja = jac[a];
+            if t.planar {
+                ja.x = 0.0;
+            }
+            if ja == glam::DVec3::ZERO {
+                continue;
+            }
+            g[a] += w * ja.dot(r);
+            for b in a..np {
+                h[(a, b)] += w * ja.dot(jac[b]);
+            }
+        }
+    }
+    if obj.weights.volume > 0.0 && st.dvolume.iter().any(|&d| d != 0.0) {
+        let dv = st.volume - obj.v_ref;
+        let w = obj.weights.volume / dv.abs().max(s.volume_floor);
+        for a in 0..np {
+            g[a] += w * st.dvolume[a] * dv;
+            for b in a..np {
+                h[(a, b)] += w * st.dvolume[a] * st.dvolume[b];
+            }
+        }
+    }
+    for (a, r) in obj.ranges.iter().enumerate() {
+        if let Some((lo, hi)) = r {
+            let ex = if y[a] < *lo {
+                y[a] - lo
+            } else if y[a] > *hi {
+                y[a] - hi
+            } else {
+                0.0
+            };
+            let w = 2.0 * obj.weights.range;
+            g[a] += w * ex;
+            if ex != 0.0 {
+                h[(a, a)] += w;
+            }
+        }
+    }
+    if ws > 0.0 {
+        for a in 0..np {
+            g[a] += 2.0 * ws * (y[a] - y_prev[a]);
+            h[(a, a)] += 2.0 * ws;
+        }
+    }
+    for a in 0..np {
+        for b in 0..a {
+            h[(a, b)] = h[(b, a)];
+        }
     }
 }
 

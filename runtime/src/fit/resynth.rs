@@ -63,7 +63,7 @@ pub struct Options {
     /// default; the alternation converges slowly, 4 rounds get most of it.
     pub refine_markers: usize,
     /// The reference frame (utterance index, time in seconds); `None` chooses one (see
-    /// [`choose_reference`]).
+    /// [`choose_reference`](super::choose_reference)).
     pub reference: Option<(usize, f64)>,
     /// Where the EMA coils sit on the model.
     pub attach: Attach,

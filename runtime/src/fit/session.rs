@@ -59,15 +59,15 @@ pub struct Session {
     pub scale: f64,
     /// The tongue's scale relative to the scaled model's (1: not estimated).
     pub tongue_scale: f64,
-    /// What [`search_placement`] chose: the rotation of the EMA placement about the upper
+    /// What [`search_placement`](super::search_placement) chose: the rotation of the EMA placement about the upper
     /// incisor (degrees), the tongue scale, and their score (mm).
     pub placement_search: Option<(f64, f64, f64)>,
-    /// How far [`search_placement`] moved the jaw's pivot (up, forward), mm.
+    /// How far [`search_placement`](super::search_placement) moved the jaw's pivot (up, forward), mm.
     pub jaw_pivot_move: (f64, f64),
-    /// The gains [`search_placement`] put on the lip and on the tongue displacement fields.
+    /// The gains [`search_placement`](super::search_placement) put on the lip and on the tongue displacement fields.
     pub motion_gains: (f64, f64),
     /// The model's parameters at the reference frame (given, estimated from the landmarks by
-    /// [`estimate_reference`], or the coarticulation mapping's at the reference time).
+    /// [`estimate_reference`](super::estimate_reference), or the coarticulation mapping's at the reference time).
     pub y_ref: Vec<f64>,
     /// Reference utterance index and its reference time, s.
     pub reference: (usize, f64),
