@@ -416,3 +416,91 @@ pub fn refine_coils(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::*;
+    use crate::fit::optimiser::tests::linear_model;
+    use crate::fit::preprocess::Similarity;
+    use crate::fit::reference::ReferenceKind;
+    use crate::fit::session::scale_model;
+    use crate::track::Track;
+
+    /// A session over `model` at the zero pose, as alignment leaves it.
+    fn session(model: Model) -> Session {
+        Session {
+            y_ref: vec![0.0; model.parameters.len()],
+            model,
+            scale: 1.0,
+            tongue_scale: 1.0,
+            placement_search: None,
+            jaw_pivot_move: (0.0, 0.0),
+            motion_gains: (1.0, 1.0),
+            reference: (0, 0.0),
+            reference_span: (0.0, 0.1),
+            reference_kind: ReferenceKind::Given,
+            attach: Attach::Landmarks,
+            mount: Vec::new(),
+            to_model: Similarity::IDENTITY,
+            ema_place: None,
+            icp_rms: 0.0,
+            marker_cutoff: 0.0,
+        }
+    }
+
+    #[test]
+    fn refine_markers_finds_where_a_marker_moves_with_the_surface() {
+        // Triangles of 3 mm (within REFINE_RADIUS) that only translate: a marker's motion is
+        // the same wherever it sits on its triangle, so the fit is exact where it truly is.
+        let s = session(scale_model(&linear_model(), 0.3));
+        let model = &s.model;
+        let rest = model.rest_pose();
+        let truth =
+            VirtualMarker::fit("a", model, &rest, 0, [0, 1, 2], Vec3::new(0.6, 0.9, 0.45)).unwrap();
+        let wrong = VirtualMarker {
+            coords: [0.0, 0.0, 0.0],
+            ..truth.clone()
+        };
+        let names = model.parameters.iter().map(|p| p.name.clone()).collect();
+        let mut track = Track::new(names, 60.0, 0.0).unwrap();
+        let mut points = Vec::new();
+        let mut pose = model.rest_pose();
+        for i in 0..20 {
+            let mut y = vec![0.0f32; model.parameters.len()];
+            y[0] = (i as f32 * 0.3).sin();
+            y[1] = (i as f32 * 0.17).cos() - 0.5;
+            model.deform(&y, &mut pose);
+            points.push(vec![Some(truth.position(&pose).as_dvec3())]);
+            track.push_frame(&y).unwrap();
+        }
+        let fitted = Fitted {
+            track,
+            residual: Vec::new(),
+            marker_residual: Vec::new(),
+            frames_fitted: 20,
+            iterations: 0,
+            evaluations: 0,
+            per_point: Vec::new(),
+            point_residual: Vec::new(),
+        };
+        let prepared = Prepared {
+            names: vec!["a".into()],
+            planar: vec![false],
+            measured: vec![Vec::new(); 20],
+            speech: vec![true; 20],
+            bilabial: vec![false; 20],
+            points,
+        };
+        let got = refine_markers(&s, &[prepared], &[fitted], std::slice::from_ref(&wrong));
+        let at = |m: &VirtualMarker| m.position(&rest);
+        assert!((at(&wrong) - at(&truth)).length() > 0.5, "the start is off");
+        assert!(
+            (at(&got[0]) - at(&truth)).length() < 1e-3,
+            "{} vs {}",
+            at(&got[0]),
+            at(&truth)
+        );
+    }
+}
