@@ -4,117 +4,46 @@
 
 use std::path::Path;
 
-use crate::error::{Error, Result};
-use crate::phoneme::{read_file, ReadOptions, Segment, Timeline};
+use crate::error::Result;
+use crate::phoneme::symbols::is_mocha_symbol;
+use crate::phoneme::{read_bytes, read_file, Format, ReadOptions, SymbolSet, Timeline};
 
-/// The CSTR (MRPA) phone set of MOCHA-TIMIT and its IPA equivalents (British English); `breath`
-/// and `sil` are pauses.
-pub const CSTR_PHONES: [(&str, &str); 48] = [
-    ("sil", "_"),
-    ("breath", "_"),
-    ("p", "p"),
-    ("b", "b"),
-    ("t", "t"),
-    ("d", "d"),
-    ("k", "k"),
-    ("g", "ɡ"),
-    ("ch", "tʃ"),
-    ("jh", "dʒ"),
-    ("f", "f"),
-    ("v", "v"),
-    ("th", "θ"),
-    ("dh", "ð"),
-    ("s", "s"),
-    ("z", "z"),
-    ("sh", "ʃ"),
-    ("zh", "ʒ"),
-    ("h", "h"),
-    ("m", "m"),
-    ("n", "n"),
-    ("ng", "ŋ"),
-    ("l", "l"),
-    ("r", "ɹ"),
-    ("w", "w"),
-    ("y", "j"),
-    ("i", "ɪ"),
-    ("ii", "iː"),
-    ("iy", "i"),
-    ("e", "e"),
-    ("a", "æ"),
-    ("aa", "ɑː"),
-    ("o", "ɒ"),
-    ("oo", "ɔː"),
-    ("u", "ʊ"),
-    ("uu", "uː"),
-    ("uh", "ʌ"),
-    ("@", "ə"),
-    ("@@", "ɜː"),
-    ("ei", "eɪ"),
-    ("ai", "aɪ"),
-    ("oi", "ɔɪ"),
-    ("ou", "əʊ"),
-    ("au", "aʊ"),
-    ("i@", "ɪə"),
-    ("e@", "eə"),
-    ("u@", "ʊə"),
-    ("a@", "ɑː"),
-];
-
-/// The IPA of a CSTR phone.
-pub fn cstr_to_ipa(label: &str) -> Option<&'static str> {
-    CSTR_PHONES
-        .iter()
-        .find(|(c, _)| *c == label)
-        .map(|(_, i)| *i)
-}
-
-/// Parses `start end label` lines (seconds) whose labels are all CSTR phones, mapped to IPA;
-/// `None` when the text is not of that form (another reader's).
-pub fn parse_cstr_lab(name: &str, text: &str) -> Option<Result<Timeline>> {
-    let mut rows = Vec::new();
-    let mut breath = false;
-    for (li, line) in text.lines().enumerate() {
+/// Whether `text` is a MOCHA/CSTR `.lab`: `start end label` lines (seconds) whose labels are all
+/// of the CSTR phone set, with at least one symbol only that set has (`breath`, `@`, `ii`, `uh`),
+/// so that plain IPA or ARPAbet labels that happen to be in it too go to the other readers.
+pub fn is_cstr_lab(text: &str) -> bool {
+    let mut own = false;
+    for line in text.lines() {
         let f: Vec<&str> = line.split_whitespace().collect();
         if f.is_empty() {
             continue;
         }
-        if f.len() != 3 {
-            return None;
+        if f.len() != 3
+            || f[0].parse::<f64>().is_err()
+            || f[1].parse::<f64>().is_err()
+            || !is_mocha_symbol(f[2])
+        {
+            return false;
         }
-        let (a, b) = (f[0].parse::<f64>().ok()?, f[1].parse::<f64>().ok()?);
-        let ipa = cstr_to_ipa(f[2])?;
-        breath |= f[2] == "breath" || f[2].contains('@') || f[2] == "ii" || f[2] == "uh";
-        rows.push((li + 1, a, b, ipa));
+        own |= f[2] == "breath" || f[2].contains('@') || f[2] == "ii" || f[2] == "uh";
     }
-    // Only a file in this phone set's own symbols (not plain IPA/ARPAbet letters that happen to
-    // be in it too).
-    if rows.is_empty() || !breath {
-        return None;
-    }
-    let mut t = Timeline::new();
-    for (line, a, b, ipa) in rows {
-        if let Err(e) = t.push(Segment::new(ipa, a, b)) {
-            return Some(Err(Error::Parse {
-                path: name.into(),
-                message: format!("line {line}: {e}"),
-            }));
-        }
-    }
-    Some(Ok(t))
+    own
 }
 
-/// Reads a label file: a MOCHA/CSTR `.lab` by [`parse_cstr_lab`], anything else by
-/// [`read_file`].
+/// Reads a label file: a MOCHA/CSTR `.lab` (see [`is_cstr_lab`]) with the CSTR phone set
+/// ([`SymbolSet::Mocha`]), anything else by [`read_file`] with the format's own alphabet.
 pub fn read_labels(path: &Path) -> Result<Timeline> {
     if path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("lab"))
     {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        if let Ok(text) = std::str::from_utf8(&bytes) {
-            if let Some(t) = parse_cstr_lab(&path.display().to_string(), text) {
-                return t;
-            }
+        let bytes = crate::limits::read_text_file(path)?;
+        if std::str::from_utf8(&bytes).is_ok_and(is_cstr_lab) {
+            let options = ReadOptions {
+                symbols: Some(SymbolSet::Mocha),
+                ..Default::default()
+            };
+            return read_bytes(&path.display().to_string(), &bytes, Format::Lab, &options);
         }
     }
     read_file(path, None, &ReadOptions::default())
@@ -127,7 +56,12 @@ mod tests {
     #[test]
     fn mocha_labels_map_to_known_phones() {
         let text = "0 0.25 sil\n0.25 0.28 breath\n0.28 0.35 sil\n0.35 0.42 dh\n0.42 0.5 i\n0.5 0.61 s\n0.61 0.64 w\n0.64 0.68 @\n0.68 0.75 z\n0.75 0.92 ii\n1.35 1.42 uh\n1.42 1.67 s\n1.67 2.2 sil\n";
-        let t = parse_cstr_lab("x.lab", text).unwrap().unwrap();
+        assert!(is_cstr_lab(text));
+        let dir = std::env::temp_dir().join(format!("th-cstr-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("x.lab");
+        std::fs::write(&p, text).unwrap();
+        let t = read_labels(&p).unwrap();
         for s in t.segments() {
             assert!(
                 s.is_pause() || crate::phoneme::lookup(&s.phone).is_some(),
@@ -137,13 +71,12 @@ mod tests {
         }
         assert!(t.segments()[0].is_pause());
         assert!(t.segments().iter().any(|s| s.phone == "ð"));
+        assert!(t.segments().iter().any(|s| s.phone == "ʌ"));
         // Plain ARPAbet-like labels without CSTR-only symbols go to the other readers.
-        assert!(parse_cstr_lab("x.lab", "0 1 s\n1 2 t\n").is_none());
-        let bad = "0 0.2 sil\n0.5 0.4 @\n";
-        let e = parse_cstr_lab("x.lab", bad)
-            .unwrap()
-            .unwrap_err()
-            .to_string();
+        assert!(!is_cstr_lab("0 1 s\n1 2 t\n"));
+        std::fs::write(&p, "0 0.2 sil\n0.5 0.4 @\n").unwrap();
+        let e = read_labels(&p).unwrap_err().to_string();
         assert!(e.contains("x.lab") && e.contains("line 2"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

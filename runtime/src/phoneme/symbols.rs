@@ -415,6 +415,12 @@ const MOCHA: &[(&str, &str)] = &[
     ("breath", PAUSE),
 ];
 
+/// Whether `label` is a symbol of the MOCHA/CSTR (mrpa) phone set (pauses count).
+pub fn is_mocha_symbol(label: &str) -> bool {
+    let l = label.trim().to_ascii_lowercase();
+    is_pause(&l) || MOCHA.iter().any(|(k, _)| *k == l)
+}
+
 /// Converts one MOCHA/CSTR (mrpa) label to IPA; a symbol it does not know passes through.
 pub fn mocha_to_ipa(label: &str) -> Vec<String> {
     let l = label.trim().to_ascii_lowercase();
