@@ -256,28 +256,11 @@ pub fn refine_markers(
         .iter()
         .enumerate()
         .map(|(k, m)| {
-            let mut best = (f64::INFINITY, m.clone());
-            for (ci, v) in cands[k].iter().enumerate() {
-                let (ata, atd, dd) = acc[k][ci];
-                if ata.determinant().abs() < 1e-9 {
-                    continue;
-                }
-                let c = ata.inverse() * atd;
-                // Σ |A c − d|² = cᵀ AᵀA c − 2 cᵀ Aᵀd + Σ |d|².
-                let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
-                if r < best.0 {
-                    best = (
-                        r,
-                        VirtualMarker {
-                            name: m.name.clone(),
-                            mesh: m.mesh,
-                            vertices: *v,
-                            coords: [c.x as f32, c.y as f32, c.z as f32],
-                        },
-                    );
-                }
-            }
-            best.1
+            let systems = cands[k]
+                .iter()
+                .zip(&acc[k])
+                .map(|(v, &(ata, atd, dd))| (*v, ata, atd, dd));
+            least_squares_attachment(m, systems, 1e-9, |_| true)
         })
         .collect()
 }
@@ -379,42 +362,59 @@ pub fn refine_coils(
         .enumerate()
         .map(|(k, m)| {
             let rigid = Some(m.mesh) == lower_teeth;
-            let mut best = (f64::INFINITY, m.clone());
-            for (ci, v) in cands[k].iter().enumerate() {
-                let (mut ata, atd, dd, n) = acc[k][ci];
-                if n == 0 {
-                    continue;
-                }
-                if !rigid {
-                    ata.z_axis.z += COIL_HEIGHT_WEIGHT * n as f64;
-                }
-                // A little ridge keeps (s, t) defined where the frames do not.
-                for c in 0..3 {
-                    ata.col_mut(c)[c] += 1e-6 * n as f64;
-                }
-                if ata.determinant().abs() < 1e-12 {
-                    continue;
-                }
-                let c = ata.inverse() * atd;
-                if !rigid && (c.x < -0.25 || c.y < -0.25 || c.x + c.y > 1.25) {
-                    continue; // off its triangle: another candidate covers it
-                }
-                let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
-                if r < best.0 {
-                    best = (
-                        r,
-                        VirtualMarker {
-                            name: m.name.clone(),
-                            mesh: m.mesh,
-                            vertices: *v,
-                            coords: [c.x as f32, c.y as f32, c.z as f32],
-                        },
-                    );
-                }
-            }
-            best.1
+            let systems = cands[k].iter().zip(&acc[k]).filter(|(_, e)| e.3 > 0).map(
+                |(v, &(mut ata, atd, dd, n))| {
+                    if !rigid {
+                        ata.z_axis.z += COIL_HEIGHT_WEIGHT * n as f64;
+                    }
+                    // A little ridge keeps (s, t) defined where the frames do not.
+                    for c in 0..3 {
+                        ata.col_mut(c)[c] += 1e-6 * n as f64;
+                    }
+                    (*v, ata, atd, dd)
+                },
+            );
+            // Off its triangle: another candidate covers it.
+            least_squares_attachment(m, systems, 1e-12, |c| {
+                rigid || !(c.x < -0.25 || c.y < -0.25 || c.x + c.y > 1.25)
+            })
         })
         .collect()
+}
+
+/// The candidate triangle whose least-squares eq. 7 coordinates `c = (AᵀA)⁻¹ Aᵀd` leave the
+/// smallest residual `Σ |A c − d|² = cᵀ AᵀA c − 2 cᵀ Aᵀd + Σ |d|²`, as `m` re-attached; `m`
+/// itself when no candidate qualifies (a system with |det| below `min_det`, or coordinates
+/// `accept` refuses). Each candidate is `(v1 v2 v3, AᵀA, Aᵀd, Σ |d|²)`.
+fn least_squares_attachment(
+    m: &VirtualMarker,
+    systems: impl Iterator<Item = ([u32; 3], glam::DMat3, DVec3, f64)>,
+    min_det: f64,
+    accept: impl Fn(DVec3) -> bool,
+) -> VirtualMarker {
+    let mut best = (f64::INFINITY, m.clone());
+    for (v, ata, atd, dd) in systems {
+        if ata.determinant().abs() < min_det {
+            continue;
+        }
+        let c = ata.inverse() * atd;
+        if !accept(c) {
+            continue;
+        }
+        let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
+        if r < best.0 {
+            best = (
+                r,
+                VirtualMarker {
+                    name: m.name.clone(),
+                    mesh: m.mesh,
+                    vertices: v,
+                    coords: [c.x as f32, c.y as f32, c.z as f32],
+                },
+            );
+        }
+    }
+    best.1
 }
 
 #[cfg(test)]
