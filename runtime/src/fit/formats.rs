@@ -231,16 +231,7 @@ fn map_channels(
     let mut names = Vec::new();
     let mut coils = Vec::new();
     let mut has_z = false;
-    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (coil, cols) = item
-            .split_once('=')
-            .ok_or_else(|| Error::Invalid(format!("channel map `{item}`: expected COIL=X:Y")))?;
-        let coil = coil_name(coil);
-        if names.contains(&coil) {
-            return Err(Error::Invalid(format!(
-                "channel map: coil `{coil}` is mapped twice"
-            )));
-        }
+    for (item, coil, cols) in channel_items(spec, "COIL=X:Y")? {
         let parts: Vec<&str> = cols.split(':').collect();
         if !(2..=3).contains(&parts.len()) {
             return Err(Error::Invalid(format!(
@@ -286,6 +277,26 @@ fn map_channels(
         coils,
         has_z,
     })
+}
+
+/// The items of a channel map (`COIL=VALUE,…`) as `(item, coil, VALUE)`, the coil's name
+/// resolved by [`coil_name`]; an item without `=` (`form` names what was expected) or a coil
+/// mapped twice is an error.
+fn channel_items<'a>(spec: &'a str, form: &str) -> Result<Vec<(&'a str, String, &'a str)>> {
+    let mut items: Vec<(&str, String, &str)> = Vec::new();
+    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (coil, value) = item
+            .split_once('=')
+            .ok_or_else(|| Error::Invalid(format!("channel map `{item}`: expected {form}")))?;
+        let coil = coil_name(coil);
+        if items.iter().any(|(_, c, _)| *c == coil) {
+            return Err(Error::Invalid(format!(
+                "channel map: coil `{coil}` is mapped twice"
+            )));
+        }
+        items.push((item, coil, value));
+    }
+    Ok(items)
 }
 
 /// The device axes as (index, sign) for forward, up, left.
@@ -345,16 +356,7 @@ fn map_sensors_inner(
 ) -> Result<EmaRecording> {
     let mut names = Vec::new();
     let mut coils: Vec<Vec<Option<DVec3>>> = Vec::new();
-    for item in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (coil, sensor) = item
-            .split_once('=')
-            .ok_or_else(|| Error::Invalid(format!("channel map `{item}`: expected COIL=SENSOR")))?;
-        let coil = coil_name(coil);
-        if names.contains(&coil) {
-            return Err(Error::Invalid(format!(
-                "channel map: coil `{coil}` is mapped twice"
-            )));
-        }
+    for (item, coil, sensor) in channel_items(spec, "COIL=SENSOR")? {
         let sensor = sensor.trim();
         let si = match sensor.parse::<usize>() {
             Ok(i) if i >= 1 && i <= s.names.len() => i - 1,
