@@ -417,22 +417,8 @@ impl Renderer {
         let (w, h) = (settings.width, settings.height);
         let (msaa, resolve, resolve_view, depth, readback) =
             gpu.scoped("creating the render targets", |dev| {
-                let extent = wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                };
                 let texture = |label, format, samples, usage| {
-                    dev.create_texture(&wgpu::TextureDescriptor {
-                        label: Some(label),
-                        size: extent,
-                        mip_level_count: 1,
-                        sample_count: samples,
-                        dimension: wgpu::TextureDimension::D2,
-                        format,
-                        usage,
-                        view_formats: &[],
-                    })
+                    target_texture(dev, label, [w, h], format, samples, usage)
                 };
                 let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
                 let resolve = texture(
@@ -681,20 +667,7 @@ impl Renderer {
             ];
             let targets = self.gpu.scoped("creating the mouth box targets", |dev| {
                 let texture = |label, format, samples, usage| {
-                    dev.create_texture(&wgpu::TextureDescriptor {
-                        label: Some(label),
-                        size: wgpu::Extent3d {
-                            width: cap[0],
-                            height: cap[1],
-                            depth_or_array_layers: 1,
-                        },
-                        mip_level_count: 1,
-                        sample_count: samples,
-                        dimension: wgpu::TextureDimension::D2,
-                        format,
-                        usage,
-                        view_formats: &[],
-                    })
+                    target_texture(dev, label, cap, format, samples, usage)
                 };
                 let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
                 let msaa = texture(
@@ -1104,6 +1077,31 @@ fn check_out(s: &RenderSettings, len: usize, stride: usize) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// A 2D render-target texture of `size` pixels (one mip level).
+fn target_texture(
+    dev: &wgpu::Device,
+    label: &str,
+    size: [u32; 2],
+    format: wgpu::TextureFormat,
+    samples: u32,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    dev.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: size[0],
+            height: size[1],
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: samples,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
 }
 
 #[cfg(test)]
