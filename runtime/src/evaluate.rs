@@ -306,11 +306,8 @@ fn fit_line(x: &[f64], y: &[f64]) -> Option<(f64, f64, f64, f64, usize)> {
         syy += (b - my) * (b - my);
         sxy += (a - mx) * (b - my);
     }
-    let scale = 1e-12 * (1.0 + mx.abs().max(my.abs())).powi(2) * nf;
-    if sxx <= scale || syy <= scale {
-        return None;
-    }
-    let r = sxy / (sxx * syy).sqrt();
+    let (xs, ys): (Vec<f64>, Vec<f64>) = pairs().unzip();
+    let r = crate::analysis::correlation(&xs, &ys)?;
     let g = sxy / sxx;
     let a = my - g * mx;
     let rss = (syy - g * sxy).max(0.0);

@@ -55,25 +55,35 @@ impl LinearEstimator {
     }
 }
 
-/// Pearson's correlation coefficient of two equally long series (0 when either is constant).
-pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
+/// Pearson's correlation coefficient over the first `min(a.len(), b.len())` pairs: the one
+/// correlation of the crate (analysis, fit accuracy, evaluation, training). `None` where it is
+/// undefined: fewer than two pairs, a non-finite value, or a side without variance (its sum of
+/// squared deviations at most 1e-12 of its scale, so that rounding noise on a constant series is
+/// not read as signal). Callers say what an undefined r means to them.
+pub fn correlation(a: &[f64], b: &[f64]) -> Option<f64> {
     let n = a.len().min(b.len());
     if n < 2 {
-        return 0.0;
+        return None;
     }
-    let ma = a[..n].iter().sum::<f64>() / n as f64;
-    let mb = b[..n].iter().sum::<f64>() / n as f64;
+    let (a, b) = (&a[..n], &b[..n]);
+    let nf = n as f64;
+    let ma = a.iter().sum::<f64>() / nf;
+    let mb = b.iter().sum::<f64>() / nf;
+    if !(ma.is_finite() && mb.is_finite()) {
+        return None;
+    }
     let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for i in 0..n {
-        let (da, db) = (a[i] - ma, b[i] - mb);
+    for (x, y) in a.iter().zip(b) {
+        let (da, db) = (x - ma, y - mb);
         sab += da * db;
         saa += da * da;
         sbb += db * db;
     }
-    if saa <= 0.0 || sbb <= 0.0 {
-        return 0.0;
+    let scale = |m: f64| 1e-12 * (1.0 + m.abs()).powi(2) * nf;
+    if saa <= scale(ma) || sbb <= scale(mb) {
+        return None;
     }
-    sab / (saa * sbb).sqrt()
+    Some((sab / (saa * sbb).sqrt()).clamp(-1.0, 1.0))
 }
 
 /// The jackknife prediction of `ys` from `xs`: the rows are split into `parts` contiguous parts;
@@ -107,7 +117,8 @@ pub fn column_correlations(predicted: &[Vec<f64>], measured: &[Vec<f64>]) -> Vec
         .map(|c| {
             let a: Vec<f64> = predicted.iter().map(|r| r[c]).collect();
             let b: Vec<f64> = measured.iter().map(|r| r[c]).collect();
-            correlation(&a, &b)
+            // A constant column predicts nothing: 0, as the paper's table counts it.
+            correlation(&a, &b).unwrap_or(0.0)
         })
         .collect()
 }
@@ -233,7 +244,19 @@ mod tests {
         for c in column_correlations(&pred, &ys) {
             assert!((c - 1.0).abs() < 1e-9, "{c}");
         }
-        assert!((correlation(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]) + 1.0).abs() < 1e-12);
+        assert!((correlation(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]).unwrap() + 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn correlation_is_undefined_on_degenerate_input() {
+        assert_eq!(correlation(&[], &[]), None);
+        assert_eq!(correlation(&[1.0], &[2.0]), None);
+        assert_eq!(correlation(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]), None);
+        assert_eq!(correlation(&[0.3; 5], &[0.3 + 1e-17; 5]), None);
+        assert_eq!(correlation(&[1.0, f64::NAN], &[1.0, 2.0]), None);
+        // Unequal lengths: the common prefix.
+        let r = correlation(&[1.0, 2.0, 3.0, 9.0], &[2.0, 4.0, 6.0]).unwrap();
+        assert!((r - 1.0).abs() < 1e-12);
     }
 
     #[test]

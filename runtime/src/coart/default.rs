@@ -374,6 +374,14 @@ fn constraints() -> Vec<Constraint> {
     ]
 }
 
+impl Mapping {
+    /// The embedded default mapping (see [`default_mapping`]). Defined here, beside the table,
+    /// so that `mapping.rs` (the format) does not depend on this module (the defaults).
+    pub fn default_mapping() -> Mapping {
+        default_mapping()
+    }
+}
+
 /// The embedded default mapping: every phone of the inventory, the twelve articulatory
 /// parameters, exponent 1, threshold 0.001, and closure/contact constraints for bilabials,
 /// labiodentals, alveolars and velars.

@@ -278,11 +278,6 @@ pub struct Undershoot {
 }
 
 impl Mapping {
-    /// The embedded default mapping (see [`super::default_mapping`]).
-    pub fn default_mapping() -> Mapping {
-        super::default::default_mapping()
-    }
-
     /// Parses and validates mapping JSON; `name` names the input in errors.
     pub fn from_json(name: &str, text: &str) -> Result<Mapping> {
         let m: Mapping = serde_json::from_str(text).map_err(|e| {

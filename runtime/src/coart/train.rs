@@ -520,34 +520,12 @@ fn score(
             ParamScore {
                 name: trained.parameters[p].clone(),
                 rmse: rmse(se),
-                correlation: pearson(pred, obs),
+                correlation: crate::analysis::correlation(pred, obs).unwrap_or(f64::NAN),
                 rmse_initial: rmse(*old),
                 frames: n,
             }
         })
         .collect())
-}
-
-/// Pearson correlation of `a` and `b` (NaN when either is constant or empty).
-pub fn pearson(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    if n == 0 {
-        return f64::NAN;
-    }
-    let ma = a[..n].iter().sum::<f64>() / n as f64;
-    let mb = b[..n].iter().sum::<f64>() / n as f64;
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for i in 0..n {
-        let (x, y) = (a[i] - ma, b[i] - mb);
-        sab += x * y;
-        saa += x * x;
-        sbb += y * y;
-    }
-    if saa <= 0.0 || sbb <= 0.0 {
-        f64::NAN
-    } else {
-        sab / (saa * sbb).sqrt()
-    }
 }
 
 #[cfg(test)]

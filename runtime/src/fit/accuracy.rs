@@ -94,7 +94,8 @@ pub fn accuracy(
         .map(|k| {
             (
                 model.parameters[k].name.clone(),
-                crate::analysis::correlation(&fit_cols[k], &true_cols[k]),
+                // A parameter held constant recovers nothing of the truth: 0.
+                crate::analysis::correlation(&fit_cols[k], &true_cols[k]).unwrap_or(0.0),
             )
         })
         .collect();

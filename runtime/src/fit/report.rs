@@ -347,7 +347,7 @@ pub fn coil_checks(res: &Resynthesis) -> Vec<(String, f64)> {
                 }
             }
         }
-        out.push((name, crate::analysis::correlation(&a, &b)));
+        out.push((name, crate::analysis::correlation(&a, &b).unwrap_or(0.0)));
     }
     out
 }
