@@ -6,7 +6,7 @@
 set -e
 OUT=${1:-target/paper-pipeline}
 SEED=${2:-1}
-cargo build --release -p talkinghead
+cargo build --release -p talkinghead-cli
 TH=target/release/talkinghead
 $TH simulate --corpus all --out "$OUT/session" --seed "$SEED"
 # --refine-markers 4: beyond the paper's eq. 7 (see docs/recordings.md); 0 fits exactly as the paper.

@@ -18,7 +18,7 @@ if [ ! -f "$EMA" ] || [ ! -f "$LABELS" ]; then
     echo "real-data-fit: skipped: $EMA or $LABELS is absent (the development data is not part of the project)"
     exit 0
 fi
-cargo build --release -p talkinghead --bin talkinghead
+cargo build --release -p talkinghead-cli --bin talkinghead
 TH=target/release/talkinghead
 rm -rf "$OUT"
 # shellcheck disable=SC2086

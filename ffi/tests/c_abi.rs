@@ -227,6 +227,43 @@ fn abi_test(mode: Mode, render: bool) {
     assert!(out.contains("all checks passed"), "{out}");
 }
 
+/// The library (and so `libtalkinghead.so`) depends on neither the argument parser nor the
+/// progress bars: those belong to the command-line tool's own crate (`cli/`).
+#[test]
+fn the_library_does_not_depend_on_the_cli_crates() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    for package in ["talkinghead", "talkinghead-ffi"] {
+        let out = Command::new(&cargo)
+            .current_dir(&root)
+            .args([
+                "tree",
+                "--offline",
+                "-e",
+                "normal",
+                "--prefix",
+                "none",
+                "-p",
+                package,
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let tree = String::from_utf8_lossy(&out.stdout);
+        assert!(tree.contains("wgpu"), "{tree}");
+        for crate_name in ["clap ", "clap_builder ", "indicatif "] {
+            assert!(
+                !tree.lines().any(|l| l.starts_with(crate_name)),
+                "{package} depends on {crate_name}"
+            );
+        }
+    }
+}
+
 #[test]
 fn abi_from_c_plain() {
     abi_test(Mode::Plain, true);
@@ -661,7 +698,7 @@ mod dynamic {
 /// Layers and a callback source from C (the closure constraint applied after the layers), and
 /// a track with an offset dumped through `th_head_dump`: the same frame count (the track's own
 /// length at its rate: `start + frames / rate`) and bit-identical frames to the library's
-/// `Head::dump` of the same input, which `runtime/tests/render.rs` checks against the CLI's
+/// `Head::dump` of the same input, which `cli/tests/render.rs` checks against the CLI's
 /// `render --track … --layer …` (so the C ABI and the CLI agree).
 #[test]
 fn layers_and_callback_sources_from_c_and_the_dump_equals_the_librarys() {

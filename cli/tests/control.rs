@@ -10,7 +10,7 @@ use talkinghead::Model;
 
 fn data(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/vcv")
+        .join("../runtime/tests/data/vcv")
         .join(name)
 }
 

@@ -3,7 +3,7 @@
 //! seconds per wall-clock second; targets ≥ 2 at 60 fps and ≥ 4 at 30 fps on two cores
 //! without a GPU, i.e. on lavapipe: `WGPU_BACKEND=vulkan`).
 //!
-//! `cargo bench -p talkinghead --bench say` runs the `talkinghead` binary (startup, model,
+//! `cargo bench -p talkinghead-cli --bench say` runs the `talkinghead` binary (startup, model,
 //! GPU set-up, synthesis, rendering, encoding: the whole command) `RUNS` times per case and
 //! prints the median. On a shared machine the wall clock varies with the load, so it also
 //! prints the children's CPU time (the command, lavapipe's threads, ffmpeg) and the factor that

@@ -1,7 +1,7 @@
 //! Rendering tests on the software Vulkan adapter (lavapipe): golden images of the default
 //! head, pixels that must (and must not) change, readback strides, frames in flight, sinks.
 //!
-//! Golden images live in `tests/golden/*.png`. A comparison passes when fewer than
+//! Golden images live in `runtime/tests/golden/*.png`. A comparison passes when fewer than
 //! [`MAX_DIFFERENT_FRACTION`] of the pixels differ by more than [`CHANNEL_TOLERANCE`] in any
 //! channel. A missing reference fails, unless `TALKINGHEAD_UPDATE_GOLDEN=1`, which writes it
 //! (and rewrites any that differ). A failing comparison writes `NAME.actual.png` and
@@ -526,9 +526,11 @@ fn diff_image(a: &Image, b: &Image) -> (usize, Image) {
     (different, diff)
 }
 
-/// Compares `actual` with `tests/golden/NAME.png` (see the module's doc for the rule).
+/// Compares `actual` with `runtime/tests/golden/NAME.png` (see the module's doc for the rule).
 fn check_golden(name: &str, actual: &Image) {
-    let golden = manifest().join("tests/golden").join(format!("{name}.png"));
+    let golden = manifest()
+        .join("../runtime/tests/golden")
+        .join(format!("{name}.png"));
     let update = std::env::var("TALKINGHEAD_UPDATE_GOLDEN").is_ok_and(|v| v == "1");
     let failures = manifest().join("../target/golden-failures");
     let reference = match Image::load_png(&golden) {
