@@ -27,6 +27,7 @@ pub mod pipeline;
 pub mod render;
 pub mod track;
 pub mod tts;
+pub mod weights;
 
 pub use coart::{Evaluator, Mapping, Stream};
 pub use error::{Error, Result};
