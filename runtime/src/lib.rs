@@ -25,6 +25,7 @@ pub mod model;
 pub mod phoneme;
 pub mod pipeline;
 pub mod render;
+pub mod send;
 pub mod track;
 pub mod tts;
 pub mod weights;

@@ -398,3 +398,117 @@ fn voices_by_language_and_name_and_unknown_ones_fail() {
     assert!(m.contains("no-such-voice") && m.contains("sv"), "{m}");
     assert_eq!(e.sample_rate(), 22050);
 }
+
+/// `play --send`: every frame's ARKit and Oculus weights arrive on localhost as VMC (OSC) and
+/// as JSON lines while the utterance plays; their times follow the play clock (the virtual
+/// clock without an audio device) and their content follows the speech.
+#[test]
+fn play_sends_vmc_and_json_lines_on_the_clock() {
+    use std::net::UdpSocket;
+    use std::time::{Duration, Instant};
+    use talkinghead::send::osc::{decode, Arg};
+    let listen = || {
+        let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+        s.set_read_timeout(Some(Duration::from_millis(200)))
+            .unwrap();
+        s
+    };
+    let (osc, jsonl) = (listen(), listen());
+    let urls = [
+        format!("osc://127.0.0.1:{}", osc.local_addr().unwrap().port()),
+        format!("jsonl://127.0.0.1:{}", jsonl.local_addr().unwrap().port()),
+    ];
+    let receive = |s: UdpSocket| {
+        std::thread::spawn(move || {
+            let mut got: Vec<(Instant, Vec<u8>)> = Vec::new();
+            let mut buf = vec![0u8; 65536];
+            let mut idle = 0;
+            while idle < 100 {
+                match s.recv(&mut buf) {
+                    Ok(n) => {
+                        got.push((Instant::now(), buf[..n].to_vec()));
+                        idle = 0;
+                    }
+                    Err(_) => idle += 1,
+                }
+            }
+            got
+        })
+    };
+    let (osc_rx, json_rx) = (receive(osc), receive(jsonl));
+    let out = tmp("play_send.y4m");
+    let o = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args([
+            "play",
+            "Peter pratar om boken",
+            "--voice",
+            "sv",
+            "--no-audio",
+        ])
+        .args(["--size", "64x48", "--samples", "1", "--fps", "30", "--out"])
+        .arg(&out)
+        .args([
+            "--weights",
+            "arkit,oculus",
+            "--send",
+            &urls[0],
+            "--send",
+            &urls[1],
+        ])
+        .output()
+        .expect("run talkinghead");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let packets = osc_rx.join().unwrap();
+    let lines = json_rx.join().unwrap();
+    assert!(packets.len() >= 15, "{} packets\n{err}", packets.len());
+    assert_eq!(packets.len(), lines.len());
+    let t0 = packets[0].0;
+    let mut frames = Vec::new();
+    for (arrived, p) in &packets {
+        let msgs = decode(p).expect("OSC");
+        let t = msgs
+            .iter()
+            .find(|m| m.address == "/VMC/Ext/T")
+            .and_then(|m| match m.args[..] {
+                [Arg::Float(t)] => Some(t as f64),
+                _ => None,
+            })
+            .expect("/VMC/Ext/T");
+        let vals: Vec<(String, f32)> = msgs
+            .iter()
+            .filter(|m| m.address == "/VMC/Ext/Blend/Val")
+            .map(|m| match &m.args[..] {
+                [Arg::Str(n), Arg::Float(v)] => (n.clone(), *v),
+                _ => panic!("{m:?}"),
+            })
+            .collect();
+        assert_eq!(vals.len(), 52 + 15);
+        assert_eq!(msgs.last().unwrap().address, "/VMC/Ext/Blend/Apply");
+        assert!(vals.iter().all(|(_, v)| (0.0..=1.0).contains(v)));
+        let get = |n: &str| vals.iter().find(|(k, _)| k == n).unwrap().1;
+        frames.push(((*arrived - t0).as_secs_f64(), t, get("jawOpen"), get("PP")));
+    }
+    // Times increase, and the packets arrive as the clock runs: arrival − t stays constant
+    // to within the render jitter.
+    assert!(frames.windows(2).all(|w| w[1].1 > w[0].1), "{frames:?}");
+    let lag: Vec<f64> = frames.iter().map(|f| f.0 - f.1).collect();
+    let spread =
+        lag.iter().cloned().fold(f64::MIN, f64::max) - lag.iter().cloned().fold(f64::MAX, f64::min);
+    assert!(
+        spread < 0.15,
+        "arrival − t spread {spread:.3} s: {frames:?}"
+    );
+    let span = frames.last().unwrap().1 - frames[0].1;
+    assert!(span > 0.8, "the frames cover {span:.2} s");
+    // The speech shows: the jaw opens for the vowels, PP wins somewhere (/p b/).
+    assert!(frames.iter().any(|f| f.2 > 0.2), "{frames:?}");
+    assert!(frames.iter().any(|f| f.3 > 0.4), "{frames:?}");
+    // The JSON lines carry the same frames.
+    for ((_, l), f) in lines.iter().zip(&frames) {
+        let v: serde_json::Value = serde_json::from_slice(l).expect("JSON line");
+        assert!(l.ends_with(b"\n"));
+        assert!((v["t"].as_f64().unwrap() - f.1).abs() < 1e-3);
+        assert!((v["weights"]["jawOpen"].as_f64().unwrap() - f.2 as f64).abs() < 1e-3);
+    }
+}

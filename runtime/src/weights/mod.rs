@@ -12,6 +12,7 @@
 pub mod channels;
 pub mod features;
 pub mod fit;
+pub mod track;
 
 use std::sync::OnceLock;
 

@@ -22,6 +22,7 @@ mod stdout;
 mod still_cmd;
 mod train_cmd;
 mod video_args;
+mod weights_args;
 
 use std::process::ExitCode;
 

@@ -11,6 +11,7 @@ use clap::Args;
 use talkinghead::audio::{Audio, Clock, OffsetReport, Playback, VirtualClock};
 use talkinghead::pipeline::refuse_overwrite;
 use talkinghead::render::{open_sink, Gpu, RenderSettings, VideoFormat};
+use talkinghead::send::Sender;
 use talkinghead::tts::{Espeak, EventTiming, Feeder, PhonemeEvent};
 use talkinghead::{Error, Head, Result};
 
@@ -61,6 +62,13 @@ pub struct PlayArgs {
     /// system) TTS streams them, so that events keep arriving while the head plays.
     #[arg(long)]
     tts_realtime: bool,
+    /// Send every frame's weights over UDP as it is rendered: osc://HOST:PORT (VMC protocol)
+    /// or jsonl://HOST:PORT (JSON lines); repeatable.
+    #[arg(long)]
+    send: Vec<String>,
+    /// The weights --send sends: arkit, oculus, azure, comma-separated (default arkit).
+    #[arg(long, value_delimiter = ',')]
+    weights: Vec<String>,
 }
 
 enum Source {
@@ -81,6 +89,19 @@ impl AnyClock {
             AnyClock::Virtual(None, off) => *off,
         }
     }
+}
+
+/// The `--send` targets, sending the `--weights` standards.
+fn open_senders(a: &PlayArgs, model: &talkinghead::Model) -> Result<Vec<Sender>> {
+    let wa = crate::weights_args::WeightArgs {
+        weights: a.weights.clone(),
+        weights_out: None,
+    };
+    let standards = wa.standards(true)?;
+    a.send
+        .iter()
+        .map(|url| Sender::open(url, model, &standards))
+        .collect()
 }
 
 /// Runs `play`.
@@ -107,6 +128,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
     let mut head = Head::with_mapping(model, mapping)?;
     a.video.add_layers(&mut head)?;
     let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
+    let mut senders = open_senders(&a, head.model())?;
     let lookahead = head.lookahead();
 
     // The source: a TTS thread streaming chunks, or a label file with its WAV.
@@ -306,6 +328,9 @@ pub fn run(a: PlayArgs) -> Result<()> {
         }
         head.advance(t - lookahead.max(0.0) - 1.0)?;
         head.render_at(t, &mut rgba, stride)?;
+        for s in &mut senders {
+            s.send_at(&mut head, t)?;
+        }
         sink.write_frame(&rgba, stride)?;
         let done = Instant::now();
         report.add(t, clock.time());

@@ -52,6 +52,8 @@ pub struct RenderArgs {
     /// under a temporary name and renamed into place when complete.
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    weights: crate::weights_args::WeightArgs,
 }
 
 /// Duration of a WAV file in seconds (the library's one reader).
@@ -72,6 +74,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
         .map(PathBuf::as_path)
         .collect();
     refuse_overwrite(&a.out, &inputs)?;
+    if let Some(w) = a.weights.out() {
+        refuse_overwrite(w, &inputs)?;
+    }
     let model = load_model(a.model.as_ref())?;
     let mut head = Head::new(model)?;
     // The source of parameters: the labels through the batch evaluator, or the track.
@@ -104,6 +109,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     a.video.add_layers(&mut head)?;
     let audio_end = a.audio.as_deref().map(wav_duration).transpose()?;
     let frames = head.frame_count(a.fps, None, audio_end)?;
+    a.weights.write(&head, frames, a.fps)?;
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,

@@ -4,12 +4,10 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use talkinghead::audio::WavFormat;
-use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
 use talkinghead::pipeline::output::commit_all;
 use talkinghead::pipeline::{refuse_overwrite, Staged};
 use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
 use talkinghead::render::{Gpu, RenderSettings, VideoFormat};
-use talkinghead::track::Track;
 use talkinghead::tts::{speak, Espeak, EventTiming};
 use talkinghead::{Error, Head, Result};
 
@@ -54,6 +52,8 @@ pub struct SayArgs {
     /// Use eSpeak NG's event times as they are (no closure correction for /p t k/).
     #[arg(long)]
     raw_event_timing: bool,
+    #[command(flatten)]
+    weights: crate::weights_args::WeightArgs,
 }
 
 /// Where the WAV goes for an output path: FILE.wav beside a file, DIR/audio.wav in a folder
@@ -111,9 +111,14 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         .flatten()
         .map(PathBuf::as_path)
         .collect();
-    for out in [Some(&out), Some(&wav), a.track_out.as_ref()]
-        .into_iter()
-        .flatten()
+    for out in [
+        Some(out.as_path()),
+        Some(&wav),
+        a.track_out.as_deref(),
+        a.weights.out(),
+    ]
+    .into_iter()
+    .flatten()
     {
         refuse_overwrite(out, &inputs)?;
     }
@@ -169,8 +174,16 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         utt.audio.write(&wav_now, WavFormat::Int16)?;
     }
     if let Some(t) = &a.track_out {
-        write_track(&head, frames, a.fps, t)?;
+        // The weights go into the track unless they have a file of their own.
+        let standards = if a.weights.out().is_some() {
+            Vec::new()
+        } else {
+            a.weights.standards(false)?
+        };
+        talkinghead::weights::track::weight_track(&head, &standards, frames, a.fps, true)?
+            .write(t)?;
     }
+    a.weights.write(&head, frames, a.fps)?;
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,
@@ -204,28 +217,4 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         wav.display()
     );
     Ok(())
-}
-
-/// Writes the parameters (with the layers) and measures of every frame.
-fn write_track(head: &Head, frames: u64, fps: f64, path: &Path) -> Result<()> {
-    let model = head.model();
-    let mut names: Vec<String> = model
-        .parameter_names()
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let np = names.len();
-    names.extend(MEASURE_NAMES.iter().map(|s| s.to_string()));
-    let mut track = Track::new(names, fps, 0.0)?;
-    let set = MeasureSet::new(model);
-    let mut pose = model.rest_pose();
-    let mut frame = vec![0.0f32; np + MEASURE_NAMES.len()];
-    for i in 0..frames {
-        let t = i as f64 / fps;
-        head.params_at(t, &mut frame[..np])?;
-        model.deform(&frame[..np], &mut pose);
-        frame[np..].copy_from_slice(&set.measure(&pose).values());
-        track.push_frame(&frame)?;
-    }
-    track.write(path)
 }
