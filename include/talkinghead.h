@@ -75,6 +75,15 @@
 // The head cut at the midsagittal plane, seen from the cut.
 #define TH_VIEW_CUTAWAY 4
 
+// ARKit's 52 blendshape weights (`eyeBlinkLeft` … `tongueOut`), each 0..1.
+#define TH_WEIGHTS_ARKIT 0
+
+// The Oculus/Meta 15 visemes (`sil`, `PP`, … `ou`), each 0..1, summing to 1.
+#define TH_WEIGHTS_OCULUS 1
+
+// Azure's viseme ID: one channel, `azure_viseme`, an integer 0..21 as a float.
+#define TH_WEIGHTS_AZURE 2
+
 // The result of every fallible call. Values are numbered in blocks and never reused:
 // 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering;
 // 400s audio; 500s text-to-speech.
@@ -136,6 +145,9 @@ typedef struct th_audio th_audio;
 
 // A talking head (opaque): a model, its parameter source, and optionally a renderer.
 typedef struct th_head th_head;
+
+// A live sender of weights over UDP (opaque), made by `th_sender_new` for one head's model.
+typedef struct th_sender th_sender;
 
 // A log callback: `user_data` as given to `th_set_log_callback`, the level (`TH_LOG_*`), and
 // the message as UTF-8 bytes (`message[0..len]`, not NUL-terminated, valid only during the
@@ -587,6 +599,60 @@ struct th_dump_options th_dump_options_default(void);
 th_status th_head_dump(struct th_head *head,
                        const struct th_dump_options *options,
                        uint64_t *frames);
+
+// The number of channels of `standard` (52, 15, 1) into `*count`.
+//
+// # Safety
+// `count` writable.
+th_status th_weights_channel_count(uint32_t standard_id, size_t *count);
+
+// Channel `index` of `standard`'s name (`"jawOpen"`, `"PP"`, `"azure_viseme"`), a static
+// NUL-terminated string; NULL for an unknown standard or an index out of range.
+const char *th_weights_channel_name(uint32_t standard_id, size_t index);
+
+// Evaluates `standard`'s weights at `t` seconds into `out[0..len]` (`len` ≥ the channel
+// count; that many are written, in `th_weights_channel_name`'s order). Computed from the
+// head's state (parameters and articulatory measures), not from the phone; expression
+// parameters the model lacks leave their channels at 0.
+//
+// # Safety
+// `head` a live handle; `out` writable for `len` floats.
+th_status th_head_eval_weights(struct th_head *head,
+                               uint32_t standard_id,
+                               double t,
+                               float *out,
+                               size_t len);
+
+// Opens a sender of the weights of `standards[0..count]` (`TH_WEIGHTS_…`; each frame carries
+// their channels in that order) to `url` (UTF-8, `url_len` bytes): `osc://HOST:PORT` sends
+// the VMC protocol (`/VMC/Ext/Blend/Val name value` per channel, then
+// `/VMC/Ext/Blend/Apply`, one OSC bundle a frame; `/VMC/Ext/Bone/Pos` for `Head` when the
+// model has head parameters), `jsonl://HOST:PORT` one JSON line a frame. On success `*out`
+// gets the handle (free it with `th_sender_free`).
+//
+// # Safety
+// `head` a live handle; `url` readable for `url_len` bytes; `standards` readable for `count`
+// values; `out` writable.
+th_status th_sender_new(struct th_head *head,
+                        const char *url,
+                        size_t url_len,
+                        const uint32_t *standards,
+                        size_t count,
+                        struct th_sender **out);
+
+// Sends one frame: `head`'s weights at `t` seconds (its clock: the audio time the frame
+// shows). A target nobody listens on yet is not an error.
+//
+// # Safety
+// `sender` a live handle from `th_sender_new`; `head` a live handle; neither used by another
+// thread now.
+th_status th_sender_send(struct th_sender *sender, struct th_head *head, double t);
+
+// Frees a sender; NULL does nothing.
+//
+// # Safety
+// `sender` NULL or a live handle from `th_sender_new`, not used afterwards.
+void th_sender_free(struct th_sender *sender);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -25,6 +25,7 @@ pub mod log;
 pub mod mesh;
 pub mod render;
 pub mod status;
+pub mod weights;
 
 use std::ffi::{c_char, c_void};
 

@@ -2,7 +2,13 @@
  * Usage: abi_test MODEL.glb MAPPING.json TRACK.tsv LABELS.pho STEREO.wav OUT_DIR [render]
  * (STEREO.wav: 16 kHz, 2 channels, 1600 frames, left 0.5, right -0.25, 32-bit float)
  * Exits 0 when every check passes; prints the first failure otherwise. */
+#define _POSIX_C_SOURCE 200112L /* sockets, for the weight sender's receiver */
+#include <arpa/inet.h>
 #include <math.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <unistd.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -532,6 +538,105 @@ static void nan_wav(const char *out_dir) {
   CHECK(a == NULL && last_error_has("sample 2 (frame 2, channel 0) is NaN"));
 }
 
+/* Standard weights of the state and the UDP sender (VMC over OSC), received here. */
+static void weights(th_head *h) {
+  size_t n = 0, i;
+  float arkit[52], oculus[15], az[1], small[3], sum = 0, at_a, at_p;
+  int pp = 1, best = 0, jaw = -1, fd;
+  struct sockaddr_in addr;
+  socklen_t alen = sizeof addr;
+  char url[64], packet[8192];
+  uint32_t standards[2] = {TH_WEIGHTS_ARKIT, TH_WEIGHTS_OCULUS};
+  th_sender *s = NULL;
+  struct timeval tv = {2, 0};
+  ssize_t got;
+
+  OK(th_weights_channel_count(TH_WEIGHTS_ARKIT, &n));
+  CHECK(n == 52);
+  OK(th_weights_channel_count(TH_WEIGHTS_OCULUS, &n));
+  CHECK(n == 15);
+  OK(th_weights_channel_count(TH_WEIGHTS_AZURE, &n));
+  CHECK(n == 1);
+  EXPECT(th_weights_channel_count(7, &n), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_weights_channel_count(TH_WEIGHTS_ARKIT, NULL), TH_STATUS_NULL_ARGUMENT);
+  CHECK(strcmp(th_weights_channel_name(TH_WEIGHTS_ARKIT, 0), "eyeBlinkLeft") == 0);
+  CHECK(strcmp(th_weights_channel_name(TH_WEIGHTS_ARKIT, 51), "tongueOut") == 0);
+  CHECK(strcmp(th_weights_channel_name(TH_WEIGHTS_OCULUS, 1), "PP") == 0);
+  CHECK(strcmp(th_weights_channel_name(TH_WEIGHTS_AZURE, 0), "azure_viseme") == 0);
+  CHECK(th_weights_channel_name(TH_WEIGHTS_ARKIT, 52) == NULL);
+  CHECK(th_weights_channel_name(9, 0) == NULL);
+  for (i = 0; i < 52; i++)
+    if (strcmp(th_weights_channel_name(TH_WEIGHTS_ARKIT, i), "jawOpen") == 0) jaw = (int)i;
+  CHECK(jaw >= 0);
+
+  /* /apa/: the jaw opens for the vowel and PP wins in the closure. */
+  OK(th_head_clear(h));
+  OK(th_head_set_source(h, TH_SOURCE_PHONEMES));
+  OK(th_head_push_phoneme(h, S("a"), 0.0, 0.2));
+  OK(th_head_push_phoneme(h, S("p"), 0.2, 0.1));
+  OK(th_head_push_phoneme(h, S("a"), 0.3, 0.2));
+  OK(th_head_finish(h, 0.5));
+  OK(th_head_eval_weights(h, TH_WEIGHTS_ARKIT, 0.1, arkit, 52));
+  at_a = arkit[jaw];
+  OK(th_head_eval_weights(h, TH_WEIGHTS_ARKIT, 0.25, arkit, 52));
+  at_p = arkit[jaw];
+  CHECK(at_a > at_p);
+  for (i = 0; i < 52; i++) CHECK(arkit[i] >= 0 && arkit[i] <= 1);
+  OK(th_head_eval_weights(h, TH_WEIGHTS_OCULUS, 0.25, oculus, 15));
+  for (i = 0; i < 15; i++) {
+    sum += oculus[i];
+    if (oculus[i] > oculus[best]) best = (int)i;
+  }
+  CHECK(fabsf(sum - 1.0f) < 1e-4f);
+  CHECK(best == pp);
+  OK(th_head_eval_weights(h, TH_WEIGHTS_AZURE, 0.25, az, 1));
+  CHECK(az[0] == 21.0f); /* p_b_m */
+  small[0] = -1;
+  EXPECT(th_head_eval_weights(h, TH_WEIGHTS_ARKIT, 0.1, small, 3), TH_STATUS_BUFFER_TOO_SMALL);
+  CHECK(small[0] == -1); /* outputs only on success */
+  EXPECT(th_head_eval_weights(h, 5, 0.1, arkit, 52), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_eval_weights(h, TH_WEIGHTS_ARKIT, NAN, arkit, 52), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_eval_weights(NULL, TH_WEIGHTS_ARKIT, 0.1, arkit, 52), TH_STATUS_NULL_ARGUMENT);
+
+  /* The sender, to a socket of ours on localhost. */
+  fd = socket(AF_INET, SOCK_DGRAM, 0);
+  CHECK(fd >= 0);
+  memset(&addr, 0, sizeof addr);
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  CHECK(bind(fd, (struct sockaddr *)&addr, sizeof addr) == 0);
+  CHECK(getsockname(fd, (struct sockaddr *)&addr, &alen) == 0);
+  CHECK(setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv) == 0);
+  snprintf(url, sizeof url, "osc://127.0.0.1:%u", (unsigned)ntohs(addr.sin_port));
+  EXPECT(th_sender_new(h, S("udp://x:1"), standards, 2, &s), TH_STATUS_INVALID_ARGUMENT);
+  CHECK(last_error_has("udp://x:1"));
+  EXPECT(th_sender_new(h, S(url), standards, 0, &s), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_sender_new(h, S(url), standards, 2, NULL), TH_STATUS_NULL_ARGUMENT);
+  CHECK(s == NULL);
+  OK(th_sender_new(h, S(url), standards, 2, &s));
+  OK(th_sender_send(s, h, 0.25));
+  EXPECT(th_sender_send(NULL, h, 0.25), TH_STATUS_NULL_ARGUMENT);
+  EXPECT(th_sender_send(s, NULL, 0.25), TH_STATUS_NULL_ARGUMENT);
+  got = recv(fd, packet, sizeof packet, 0);
+  CHECK(got > 16);
+  if (got > 16) {
+    CHECK(memcmp(packet, "#bundle", 8) == 0);
+    /* The first Blend/Val after OK and T: /VMC/Ext/Blend/Val ,sf "eyeBlinkLeft". */
+    {
+      const char *want = "/VMC/Ext/Blend/Val";
+      int found = 0;
+      ssize_t k;
+      for (k = 0; k + 18 < got; k++)
+        if (memcmp(packet + k, want, 18) == 0) found++;
+      CHECK(found == 52 + 15);
+    }
+  }
+  th_sender_free(s);
+  th_sender_free(NULL);
+  close(fd);
+}
+
 int main(int argc, char **argv) {
   struct log_count log = {0, 0};
   th_head *h = NULL;
@@ -553,6 +658,7 @@ int main(int argc, char **argv) {
   if (argc > 7 && strcmp(argv[7], "render") == 0) rendering(h, argv[6], argv[5]);
   audio_and_tts(h, argv[5], argv[4]);
   nan_wav(argv[6]);
+  weights(h);
   th_head_free(h);
   OK(th_set_log_callback(NULL, NULL, 0));
   if (failures) {
