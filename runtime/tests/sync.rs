@@ -512,3 +512,77 @@ fn play_sends_vmc_and_json_lines_on_the_clock() {
         assert!((v["weights"]["jawOpen"].as_f64().unwrap() - f.2 as f64).abs() < 1e-3);
     }
 }
+
+/// `say … --out U.glb`: the head with the utterance's animation and U.wav beside it; the
+/// animation (read back from the file) lasts as long as the audio, the Khronos validator
+/// finds no errors, an existing file is replaced only whole, and `--weights` columns land in
+/// `--track-out` and `--weights-out`.
+#[test]
+fn say_writes_an_animated_glb_as_long_as_its_audio() {
+    use talkinghead::model::file::anim::animation_duration;
+    let dir = tmp("anim_glb");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let glb = dir.join("u.glb");
+    std::fs::write(&glb, b"old").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args([
+            "say",
+            "Peter pratar om boken",
+            "--voice",
+            "sv",
+            "--fps",
+            "30",
+        ])
+        .arg("--out")
+        .arg(&glb)
+        .args(["--weights", "arkit,oculus,azure", "--track-out"])
+        .arg(dir.join("t.tsv"))
+        .output()
+        .expect("run talkinghead");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    let bytes = std::fs::read(&glb).unwrap();
+    let wav = Audio::read(&dir.join("u.wav")).expect("u.wav beside the glb");
+    let d = animation_duration(&bytes, "u.glb").unwrap();
+    assert!(
+        (d - wav.duration()).abs() < 1e-4,
+        "animation {d} s, audio {} s",
+        wav.duration()
+    );
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let v = Command::new("node")
+        .arg(root.join("scripts/validate-gltf.mjs"))
+        .arg(&glb)
+        .output()
+        .expect("node is required for the glTF validator (run scripts/install-deps.sh)");
+    let report =
+        String::from_utf8_lossy(&v.stdout).into_owned() + &String::from_utf8_lossy(&v.stderr);
+    assert!(
+        v.status.success() && report.contains(" 0 errors"),
+        "{report}"
+    );
+    let track = talkinghead::Track::read(&dir.join("t.tsv")).unwrap();
+    for c in [
+        "jaw_open",
+        "lip_aperture_mm",
+        "jawOpen",
+        "tongueOut",
+        "PP",
+        "azure_viseme",
+    ] {
+        assert!(
+            track.column(c).is_some(),
+            "no column {c}: {:?}",
+            track.names()
+        );
+    }
+    let jaw = track.column("jawOpen").unwrap();
+    assert!((0..track.len()).any(|i| track.frame(i)[jaw] > 0.2));
+}

@@ -110,6 +110,30 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let audio_end = a.audio.as_deref().map(wav_duration).transpose()?;
     let frames = head.frame_count(a.fps, None, audio_end)?;
     a.weights.write(&head, frames, a.fps)?;
+    if crate::anim_out::is_glb(&a.out) {
+        let duration = talkinghead::pipeline::duration(None, head.end(), audio_end)?;
+        let audio = a
+            .audio
+            .as_deref()
+            .map(talkinghead::audio::Audio::read)
+            .transpose()?;
+        let wav = a.out.with_extension("wav");
+        if a.audio.as_deref() == Some(wav.as_path()) {
+            return Err(Error::Invalid(format!(
+                "--out {}: its WAV would replace the input --audio {}",
+                a.out.display(),
+                wav.display()
+            )));
+        }
+        return crate::anim_out::write(
+            &head,
+            frames,
+            a.fps,
+            duration,
+            &a.out,
+            audio.as_ref().map(|w| (w, wav.as_path())),
+        );
+    }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,

@@ -144,6 +144,17 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     head.set_stream(utt.stream.clone(), duration)?;
     a.video.add_layers(&mut head)?;
     let frames = head.frame_count(a.fps, None, Some(duration))?;
+    if crate::anim_out::is_glb(&out) {
+        write_tracks(&a, &head, frames)?;
+        return crate::anim_out::write(
+            &head,
+            frames,
+            a.fps,
+            duration,
+            &out,
+            Some((&utt.audio, &wav)),
+        );
+    }
     let format = VideoFormat {
         width,
         height,
@@ -173,17 +184,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     if folder {
         utt.audio.write(&wav_now, WavFormat::Int16)?;
     }
-    if let Some(t) = &a.track_out {
-        // The weights go into the track unless they have a file of their own.
-        let standards = if a.weights.out().is_some() {
-            Vec::new()
-        } else {
-            a.weights.standards(false)?
-        };
-        talkinghead::weights::track::weight_track(&head, &standards, frames, a.fps, true)?
-            .write(t)?;
-    }
-    a.weights.write(&head, frames, a.fps)?;
+    write_tracks(&a, &head, frames)?;
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,
@@ -217,4 +218,19 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         wav.display()
     );
     Ok(())
+}
+
+/// Writes `--track-out` (parameters, measures, and the `--weights` unless they have a
+/// `--weights-out` of their own) and `--weights-out`.
+fn write_tracks(a: &SayArgs, head: &Head, frames: u64) -> Result<()> {
+    if let Some(t) = &a.track_out {
+        let standards = if a.weights.out().is_some() {
+            Vec::new()
+        } else {
+            a.weights.standards(false)?
+        };
+        talkinghead::weights::track::weight_track(head, &standards, frames, a.fps, true)?
+            .write(t)?;
+    }
+    a.weights.write(head, frames, a.fps)
 }

@@ -18,6 +18,7 @@
 //!   every joint with their parameter and radians or millimetres per unit), landmarks, regions,
 //!   virtual markers and the tongue-volume root vertex. See [`schema`].
 
+pub mod anim;
 mod document;
 mod glb;
 mod read;

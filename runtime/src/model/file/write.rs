@@ -20,14 +20,14 @@ const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 
 /// The binary buffer being assembled, with its buffer views and accessors.
 #[derive(Default)]
-struct Builder {
+pub(super) struct Builder {
     bin: Vec<u8>,
     views: Vec<Value>,
     accessors: Vec<Value>,
 }
 
 impl Builder {
-    fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
+    pub(super) fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
         while self.bin.len() % 4 != 0 {
             self.bin.push(0);
         }
@@ -44,7 +44,7 @@ impl Builder {
         self.views.len() - 1
     }
 
-    fn accessor(&mut self, a: Value) -> usize {
+    pub(super) fn accessor(&mut self, a: Value) -> usize {
         self.accessors.push(a);
         self.accessors.len() - 1
     }
@@ -69,12 +69,12 @@ impl Builder {
     }
 }
 
-fn f32_bytes(values: impl Iterator<Item = f32>) -> Vec<u8> {
+pub(super) fn f32_bytes(values: impl Iterator<Item = f32>) -> Vec<u8> {
     values.flat_map(f32::to_le_bytes).collect()
 }
 
 /// Exact JSON for an f32 (written through f64 so that readers get the same float back).
-fn num(x: f32) -> Value {
+pub(super) fn num(x: f32) -> Value {
     json!(x as f64)
 }
 
@@ -160,6 +160,13 @@ fn skin_influences(model: &Model, mi: usize) -> Result<Option<Vec<Influences>>> 
 /// Serialises `model` as GLB bytes (see the module documentation of [`super`] for the layout).
 /// Fails when the model does not validate or cannot be expressed (joint weights summing past 1).
 pub fn to_glb(model: &Model) -> Result<Vec<u8>> {
+    let (doc, b) = document(model)?;
+    finish(doc, b)
+}
+
+/// The glTF document of `model` and its binary buffer so far (before [`finish`]): nodes are
+/// the root (0), the joints (`1..=joints`), then one node per mesh.
+pub(super) fn document(model: &Model) -> Result<(Value, Builder)> {
     model.validate()?;
     let mut b = Builder::default();
     let nj = model.joints.len();
@@ -367,6 +374,11 @@ pub fn to_glb(model: &Model) -> Result<Vec<u8>> {
             "inverseBindMatrices": a,
         }]);
     }
+    Ok((doc, b))
+}
+
+/// Adds the buffer, views and accessors to `doc` and packs the GLB.
+pub(super) fn finish(mut doc: Value, b: Builder) -> Result<Vec<u8>> {
     if !b.bin.is_empty() {
         doc["buffers"] = json!([{ "byteLength": b.bin.len() }]);
         doc["bufferViews"] = json!(b.views);
