@@ -377,6 +377,74 @@ pub struct ArkitFit {
     pub channels: Vec<LinearChannel>,
     /// The measured error (JSON).
     pub error: serde_json::Value,
+    /// The vertex pairing the fit used.
+    pub pairing: Pairing,
+}
+
+/// Displacement RMS (mm) over `poses` (parameter vectors of `model`): with no weights, with
+/// the best ICT weights, and with `channels` (the fitted map, on features standardised by
+/// `mean`, `scale`).
+pub fn displacement_error(
+    model: &Model,
+    pairing: &Pairing,
+    fit: &ArkitFit,
+    poses: &[Vec<f32>],
+) -> serde_json::Value {
+    let skin = model.mesh_index("skin").unwrap_or(0);
+    let rest = model.rest_pose();
+    let mut pose = model.rest_pose();
+    let reader = FeatureReader::new(model);
+    let k = pairing.basis.len();
+    let nv = pairing.vertices.len();
+    let dot =
+        |a: &[Vec3], b: &[Vec3]| -> f64 { a.iter().zip(b).map(|(x, y)| x.dot(*y) as f64).sum() };
+    let gram: Vec<Vec<f64>> = (0..k)
+        .map(|i| {
+            (0..k)
+                .map(|j| dot(&pairing.basis[i], &pairing.basis[j]))
+                .collect()
+        })
+        .collect();
+    let recon = |w: &[f64]| -> Vec<Vec3> {
+        (0..nv)
+            .map(|v| (0..k).map(|s| pairing.basis[s][v] * w[s] as f32).sum())
+            .collect()
+    };
+    let (mut e0, mut eb, mut ef) = (0.0f64, 0.0f64, 0.0f64);
+    for params in poses {
+        model.deform(params, &mut pose);
+        let d = displacement(&pose, &rest, skin, &pairing.vertices);
+        let rhs: Vec<f64> = (0..k).map(|i| dot(&pairing.basis[i], &d)).collect();
+        let best = recon(&box_least_squares(&gram, &rhs, 200));
+        let f = reader.read(params, &pose, &fit.fill);
+        let w: Vec<f64> = fit
+            .channels
+            .iter()
+            .map(|c| {
+                let s: f32 = c.bias
+                    + c.coefficients
+                        .iter()
+                        .enumerate()
+                        .map(|(j, a)| a * (f.0[j] - fit.mean[j]) / fit.scale[j])
+                        .sum::<f32>();
+                s.clamp(0.0, 1.0) as f64
+            })
+            .collect();
+        let got = recon(&w);
+        for v in 0..nv {
+            e0 += d[v].length_squared() as f64;
+            eb += (best[v] - d[v]).length_squared() as f64;
+            ef += (got[v] - d[v]).length_squared() as f64;
+        }
+    }
+    let cnt = (poses.len().max(1) * nv) as f64;
+    let rms = |e: f64| ((e / cnt).sqrt() * 1000.0).round() / 1000.0;
+    json!({
+        "poses": poses.len(),
+        "no_weights": rms(e0),
+        "best_ict_weights": rms(eb),
+        "fitted_map": rms(ef),
+    })
 }
 
 /// Fits the ARKit channels (see the module's documentation).
@@ -530,6 +598,7 @@ pub fn fit_arkit(model: &Model, ict_dir: &Path, layout: &Path, o: &FitOptions) -
         scale,
         channels,
         error,
+        pairing,
     })
 }
 
@@ -546,6 +615,8 @@ pub struct Samples {
     pub utterance: Vec<usize>,
     /// The sample's phone.
     pub phone: Vec<String>,
+    /// The sample's parameter vector.
+    pub params: Vec<Vec<f32>>,
 }
 
 /// Speaks `utterances` with eSpeak NG through `mapping` onto `model` and samples the states.
@@ -565,6 +636,7 @@ pub fn speech_samples(
         azure: Vec::new(),
         utterance: Vec::new(),
         phone: Vec::new(),
+        params: Vec::new(),
     };
     for (u, (voice, text)) in utterances.iter().enumerate() {
         engine.set_voice(voice)?;
@@ -585,6 +657,7 @@ pub fn speech_samples(
                 out.azure.push(azure_class(&e.ipa));
                 out.utterance.push(u);
                 out.phone.push(e.ipa.clone());
+                out.params.push(params.clone());
             }
         }
     }
@@ -755,6 +828,14 @@ pub fn generate(
     let z = standardise(&samples.features, &ark.mean, &ark.scale);
     let (oculus, oculus_report) = classifier(&samples, &z, &samples.oculus, &OCULUS, o);
     let (azure, azure_report) = classifier(&samples, &z, &samples.azure, &AZURE, o);
+    // The ARKit map on speech: the states of the held-out utterances (the ARKit fit saw none).
+    let speech: Vec<Vec<f32>> = (0..samples.params.len())
+        .filter(|&i| samples.utterance[i] % 3 == 2)
+        .map(|i| samples.params[i].clone())
+        .collect();
+    let speech_error = displacement_error(model, &ark.pairing, &ark, &speech);
+    let mut arkit_error = ark.error.clone();
+    arkit_error["speech_displacement_rms_mm"] = speech_error;
     Ok(WeightMap {
         format: "talkinghead-weights-map".into(),
         version: 1,
@@ -770,7 +851,7 @@ pub fn generate(
         oculus,
         azure,
         error: json!({
-            "arkit": ark.error,
+            "arkit": arkit_error,
             "oculus": oculus_report,
             "azure": azure_report,
         }),
