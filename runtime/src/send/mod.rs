@@ -204,6 +204,31 @@ mod tests {
     use crate::audio::{Clock, VirtualClock};
     use std::time::Duration;
 
+    /// A model with head parameters (here without geometry) sends the Head bone.
+    #[test]
+    fn head_parameters_send_the_head_bone() {
+        let mut m = Model::default_head();
+        let mut p = m.parameters[0].clone();
+        p.name = "head_yaw".into();
+        p.neutral = 0.0;
+        m.parameters.push(p);
+        let solver = Solver::new(&m);
+        let mut params = m.neutral_values();
+        *params.last_mut().unwrap() = 1.0;
+        let q = solver.head_rotation(&params).unwrap();
+        // 30° to the subject's left: +z (forward) turns towards +x.
+        let f = q * glam::Vec3::Z;
+        assert!(
+            (f.x - 0.5).abs() < 1e-4 && (f.z - 0.866).abs() < 1e-3,
+            "{f}"
+        );
+        let msgs = osc::decode(&vmc_packet(0.0, &["jawOpen"], &[0.1], Some(q))).unwrap();
+        let bone = msgs.last().unwrap();
+        assert_eq!(bone.address, "/VMC/Ext/Bone/Pos");
+        assert_eq!(bone.args[0], Arg::Str("Head".into()));
+        assert_eq!(bone.args.len(), 8);
+    }
+
     #[test]
     fn targets_parse() {
         assert_eq!(
