@@ -98,6 +98,11 @@ fn open_senders(a: &PlayArgs, model: &talkinghead::Model) -> Result<Vec<Sender>>
         weights_out: None,
     };
     let standards = wa.standards(true)?;
+    if a.send.is_empty() && !a.weights.is_empty() {
+        return Err(Error::Invalid(
+            "--weights: `play` sends them with --send osc://HOST:PORT or jsonl://HOST:PORT".into(),
+        ));
+    }
     a.send
         .iter()
         .map(|url| Sender::open(url, model, &standards))

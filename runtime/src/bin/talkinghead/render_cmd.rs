@@ -64,6 +64,7 @@ pub fn wav_duration(path: &Path) -> Result<f64> {
 /// Runs `render`.
 pub fn run(a: RenderArgs) -> Result<()> {
     check_fps(a.fps)?;
+    a.weights.check(false)?;
     let view = a.video.view()?;
     let (width, height) = a.video.size()?;
     let background = parse_color(&a.background)?;

@@ -97,6 +97,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         .exit()
     };
     check_fps(a.fps)?;
+    a.weights.check(a.track_out.is_some())?;
     let (width, height) = a.video.size()?;
     let view = a.video.view()?;
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;

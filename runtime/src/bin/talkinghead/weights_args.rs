@@ -39,6 +39,18 @@ impl WeightArgs {
         Ok(out)
     }
 
+    /// Refuses `--weights` with nowhere to write them (`track_out`: whether the command has a
+    /// `--track-out` given).
+    pub fn check(&self, track_out: bool) -> Result<()> {
+        self.standards(false)?;
+        if !self.weights.is_empty() && self.weights_out.is_none() && !track_out {
+            return Err(Error::Invalid(
+                "--weights: give --weights-out FILE (or --track-out on `say`) for them".into(),
+            ));
+        }
+        Ok(())
+    }
+
     /// Writes `--weights-out` when given (frames `i / fps`, `i < frames`).
     pub fn write(&self, head: &Head, frames: u64, fps: f64) -> Result<()> {
         if let Some(path) = &self.weights_out {
