@@ -49,7 +49,8 @@ pub struct RenderArgs {
     cut: String,
     /// A directory (PNG sequence frame_00001.png …), FILE.y4m, `-` (Y4M on standard output),
     /// FILE.mp4/.mov/.mkv/.webm/.avi/.gif (through ffmpeg) or FILE.rgba (raw frames). Written
-    /// under a temporary name and renamed into place when complete.
+    /// under a temporary name and renamed into place when complete. FILE.glb: the head with
+    /// the animation (no rendering), and the --audio copied to FILE.wav.
     #[arg(long)]
     out: PathBuf,
     #[command(flatten)]

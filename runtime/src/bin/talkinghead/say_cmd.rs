@@ -40,7 +40,8 @@ pub struct SayArgs {
     /// Output: FILE.mp4 (H.264 + AAC through ffmpeg; also .mov .mkv .webm .avi .gif), FILE.y4m,
     /// or a directory of PNG frames. The WAV is written beside it (FILE.wav, or
     /// DIR/audio.wav); both appear together when complete (temporary names until then).
-    /// Not needed with `--voice list`.
+    /// FILE.glb: the head with the utterance as a glTF animation (no rendering), FILE.wav
+    /// beside it. Not needed with `--voice list`.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Also write the parameters and the articulatory measures (mm) of every frame (TSV).
