@@ -208,13 +208,15 @@ mod tests {
     #[test]
     fn head_parameters_send_the_head_bone() {
         let mut m = Model::default_head();
-        let mut p = m.parameters[0].clone();
-        p.name = "head_yaw".into();
-        p.neutral = 0.0;
-        m.parameters.push(p);
+        if m.param_index("head_yaw").is_err() {
+            let mut p = m.parameters[0].clone();
+            p.name = "head_yaw".into();
+            p.neutral = 0.0;
+            m.parameters.push(p);
+        }
         let solver = Solver::new(&m);
         let mut params = m.neutral_values();
-        *params.last_mut().unwrap() = 1.0;
+        params[m.param_index("head_yaw").unwrap()] = 1.0;
         let q = solver.head_rotation(&params).unwrap();
         // 30° to the subject's left: +z (forward) turns towards +x.
         let f = q * glam::Vec3::Z;
