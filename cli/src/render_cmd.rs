@@ -49,9 +49,12 @@ pub struct RenderArgs {
     cut: String,
     /// A directory (PNG sequence frame_00001.png …), FILE.y4m, `-` (Y4M on standard output),
     /// FILE.mp4/.mov/.mkv/.webm/.avi/.gif (through ffmpeg) or FILE.rgba (raw frames). Written
-    /// under a temporary name and renamed into place when complete.
+    /// under a temporary name and renamed into place when complete. FILE.glb: the head with
+    /// the animation (no rendering), and the --audio copied to FILE.wav.
     #[arg(long)]
     out: PathBuf,
+    #[command(flatten)]
+    weights: crate::weights_args::WeightArgs,
 }
 
 /// Duration of a WAV file in seconds (the library's one reader).
@@ -62,6 +65,7 @@ pub fn wav_duration(path: &Path) -> Result<f64> {
 /// Runs `render`.
 pub fn run(a: RenderArgs) -> Result<()> {
     check_fps(a.fps)?;
+    a.weights.check(false)?;
     let view = a.video.view()?;
     let (width, height) = a.video.size()?;
     let background = parse_color(&a.background)?;
@@ -72,6 +76,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
         .map(PathBuf::as_path)
         .collect();
     refuse_overwrite(&a.out, &inputs)?;
+    if let Some(w) = a.weights.out() {
+        refuse_overwrite(w, &inputs)?;
+    }
     let model = load_model(a.model.as_ref())?;
     let mut head = Head::new(model)?;
     // The source of parameters: the labels through the batch evaluator, or the track.
@@ -104,6 +111,31 @@ pub fn run(a: RenderArgs) -> Result<()> {
     a.video.add_layers(&mut head)?;
     let audio_end = a.audio.as_deref().map(wav_duration).transpose()?;
     let frames = head.frame_count(a.fps, None, audio_end)?;
+    a.weights.write(&head, frames, a.fps)?;
+    if crate::anim_out::is_glb(&a.out) {
+        let duration = talkinghead::pipeline::duration(None, head.end(), audio_end)?;
+        let audio = a
+            .audio
+            .as_deref()
+            .map(talkinghead::audio::Audio::read)
+            .transpose()?;
+        let wav = a.out.with_extension("wav");
+        if a.audio.as_deref() == Some(wav.as_path()) {
+            return Err(Error::Invalid(format!(
+                "--out {}: its WAV would replace the input --audio {}",
+                a.out.display(),
+                wav.display()
+            )));
+        }
+        return crate::anim_out::write(
+            &head,
+            frames,
+            a.fps,
+            duration,
+            &a.out,
+            audio.as_ref().map(|w| (w, wav.as_path())),
+        );
+    }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,

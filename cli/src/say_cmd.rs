@@ -4,12 +4,10 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use talkinghead::audio::WavFormat;
-use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
 use talkinghead::pipeline::output::commit_all;
 use talkinghead::pipeline::{refuse_overwrite, Staged};
 use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
 use talkinghead::render::{Gpu, RenderSettings, VideoFormat};
-use talkinghead::track::Track;
 use talkinghead::tts::{speak, Espeak, EventTiming};
 use talkinghead::{Error, Head, Result};
 
@@ -42,7 +40,8 @@ pub struct SayArgs {
     /// Output: FILE.mp4 (H.264 + AAC through ffmpeg; also .mov .mkv .webm .avi .gif), FILE.y4m,
     /// or a directory of PNG frames. The WAV is written beside it (FILE.wav, or
     /// DIR/audio.wav); both appear together when complete (temporary names until then).
-    /// Not needed with `--voice list`.
+    /// FILE.glb: the head with the utterance as a glTF animation (no rendering), FILE.wav
+    /// beside it. Not needed with `--voice list`.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Also write the parameters and the articulatory measures (mm) of every frame (TSV).
@@ -54,6 +53,8 @@ pub struct SayArgs {
     /// Use eSpeak NG's event times as they are (no closure correction for /p t k/).
     #[arg(long)]
     raw_event_timing: bool,
+    #[command(flatten)]
+    weights: crate::weights_args::WeightArgs,
 }
 
 /// Where the WAV goes for an output path: FILE.wav beside a file, DIR/audio.wav in a folder
@@ -97,6 +98,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         .exit()
     };
     check_fps(a.fps)?;
+    a.weights.check(a.track_out.is_some())?;
     let (width, height) = a.video.size()?;
     let view = a.video.view()?;
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
@@ -111,9 +113,14 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         .flatten()
         .map(PathBuf::as_path)
         .collect();
-    for out in [Some(&out), Some(&wav), a.track_out.as_ref()]
-        .into_iter()
-        .flatten()
+    for out in [
+        Some(out.as_path()),
+        Some(&wav),
+        a.track_out.as_deref(),
+        a.weights.out(),
+    ]
+    .into_iter()
+    .flatten()
     {
         refuse_overwrite(out, &inputs)?;
     }
@@ -139,6 +146,17 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     head.set_stream(utt.stream.clone(), duration)?;
     a.video.add_layers(&mut head)?;
     let frames = head.frame_count(a.fps, None, Some(duration))?;
+    if crate::anim_out::is_glb(&out) {
+        write_tracks(&a, &head, frames)?;
+        return crate::anim_out::write(
+            &head,
+            frames,
+            a.fps,
+            duration,
+            &out,
+            Some((&utt.audio, &wav)),
+        );
+    }
     let format = VideoFormat {
         width,
         height,
@@ -168,9 +186,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     if folder {
         utt.audio.write(&wav_now, WavFormat::Int16)?;
     }
-    if let Some(t) = &a.track_out {
-        write_track(&head, frames, a.fps, t)?;
-    }
+    write_tracks(&a, &head, frames)?;
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,
@@ -206,26 +222,17 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     Ok(())
 }
 
-/// Writes the parameters (with the layers) and measures of every frame.
-fn write_track(head: &Head, frames: u64, fps: f64, path: &Path) -> Result<()> {
-    let model = head.model();
-    let mut names: Vec<String> = model
-        .parameter_names()
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let np = names.len();
-    names.extend(MEASURE_NAMES.iter().map(|s| s.to_string()));
-    let mut track = Track::new(names, fps, 0.0)?;
-    let set = MeasureSet::new(model);
-    let mut pose = model.rest_pose();
-    let mut frame = vec![0.0f32; np + MEASURE_NAMES.len()];
-    for i in 0..frames {
-        let t = i as f64 / fps;
-        head.params_at(t, &mut frame[..np])?;
-        model.deform(&frame[..np], &mut pose);
-        frame[np..].copy_from_slice(&set.measure(&pose).values());
-        track.push_frame(&frame)?;
+/// Writes `--track-out` (parameters, measures, and the `--weights` unless they have a
+/// `--weights-out` of their own) and `--weights-out`.
+fn write_tracks(a: &SayArgs, head: &Head, frames: u64) -> Result<()> {
+    if let Some(t) = &a.track_out {
+        let standards = if a.weights.out().is_some() {
+            Vec::new()
+        } else {
+            a.weights.standards(false)?
+        };
+        talkinghead::weights::track::weight_track(head, &standards, frames, a.fps, true)?
+            .write(t)?;
     }
-    track.write(path)
+    a.weights.write(head, frames, a.fps)
 }

@@ -25,8 +25,10 @@ pub mod model;
 pub mod phoneme;
 pub mod pipeline;
 pub mod render;
+pub mod send;
 pub mod track;
 pub mod tts;
+pub mod weights;
 
 pub use coart::{Evaluator, Mapping, Stream};
 pub use error::{Error, Result};
