@@ -670,7 +670,7 @@ fn project_path(rel: &str) -> PathBuf {
 }
 
 /// Hand-run generator of `data/weights-map.json`:
-/// `cargo test --release -p talkinghead --test control -- --ignored write_weight_map`.
+/// `cargo test --release -p talkinghead-cli --test control -- --ignored write_weight_map`.
 #[test]
 #[ignore]
 fn write_weight_map() {

@@ -842,7 +842,7 @@ pub fn generate(
         format: "talkinghead-weights-map".into(),
         version: 1,
         description: format!(
-            "Made by talkinghead::weights::fit::generate (hand-run: cargo test --release -p talkinghead --test control -- --ignored write_weight_map; eSpeak NG {}). ARKit: clamped-linear map from the standardised features to the weights of the ICT FaceKit head's 18 mouth/jaw shapes that best reproduce the default head's skin displacements (box-constrained least squares at random poses, ridge regression). Visemes: softmax classifiers trained on eSpeak NG utterances labelled by phone class (every third utterance held out). See docs/weights.md.",
+            "Made by talkinghead::weights::fit::generate (hand-run: cargo test --release -p talkinghead-cli --test control -- --ignored write_weight_map; eSpeak NG {}). ARKit: clamped-linear map from the standardised features to the weights of the ICT FaceKit head's 18 mouth/jaw shapes that best reproduce the default head's skin displacements (box-constrained least squares at random poses, ridge regression). Visemes: softmax classifiers trained on eSpeak NG utterances labelled by phone class (every third utterance held out). See docs/weights.md.",
             engine.version()
         ),
         features: FEATURE_NAMES.iter().map(|s| s.to_string()).collect(),
