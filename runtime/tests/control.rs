@@ -184,7 +184,7 @@ fn cli_params_and_train() {
     let png = std::fs::read(dir.join("apu.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     let t = talkinghead::track::Track::read(&tracks.join("apu.tsv")).unwrap();
-    assert_eq!(t.names().len(), 12 + 7);
+    assert_eq!(t.names().len(), 12 + 15 + 7);
     assert_eq!(t.len(), 71);
     // The tracks came from the default mapping: training from it keeps the error near zero.
     let out = std::process::Command::new(exe)

@@ -65,7 +65,10 @@ fn region_distance(
 fn default_head_structure() {
     let m = head();
     m.validate().expect("the default head is valid");
-    assert_eq!(m.parameter_names(), ARTICULATORY_PARAMETERS.to_vec());
+    // The twelve articulatory parameters, then the fifteen expression channels.
+    let mut names = ARTICULATORY_PARAMETERS.to_vec();
+    names.extend(talkinghead::model::EXPRESSION_PARAMETERS);
+    assert_eq!(m.parameter_names(), names);
     let skin = &m.meshes[m.mesh_index("skin").unwrap()];
     assert!(
         skin.positions.len() >= 5000,

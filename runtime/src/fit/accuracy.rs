@@ -90,19 +90,25 @@ pub fn accuracy(
             }
         }
     }
-    let per_parameter: Vec<(String, f64)> = (0..np)
+    // The articulatory parameters (and an imported head's extra shapes), not the expression
+    // channels, which resynthesis does not fit.
+    let (per_parameter, tongue_flags): (Vec<(String, f64)>, Vec<bool>) = (0..np)
+        .filter(|&k| model.parameters[k].group != crate::model::ParamGroup::Expression)
         .map(|k| {
             (
-                model.parameters[k].name.clone(),
-                crate::analysis::correlation(&fit_cols[k], &true_cols[k]),
+                (
+                    model.parameters[k].name.clone(),
+                    crate::analysis::correlation(&fit_cols[k], &true_cols[k]),
+                ),
+                model.parameters[k].group == crate::model::ParamGroup::Tongue,
             )
         })
-        .collect();
+        .unzip();
     let group_mean = |tongue: bool| {
         let v: Vec<f64> = per_parameter
             .iter()
-            .zip(&model.parameters)
-            .filter(|(_, p)| (p.group == crate::model::ParamGroup::Tongue) == tongue)
+            .zip(&tongue_flags)
+            .filter(|(_, &t)| t == tongue)
             .map(|(c, _)| c.1)
             .collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64

@@ -37,7 +37,8 @@ pub struct Fitted {
 /// this fraction of the largest parameter's is not fitted.
 pub const OBSERVABLE: f64 = 0.02;
 
-/// Which parameters the points can see at the reference pose (see [`OBSERVABLE`]). The others
+/// Which parameters the points can see at the reference pose (see [`OBSERVABLE`]) among those
+/// fitting may move ([`Objective::fitted`]: not the expression channels). The others
 /// (the jaw's lateral shift with coils alone, which moves them 0.2 mm per unit against the jaw
 /// opening's 34) stay at their reference values.
 pub fn observable(objective: &Objective, y_ref: &[f64], planar: &[bool]) -> Vec<bool> {
@@ -58,7 +59,9 @@ pub fn observable(objective: &Objective, y_ref: &[f64], planar: &[bool]) -> Vec<
         })
         .collect();
     let top = norms.iter().copied().fold(0.0, f64::max);
-    (0..np).map(|k| norms[k] > OBSERVABLE * top).collect()
+    (0..np)
+        .map(|k| norms[k] > OBSERVABLE * top && objective.fitted.get(k).copied().unwrap_or(true))
+        .collect()
 }
 
 /// Fits every speech frame of `p`, warm-started from the previous frame (from `y_ref` at the

@@ -65,6 +65,10 @@ pub struct Objective {
     pub ranges: Vec<Option<(f64, f64)>>,
     /// Hard limits (the optimiser keeps every value within).
     pub hard: Vec<(f64, f64)>,
+    /// Whether fitting may move each parameter: the articulatory ones (and an imported head's
+    /// extra shapes), not the expression channels (eyelids, gaze, head rotation, brows, smile),
+    /// which the paper's resynthesis does not fit: they stay at their reference values.
+    pub fitted: Vec<bool>,
 }
 
 impl Objective {
@@ -87,6 +91,11 @@ impl Objective {
                 .parameters
                 .iter()
                 .map(|p| (f64::from(p.hard_min), f64::from(p.hard_max)))
+                .collect(),
+            fitted: model
+                .parameters
+                .iter()
+                .map(|p| p.group != ParamGroup::Expression)
                 .collect(),
         }
     }

@@ -79,7 +79,7 @@ impl Optimiser {
     }
 
     /// Minimises `obj` for `targets`, starting from (and writing the result into) `y`. `free`
-    /// says which parameters may change (`None`: all).
+    /// says which parameters may change (`None`: all that [`Objective::fitted`] allows).
     pub fn fit_frame(
         &mut self,
         obj: &Objective,
@@ -118,6 +118,7 @@ impl Optimiser {
             let fixed = |a: usize| {
                 let (lo, hi) = obj.hard[a];
                 free.is_some_and(|f| !f[a])
+                    || !obj.fitted.get(a).copied().unwrap_or(true)
                     || (y[a] <= lo && g[a] > 0.0)
                     || (y[a] >= hi && g[a] < 0.0)
             };

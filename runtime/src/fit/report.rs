@@ -175,14 +175,18 @@ pub fn plausibility(res: &Resynthesis, u: Option<usize>) -> Plausibility {
     }
 }
 
-/// The parameters held (not fitted: the data cannot see them) and their values.
+/// The parameters held (not fitted: the data cannot see them) and their values. The expression
+/// channels, which resynthesis never fits, are not listed.
 pub fn frozen(res: &Resynthesis) -> Vec<(String, f64)> {
     res.session
         .model
         .parameters
         .iter()
         .enumerate()
-        .filter(|(k, _)| !res.free.get(*k).copied().unwrap_or(true))
+        .filter(|(k, p)| {
+            !res.free.get(*k).copied().unwrap_or(true)
+                && p.group != crate::model::ParamGroup::Expression
+        })
         .map(|(k, p)| (p.name.clone(), res.session.y_ref[k]))
         .collect()
 }

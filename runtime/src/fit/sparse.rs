@@ -584,7 +584,9 @@ mod tests {
             markers.push(VirtualMarker::fit("m", &model, &pose, mesh, t, p).unwrap());
         }
         let sm = SparseModel::new(&model, &markers);
-        let y: Vec<f64> = vec![0.4, 0.2, -0.3, 0.5, 0.2, 0.3, 0.1, 0.2, 0.5, -0.4, 0.3, 0.2];
+        let mut y: Vec<f64> = vec![0.4, 0.2, -0.3, 0.5, 0.2, 0.3, 0.1, 0.2, 0.5, -0.4, 0.3, 0.2];
+        // The expression channels too (eyelids, gaze, head, brows, smile): small values.
+        y.extend((12..model.parameters.len()).map(|k| 0.05 * ((k % 5) as f64 - 2.0)));
         let yf: Vec<f32> = y.iter().map(|&v| v as f32).collect();
         model.deform(&yf, &mut pose);
         let mut st = SparseState::default();

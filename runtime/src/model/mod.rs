@@ -22,7 +22,10 @@ use serde::{Deserialize, Serialize};
 pub use deform::{DisplacementField, Joint, JointWeights, Motion, Pose};
 pub use markers::VirtualMarker;
 pub use mesh::{compute_normals, Material, Mesh};
-pub use param::{standard_parameters, ParamGroup, Parameter, ARTICULATORY_PARAMETERS};
+pub use param::{
+    expression_parameters, standard_parameters, ParamGroup, Parameter, ARTICULATORY_PARAMETERS,
+    EXPRESSION_PARAMETERS,
+};
 
 use crate::error::{Error, Result};
 

@@ -24,6 +24,27 @@ pub const ARTICULATORY_PARAMETERS: [&str; 12] = [
     "tongue_tip_advance",
 ];
 
+/// The expression parameters of the default head, in their canonical order after the twelve
+/// articulatory ones (issue 14): eyelids, gaze, head rotation about the neck, brows, mouth
+/// corners, cheeks and nose. Front ends address them by name; imported heads may lack any.
+pub const EXPRESSION_PARAMETERS: [&str; 15] = [
+    "eye_blink_left",
+    "eye_blink_right",
+    "eye_yaw",
+    "eye_pitch",
+    "eye_vergence",
+    "head_yaw",
+    "head_pitch",
+    "head_roll",
+    "brow_inner_raise",
+    "brow_outer_raise",
+    "brow_lower",
+    "smile",
+    "frown",
+    "cheek_raise",
+    "nose_wrinkle",
+];
+
 /// Which articulator a parameter belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -34,7 +55,10 @@ pub enum ParamGroup {
     Lips,
     /// Tongue components (soft limits, eq. 11).
     Tongue,
-    /// Anything else a model adds (blink, brows, head rotation, smile).
+    /// Expression channels: eyelids, gaze, head rotation, brows, smile (not articulatory;
+    /// fitting and coarticulation leave them at neutral).
+    Expression,
+    /// Anything else a model adds (an imported head's extra shapes).
     Other,
 }
 
@@ -199,5 +223,45 @@ pub fn standard_parameters() -> Vec<Parameter> {
             1.5,
             "moves the tongue tip forward (positive) or back (negative)",
         ),
+    ]
+}
+
+/// The expression parameter table of the default head, in [`EXPRESSION_PARAMETERS`] order.
+/// Angles per unit and the vergence scale are stated in each description.
+pub fn expression_parameters() -> Vec<Parameter> {
+    use ParamGroup::Expression;
+    let one = |name: &str, d: &str| Parameter::one_sided(name, Expression, d);
+    let two = |name: &str, d: &str| Parameter::two_sided(name, Expression, d);
+    vec![
+        one("eye_blink_left", "the subject's left upper eyelid closed at 1"),
+        one("eye_blink_right", "the subject's right upper eyelid closed at 1"),
+        two(
+            "eye_yaw",
+            "both eyes turn, positive towards the subject's left; 1 is 30 degrees",
+        ),
+        two(
+            "eye_pitch",
+            "both eyes turn, positive up; 1 is 25 degrees; the upper lids follow",
+        ),
+        one(
+            "eye_vergence",
+            "convergence: 100 mm divided by the fixation distance (0 is infinity, 1 is 10 cm)",
+        ),
+        two(
+            "head_yaw",
+            "head turns about the neck, positive towards the subject's left; 1 is 30 degrees",
+        ),
+        two("head_pitch", "head tilts about the neck, positive chin up; 1 is 20 degrees"),
+        two(
+            "head_roll",
+            "head rolls about the neck, positive top of the head to the subject's left; 1 is 15 degrees",
+        ),
+        one("brow_inner_raise", "inner ends of both brows raised"),
+        one("brow_outer_raise", "outer ends of both brows raised"),
+        one("brow_lower", "both brows lowered and drawn together (frown)"),
+        one("smile", "mouth corners pulled up and back, cheeks raised"),
+        one("frown", "mouth corners pulled down"),
+        one("cheek_raise", "cheeks raised (squint)"),
+        one("nose_wrinkle", "nose wrinkled, upper lip pulled up at the sides (sneer)"),
     ]
 }

@@ -194,6 +194,22 @@ impl Track {
         }
     }
 
+    /// The track with only the columns `keep` accepts (same frames, rate and start).
+    pub fn select(&self, keep: impl Fn(&str) -> bool) -> Track {
+        let cols: Vec<usize> = (0..self.names.len())
+            .filter(|&k| keep(&self.names[k]))
+            .collect();
+        let n = self.names.len();
+        Track {
+            names: cols.iter().map(|&k| self.names[k].clone()).collect(),
+            rate: self.rate,
+            start: self.start,
+            values: (0..self.len())
+                .flat_map(|i| cols.iter().map(move |&k| self.values[i * n + k]))
+                .collect(),
+        }
+    }
+
     /// The TSV text of the track (see [`read_tsv`] for the format).
     pub fn to_tsv(&self) -> String {
         tsv::write(self)
@@ -227,6 +243,15 @@ mod tests {
             t.push_frame(&[i as f32, 2.0 * i as f32]).unwrap();
         }
         t
+    }
+
+    #[test]
+    fn select_keeps_the_chosen_columns_of_every_frame() {
+        let t = ramp().select(|n| n == "b");
+        assert_eq!(t.names(), ["b"]);
+        assert_eq!(t.len(), 11);
+        assert_eq!(t.frame(3), [6.0]);
+        assert_eq!(t.rate(), 10.0);
     }
 
     #[test]

@@ -541,7 +541,16 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     let frames: usize = res.fitted.iter().map(|f| f.frames_fitted).sum();
     for (r, f) in loaded.recs.iter().zip(&res.fitted) {
         let base = a.out.join(&r.name);
-        f.track.write(&base.with_extension("track.tsv"))?;
+        // The expression channels are not fitted: left out, so that a player's layers (blinks,
+        // gaze, head motion) still drive them.
+        let params = &res.session.model.parameters;
+        f.track
+            .select(|n| {
+                params
+                    .iter()
+                    .any(|p| p.name == n && p.group != talkinghead::model::ParamGroup::Expression)
+            })
+            .write(&base.with_extension("track.tsv"))?;
         let names = &res.prepared[res.session.reference.0].names;
         let mut s = String::from("time\tresidual_mm\tmarker_residual_mm");
         for n in names {

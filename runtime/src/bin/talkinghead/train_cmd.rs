@@ -154,7 +154,10 @@ pub fn run(a: TrainArgs) -> Result<()> {
         )));
     }
     let mut hold = a.hold.clone();
-    let by_resynth = resynth_held(&a.tracks)?;
+    // Only what the mapping has: a fit's report may list parameters of the model the mapping
+    // does not drive.
+    let mut by_resynth = resynth_held(&a.tracks)?;
+    by_resynth.retain(|n| initial.parameters.iter().any(|p| p == n));
     for n in by_resynth.iter().cloned() {
         if !hold.contains(&n) {
             hold.push(n);

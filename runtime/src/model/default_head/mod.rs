@@ -17,8 +17,8 @@ mod util;
 use glam::Vec3;
 
 use super::{
-    standard_parameters, DisplacementField, Joint, JointWeights, Landmark, Model, Motion, Region,
-    TongueInfo, VertexRef,
+    expression_parameters, standard_parameters, DisplacementField, Joint, JointWeights, Landmark,
+    Model, Motion, Region, TongueInfo, VertexRef,
 };
 
 /// The jaw's rotation axis passes through the condyles at this point (parallel to x).
@@ -43,7 +43,8 @@ pub fn build() -> Model {
     let upper = teeth::build(teeth::Arch::Upper);
     let lower = teeth::build(teeth::Arch::Lower);
     let tongue = tongue::build();
-    let params = standard_parameters();
+    let mut params = standard_parameters();
+    params.extend(expression_parameters());
     let pi = |name: &str| {
         params
             .iter()
