@@ -24,6 +24,7 @@ use std::collections::VecDeque;
 use std::path::Path;
 
 use crate::audio::Audio;
+use crate::behaviour::{Behaviour, Cues};
 use crate::coart::{Fallback, Mapping, Stream, OPEN_SEGMENT_S};
 use crate::error::{Error, Result};
 use crate::measures::{MeasureSet, Measures};
@@ -67,6 +68,11 @@ pub struct Head {
     source: Source,
     /// Layers over the source, between its blend and its constraints.
     layers: Stack,
+    /// The behaviour layer (blinks, gaze, head motion, brows, moods), under `layers`; none
+    /// unless enabled.
+    behaviour: Option<Behaviour>,
+    /// The speech cues of the phoneme timeline (turns, accents, a question) for `behaviour`.
+    cues: Cues,
     neutral: Vec<f32>,
     measures: MeasureSet,
     values: Vec<f32>,
@@ -114,6 +120,8 @@ impl Head {
             custom: None,
             source: Source::Phonemes,
             layers: Stack::new(),
+            behaviour: None,
+            cues: Cues::new(),
             neutral: values.clone(),
             measures,
             values,
@@ -257,6 +265,8 @@ impl Head {
         self.stream
             .push(ipa, onset, duration)
             .map_err(|r| Error::Invalid(format!("phoneme `{ipa}` at {onset} s: {r}")))?;
+        self.cues.push(ipa, onset);
+        self.cues.push(crate::phoneme::PAUSE, onset + duration);
         self.stream_end = self.stream_end.max(onset + duration);
         self.touched();
         Ok(())
@@ -267,6 +277,7 @@ impl Head {
         self.stream
             .push_onset(ipa, onset)
             .map_err(|r| Error::Invalid(format!("phoneme `{ipa}` at {onset} s: {r}")))?;
+        self.cues.push(ipa, onset);
         self.stream_end = self.stream_end.max(onset + OPEN_SEGMENT_S);
         self.touched();
         Ok(())
@@ -288,6 +299,7 @@ impl Head {
             )));
         }
         self.stream.finish(Some(end));
+        self.cues.finish(end);
         self.stream_end = self.stream_end.max(end);
         self.touched();
         Ok(())
@@ -320,20 +332,24 @@ impl Head {
         let mut pcm: Vec<i16> = Vec::new();
         let mut rejected = 0;
         let stream = &mut self.stream;
+        let cues = &mut self.cues;
+        cues.set_question(text.trim_end().ends_with('?'));
         let rate = engine.sample_rate();
         engine.synthesize_with(text, &mut |samples, events| {
             pcm.extend_from_slice(samples);
             // Stops are placed over the acoustic closures in the audio (tts::timing).
             feeder.push_audio_i16(samples, rate);
             for e in events {
-                if feeder.push(stream, &e.ipa, e.time).is_err() {
-                    rejected += 1;
+                match feeder.push(stream, &e.ipa, e.time) {
+                    Ok(onset) => cues.push(&e.ipa, onset),
+                    Err(_) => rejected += 1,
                 }
             }
             true
         })?;
         let audio = Audio::from_i16_mono(engine.sample_rate(), &pcm);
         feeder.finish(&mut self.stream, audio.duration());
+        self.cues.finish(audio.duration());
         self.stream_end = audio.duration();
         self.touched();
         Ok((audio, rejected))
@@ -346,6 +362,8 @@ impl Head {
         check_time(end, "end")?;
         self.stream = stream;
         self.stream_end = end;
+        // A stream keeps no phone names: give its cues with `set_cues`.
+        self.cues = Cues::new();
         self.source = Source::Phonemes;
         self.touched();
         Ok(())
@@ -360,7 +378,8 @@ impl Head {
         time: f64,
     ) -> std::result::Result<f64, crate::phoneme::Rejected> {
         let r = feeder.push(&mut self.stream, ipa, time);
-        if r.is_ok() {
+        if let Ok(onset) = r {
+            self.cues.push(ipa, onset);
             self.stream_end = self.stream_end.max(time + OPEN_SEGMENT_S);
         }
         self.touched();
@@ -370,6 +389,7 @@ impl Head {
     /// Finishes the fed utterance at `end` seconds ([`Feeder::finish`]).
     pub fn feed_finish(&mut self, feeder: &mut Feeder, end: f64) {
         feeder.finish(&mut self.stream, end);
+        self.cues.finish(end);
         self.stream_end = end;
         self.touched();
     }
@@ -380,6 +400,7 @@ impl Head {
         if let Ok(s) = Stream::new(&self.mapping, &self.model) {
             self.stream = s;
         }
+        self.cues = Cues::new();
         self.stream_end = 0.0;
         self.touched();
     }
@@ -426,6 +447,8 @@ impl Head {
         check_time(t, "time")?;
         self.stream.advance(t);
         self.layers.advance(t);
+        // A cue acts for at most a few seconds after it (nods, aversions, blinks).
+        self.cues.advance(t, 5.0);
         Ok(())
     }
 
@@ -439,8 +462,59 @@ impl Head {
                 self.parameter_count()
             )));
         }
-        self.layers.params(self.active(), &self.neutral, t, out);
+        self.eval(t, out);
         Ok(())
+    }
+
+    /// One frame's parameters: neutral → source → behaviour → layers → constraints.
+    fn eval(&self, t: f64, out: &mut [f32]) {
+        let (b, cues) = (&self.behaviour, &self.cues);
+        self.layers
+            .params_with(self.active(), &self.neutral, t, out, |t, out| {
+                if let Some(b) = b {
+                    b.apply(t, cues, out);
+                }
+            });
+    }
+
+    /// Turns the behaviour layer on (blinks, gaze, head motion, brows, moods: see
+    /// [`crate::behaviour`]), replacing any earlier one; off by default, so that a head gives
+    /// exactly its source and layers until asked.
+    pub fn enable_behaviour(&mut self, settings: crate::behaviour::Settings) {
+        self.behaviour = Some(Behaviour::new(&self.model, settings));
+        self.touched();
+    }
+
+    /// Turns the behaviour layer off (its moods and gaze changes are dropped).
+    pub fn disable_behaviour(&mut self) {
+        self.behaviour = None;
+        self.touched();
+    }
+
+    /// The behaviour layer, if on.
+    pub fn behaviour(&self) -> Option<&Behaviour> {
+        self.behaviour.as_ref()
+    }
+
+    /// The behaviour layer, mutably (set moods, gaze, settings), turning it on with the
+    /// default settings if it is off.
+    pub fn behaviour_mut(&mut self) -> &mut Behaviour {
+        self.touched();
+        let model = &self.model;
+        self.behaviour
+            .get_or_insert_with(|| Behaviour::new(model, crate::behaviour::Settings::default()))
+    }
+
+    /// Replaces the speech cues (for a stream set with [`Head::set_stream`], which keeps no
+    /// phone names: build them with [`Cues::from_onsets`]).
+    pub fn set_cues(&mut self, cues: Cues) {
+        self.cues = cues;
+        self.touched();
+    }
+
+    /// The speech cues of the phoneme timeline.
+    pub fn cues(&self) -> &Cues {
+        &self.cues
     }
 
     /// The model deformed at `t` seconds (positions and normals per mesh, millimetres).
@@ -589,7 +663,7 @@ impl Head {
             &me.model,
             frames,
             fps,
-            |t, values| me.layers.params(me.active(), &me.neutral, t, values),
+            |t, values| me.eval(t, values),
             sink,
             progress,
         );

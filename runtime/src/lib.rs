@@ -14,6 +14,7 @@
 
 pub mod analysis;
 pub mod audio;
+pub mod behaviour;
 pub mod coart;
 pub mod error;
 pub mod evaluate;

@@ -305,9 +305,24 @@ impl Stack {
     /// One frame's parameters: `out` set to `neutral`, the source's blend, the layers, then
     /// the source's constraints.
     pub fn params(&self, source: &dyn ParamSource, neutral: &[f32], t: f64, out: &mut [f32]) {
+        self.params_with(source, neutral, t, out, |_, _| {});
+    }
+
+    /// [`Stack::params`] with `under(t, out)` (a head's behaviour layer) applied after the
+    /// source's blend and before the stack's layers: neutral → source → `under` → layers →
+    /// constraints.
+    pub fn params_with(
+        &self,
+        source: &dyn ParamSource,
+        neutral: &[f32],
+        t: f64,
+        out: &mut [f32],
+        under: impl Fn(f64, &mut [f32]),
+    ) {
         let n = out.len().min(neutral.len());
         out[..n].copy_from_slice(&neutral[..n]);
         source.eval(t, out);
+        under(t, out);
         self.apply(t, out);
         source.constrain(t, out);
     }

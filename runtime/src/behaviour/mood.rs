@@ -1,0 +1,270 @@
+//! Moods: named expression presets (values of expression parameters at full intensity),
+//! the user's own from JSON, and a timeline of mood changes with intensity and fade.
+//!
+//! A mood file:
+//!
+//! ```json
+//! { "format": "talkinghead-mood", "version": 1, "name": "smug",
+//!   "params": { "smile": 0.4, "brow_outer_raise": 0.2, "head_roll": 0.1 } }
+//! ```
+//!
+//! Moods drive *expression* parameters only (the group `expression`): a mood never moves the
+//! jaw, lips or tongue, so that speech keeps its articulation, and the mapping's constraints
+//! (closure for /p b m/, contact for /f v/) are applied after every layer anyway.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::error::{Error, Result};
+use crate::model::{Model, ParamGroup};
+
+/// The `format` of a mood file.
+pub const FORMAT: &str = "talkinghead-mood";
+/// Most bytes of a mood file.
+const MAX_BYTES: u64 = 1 << 20;
+/// Most mood changes a timeline holds (older ones are folded by [`Moods::advance`]).
+pub const MAX_CHANGES: usize = 4096;
+
+/// A mood: a name and expression values at full intensity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mood {
+    /// Name.
+    pub name: String,
+    /// `(parameter, value)` pairs, added to the neutral values at full intensity.
+    pub params: Vec<(String, f32)>,
+}
+
+/// The built-in moods' names.
+pub const PRESETS: [&str; 6] = ["neutral", "happy", "sad", "angry", "surprised", "thinking"];
+
+impl Mood {
+    /// A built-in mood by name (see [`PRESETS`]).
+    pub fn preset(name: &str) -> Option<Mood> {
+        let p: &[(&str, f32)] = match name {
+            "neutral" => &[],
+            "happy" => &[
+                ("smile", 0.8),
+                ("cheek_raise", 0.5),
+                ("brow_inner_raise", 0.1),
+                ("head_pitch", 0.05),
+            ],
+            "sad" => &[
+                ("frown", 0.6),
+                ("brow_inner_raise", 0.6),
+                ("brow_lower", 0.2),
+                ("head_pitch", -0.15),
+                ("eye_pitch", -0.15),
+            ],
+            "angry" => &[
+                ("brow_lower", 0.8),
+                ("frown", 0.3),
+                ("nose_wrinkle", 0.3),
+                ("head_pitch", -0.05),
+            ],
+            "surprised" => &[
+                ("brow_inner_raise", 0.9),
+                ("brow_outer_raise", 0.9),
+                ("head_pitch", 0.05),
+            ],
+            "thinking" => &[
+                ("brow_lower", 0.3),
+                ("brow_inner_raise", 0.2),
+                ("eye_pitch", 0.3),
+                ("eye_yaw", 0.25),
+                ("head_roll", 0.1),
+                ("frown", 0.1),
+            ],
+            _ => return None,
+        };
+        Some(Mood {
+            name: name.to_string(),
+            params: p.iter().map(|&(n, v)| (n.to_string(), v)).collect(),
+        })
+    }
+
+    /// A preset by name or a mood file (`.json`) by path.
+    pub fn named_or_file(s: &str) -> Result<Mood> {
+        if let Some(m) = Mood::preset(s) {
+            return Ok(m);
+        }
+        if s.ends_with(".json") {
+            return Mood::read(Path::new(s));
+        }
+        Err(Error::Invalid(format!(
+            "mood `{s}`: use one of {} or a mood file NAME.json",
+            PRESETS.join(", ")
+        )))
+    }
+
+    /// Reads a mood file.
+    pub fn read(path: &Path) -> Result<Mood> {
+        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+        if meta.len() > MAX_BYTES {
+            return Err(Error::parse(
+                path,
+                format!(
+                    "{} bytes: a mood file holds at most {MAX_BYTES}",
+                    meta.len()
+                ),
+            ));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Mood::from_json(path, &text)
+    }
+
+    /// Parses a mood file's text (`name` names it in errors).
+    pub fn from_json(name: &Path, text: &str) -> Result<Mood> {
+        #[derive(Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct File {
+            format: String,
+            version: u32,
+            name: String,
+            params: BTreeMap<String, f32>,
+        }
+        let f: File = serde_json::from_str(text).map_err(|e| {
+            Error::parse(
+                name,
+                format!("line {}, column {}: {e}", e.line(), e.column()),
+            )
+        })?;
+        if f.format != FORMAT || f.version != 1 {
+            return Err(Error::parse(
+                name,
+                format!(
+                    "format `{}` version {}: expected `{FORMAT}` version 1",
+                    f.format, f.version
+                ),
+            ));
+        }
+        for (k, v) in &f.params {
+            if !v.is_finite() || v.abs() > 1.0 {
+                return Err(Error::parse(
+                    name,
+                    format!("`{k}` = {v}: mood values lie in [-1, 1]"),
+                ));
+            }
+        }
+        Ok(Mood {
+            name: f.name,
+            params: f.params.into_iter().collect(),
+        })
+    }
+}
+
+/// A mood change: from `t` seconds, over `fade` seconds, to `mood` at `intensity`.
+#[derive(Debug, Clone)]
+struct Change {
+    t: f64,
+    fade: f64,
+    /// Dense values over the model's parameters (0 where the mood is silent), times the
+    /// intensity, minus the previous change's: what this change adds once faded in.
+    delta: Vec<f32>,
+}
+
+/// The mood timeline of a head: the sum of its changes' crossfades.
+#[derive(Debug, Clone, Default)]
+pub struct Moods {
+    changes: Vec<Change>,
+    /// The dense target of the latest change.
+    current: Vec<f32>,
+    /// Expression parameters the model has (index), for clamping.
+    pub(super) touched: Vec<usize>,
+}
+
+impl Moods {
+    /// Sets `mood` at `intensity` (in [0, 1]) from `t` seconds over `fade` seconds, on
+    /// `model`. Returns the parameters the model lacks (skipped). Changes come in time order.
+    pub fn set(
+        &mut self,
+        model: &Model,
+        mood: &Mood,
+        intensity: f32,
+        t: f64,
+        fade: f64,
+    ) -> Result<Vec<String>> {
+        if !(0.0..=1.0).contains(&intensity) {
+            return Err(Error::Invalid(format!(
+                "mood `{}` intensity {intensity} must lie in [0, 1]",
+                mood.name
+            )));
+        }
+        if !(t.is_finite() && fade.is_finite() && fade >= 0.0) {
+            return Err(Error::Invalid(format!(
+                "mood `{}` at {t} s with fade {fade} s: the time must be finite and the fade >= 0",
+                mood.name
+            )));
+        }
+        if let Some(last) = self.changes.last() {
+            if t < last.t {
+                return Err(Error::Invalid(format!(
+                    "mood `{}` at {t} s is before the previous change at {} s",
+                    mood.name, last.t
+                )));
+            }
+        }
+        let n = model.parameters.len();
+        self.current.resize(n, 0.0);
+        let mut target = vec![0.0f32; n];
+        let mut missing = Vec::new();
+        for (name, v) in &mood.params {
+            match model.parameters.iter().position(|p| &p.name == name) {
+                Some(i) if model.parameters[i].group == ParamGroup::Expression => {
+                    target[i] = v * intensity;
+                    if !self.touched.contains(&i) {
+                        self.touched.push(i);
+                    }
+                }
+                Some(_) => {
+                    return Err(Error::Invalid(format!(
+                        "mood `{}`: `{name}` is not an expression parameter (moods leave the \
+                         articulation to the speech)",
+                        mood.name
+                    )))
+                }
+                None => missing.push(name.clone()),
+            }
+        }
+        let delta = target
+            .iter()
+            .zip(&self.current)
+            .map(|(a, b)| a - b)
+            .collect();
+        if self.changes.len() >= MAX_CHANGES {
+            // Fold the oldest change into the next one (it has long faded in).
+            let first = self.changes.remove(0);
+            if let Some(next) = self.changes.first_mut() {
+                for (d, f) in next.delta.iter_mut().zip(&first.delta) {
+                    *d += f;
+                }
+            }
+        }
+        self.changes.push(Change { t, fade, delta });
+        self.current = target;
+        Ok(missing)
+    }
+
+    /// Adds the moods' values at `t` to `out`.
+    pub fn apply(&self, t: f64, out: &mut [f32]) {
+        for c in &self.changes {
+            if t < c.t {
+                break;
+            }
+            let w = if c.fade > 0.0 {
+                ((t - c.t) / c.fade).min(1.0) as f32
+            } else {
+                1.0
+            };
+            for (y, d) in out.iter_mut().zip(&c.delta) {
+                *y += w * d;
+            }
+        }
+    }
+
+    /// Whether no mood was ever set.
+    pub fn is_empty(&self) -> bool {
+        self.changes.is_empty()
+    }
+}
