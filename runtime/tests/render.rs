@@ -786,6 +786,7 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
     let y4m = dir.join("apa.y4m");
     run(&[
         "render",
+        "--no-idle",
         "--phonemes",
         &s(&pho),
         "--fps",
@@ -807,6 +808,7 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
     let seq = dir.join("seq");
     run(&[
         "render",
+        "--no-idle",
         "--track",
         &s(&tsv),
         "--fps",
@@ -828,6 +830,7 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
     let mp4 = dir.join("apa.mp4");
     run(&[
         "render",
+        "--no-idle",
         "--phonemes",
         &s(&pho),
         "--audio",
@@ -1052,6 +1055,7 @@ fn cli_render_equals_the_library_dump_and_a_track_gives_its_own_frame_count() {
     let out = dir.join("cli.rgba");
     cli_ok(&[
         "render",
+        "--no-idle",
         "--track",
         &s(&tsv),
         "--fps",
@@ -1080,6 +1084,7 @@ fn cli_render_equals_the_library_dump_and_a_track_gives_its_own_frame_count() {
     let out2 = dir.join("cli2.rgba");
     cli_ok(&[
         "render",
+        "--no-idle",
         "--track",
         &s(&tsv),
         "--fps",
@@ -1181,6 +1186,7 @@ fn containers_through_ffmpeg_have_every_frame() {
         let out = dir.join(format!("t.{ext}"));
         cli_ok(&[
             "render",
+            "--no-idle",
             "--track",
             &s(&tsv),
             "--audio",
@@ -1270,6 +1276,7 @@ fn outputs_are_never_lost_or_mixed() {
     for t in [&long, &tsv] {
         cli_ok(&[
             "render",
+            "--no-idle",
             "--track",
             &s(t),
             "--fps",
@@ -1292,6 +1299,7 @@ fn outputs_are_never_lost_or_mixed() {
     let args = |t: &Path, out: &Path| {
         vec![
             "render".to_string(),
+            "--no-idle".into(),
             "--track".into(),
             s(t),
             "--fps".into(),
@@ -1507,7 +1515,7 @@ fn framings_change_the_size_of_the_face_and_bad_ones_are_named() {
     let covered = |framing: Option<&str>| -> usize {
         let out = dir.join(format!("f-{}", framing.unwrap_or("default")));
         let mut c = std::process::Command::new(exe);
-        c.args(["render", "--phonemes"]).arg(&pho);
+        c.args(["render", "--no-idle", "--phonemes"]).arg(&pho);
         c.args(["--fps", "10", "--size", "64x48", "--out"])
             .arg(&out);
         if let Some(f) = framing {

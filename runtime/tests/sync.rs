@@ -288,6 +288,7 @@ fn say_writes_frames_for_the_whole_audio_and_the_track_agrees() {
     let status = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
         .args([
             "say",
+            "--no-idle",
             "Peter pratar",
             "--voice",
             "sv",
@@ -358,6 +359,7 @@ fn play_runs_on_the_virtual_clock_and_reports() {
     let o = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
         .args([
             "play",
+            "--no-idle",
             "Peter pratar",
             "--voice",
             "sv",

@@ -104,6 +104,23 @@ impl Cues {
         c
     }
 
+    /// The cues of a timeline's `(phone, start, end)` segments (a gap between segments counts
+    /// as a pause), finished at `end` seconds.
+    pub fn from_segments<'a>(
+        segments: impl IntoIterator<Item = (&'a str, f64, f64)>,
+        end: f64,
+        question: bool,
+    ) -> Cues {
+        let mut c = Cues::new();
+        c.set_question(question);
+        for (p, a, b) in segments {
+            c.push(p, a);
+            c.push(crate::phoneme::PAUSE, b);
+        }
+        c.finish(end);
+        c
+    }
+
     /// Marks the utterance as a question (a `?` at the end of its text).
     pub fn set_question(&mut self, question: bool) {
         self.question = question;

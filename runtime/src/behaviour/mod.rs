@@ -16,12 +16,15 @@
 
 pub mod blink;
 pub mod cues;
+pub mod events;
 pub mod gaze;
 pub mod mood;
 pub mod motion;
 pub mod rng;
+pub mod stats;
 
 pub use cues::{Cue, CueKind, Cues};
+pub use events::read_events;
 pub use gaze::GazeTarget;
 pub use mood::{Mood, Moods, PRESETS};
 

@@ -67,48 +67,7 @@ fn column(s: &Sampled, model: &Model, name: &str) -> Vec<f64> {
     s.rows.iter().map(|r| f64::from(r[i])).collect()
 }
 
-/// Blinks in a lid track: (count, durations in seconds above 5 % closure).
-fn blinks(lid: &[f64], rate: f64) -> (usize, Vec<f64>) {
-    let mut out = Vec::new();
-    let mut start = None;
-    for (i, &v) in lid.iter().enumerate() {
-        match (start, v > 0.05) {
-            (None, true) => start = Some(i),
-            (Some(s), false) => {
-                if lid[s..i].iter().cloned().fold(0.0, f64::max) > 0.5 {
-                    out.push((i - s) as f64 / rate);
-                }
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    (out.len(), out)
-}
-
-/// Saccades in a gaze track (degrees): runs with angular speed above 30°/s; their
-/// amplitudes.
-fn saccades(yaw: &[f64], pitch: &[f64], rate: f64) -> Vec<f64> {
-    let mut out = Vec::new();
-    let mut start: Option<usize> = None;
-    for i in 1..yaw.len() {
-        let v = (yaw[i] - yaw[i - 1]).hypot(pitch[i] - pitch[i - 1]) * rate;
-        match (start, v > 30.0) {
-            (None, true) => start = Some(i - 1),
-            (Some(s), false) => {
-                out.push((yaw[i - 1] - yaw[s]).hypot(pitch[i - 1] - pitch[s]));
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    out
-}
-
-fn rms(x: &[f64]) -> f64 {
-    let m = x.iter().sum::<f64>() / x.len() as f64;
-    (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
-}
+use super::stats::{blinks, rms, saccades};
 
 #[test]
 fn a_minute_of_behaviour_falls_in_the_human_ranges() {
@@ -155,7 +114,7 @@ fn a_minute_of_behaviour_falls_in_the_human_ranges() {
             .iter()
             .map(|v| v * 25.0)
             .collect();
-        let mut amps = saccades(&yaw, &pitch, g.rate);
+        let mut amps = saccades(&yaw, &pitch, g.rate, 30.0);
         amps.sort_by(f64::total_cmp);
         let rate = amps.len() as f64 / 60.0;
         assert!(

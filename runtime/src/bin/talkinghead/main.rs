@@ -6,6 +6,7 @@
 //! stdout): a closed pipe ends the output quietly, a full disk is an error naming stdout.
 #![deny(clippy::print_stdout)]
 
+mod behaviour_args;
 mod evaluate_cmd;
 mod fit_cmd;
 mod font;

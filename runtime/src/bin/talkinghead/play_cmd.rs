@@ -106,6 +106,12 @@ pub fn run(a: PlayArgs) -> Result<()> {
     // The head: the live timeline, the --layer offsets, the renderer; one frame per tick.
     let mut head = Head::with_mapping(model, mapping)?;
     a.video.add_layers(&mut head)?;
+    if let Some(text) = &a.text {
+        // A question raises the brows at its end (the behaviour layer's cues).
+        let mut cues = talkinghead::behaviour::Cues::new();
+        cues.set_question(text.trim_end().ends_with('?'));
+        head.set_cues(cues);
+    }
     let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
     let lookahead = head.lookahead();
 

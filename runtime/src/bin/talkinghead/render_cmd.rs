@@ -82,6 +82,12 @@ pub fn run(a: RenderArgs) -> Result<()> {
             let ev = Evaluator::new(&mapping, head.model())?.with_timeline(&timeline);
             note_fallbacks(ev.fallbacks());
             head.set_custom_source(Box::new(ev));
+            let segs = timeline.segments().iter();
+            head.set_cues(talkinghead::behaviour::Cues::from_segments(
+                segs.map(|s| (s.phone.as_str(), s.start, s.end)),
+                timeline.end(),
+                false,
+            ));
         }
         (None, Some(path)) => {
             let track = Track::read(path)?;

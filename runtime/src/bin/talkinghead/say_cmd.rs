@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use talkinghead::audio::WavFormat;
+use talkinghead::behaviour::Cues;
 use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
 use talkinghead::pipeline::output::commit_all;
 use talkinghead::pipeline::{refuse_overwrite, Staged};
@@ -137,6 +138,15 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     }
     let mut head = Head::with_mapping(model, mapping)?;
     head.set_stream(utt.stream.clone(), duration)?;
+    // The speech cues of the behaviour layer (turns, accents, a question).
+    let onsets = utt.events.iter().zip(&utt.onsets);
+    head.set_cues(Cues::from_onsets(
+        onsets
+            .filter(|(_, o)| o.is_finite())
+            .map(|(e, o)| (e.ipa.as_str(), *o)),
+        duration,
+        text.trim_end().ends_with('?'),
+    ));
     a.video.add_layers(&mut head)?;
     let frames = head.frame_count(a.fps, None, Some(duration))?;
     let format = VideoFormat {

@@ -35,6 +35,9 @@ pub struct VideoArgs {
     /// docs/formats.md), applied after the --layer offsets.
     #[arg(long = "layers", value_name = "FILE.json")]
     pub layer_file: Option<std::path::PathBuf>,
+    /// Idle behaviour, mood and gaze (docs/behaviour.md).
+    #[command(flatten)]
+    pub behaviour: crate::behaviour_args::BehaviourArgs,
 }
 
 impl VideoArgs {
@@ -65,8 +68,12 @@ impl VideoArgs {
         self.samples.unwrap_or_else(|| gpu.default_video_samples())
     }
 
-    /// Puts the `--layer` offsets on `head` (named `layer1`, `layer2`, … in order).
+    /// Puts the `--layer` offsets on `head` (named `layer1`, `layer2`, … in order), the
+    /// `--layers` file's layers and the behaviour layer (on unless `--no-idle`).
     pub fn add_layers(&self, head: &mut Head) -> Result<()> {
+        let view = self.view()?;
+        self.behaviour
+            .apply(head, self.camera(view, Default::default())?)?;
         for (i, l) in self.layers.iter().enumerate() {
             let (name, value, envelope) = parse_layer_arg(l)?;
             let offset = Offset::new(
