@@ -39,6 +39,31 @@
 // Patch version of the library.
 #define TH_VERSION_PATCH 0
 
+// Blinks (a `th_head_set_behaviour` flag).
+#define TH_BEHAVIOUR_BLINK 1
+
+// Gaze: fixation on the target, saccades, aversion at turn starts.
+#define TH_BEHAVIOUR_GAZE 2
+
+// Head motion: idle sway, nods and tilts.
+#define TH_BEHAVIOUR_HEAD_MOTION 4
+
+// Brow raises on accents and questions.
+#define TH_BEHAVIOUR_BROWS 8
+
+// Every generator.
+#define TH_BEHAVIOUR_ALL 15
+
+// The eyes look at the camera (`th_head_set_gaze`).
+#define TH_GAZE_CAMERA 0
+
+// The eyes look away (20° to the subject's right, 10° down).
+#define TH_GAZE_AWAY 1
+
+// The eyes look at the point (x, y, z), millimetres from the midpoint between the eyes
+// (x to the subject's left, y up, z forward).
+#define TH_GAZE_POINT 2
+
 // Parameters come from the phoneme timeline through the mapping (the default).
 #define TH_SOURCE_PHONEMES 0
 
@@ -289,6 +314,50 @@ th_status th_head_speak(struct th_head *head,
                         const char *voice,
                         size_t voice_len,
                         struct th_audio **out);
+
+// Turns the behaviour layer on with the generators in `flags` (`TH_BEHAVIOUR_*`, or 0 for
+// moods and gaze targets only) and the `seed` of their random draws (the same seed gives the
+// same frames); moods and gaze targets already set stay. `TH_STATUS_INVALID_ARGUMENT` for
+// unknown flag bits.
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_set_behaviour(struct th_head *head, uint32_t flags, uint64_t seed);
+
+// Turns the behaviour layer off (its moods and gaze targets are dropped).
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_disable_behaviour(struct th_head *head);
+
+// Sets the mood `name` (`neutral`, `happy`, `sad`, `angry`, `surprised`, `thinking`, or the
+// path of a mood file `NAME.json`) at `intensity` in [0, 1] from `t` seconds, fading in over
+// `fade` seconds (changes in time order). It moves expression parameters only; the speech's
+// closures still win. Parameters the model lacks are skipped. Turns the behaviour layer on
+// (with no generator) if it is off.
+//
+// # Safety
+// `head` a live handle; `name` readable for `name_len` bytes.
+th_status th_head_set_mood(struct th_head *head,
+                           const char *name,
+                           size_t name_len,
+                           float intensity,
+                           double t,
+                           double fade);
+
+// The eyes go to `target` (`TH_GAZE_CAMERA`, `TH_GAZE_AWAY`, or `TH_GAZE_POINT` with
+// `x, y, z` millimetres; ignored otherwise) from `t` seconds (changes in time order), with
+// the gaze generator's saccades and aversions about it when that is on. Turns the behaviour
+// layer on (with no generator) if it is off.
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_set_gaze(struct th_head *head,
+                           uint32_t target,
+                           double x,
+                           double y,
+                           double z,
+                           double t);
 
 // The default head options: the built-in head and mapping.
 struct th_head_options th_head_options_default(void);

@@ -19,6 +19,7 @@
 
 pub mod args;
 pub mod audio;
+pub mod behaviour;
 pub mod head;
 pub mod layer;
 pub mod log;

@@ -496,13 +496,14 @@ impl Head {
         self.behaviour.as_ref()
     }
 
-    /// The behaviour layer, mutably (set moods, gaze, settings), turning it on with the
-    /// default settings if it is off.
+    /// The behaviour layer, mutably (set moods, gaze, settings), turning it on with every
+    /// generator off ([`crate::behaviour::Settings::NONE`]: moods and gaze targets only) if
+    /// it is off.
     pub fn behaviour_mut(&mut self) -> &mut Behaviour {
         self.touched();
         let model = &self.model;
         self.behaviour
-            .get_or_insert_with(|| Behaviour::new(model, crate::behaviour::Settings::default()))
+            .get_or_insert_with(|| Behaviour::new(model, crate::behaviour::Settings::NONE))
     }
 
     /// Replaces the speech cues (for a stream set with [`Head::set_stream`], which keeps no

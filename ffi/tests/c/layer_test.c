@@ -110,7 +110,40 @@ int main(int argc, char **argv) {
   OK(th_head_set_source(h, TH_SOURCE_PHONEMES));
   OK(th_head_set_source(h, TH_SOURCE_CALLBACK));
 
+  /* Behaviour: off by default; a mood moves expression channels and the closure holds; a
+   * gaze target points the eyes; the generators are deterministic for a seed; off again, the
+   * head gives its plain values. */
+  OK(th_head_clear_layers(h));
+  OK(th_head_set_source(h, TH_SOURCE_PHONEMES));
+  {
+    float a[MAXP], b[MAXP];
+    int smile = param_index(h, "smile"), eye_yaw = param_index(h, "eye_yaw"), i;
+    CHECK(smile >= 0 && eye_yaw >= 0);
+    OK(th_head_eval_params(h, 0.3, plain, n));
+    CHECK(plain[smile] == 0.0f && plain[eye_yaw] == 0.0f);
+    CHECK(th_head_set_behaviour(h, 0x10, 1) == TH_STATUS_INVALID_ARGUMENT);
+    CHECK(th_head_set_mood(h, S("grumpy"), 1.0f, 0.0, 0.0) == TH_STATUS_INVALID_ARGUMENT);
+    CHECK(th_head_set_mood(h, S("happy"), 2.0f, 0.0, 0.0) == TH_STATUS_INVALID_ARGUMENT);
+    CHECK(th_head_set_gaze(h, 9, 0, 0, 0, 0.0) == TH_STATUS_INVALID_ARGUMENT);
+    OK(th_head_set_mood(h, S("happy"), 1.0f, 0.0, 0.0));
+    OK(th_head_eval_params(h, 0.3, a, n));
+    CHECK(fabsf(a[smile] - 0.8f) < 1e-6f && a[jaw] == plain[jaw]);
+    OK(th_head_eval_measures(h, 0.2, m, 16));
+    CHECK(m[0] <= 0.5f); /* lip aperture at /p/ while smiling */
+    OK(th_head_set_gaze(h, TH_GAZE_POINT, 600.0, 0.0, 600.0, 0.0));
+    OK(th_head_eval_params(h, 0.3, a, n));
+    CHECK(a[eye_yaw] == 1.0f);
+    OK(th_head_set_behaviour(h, TH_BEHAVIOUR_ALL, 7));
+    OK(th_head_eval_params(h, 0.31, a, n));
+    OK(th_head_eval_params(h, 0.31, b, n));
+    for (i = 0; i < (int)n; i++) CHECK(a[i] == b[i]);
+    OK(th_head_disable_behaviour(h));
+    OK(th_head_eval_params(h, 0.3, a, n));
+    for (i = 0; i < (int)n; i++) CHECK(a[i] == plain[i]);
+  }
+
   /* The track with the rounding offset, dumped for the comparison. */
+  OK(th_head_set_offset(h, S("round"), S("lip_rounding"), 0.3f));
   OK(th_head_load_track(h, S(argv[1])));
   OK(th_head_set_source(h, TH_SOURCE_TRACK));
   dump.render.width = 48;

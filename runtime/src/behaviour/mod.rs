@@ -46,6 +46,17 @@ pub struct Settings {
     pub brows: bool,
 }
 
+impl Settings {
+    /// Every generator off (moods and a set gaze target only), seed 0.
+    pub const NONE: Settings = Settings {
+        seed: 0,
+        blink: false,
+        gaze: false,
+        head_motion: false,
+        brows: false,
+    };
+}
+
 impl Default for Settings {
     /// Every generator on, seed 0.
     fn default() -> Settings {
@@ -239,9 +250,15 @@ impl Behaviour {
             add(out, self.ch.blink[0], lid);
             add(out, self.ch.blink[1], lid);
         }
-        if self.settings.gaze {
+        // A gaze target set by the caller is held even with the generator off (then without
+        // saccades or aversion).
+        if self.settings.gaze || !self.gaze.is_empty() {
             let (yaw, pitch, dist) = self.target_at(t);
-            let o = gaze::offset(seed, t, &av);
+            let o = if self.settings.gaze {
+                gaze::offset(seed, t, &av)
+            } else {
+                [0.0; 2]
+            };
             // The eyes hold the target against the head's rotation (the vestibulo-ocular
             // reflex): the head's angles so far are subtracted.
             let head = |k: usize| {
