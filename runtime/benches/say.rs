@@ -8,6 +8,11 @@
 //! prints the median. On a shared machine the wall clock varies with the load, so it also
 //! prints the children's CPU time (the command, lavapipe's threads, ffmpeg) and the factor that
 //! CPU time would give on two idle cores with both busy (an upper bound).
+//!
+//! The last section (alone with `cargo bench -p talkinghead --bench say -- behaviour`) gives
+//! the behaviour layer's cost (issue 14: at most 2 % of a `say` run): the median time of every
+//! frame's parameters with and without it, in process, against the wall time of the whole
+//! `say` command, and the wall times of `say` and `say --no-idle`.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -29,10 +34,102 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Wall seconds of one `say` at 640×480, 1 sample, 60 fps, to Y4M, with `extra` arguments.
+fn say_wall(exe: &str, out: &std::path::Path, extra: &[&str]) -> f64 {
+    let t0 = Instant::now();
+    let st = Command::new(exe)
+        .args([
+            "say",
+            TEXT,
+            "--voice",
+            "sv",
+            "--size",
+            "640x480",
+            "--samples",
+            "1",
+        ])
+        .args(["--fps", "60", "--out"])
+        .arg(out)
+        .args(extra)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .expect("run talkinghead");
+    assert!(st.success(), "talkinghead say failed");
+    t0.elapsed().as_secs_f64()
+}
+
+/// The behaviour layer's cost against a `say` run.
+fn behaviour_cost(exe: &str, dir: &std::path::Path) {
+    use talkinghead::behaviour::{Cues, Settings};
+    let model = talkinghead::Model::default_head();
+    let mapping = talkinghead::Mapping::default_mapping();
+    let mut engine = talkinghead::tts::Espeak::lock(None).expect("eSpeak NG");
+    engine.set_voice("sv").expect("voice sv");
+    let utt = talkinghead::tts::speak(
+        &mut engine,
+        TEXT,
+        &mapping,
+        &model,
+        talkinghead::tts::EventTiming::ESPEAK_NG,
+    )
+    .expect("synthesis");
+    drop(engine);
+    let secs = utt.audio.duration();
+    let mut head = talkinghead::Head::with_mapping(model, mapping).expect("head");
+    head.set_stream(utt.stream.clone(), secs).expect("stream");
+    let onsets = utt.events.iter().zip(&utt.onsets);
+    head.set_cues(Cues::from_onsets(
+        onsets.map(|(e, o)| (e.ipa.as_str(), *o)),
+        secs,
+        false,
+    ));
+    let frames = (secs * 60.0).ceil() as usize;
+    let mut y = vec![0.0f32; head.parameter_count()];
+    let mut pass = |head: &talkinghead::Head| {
+        let t0 = Instant::now();
+        for i in 0..frames {
+            head.params_at(i as f64 / 60.0, &mut y).expect("params");
+        }
+        t0.elapsed().as_secs_f64()
+    };
+    let plain = median((0..15).map(|_| pass(&head)).collect());
+    head.enable_behaviour(Settings::default());
+    let with = median((0..15).map(|_| pass(&head)).collect());
+    let out = dir.join("behaviour.y4m");
+    let idle = median((0..RUNS).map(|_| say_wall(exe, &out, &[])).collect());
+    let none = median(
+        (0..RUNS)
+            .map(|_| say_wall(exe, &out, &["--no-idle"]))
+            .collect(),
+    );
+    let layer = (with - plain).max(0.0);
+    println!(
+        "behaviour layer: {frames} frames at 60 fps ({secs:.2} s of audio): parameters {:.1} µs/frame \
+         without, {:.1} µs/frame with; the layer {:.3} ms of a {:.2} s say run = {:.3} % \
+         (target <= 2 %)",
+        1e6 * plain / frames as f64,
+        1e6 * with / frames as f64,
+        1e3 * layer,
+        idle,
+        100.0 * layer / idle
+    );
+    println!(
+        "say wall (640x480, 1 sample, 60 fps, y4m; median of {RUNS}): {idle:.2} s with idle \
+         behaviour, {none:.2} s with --no-idle ({:+.1} %; on a loaded machine the run-to-run \
+         spread of the wall time is larger than the layer's in-process cost above)",
+        100.0 * (idle - none) / none
+    );
+}
+
 fn main() {
     let dir = std::env::temp_dir().join(format!("th-bench-say-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let exe = env!("CARGO_BIN_EXE_talkinghead");
+    if std::env::args().any(|a| a == "behaviour") {
+        behaviour_cost(exe, &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
     println!("say {TEXT:?} (voice sv) at 640x480; median of {RUNS} runs");
     println!(
         "format  msaa  fps  audio_s  wall_s  realtime_x  cpu_s  realtime_x_bound_2_idle_cores"
@@ -94,5 +191,6 @@ fn main() {
             );
         }
     }
+    behaviour_cost(exe, &dir);
     let _ = std::fs::remove_dir_all(&dir);
 }
