@@ -447,8 +447,9 @@ impl Head {
         check_time(t, "time")?;
         self.stream.advance(t);
         self.layers.advance(t);
-        // A cue acts for at most a few seconds after it (nods, aversions, blinks).
-        self.cues.advance(t, 5.0);
+        // A cue acts for at most a few seconds after it (aversions 4 s, brows 1.5 s after a
+        // refractory look-back of 1.5 s, nods and blinks 1 s).
+        self.cues.advance(t, 8.0);
         Ok(())
     }
 

@@ -842,6 +842,33 @@ fn say_idles_by_default_and_no_idle_gives_the_plain_head() {
     assert!(moved > idle.len(), "idle behaviour moved {moved} values");
     let smile = happy.column("smile").unwrap();
     assert!((0..happy.len()).all(|f| (happy.frame(f)[smile] - 0.4).abs() < 1e-4));
+    // An event file: the eyes turn to a point on the subject's left at 0.5 s, the mood fades
+    // in from 1 s; --gaze away looks to the subject's right.
+    let events = dir.join("events.json");
+    std::fs::write(
+        &events,
+        r#"{"format":"talkinghead-events","version":1,"events":[
+            {"t":0.5,"gaze":[600,0,600]},{"t":1.0,"mood":"surprised","fade":0.2}]}"#,
+    )
+    .unwrap();
+    let ev = run(
+        &["--no-idle", "--events", events.to_str().unwrap()],
+        "events",
+    );
+    let (yaw, brow) = (
+        ev.column("eye_yaw").unwrap(),
+        ev.column("brow_inner_raise").unwrap(),
+    );
+    let at = |t: f64| ev.frame((t * 25.0) as usize);
+    assert_eq!((at(0.4)[yaw], at(0.8)[yaw]), (0.0, 1.0));
+    assert_eq!((at(0.9)[brow], at(1.4)[brow]), (0.0, 0.9));
+    let away = run(&["--no-idle", "--gaze", "away"], "away");
+    let yaw = away.column("eye_yaw").unwrap();
+    assert!(
+        (away.frame(3)[yaw] + 20.0 / 30.0).abs() < 1e-4,
+        "{}",
+        away.frame(3)[yaw]
+    );
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_talkinghead"))
         .args(["say", "hej", "--mood", "grumpy", "--out"])
         .arg(dir.join("x.y4m"))

@@ -1554,3 +1554,61 @@ fn framings_change_the_size_of_the_face_and_bad_ones_are_named() {
         "{err}"
     );
 }
+
+/// Issue 14: the behaviour layer gives bit-identical frames for the same seed (frames rendered
+/// in a different order included); once the expression parameters are rigged, another seed
+/// gives other frames.
+#[test]
+fn behaviour_frames_are_bit_identical_for_a_seed() {
+    use talkinghead::behaviour::Settings;
+    let model = Model::default_head();
+    // Whether the lids move vertices yet (the face rig lands separately).
+    let rigged = {
+        let mut a = model.rest_pose();
+        let mut b = model.rest_pose();
+        let mut y = model.neutral_values();
+        model.deform(&y, &mut a);
+        y[model.param_index("eye_blink_left").unwrap()] = 1.0;
+        y[model.param_index("head_yaw").unwrap()] = 0.5;
+        model.deform(&y, &mut b);
+        a.positions != b.positions
+    };
+    let gpu = gpu();
+    let frames = |seed: u64, order: &[usize]| {
+        let mut head = talkinghead::Head::new(model.clone()).unwrap();
+        head.push_phoneme("a", 0.0, 3.0).unwrap();
+        head.finish(3.0).unwrap();
+        head.enable_behaviour(Settings {
+            seed,
+            ..Settings::default()
+        });
+        head.attach_renderer_on(
+            &gpu,
+            RenderSettings {
+                samples: 1,
+                ..settings(View::Front, 48, 32)
+            },
+        )
+        .unwrap();
+        let mut out = vec![Vec::new(); order.len()];
+        for &i in order {
+            let mut px = vec![0u8; 48 * 32 * 4];
+            head.render_at(i as f64 * 0.25, &mut px, 48 * 4).unwrap();
+            out[i] = px;
+        }
+        out
+    };
+    let forward: Vec<usize> = (0..12).collect();
+    let backward: Vec<usize> = (0..12).rev().collect();
+    let a = frames(1, &forward);
+    assert_eq!(
+        a,
+        frames(1, &backward),
+        "same seed, frames in another order"
+    );
+    if rigged {
+        assert_ne!(a, frames(2, &forward), "another seed gives the same frames");
+    } else {
+        eprintln!("the expression parameters move no vertices yet: seeds not compared on pixels");
+    }
+}

@@ -65,7 +65,7 @@ fn parse_mood(s: &str) -> Result<(Mood, f32)> {
 impl BehaviourArgs {
     /// Whether any behaviour is asked for.
     fn any(&self) -> bool {
-        !self.no_idle || self.mood.is_some() || self.events.is_some()
+        !self.no_idle || self.mood.is_some() || self.gaze.is_some() || self.events.is_some()
     }
 
     /// Puts the behaviour layer on `head` (none with `--no-idle` and no mood or events);
