@@ -78,11 +78,9 @@ fn behaviour_cost(exe: &str, dir: &std::path::Path) {
     let mut head = talkinghead::Head::with_mapping(model, mapping).expect("head");
     head.set_stream(utt.stream.clone(), secs).expect("stream");
     let onsets = utt.events.iter().zip(&utt.onsets);
-    head.set_cues(Cues::from_onsets(
-        onsets.map(|(e, o)| (e.ipa.as_str(), *o)),
-        secs,
-        false,
-    ));
+    let mut cues = Cues::from_onsets(onsets.map(|(e, o)| (e.ipa.as_str(), *o)), secs, false);
+    cues.weigh_by_energy(&utt.audio.mono(), utt.audio.rate);
+    head.set_cues(cues);
     let frames = (secs * 60.0).ceil() as usize;
     let mut y = vec![0.0f32; head.parameter_count()];
     let mut pass = |head: &talkinghead::Head| {

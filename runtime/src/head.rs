@@ -350,6 +350,7 @@ impl Head {
         let audio = Audio::from_i16_mono(engine.sample_rate(), &pcm);
         feeder.finish(&mut self.stream, audio.duration());
         self.cues.finish(audio.duration());
+        self.cues.weigh_by_energy(&audio.mono(), audio.rate);
         self.stream_end = audio.duration();
         self.touched();
         Ok((audio, rejected))

@@ -723,6 +723,11 @@ fn behaviour_over_a_minute_of_espeak_speech_is_human_and_deterministic() {
     let per_min = n as f64 / minutes;
     let mean_ms = 1e3 * durs.iter().sum::<f64>() / durs.len().max(1) as f64;
     let nods = motion::nod_count(11, head.cues());
+    // The accents were weighed by the audio's level (louder ones nod deeper).
+    let weighed = head.cues().cues().iter().filter(|c| {
+        matches!(c.kind, talkinghead::behaviour::CueKind::Accent { energy, .. } if energy != 1.0)
+    });
+    assert!(weighed.count() > 5);
     let rms: Vec<f64> = [
         ("head_yaw", 30.0),
         ("head_pitch", 20.0),

@@ -31,6 +31,9 @@ pub enum CueKind {
     Accent {
         /// Duration ratio (≥ [`ACCENT_RATIO`]).
         strength: f32,
+        /// The vowel's RMS level over the median accent's, clamped to [0.5, 1.5] (1 until
+        /// [`Cues::weigh_by_energy`]); scales the nod.
+        energy: f32,
     },
     /// The utterance, a question, ends here.
     QuestionEnd,
@@ -167,6 +170,7 @@ impl Cues {
                         t,
                         CueKind::Accent {
                             strength: ratio as f32,
+                            energy: 1.0,
                         },
                     );
                 }
@@ -201,6 +205,40 @@ impl Cues {
             self.add(at, CueKind::TurnEnd);
         }
         self.finished = true;
+    }
+
+    /// Weighs every accent by the audio's level over the last 120 ms of its vowel against the
+    /// median accent's (`samples` mono at `rate` Hz, `t = 0` at the first sample): a louder
+    /// syllable nods deeper. For a whole utterance (`say`, `Head::speak`), after its cues.
+    pub fn weigh_by_energy(&mut self, samples: &[f32], rate: u32) {
+        let rate = f64::from(rate.max(1));
+        let level = |t: f64| {
+            let b = ((t * rate).max(0.0) as usize).min(samples.len());
+            let a = (((t - 0.12) * rate).max(0.0) as usize).min(b);
+            let w = &samples[a..b];
+            if w.is_empty() {
+                return 0.0;
+            }
+            (w.iter().map(|x| f64::from(*x).powi(2)).sum::<f64>() / w.len() as f64).sqrt()
+        };
+        let mut levels: Vec<f64> = self
+            .cues
+            .iter()
+            .filter(|c| matches!(c.kind, CueKind::Accent { .. }))
+            .map(|c| level(c.t))
+            .collect();
+        levels.sort_by(f64::total_cmp);
+        let Some(&median) = levels.get(levels.len() / 2) else {
+            return;
+        };
+        if median <= 0.0 {
+            return;
+        }
+        for c in &mut self.cues {
+            if let CueKind::Accent { energy, .. } = &mut c.kind {
+                *energy = (level(c.t) / median).clamp(0.5, 1.5) as f32;
+            }
+        }
     }
 
     /// Drops cues before `t` minus `keep` seconds (they can no longer act).
@@ -270,5 +308,38 @@ mod tests {
         assert_eq!(kinds[5], (1.5, CueKind::TurnEnd));
         assert!(c.speaking_at(0.5) && !c.speaking_at(1.0) && c.speaking_at(1.4));
         assert_eq!(c.between(0.7, 1.31).len(), 3);
+    }
+
+    #[test]
+    fn accents_are_weighed_by_the_audio_level() {
+        let ev = [
+            ("_", 0.0),
+            ("t", 0.1),
+            ("a", 0.15),
+            ("t", 0.23),
+            ("a", 0.28),
+            ("t", 0.36),
+            ("aː", 0.4),
+            ("t", 0.6),
+            ("aː", 0.65),
+            ("_", 0.85),
+        ];
+        let mut c = Cues::from_onsets(ev, 1.0, false);
+        // Loud before 0.7 s, quiet after.
+        let rate = 1000;
+        let pcm: Vec<f32> = (0..1000)
+            .map(|i| if i < 700 { 0.5 } else { 0.1 } * if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        c.weigh_by_energy(&pcm, rate);
+        let e: Vec<f32> = c
+            .cues()
+            .iter()
+            .filter_map(|c| match c.kind {
+                CueKind::Accent { energy, .. } => Some(energy),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(e.len(), 2, "{:?}", c.cues());
+        assert!(e[0] > e[1] && e[1] >= 0.5, "{e:?}");
     }
 }

@@ -1,7 +1,9 @@
 //! Head motion and brows: idle sway as pink (1/f) noise of about 1–2° RMS, nods on prominent
 //! syllables and at phrase ends, a tilt now and then at phrase ends (Hadar et al. 1983: head
 //! movements cluster at stressed syllables and junctures; Graf et al. 2002), and brow raises
-//! on some accents and on a question's end (Cavé et al. 1996; Granström & House 2005).
+//! on some accents and on a question's end (Cavé et al. 1996; Granström & House 2005). A
+//! nod's depth follows the syllable's loudness when the cues were weighed by the audio
+//! ([`super::Cues::weigh_by_energy`]).
 
 use super::cues::{CueKind, Cues};
 use super::rng::{pink, time_key, Rng};
@@ -39,10 +41,9 @@ pub fn sway(seed: u64, t: f64) -> [f64; 3] {
 /// Whether an accent cue at `c` is the first within `refractory` seconds (a pure function of
 /// the cues before it).
 fn first_in(cues: &Cues, c: f64, refractory: f64, strong: f32) -> bool {
-    !cues
-        .between(c - refractory, c)
-        .iter()
-        .any(|x| x.t < c && matches!(x.kind, CueKind::Accent { strength } if strength >= strong))
+    !cues.between(c - refractory, c).iter().any(|x| {
+        x.t < c && matches!(x.kind, CueKind::Accent { strength, .. } if strength >= strong)
+    })
 }
 
 /// A head gesture: degrees (signed for a tilt) and length, seconds.
@@ -53,10 +54,10 @@ type Bump = (f64, f64);
 fn gesture(seed: u64, cues: &Cues, c: &super::cues::Cue) -> (Option<Bump>, Option<Bump>) {
     let mut rng = Rng::new(seed, 0x4E, time_key(c.t));
     match c.kind {
-        CueKind::Accent { strength } => {
+        CueKind::Accent { strength, energy } => {
             let p = (0.4 + 0.3 * f64::from(strength - 1.0)).min(0.8);
             let nod = (first_in(cues, c.t, NOD_REFRACTORY_S, 0.0) && rng.chance(p))
-                .then(|| (rng.range(1.5, 3.0), NOD_S));
+                .then(|| (rng.range(1.5, 3.0) * f64::from(energy), NOD_S));
             (nod, None)
         }
         CueKind::TurnEnd => {
@@ -99,7 +100,7 @@ pub fn brows(seed: u64, t: f64, cues: &Cues) -> f64 {
     let mut v: f64 = 0.0;
     for c in cues.between(t - 1.5, t + 0.6) {
         match c.kind {
-            CueKind::Accent { strength } if strength >= 1.5 && c.t <= t => {
+            CueKind::Accent { strength, .. } if strength >= 1.5 && c.t <= t => {
                 let mut rng = Rng::new(seed, 0xB7, time_key(c.t));
                 if first_in(cues, c.t, BROW_REFRACTORY_S, 1.5) && rng.chance(0.5) {
                     v = v.max(rng.range(0.3, 0.5) * bump(t, c.t, 0.5));

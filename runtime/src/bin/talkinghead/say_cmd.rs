@@ -140,13 +140,16 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     head.set_stream(utt.stream.clone(), duration)?;
     // The speech cues of the behaviour layer (turns, accents, a question).
     let onsets = utt.events.iter().zip(&utt.onsets);
-    head.set_cues(Cues::from_onsets(
+    let mut cues = Cues::from_onsets(
         onsets
             .filter(|(_, o)| o.is_finite())
             .map(|(e, o)| (e.ipa.as_str(), *o)),
         duration,
         text.trim_end().ends_with('?'),
-    ));
+    );
+    // Louder accents nod deeper.
+    cues.weigh_by_energy(&utt.audio.mono(), utt.audio.rate);
+    head.set_cues(cues);
     a.video.add_layers(&mut head)?;
     let frames = head.frame_count(a.fps, None, Some(duration))?;
     let format = VideoFormat {
