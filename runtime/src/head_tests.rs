@@ -80,3 +80,66 @@ fn track_source_plays_the_track() {
     assert!((y[j] - 0.5).abs() < 1e-5, "{}", y[j]);
     assert!(h.measures_at(0.1).unwrap().incisor_gap_mm > 10.0);
 }
+
+/// The behaviour layer streams: frames evaluated as phoneme events arrive, each as soon as the
+/// head's horizon passes it, are bit-identical to the frames of the finished utterance (no cue
+/// changes a frame the horizon has declared final).
+#[test]
+fn behaviour_frames_at_the_horizon_equal_the_finished_utterances() {
+    let settings = crate::behaviour::Settings {
+        seed: 5,
+        ..Default::default()
+    };
+    // Phrases of syllables, some vowels long (accents), with pauses (turns).
+    let mut events = vec![("_", 0.0)];
+    let mut t = 0.4;
+    for phrase in 0..6 {
+        for k in 0..8 {
+            events.push(("t", t));
+            t += 0.06;
+            events.push((if (k + phrase) % 3 == 0 { "aː" } else { "a" }, t));
+            t += if (k + phrase) % 3 == 0 { 0.18 } else { 0.08 };
+        }
+        events.push(("_", t));
+        t += 0.5 + 0.1 * phrase as f64;
+    }
+    let end = t;
+    let fps = 50.0;
+    let mut batch = head();
+    for &(p, o) in &events {
+        batch.push_event(p, o).unwrap();
+    }
+    batch.finish(end).unwrap();
+    batch.enable_behaviour(settings);
+    let n = (end * fps) as usize;
+    let frame = |h: &Head, i: usize| {
+        let mut y = vec![0.0; h.parameter_count()];
+        h.params_at(i as f64 / fps, &mut y).unwrap();
+        y
+    };
+    let mut live = head();
+    live.enable_behaviour(settings);
+    let mut next = 0;
+    let mut streamed = Vec::new();
+    for &(p, o) in &events {
+        live.push_event(p, o).unwrap();
+        while next < n && (next as f64 / fps) <= live.horizon() {
+            streamed.push(frame(&live, next));
+            next += 1;
+        }
+    }
+    live.finish(end).unwrap();
+    let before_finish = streamed.len();
+    while next < n {
+        streamed.push(frame(&live, next));
+        next += 1;
+    }
+    assert!(
+        before_finish > n / 2,
+        "{before_finish} of {n} frames streamed"
+    );
+    for (i, y) in streamed.iter().enumerate() {
+        assert_eq!(y, &frame(&batch, i), "frame {i}");
+    }
+    assert!(live.cues().cues().len() > 12);
+}

@@ -3,6 +3,8 @@
 //! ```text
 //! ParamSource (Stream, Evaluator, Player, a callback) ── eval(t) ──┐
 //!                                                                  ▼
+//!          a head's behaviour layer (crate::behaviour; off unless enabled)
+//!                                                                  ▼
 //!                           Stack of layers (Offset, Override, generators) in order
 //!                                                                  ▼
 //!                         the source's constraints (closures, contact) applied last
