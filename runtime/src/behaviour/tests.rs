@@ -294,6 +294,12 @@ fn every_mood_keeps_the_closures_and_its_expression() {
         model.deform(&y, &mut pose);
         (set.measure(&pose).lip_aperture_mm, y)
     };
+    let measures = |b: Option<&Behaviour>, t: f64| {
+        let (_, y) = aperture(b, t);
+        let mut pose = model.rest_pose();
+        model.deform(&y, &mut pose);
+        set.measure(&pose)
+    };
     let (plain_p, _) = aperture(None, 0.45);
     assert!(plain_p <= 0.5, "no mood: /p/ aperture {plain_p} mm");
     let round = model.param_index("lip_rounding").unwrap();
@@ -314,6 +320,21 @@ fn every_mood_keeps_the_closures_and_its_expression() {
             let (a, _) = aperture(Some(&b), t);
             assert!(a <= 0.5, "{name}: aperture {a} mm at {t} s (a closure)");
         }
+        // /f/ keeps its lip–teeth contact, and /u/ still rounds (narrower lips than /a/).
+        let (f, f0) = (measures(Some(&b), 1.05), measures(None, 1.05));
+        assert!(
+            f.lower_lip_teeth_mm <= f0.lower_lip_teeth_mm + 0.5,
+            "{name}: /f/ lip-teeth {} mm (no mood {})",
+            f.lower_lip_teeth_mm,
+            f0.lower_lip_teeth_mm
+        );
+        let (u, a) = (measures(Some(&b), 0.9), measures(Some(&b), 0.3));
+        assert!(
+            u.lip_width_mm < a.lip_width_mm - 2.0,
+            "{name}: /u/ lip width {} mm, /a/ {} mm",
+            u.lip_width_mm,
+            a.lip_width_mm
+        );
         let (_, y_u) = aperture(Some(&b), 0.9);
         let (_, plain_u) = aperture(None, 0.9);
         assert_eq!(y_u[round], plain_u[round], "{name}: rounding for /u/");
