@@ -7,6 +7,7 @@
 #![deny(clippy::print_stdout)]
 
 mod anim_out;
+mod behaviour_args;
 mod evaluate_cmd;
 mod fit_cmd;
 mod font;

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use talkinghead::audio::WavFormat;
+use talkinghead::behaviour::Cues;
 use talkinghead::pipeline::output::commit_all;
 use talkinghead::pipeline::{refuse_overwrite, Staged};
 use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
@@ -144,6 +145,18 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     }
     let mut head = Head::with_mapping(model, mapping)?;
     head.set_stream(utt.stream.clone(), duration)?;
+    // The speech cues of the behaviour layer (turns, accents, a question).
+    let onsets = utt.events.iter().zip(&utt.onsets);
+    let mut cues = Cues::from_onsets(
+        onsets
+            .filter(|(_, o)| o.is_finite())
+            .map(|(e, o)| (e.ipa.as_str(), *o)),
+        duration,
+        text.trim_end().ends_with('?'),
+    );
+    // Louder accents nod deeper.
+    cues.weigh_by_energy(&utt.audio.mono(), utt.audio.rate);
+    head.set_cues(cues);
     a.video.add_layers(&mut head)?;
     let frames = head.frame_count(a.fps, None, Some(duration))?;
     if crate::anim_out::is_glb(&out) {

@@ -788,6 +788,7 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
     let y4m = dir.join("apa.y4m");
     run(&[
         "render",
+        "--no-idle",
         "--phonemes",
         &s(&pho),
         "--fps",
@@ -809,6 +810,7 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
     let seq = dir.join("seq");
     run(&[
         "render",
+        "--no-idle",
         "--track",
         &s(&tsv),
         "--fps",
@@ -830,6 +832,7 @@ fn the_render_command_renders_labels_and_tracks_for_as_long_as_they_last() {
     let mp4 = dir.join("apa.mp4");
     run(&[
         "render",
+        "--no-idle",
         "--phonemes",
         &s(&pho),
         "--audio",
@@ -1054,6 +1057,7 @@ fn cli_render_equals_the_library_dump_and_a_track_gives_its_own_frame_count() {
     let out = dir.join("cli.rgba");
     cli_ok(&[
         "render",
+        "--no-idle",
         "--track",
         &s(&tsv),
         "--fps",
@@ -1082,6 +1086,7 @@ fn cli_render_equals_the_library_dump_and_a_track_gives_its_own_frame_count() {
     let out2 = dir.join("cli2.rgba");
     cli_ok(&[
         "render",
+        "--no-idle",
         "--track",
         &s(&tsv),
         "--fps",
@@ -1183,6 +1188,7 @@ fn containers_through_ffmpeg_have_every_frame() {
         let out = dir.join(format!("t.{ext}"));
         cli_ok(&[
             "render",
+            "--no-idle",
             "--track",
             &s(&tsv),
             "--audio",
@@ -1272,6 +1278,7 @@ fn outputs_are_never_lost_or_mixed() {
     for t in [&long, &tsv] {
         cli_ok(&[
             "render",
+            "--no-idle",
             "--track",
             &s(t),
             "--fps",
@@ -1294,6 +1301,7 @@ fn outputs_are_never_lost_or_mixed() {
     let args = |t: &Path, out: &Path| {
         vec![
             "render".to_string(),
+            "--no-idle".into(),
             "--track".into(),
             s(t),
             "--fps".into(),
@@ -1509,7 +1517,7 @@ fn framings_change_the_size_of_the_face_and_bad_ones_are_named() {
     let covered = |framing: Option<&str>| -> usize {
         let out = dir.join(format!("f-{}", framing.unwrap_or("default")));
         let mut c = std::process::Command::new(exe);
-        c.args(["render", "--phonemes"]).arg(&pho);
+        c.args(["render", "--no-idle", "--phonemes"]).arg(&pho);
         c.args(["--fps", "10", "--size", "64x48", "--out"])
             .arg(&out);
         if let Some(f) = framing {
@@ -1547,4 +1555,62 @@ fn framings_change_the_size_of_the_face_and_bad_ones_are_named() {
         !o.status.success() && err.contains("feet") && err.contains("shoulders"),
         "{err}"
     );
+}
+
+/// Issue 14: the behaviour layer gives bit-identical frames for the same seed (frames rendered
+/// in a different order included); once the expression parameters are rigged, another seed
+/// gives other frames.
+#[test]
+fn behaviour_frames_are_bit_identical_for_a_seed() {
+    use talkinghead::behaviour::Settings;
+    let model = Model::default_head();
+    // Whether the lids move vertices yet (the face rig lands separately).
+    let rigged = {
+        let mut a = model.rest_pose();
+        let mut b = model.rest_pose();
+        let mut y = model.neutral_values();
+        model.deform(&y, &mut a);
+        y[model.param_index("eye_blink_left").unwrap()] = 1.0;
+        y[model.param_index("head_yaw").unwrap()] = 0.5;
+        model.deform(&y, &mut b);
+        a.positions != b.positions
+    };
+    let gpu = gpu();
+    let frames = |seed: u64, order: &[usize]| {
+        let mut head = talkinghead::Head::new(model.clone()).unwrap();
+        head.push_phoneme("a", 0.0, 3.0).unwrap();
+        head.finish(3.0).unwrap();
+        head.enable_behaviour(Settings {
+            seed,
+            ..Settings::default()
+        });
+        head.attach_renderer_on(
+            &gpu,
+            RenderSettings {
+                samples: 1,
+                ..settings(View::Front, 48, 32)
+            },
+        )
+        .unwrap();
+        let mut out = vec![Vec::new(); order.len()];
+        for &i in order {
+            let mut px = vec![0u8; 48 * 32 * 4];
+            head.render_at(i as f64 * 0.25, &mut px, 48 * 4).unwrap();
+            out[i] = px;
+        }
+        out
+    };
+    let forward: Vec<usize> = (0..12).collect();
+    let backward: Vec<usize> = (0..12).rev().collect();
+    let a = frames(1, &forward);
+    assert_eq!(
+        a,
+        frames(1, &backward),
+        "same seed, frames in another order"
+    );
+    if rigged {
+        assert_ne!(a, frames(2, &forward), "another seed gives the same frames");
+    } else {
+        eprintln!("the expression parameters move no vertices yet: seeds not compared on pixels");
+    }
 }
