@@ -5,7 +5,7 @@ use std::ffi::c_char;
 use std::sync::atomic::AtomicBool;
 
 use talkinghead::audio::Audio;
-use talkinghead::tts::Espeak;
+use talkinghead::tts::{Espeak, Markup};
 
 use crate::args::{self, need_out, out_slice, str_arg, write_out};
 use crate::boundary;
@@ -147,6 +147,7 @@ pub unsafe extern "C" fn th_audio_samples_i16(
 /// sample), finished at the audio's end. On success `*out` gets the audio (mono, at the
 /// engine's rate; play it from t = 0). A missing eSpeak NG returns `TH_STATUS_TTS` with how to
 /// install it. The engine is one per process: heads speaking in parallel threads take turns.
+/// Text whose root element is `<speak` is SSML, as with `th_head_speak_ssml`.
 ///
 /// # Safety
 /// `head` a live handle; `text` readable for `len` bytes; `voice` NULL or readable for
@@ -159,6 +160,42 @@ pub unsafe extern "C" fn th_head_speak(
     voice: *const c_char,
     voice_len: usize,
     out: *mut *mut th_audio,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe { speak(head, text, len, voice, voice_len, out, Markup::Auto) }
+}
+
+/// `th_head_speak` with `text` read as SSML whatever it starts with: eSpeak NG acts on
+/// `<break>`, `<prosody>`, `<say-as>`, `<voice>`, `<audio>` and the rest and reads no markup
+/// aloud; elements it does not know are skipped. Malformed SSML (an unterminated tag, an
+/// element never closed or closed out of order, a bare `&`) returns
+/// `TH_STATUS_INVALID_ARGUMENT` with the byte offset in `th_last_error_message`.
+///
+/// # Safety
+/// As `th_head_speak`.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_speak_ssml(
+    head: *mut th_head,
+    text: *const c_char,
+    len: usize,
+    voice: *const c_char,
+    voice_len: usize,
+    out: *mut *mut th_audio,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe { speak(head, text, len, voice, voice_len, out, Markup::Ssml) }
+}
+
+/// # Safety
+/// As `th_head_speak`.
+unsafe fn speak(
+    head: *mut th_head,
+    text: *const c_char,
+    len: usize,
+    voice: *const c_char,
+    voice_len: usize,
+    out: *mut *mut th_audio,
+    markup: Markup,
 ) -> th_status {
     // SAFETY: the caller's contract.
     unsafe {
@@ -178,7 +215,7 @@ pub unsafe extern "C" fn th_head_speak(
                 engine.set_voice(v)?;
             }
             let before = h.fallbacks().len();
-            let (audio, rejected) = h.speak(&mut engine, text)?;
+            let (audio, rejected) = h.speak_markup(&mut engine, text, markup)?;
             drop(engine);
             for f in h.fallbacks().iter().skip(before) {
                 log(

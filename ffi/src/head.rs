@@ -5,7 +5,9 @@ use std::ffi::c_char;
 use std::ptr;
 use std::sync::atomic::AtomicBool;
 
+use talkinghead::limits::MAX_TEXT_FILE_BYTES;
 use talkinghead::measures::MEASURE_NAMES;
+use talkinghead::phoneme::{read_bytes, Format, ReadOptions};
 use talkinghead::{Head, Model, Source};
 
 use crate::args::{self, copy_string, finite, need_out, out_slice, str_arg, write_out};
@@ -197,6 +199,67 @@ pub unsafe extern "C" fn th_head_load_phonemes(
             let p = args::path_arg(path, len, "path")?;
             let before = h.fallbacks().len();
             h.load_phonemes(&p)?;
+            report_fallbacks(h, before);
+            Ok(())
+        })
+    }
+}
+
+/// Reads timing data held in memory, `data[0..len]` (UTF-8, or UTF-16 with a BOM), in the
+/// format named `format[0..format_len]` — `"azure"` (Azure Speech viseme events: a JSON list
+/// of `{"VisemeId", "AudioOffset"}`), `"oculus"` (OVRLipSync viseme frames, CSV or JSON),
+/// `"words"` (word timestamps with text, JSON, phonemised with eSpeak NG in `voice`), or a
+/// label format (`"pho"`, `"lab"`, `"textgrid"`, `"polly"`, `"json"`) — into a cleared,
+/// finished phoneme timeline (docs/tts-timing.md). `voice` NULL with length 0 means `"en"`;
+/// it matters only for `"words"`. A malformed input returns `TH_STATUS_PARSE` with the entry
+/// or line and the problem in `th_last_error_message`; an unknown format name
+/// `TH_STATUS_INVALID_ARGUMENT`.
+///
+/// # Safety
+/// `head` a live handle; `data` readable for `len` bytes; `format` readable for `format_len`
+/// bytes; `voice` NULL or readable for `voice_len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn th_head_load_timing(
+    head: *mut th_head,
+    data: *const c_char,
+    len: usize,
+    format: *const c_char,
+    format_len: usize,
+    voice: *const c_char,
+    voice_len: usize,
+) -> th_status {
+    // SAFETY: the caller's contract.
+    unsafe {
+        with_head(head, |h| {
+            let name = args::str_arg(format, format_len, "format")?;
+            let fmt = Format::from_name(name).ok_or_else(|| {
+                Failure::invalid(format!(
+                    "unknown timing format `{name}` (azure, oculus, words, pho, lab, textgrid, polly, json)"
+                ))
+            })?;
+            if data.is_null() {
+                return Err(Failure::null("data"));
+            }
+            if isize::try_from(len).is_err() || len as u64 > MAX_TEXT_FILE_BYTES {
+                return Err(Failure::invalid(format!(
+                    "`data`: length {len} is more than {} MiB",
+                    MAX_TEXT_FILE_BYTES >> 20
+                )));
+            }
+            // SAFETY: non-null, and the caller guarantees `len` readable bytes.
+            let bytes = std::slice::from_raw_parts(data.cast::<u8>(), len);
+            let voice = if voice.is_null() && voice_len == 0 {
+                None
+            } else {
+                Some(args::str_arg(voice, voice_len, "voice")?.to_string())
+            };
+            let options = ReadOptions {
+                voice,
+                ..Default::default()
+            };
+            let timeline = read_bytes(&format!("{name} timing data"), bytes, fmt, &options)?;
+            let before = h.fallbacks().len();
+            h.set_timeline(&timeline)?;
             report_fallbacks(h, before);
             Ok(())
         })

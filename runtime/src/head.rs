@@ -32,7 +32,7 @@ use crate::phoneme::{read_file, ReadOptions, Timeline};
 use crate::pipeline::{self, DumpStats, Layer, ParamSource, Stack};
 use crate::render::{open_sink, FrameSink, Gpu, RenderSettings, Renderer, VideoFormat};
 use crate::track::{Player, Track};
-use crate::tts::{Espeak, EventTiming, Feeder};
+use crate::tts::{Espeak, EventTiming, Feeder, Markup};
 
 /// Where a head's parameters come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -313,15 +313,31 @@ impl Head {
     /// phoneme timeline: the timeline is cleared, every phoneme event is pushed as it arrives
     /// (`t = 0` at the first sample, with eSpeak NG's event timing), and the timeline is
     /// finished at the audio's end. Returns the audio (mono, at the engine's rate) and the
-    /// number of events the timeline rejected.
+    /// number of events the timeline rejected. Text with a `<speak` root is SSML
+    /// ([`Head::speak_markup`]).
     pub fn speak(&mut self, engine: &mut Espeak, text: &str) -> Result<(Audio, usize)> {
+        self.speak_markup(engine, text, Markup::Auto)
+    }
+
+    /// [`Head::speak`] with the markup stated: with SSML, eSpeak NG acts on the elements
+    /// (`<break>`, `<prosody>`, `<say-as>`) and reads none aloud; malformed SSML is an
+    /// [`Error::Invalid`] naming the byte ([`crate::tts::check_ssml`]).
+    pub fn speak_markup(
+        &mut self,
+        engine: &mut Espeak,
+        text: &str,
+        markup: Markup,
+    ) -> Result<(Audio, usize)> {
+        if markup.is_ssml(text) {
+            crate::tts::check_ssml(text)?;
+        }
         self.clear();
         let mut feeder = Feeder::new(EventTiming::default());
         let mut pcm: Vec<i16> = Vec::new();
         let mut rejected = 0;
         let stream = &mut self.stream;
         let rate = engine.sample_rate();
-        engine.synthesize_with(text, &mut |samples, events| {
+        engine.synthesize_markup(text, markup, &mut |samples, events| {
             pcm.extend_from_slice(samples);
             // Stops are placed over the acoustic closures in the audio (tts::timing).
             feeder.push_audio_i16(samples, rate);

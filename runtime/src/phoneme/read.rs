@@ -5,8 +5,9 @@
 use std::path::Path;
 
 use super::symbols::SymbolSet;
+use super::textgrid::Interval;
 use super::timeline::{Segment, Timeline};
-use super::{json, lab, pho, polly, textgrid};
+use super::{azure, json, lab, oculus, pho, polly, textgrid, words};
 use crate::error::{Error, Result};
 
 /// A label-file format.
@@ -20,19 +21,39 @@ pub enum Format {
     TextGrid,
     /// Amazon Polly speech marks (JSON lines with `viseme` marks).
     Polly,
-    /// The talkinghead JSON timeline.
+    /// The talkinghead JSON timeline; also, told by their contents, the three vendor JSON
+    /// formats below.
     Json,
+    /// Azure Speech viseme events (`[{"VisemeId": N, "AudioOffset": ticks}, …]`).
+    Azure,
+    /// Oculus/Meta OVRLipSync viseme frames (CSV or JSON of 15 weights per frame).
+    Oculus,
+    /// Word timestamps with text (`[{"word", "start", "end"}, …]`, ElevenLabs' character
+    /// alignment), phonemised with eSpeak NG.
+    Words,
 }
 
 impl Format {
     /// The format for a file name's extension (`.pho`, `.lab`, `.TextGrid`, `.marks`/`.jsonl`
-    /// for Polly, `.json`), case-insensitively.
+    /// for Polly, `.json`, `.csv` for Oculus frames; `.azure.json`, `.oculus.json`,
+    /// `.words.json`), case-insensitively.
     pub fn from_path(path: &Path) -> Option<Format> {
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        let name = path.file_name()?.to_str()?.to_ascii_lowercase();
+        for (suffix, f) in [
+            (".azure.json", Format::Azure),
+            (".oculus.json", Format::Oculus),
+            (".words.json", Format::Words),
+        ] {
+            if name.ends_with(suffix) {
+                return Some(f);
+            }
+        }
         Format::from_name(&ext)
     }
 
-    /// The format called `name` (`pho`, `lab`, `textgrid`, `polly`, `marks`, `jsonl`, `json`).
+    /// The format called `name` (`pho`, `lab`, `textgrid`, `polly`, `marks`, `jsonl`, `json`,
+    /// `azure`, `oculus` or `ovr` or `csv`, `words`).
     pub fn from_name(name: &str) -> Option<Format> {
         Some(match name.to_ascii_lowercase().as_str() {
             "pho" => Format::Pho,
@@ -40,6 +61,9 @@ impl Format {
             "textgrid" => Format::TextGrid,
             "polly" | "marks" | "jsonl" => Format::Polly,
             "json" => Format::Json,
+            "azure" => Format::Azure,
+            "oculus" | "ovr" | "csv" => Format::Oculus,
+            "words" => Format::Words,
             _ => return None,
         })
     }
@@ -54,18 +78,36 @@ pub struct ReadOptions {
     /// TextGrid tier to read; by default a tier called `phones`, `phone`, `phonemes`,
     /// `phoneme`, `segments` or `MAU` (case-insensitive), else the first interval tier.
     pub tier: Option<String>,
+    /// The eSpeak NG voice that phonemises word timestamps ([`Format::Words`]); `en` when
+    /// `None`.
+    pub voice: Option<String>,
+}
+
+/// What a label file holds: the phone timeline, and the words where the file has them
+/// (word timestamps).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Labels {
+    /// The phones.
+    pub timeline: Timeline,
+    /// The words with their times; empty when the file has none.
+    pub words: Vec<Interval>,
 }
 
 /// Reads a label file; the format comes from `format` or else from the extension.
 pub fn read_file(path: &Path, format: Option<Format>, options: &ReadOptions) -> Result<Timeline> {
+    read_labels(path, format, options).map(|l| l.timeline)
+}
+
+/// [`read_file`], with the words where the file has them.
+pub fn read_labels(path: &Path, format: Option<Format>, options: &ReadOptions) -> Result<Labels> {
     let format = format.or_else(|| Format::from_path(path)).ok_or_else(|| {
         Error::Invalid(format!(
-            "{}: unknown label-file extension (use .pho, .lab, .TextGrid, .marks or .json, or name the format)",
+            "{}: unknown label-file extension (use .pho, .lab, .TextGrid, .marks, .json or .csv, or name the format)",
             path.display()
         ))
     })?;
     let bytes = crate::limits::read_text_file(path)?;
-    read_bytes(&path.display().to_string(), &bytes, format, options)
+    read_labels_bytes(&path.display().to_string(), &bytes, format, options)
 }
 
 /// Reads label-file contents `bytes`; `name` names the input in errors.
@@ -75,26 +117,68 @@ pub fn read_bytes(
     format: Format,
     options: &ReadOptions,
 ) -> Result<Timeline> {
+    read_labels_bytes(name, bytes, format, options).map(|l| l.timeline)
+}
+
+/// The format of JSON text given as [`Format::Json`]: a talkinghead timeline (it has a
+/// `format` field), else Azure visemes, Oculus frames or word timestamps by their fields.
+fn sniff_json(text: &str) -> Format {
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(text) else {
+        return Format::Json;
+    };
+    if v.get("format").is_some() {
+        Format::Json
+    } else if azure::looks_like(&v) {
+        Format::Azure
+    } else if oculus::looks_like(&v) {
+        Format::Oculus
+    } else if words::looks_like(&v) {
+        Format::Words
+    } else {
+        Format::Json
+    }
+}
+
+/// [`read_bytes`], with the words where the input has them.
+pub fn read_labels_bytes(
+    name: &str,
+    bytes: &[u8],
+    format: Format,
+    options: &ReadOptions,
+) -> Result<Labels> {
     let text = decode_text(name, bytes)?;
+    let format = match format {
+        Format::Json => sniff_json(&text),
+        f => f,
+    };
     let raw = match format {
         Format::Pho => pho::parse(&text),
         Format::Lab => lab::parse(&text),
         Format::TextGrid => textgrid::parse(&text, options.tier.as_deref()),
         Format::Polly => polly::parse(&text),
         Format::Json => json::parse(&text),
+        Format::Azure => azure::parse(&text),
+        Format::Oculus if text.trim_start().starts_with('{') => oculus::parse_json(&text),
+        Format::Oculus => oculus::parse_csv(&text),
+        Format::Words => {
+            let (timeline, words) =
+                crate::tts::words::read_words(name, &text, options.voice.as_deref())?;
+            return Ok(Labels { timeline, words });
+        }
     }
     .map_err(|m| Error::parse(name, m))?;
     let default_set = match format {
         Format::Pho => SymbolSet::XSampa,
-        Format::Json => raw.symbols.unwrap_or(SymbolSet::Ipa),
+        Format::Json | Format::Azure | Format::Oculus => raw.symbols.unwrap_or(SymbolSet::Ipa),
         Format::Polly => SymbolSet::Ipa,
         _ => SymbolSet::Auto,
     };
     let set = options.symbols.unwrap_or(default_set);
-    let unit = if format == Format::Json {
-        "segment"
-    } else {
-        "line"
+    let unit = match format {
+        Format::Json => "segment",
+        Format::Azure => "entry",
+        Format::Oculus if text.trim_start().starts_with('{') => "frame",
+        _ => "line",
     };
     let mut timeline = Timeline::new();
     for l in raw.labels {
@@ -115,7 +199,10 @@ pub fn read_bytes(
                 .map_err(|e| Error::parse(name, format!("{unit} {}: {e}", l.line)))?;
         }
     }
-    Ok(timeline)
+    Ok(Labels {
+        timeline,
+        words: Vec::new(),
+    })
 }
 
 /// A label as a reader found it, before conversion to IPA.
@@ -240,7 +327,7 @@ mod tests {
             Format::Lab,
             &ReadOptions {
                 symbols: Some(SymbolSet::XSampa),
-                tier: None,
+                ..Default::default()
             },
         )
         .unwrap();

@@ -5,8 +5,103 @@
 //! the bare numbers, in order, and ignores the rest (`xmin =`, `item [1]:`, `<exists>`), which
 //! is how Praat itself reads them. Strings double their quotes (`""`). `!` starts a comment
 //! outside strings.
+//!
+//! [`write`] writes the long text format (interval tiers only), which [`parse`] reads back to
+//! the same intervals: times are written in Rust's shortest round-trip form.
 
 use super::read::{RawLabel, RawLabels};
+use super::timeline::Timeline;
+
+/// One labelled interval of a tier, seconds (`start < end`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Interval {
+    /// Onset, seconds.
+    pub start: f64,
+    /// Offset, seconds.
+    pub end: f64,
+    /// The label (`""` for silence, as Praat writes it).
+    pub text: String,
+}
+
+/// A timeline's phones as intervals, pauses as empty labels.
+pub fn phone_intervals(timeline: &Timeline) -> Vec<Interval> {
+    timeline
+        .segments()
+        .iter()
+        .map(|s| Interval {
+            start: s.start,
+            end: s.end,
+            text: if s.is_pause() {
+                String::new()
+            } else {
+                s.phone.clone()
+            },
+        })
+        .collect()
+}
+
+/// Appends an interval; an empty one right after an empty one extends it instead.
+fn push_merged(filled: &mut Vec<Interval>, start: f64, end: f64, text: &str) {
+    match filled.last_mut() {
+        Some(last) if text.is_empty() && last.text.is_empty() => last.end = end,
+        _ => filled.push(Interval {
+            start,
+            end,
+            text: text.to_string(),
+        }),
+    }
+}
+
+/// Writes interval tiers `(name, intervals)` as a Praat TextGrid (long text format) spanning
+/// `0` to `xmax` seconds (at least the last interval's end). Each tier's intervals must be in
+/// order; gaps (before the first, between two, after the last) become empty intervals, as
+/// Praat requires a tier to cover its whole span; intervals that are empty or run backwards,
+/// or start before the previous one ends, are clipped or skipped.
+pub fn write(tiers: &[(&str, &[Interval])], xmax: f64) -> String {
+    let xmax = tiers
+        .iter()
+        .flat_map(|(_, iv)| iv.last().map(|l| l.end))
+        .fold(xmax.max(0.0), f64::max);
+    let quote = |s: &str| s.replace('"', "\"\"");
+    let mut out = String::new();
+    out.push_str("File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\n");
+    out.push_str(&format!("xmin = 0 \nxmax = {xmax} \ntiers? <exists> \n"));
+    out.push_str(&format!("size = {} \nitem []: \n", tiers.len()));
+    for (k, (name, intervals)) in tiers.iter().enumerate() {
+        let mut filled: Vec<Interval> = Vec::new();
+        let mut at = 0.0f64;
+        for iv in intervals.iter() {
+            let (start, end) = (iv.start.max(at), iv.end.min(xmax));
+            if !(start.is_finite() && end.is_finite() && end > start) {
+                continue;
+            }
+            if start > at {
+                push_merged(&mut filled, at, start, "");
+            }
+            push_merged(&mut filled, start, end, &iv.text);
+            at = end;
+        }
+        if at < xmax || filled.is_empty() {
+            push_merged(&mut filled, at, xmax, "");
+        }
+        out.push_str(&format!(
+            "    item [{}]:\n        class = \"IntervalTier\" \n        name = \"{}\" \n        xmin = 0 \n        xmax = {xmax} \n        intervals: size = {} \n",
+            k + 1,
+            quote(name),
+            filled.len()
+        ));
+        for (i, iv) in filled.iter().enumerate() {
+            out.push_str(&format!(
+                "        intervals [{}]:\n            xmin = {} \n            xmax = {} \n            text = \"{}\" \n",
+                i + 1,
+                iv.start,
+                iv.end,
+                quote(&iv.text)
+            ));
+        }
+    }
+    out
+}
 
 #[derive(Debug, Clone, PartialEq)]
 enum Tok {
@@ -201,6 +296,27 @@ pub(crate) fn parse(text: &str, tier_name: Option<&str>) -> Result<RawLabels, St
     })
 }
 
+/// Writes a TextGrid of what was spoken to `path` (under a temporary name, renamed into
+/// place): a `words` tier (when `words` is not empty) and a `phones` tier (the timeline),
+/// spanning 0 to `xmax` seconds (at least to the last interval).
+pub fn write_file(
+    path: &std::path::Path,
+    words: &[Interval],
+    timeline: &Timeline,
+    xmax: f64,
+) -> crate::error::Result<()> {
+    let phones = phone_intervals(timeline);
+    let mut tiers: Vec<(&str, &[Interval])> = Vec::new();
+    if !words.is_empty() {
+        tiers.push(("words", words));
+    }
+    tiers.push(("phones", &phones));
+    let text = write(&tiers, xmax);
+    crate::pipeline::output::write_atomically(path, |tmp| {
+        std::fs::write(tmp, text.as_bytes()).map_err(|e| crate::error::Error::io(tmp, e))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,6 +343,46 @@ mod tests {
         );
         assert_eq!(parse(LONG, Some("words")).unwrap().labels[0].label, "apa");
         assert!(parse(LONG, Some("nope")).is_err());
+    }
+
+    #[test]
+    fn the_writer_round_trips_through_the_reader() {
+        let words = [Interval {
+            start: 0.1,
+            end: 0.45,
+            text: "say \"apa\"".into(),
+        }];
+        let phones: Vec<Interval> = [("a", 0.1, 0.2), ("p", 0.2, 0.3), ("a", 0.3, 1.0 / 3.0)]
+            .iter()
+            .map(|&(t, a, b)| Interval {
+                start: a,
+                end: b,
+                text: t.into(),
+            })
+            .collect();
+        let text = write(&[("words", &words), ("phones", &phones)], 0.5);
+        let back = parse(&text, None).unwrap();
+        let got: Vec<_> = back
+            .labels
+            .iter()
+            .map(|l| (l.label.as_str(), l.start, l.end))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("", 0.0, 0.1),
+                ("a", 0.1, 0.2),
+                ("p", 0.2, 0.3),
+                ("a", 0.3, 1.0 / 3.0),
+                ("", 1.0 / 3.0, 0.5)
+            ]
+        );
+        let w = parse(&text, Some("words")).unwrap();
+        assert_eq!(w.labels[1].label, "say \"apa\"");
+        assert_eq!(w.labels.len(), 3);
+        // An empty tier still covers its span.
+        let e = write(&[("phones", &[])], 0.0);
+        assert!(parse(&e, None).unwrap().labels.is_empty());
     }
 
     #[test]

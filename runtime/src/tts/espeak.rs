@@ -20,7 +20,8 @@ use std::ffi::{c_char, c_int, c_short, c_uint, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
 
-use super::{PhonemeEvent, Synthesis};
+use super::ssml::{check_ssml, Markup};
+use super::{PhonemeEvent, Synthesis, WordEvent};
 use crate::audio::Audio;
 use crate::error::{Error, Result};
 
@@ -40,8 +41,11 @@ const INITIALIZE_PHONEME_IPA: c_int = 0x0002;
 const CHARS_UTF8: c_uint = 1;
 /// `espeakPHONEMES`: text in `[[ ]]` is eSpeak phoneme mnemonics (as the command line reads it).
 const PHONEMES: c_uint = 0x100;
+/// `espeakSSML`: the text is SSML (elements are interpreted, never spoken).
+const SSML: c_uint = 0x10;
 const POS_CHARACTER: c_int = 1;
 const EVENT_LIST_TERMINATED: c_int = 0;
+const EVENT_WORD: c_int = 1;
 const EVENT_PHONEME: c_int = 7;
 const EE_OK: c_int = 0;
 
@@ -143,6 +147,9 @@ struct Context<'a> {
     sink: &'a mut dyn FnMut(&[i16], &[PhonemeEvent]) -> bool,
     rate: u32,
     events: Vec<PhonemeEvent>,
+    /// Word events of the whole synthesis: (1-based character position, length in
+    /// characters, sample).
+    words: Vec<(c_int, c_int, u64)>,
     panicked: bool,
 }
 
@@ -271,12 +278,33 @@ impl Espeak {
 
     /// Synthesises `text` (UTF-8), calling `sink(samples, events)` for every buffer eSpeak
     /// produces (about 60 ms each), as it is produced; the events are the phoneme events of
-    /// that buffer. `sink` returns `false` to stop early.
+    /// that buffer. `sink` returns `false` to stop early. Text whose root is `<speak` is
+    /// SSML ([`Markup::Auto`]); see [`Espeak::synthesize_markup`].
     pub fn synthesize_with(
         &mut self,
         text: &str,
         sink: &mut dyn FnMut(&[i16], &[PhonemeEvent]) -> bool,
     ) -> Result<()> {
+        self.synthesize_markup(text, Markup::Auto, sink).map(|_| ())
+    }
+
+    /// [`Espeak::synthesize_with`] with the markup stated: with SSML (`Markup::Ssml`, or
+    /// `Markup::Auto` and a `<speak` root) the text is first checked for well-formedness (an
+    /// unterminated tag or an unclosed or mismatched element is an [`Error::Invalid`] naming
+    /// its byte offset) and then given to eSpeak NG with its `espeakSSML` flag, so that
+    /// `<break>`, `<prosody>`, `<say-as>`, `<voice>` and the rest act and no markup is read
+    /// aloud; elements eSpeak NG does not know are skipped silently (its own leniency).
+    /// Returns the word events of the utterance (eSpeak NG's `espeakEVENT_WORD`).
+    pub fn synthesize_markup(
+        &mut self,
+        text: &str,
+        markup: Markup,
+        sink: &mut dyn FnMut(&[i16], &[PhonemeEvent]) -> bool,
+    ) -> Result<Vec<WordEvent>> {
+        let ssml = markup.is_ssml(text);
+        if ssml {
+            check_ssml(text)?;
+        }
         let c = CString::new(text)
             .map_err(|_| Error::Invalid("the text contains a NUL byte".into()))?;
         let rate = self.api().rate;
@@ -284,11 +312,13 @@ impl Espeak {
             sink,
             rate,
             events: Vec::new(),
+            words: Vec::new(),
             panicked: false,
         };
         let api = self.api();
         let ctx_ptr: *mut Context = &mut ctx;
         CURRENT.with(|cur| cur.set(ctx_ptr.cast()));
+        let flags = CHARS_UTF8 | PHONEMES | if ssml { SSML } else { 0 };
         // SAFETY: the callback is a valid `extern "C"` function; `c` is NUL-terminated and
         // outlives the call; in synchronous mode espeak_Synth calls the callback only on this
         // thread and only before it returns, while CURRENT points at `ctx`, which lives on this
@@ -301,7 +331,7 @@ impl Espeak {
                 0,
                 POS_CHARACTER,
                 0,
-                CHARS_UTF8 | PHONEMES,
+                flags,
                 std::ptr::null_mut(),
                 std::ptr::null_mut(),
             )
@@ -313,7 +343,20 @@ impl Espeak {
         if status != EE_OK {
             return Err(Error::Tts(format!("espeak_Synth failed (status {status})")));
         }
-        Ok(())
+        let chars: Vec<char> = text.chars().collect();
+        Ok(ctx
+            .words
+            .iter()
+            .map(|&(pos, len, sample)| {
+                let a = (pos.max(1) as usize - 1).min(chars.len());
+                let b = (a + len.max(0) as usize).min(chars.len());
+                WordEvent {
+                    text: chars[a..b].iter().collect(),
+                    sample,
+                    time: sample as f64 / f64::from(rate.max(1)),
+                }
+            })
+            .collect())
     }
 
     /// Synthesises `text` to mono audio and its phoneme events.
@@ -447,7 +490,10 @@ unsafe extern "C" fn synth_callback(
         // SAFETY: the event list is terminated by an event of type 0; we stop there.
         unsafe {
             while (*e).kind != EVENT_LIST_TERMINATED {
-                if (*e).kind == EVENT_PHONEME {
+                if (*e).kind == EVENT_WORD {
+                    let sample = (*e).sample.max(0) as u64;
+                    ctx.words.push(((*e).text_position, (*e).length, sample));
+                } else if (*e).kind == EVENT_PHONEME {
                     let sample = (*e).sample.max(0) as u64;
                     let mut ipa = event_name(&(*e).id);
                     if ipa.is_empty() {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use talkinghead::coart::{Evaluator, Fallback, Mapping};
 use talkinghead::measures::{MeasureSet, MEASURE_NAMES};
-use talkinghead::phoneme::{read_file, Format, ReadOptions, SymbolSet, Timeline};
+use talkinghead::phoneme::{Format, Labels, ReadOptions, SymbolSet, Timeline};
 use talkinghead::track::Track;
 use talkinghead::{Error, Model, Result};
 
@@ -74,8 +74,9 @@ pub fn load_mapping(path: Option<&PathBuf>) -> Result<Mapping> {
 /// How to read a label file: the options `params` and `render` share.
 #[derive(Args)]
 pub struct LabelArgs {
-    /// Format of the label file when its extension does not say (pho, lab, textgrid, polly, json).
-    #[arg(long)]
+    /// Format of the label file when its extension does not say (pho, lab, textgrid, polly,
+    /// json; the TTS vendors' timings: azure, oculus, words — docs/tts-timing.md).
+    #[arg(long, alias = "timing-format")]
     label_format: Option<String>,
     /// Alphabet of the labels (auto, ipa, x-sampa, arpabet, espeak, mocha); the format's own by default.
     #[arg(long)]
@@ -83,6 +84,9 @@ pub struct LabelArgs {
     /// TextGrid tier to read (default: `phones` or the first interval tier).
     #[arg(long)]
     tier: Option<String>,
+    /// eSpeak NG voice that phonemises word timestamps (`.words.json`; default en).
+    #[arg(long)]
+    words_voice: Option<String>,
 }
 
 impl LabelArgs {
@@ -93,11 +97,17 @@ impl LabelArgs {
 
     /// Reads the label file `path` with these options.
     pub fn read(&self, path: &Path) -> Result<Timeline> {
-        read_labels(
+        self.read_with_words(path).map(|l| l.timeline)
+    }
+
+    /// [`LabelArgs::read`], with the words where the file has them (word timestamps).
+    pub fn read_with_words(&self, path: &Path) -> Result<Labels> {
+        read_labels_with(
             path,
             self.label_format.as_deref(),
             self.symbols.as_deref(),
             self.tier.as_deref(),
+            self.words_voice.as_deref(),
         )
     }
 }
@@ -119,6 +129,17 @@ pub fn read_labels(
     symbols: Option<&str>,
     tier: Option<&str>,
 ) -> Result<Timeline> {
+    read_labels_with(path, format, symbols, tier, None).map(|l| l.timeline)
+}
+
+/// [`read_labels`] with the voice that phonemises word timestamps, and the words.
+fn read_labels_with(
+    path: &Path,
+    format: Option<&str>,
+    symbols: Option<&str>,
+    tier: Option<&str>,
+    voice: Option<&str>,
+) -> Result<Labels> {
     let format = match format {
         Some(f) => Some(
             Format::from_name(f)
@@ -133,12 +154,13 @@ pub fn read_labels(
         ),
         None => None,
     };
-    read_file(
+    talkinghead::phoneme::read_labels(
         path,
         format,
         &ReadOptions {
             symbols,
             tier: tier.map(str::to_string),
+            voice: voice.map(str::to_string),
         },
     )
 }

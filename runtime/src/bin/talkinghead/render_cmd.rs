@@ -47,6 +47,10 @@ pub struct RenderArgs {
     /// Which half the cut-away view keeps: right or left.
     #[arg(long, default_value = "right")]
     cut: String,
+    /// Also write the phones read from `--phonemes` (and the words of word timestamps) as a
+    /// Praat TextGrid (long text format, tiers `words` and `phones`).
+    #[arg(long, requires = "phonemes")]
+    textgrid_out: Option<PathBuf>,
     /// A directory (PNG sequence frame_00001.png …), FILE.y4m, `-` (Y4M on standard output),
     /// FILE.mp4/.mov/.mkv/.webm/.avi/.gif (through ffmpeg) or FILE.rgba (raw frames). Written
     /// under a temporary name and renamed into place when complete.
@@ -72,12 +76,19 @@ pub fn run(a: RenderArgs) -> Result<()> {
         .map(PathBuf::as_path)
         .collect();
     refuse_overwrite(&a.out, &inputs)?;
+    if let Some(t) = &a.textgrid_out {
+        refuse_overwrite(t, &inputs)?;
+    }
     let model = load_model(a.model.as_ref())?;
     let mut head = Head::new(model)?;
+    // What the labels say was spoken (words, phones), for --textgrid-out.
+    let mut spoken = None;
     // The source of parameters: the labels through the batch evaluator, or the track.
     match (&a.phonemes, &a.track) {
         (Some(labels), _) => {
-            let timeline = a.labels.read(labels)?;
+            let read = a.labels.read_with_words(labels)?;
+            let timeline = read.timeline;
+            spoken = Some((read.words, timeline.clone()));
             let mapping = load_mapping(a.mapping.as_ref())?;
             let ev = Evaluator::new(&mapping, head.model())?.with_timeline(&timeline);
             note_fallbacks(ev.fallbacks());
@@ -104,6 +115,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
     a.video.add_layers(&mut head)?;
     let audio_end = a.audio.as_deref().map(wav_duration).transpose()?;
     let frames = head.frame_count(a.fps, None, audio_end)?;
+    if let (Some(t), Some((words, timeline))) = (&a.textgrid_out, &spoken) {
+        let end = audio_end.unwrap_or(0.0);
+        talkinghead::phoneme::textgrid::write_file(t, words, timeline, end)?;
+    }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,

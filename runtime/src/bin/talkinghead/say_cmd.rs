@@ -10,7 +10,7 @@ use talkinghead::pipeline::{refuse_overwrite, Staged};
 use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
 use talkinghead::render::{Gpu, RenderSettings, VideoFormat};
 use talkinghead::track::Track;
-use talkinghead::tts::{speak, Espeak, EventTiming};
+use talkinghead::tts::{speak_markup, Espeak, EventTiming, Markup};
 use talkinghead::{Error, Head, Result};
 
 use crate::model_cmd::load_model;
@@ -54,6 +54,15 @@ pub struct SayArgs {
     /// Use eSpeak NG's event times as they are (no closure correction for /p t k/).
     #[arg(long)]
     raw_event_timing: bool,
+    /// Read TEXT as SSML (`<break>`, `<prosody>`, `<say-as>` act; no markup is spoken); text
+    /// whose root element is `<speak` is SSML without it. Malformed SSML is an error naming
+    /// the byte.
+    #[arg(long)]
+    ssml: bool,
+    /// Also write what was spoken as a Praat TextGrid (long text format): tiers `words` and
+    /// `phones`, the phones with the onsets the articulation used.
+    #[arg(long)]
+    textgrid_out: Option<PathBuf>,
 }
 
 /// Where the WAV goes for an output path: FILE.wav beside a file, DIR/audio.wav in a folder
@@ -111,9 +120,14 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         .flatten()
         .map(PathBuf::as_path)
         .collect();
-    for out in [Some(&out), Some(&wav), a.track_out.as_ref()]
-        .into_iter()
-        .flatten()
+    for out in [
+        Some(&out),
+        Some(&wav),
+        a.track_out.as_ref(),
+        a.textgrid_out.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
     {
         refuse_overwrite(out, &inputs)?;
     }
@@ -125,7 +139,8 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     } else {
         EventTiming::ESPEAK_NG
     };
-    let utt = speak(&mut engine, &text, &mapping, &model, timing)?;
+    let markup = if a.ssml { Markup::Ssml } else { Markup::Auto };
+    let utt = speak_markup(&mut engine, &text, markup, &mapping, &model, timing)?;
     drop(engine);
     crate::params_cmd::note_fallbacks(utt.stream.fallbacks());
     let duration = utt.audio.duration();
@@ -170,6 +185,10 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     }
     if let Some(t) = &a.track_out {
         write_track(&head, frames, a.fps, t)?;
+    }
+    if let Some(t) = &a.textgrid_out {
+        let words = utt.word_intervals();
+        talkinghead::phoneme::textgrid::write_file(t, &words, &utt.timeline(), duration)?;
     }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
