@@ -279,6 +279,7 @@ th_status th_audio_samples_i16(struct th_audio *audio, int16_t *out, size_t len)
 // sample), finished at the audio's end. On success `*out` gets the audio (mono, at the
 // engine's rate; play it from t = 0). A missing eSpeak NG returns `TH_STATUS_TTS` with how to
 // install it. The engine is one per process: heads speaking in parallel threads take turns.
+// Text whose root element is `<speak` is SSML, as with `th_head_speak_ssml`.
 //
 // # Safety
 // `head` a live handle; `text` readable for `len` bytes; `voice` NULL or readable for
@@ -289,6 +290,21 @@ th_status th_head_speak(struct th_head *head,
                         const char *voice,
                         size_t voice_len,
                         struct th_audio **out);
+
+// `th_head_speak` with `text` read as SSML whatever it starts with: eSpeak NG acts on
+// `<break>`, `<prosody>`, `<say-as>`, `<voice>`, `<audio>` and the rest and reads no markup
+// aloud; elements it does not know are skipped. Malformed SSML (an unterminated tag, an
+// element never closed or closed out of order, a bare `&`) returns
+// `TH_STATUS_INVALID_ARGUMENT` with the byte offset in `th_last_error_message`.
+//
+// # Safety
+// As `th_head_speak`.
+th_status th_head_speak_ssml(struct th_head *head,
+                             const char *text,
+                             size_t len,
+                             const char *voice,
+                             size_t voice_len,
+                             struct th_audio **out);
 
 // The default head options: the built-in head and mapping.
 struct th_head_options th_head_options_default(void);
@@ -329,6 +345,27 @@ th_status th_head_load_track(struct th_head *head, const char *path, size_t len)
 // # Safety
 // `head` a live handle; `path` readable for `len` bytes.
 th_status th_head_load_phonemes(struct th_head *head, const char *path, size_t len);
+
+// Reads timing data held in memory, `data[0..len]` (UTF-8, or UTF-16 with a BOM), in the
+// format named `format[0..format_len]` — `"azure"` (Azure Speech viseme events: a JSON list
+// of `{"VisemeId", "AudioOffset"}`), `"oculus"` (OVRLipSync viseme frames, CSV or JSON),
+// `"words"` (word timestamps with text, JSON, phonemised with eSpeak NG in `voice`), or a
+// label format (`"pho"`, `"lab"`, `"textgrid"`, `"polly"`, `"json"`) — into a cleared,
+// finished phoneme timeline (docs/tts-timing.md). `voice` NULL with length 0 means `"en"`;
+// it matters only for `"words"`. A malformed input returns `TH_STATUS_PARSE` with the entry
+// or line and the problem in `th_last_error_message`; an unknown format name
+// `TH_STATUS_INVALID_ARGUMENT`.
+//
+// # Safety
+// `head` a live handle; `data` readable for `len` bytes; `format` readable for `format_len`
+// bytes; `voice` NULL or readable for `voice_len` bytes.
+th_status th_head_load_timing(struct th_head *head,
+                              const char *data,
+                              size_t len,
+                              const char *format,
+                              size_t format_len,
+                              const char *voice,
+                              size_t voice_len);
 
 // Chooses the parameter source: `TH_SOURCE_PHONEMES`, `TH_SOURCE_TRACK` (which needs a
 // loaded track) or `TH_SOURCE_CALLBACK` (which needs `th_head_set_callback_source`).

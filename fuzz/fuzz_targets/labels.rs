@@ -16,7 +16,13 @@ fuzz_target!(|data: &[u8]| {
         Format::TextGrid,
         Format::Polly,
         Format::Json,
-    ][sel as usize % 5];
+        Format::Azure,
+        Format::Oculus,
+    ][sel as usize % 7];
+    // The SSML check sees the same bytes as text.
+    if let Ok(text) = std::str::from_utf8(body) {
+        let _ = talkinghead::tts::check_ssml(text);
+    }
     let Ok(tl) = read_bytes("fuzz", body, format, &ReadOptions::default()) else {
         return;
     };

@@ -532,6 +532,55 @@ static void nan_wav(const char *out_dir) {
   CHECK(a == NULL && last_error_has("sample 2 (frame 2, channel 0) is NaN"));
 }
 
+/* SSML to eSpeak NG as SSML, and vendor timing (Azure visemes, word timestamps) from memory. */
+static void vendor_timing(th_head *h) {
+  static const char azure[] =
+      "[{\"VisemeId\":0,\"AudioOffset\":0},{\"VisemeId\":21,\"AudioOffset\":1000000},"
+      "{\"VisemeId\":2,\"AudioOffset\":2000000},{\"VisemeId\":0,\"AudioOffset\":4000000}]";
+  static const char words[] = "[{\"word\":\"papa\",\"start\":0.1,\"end\":0.6}]";
+  float m[8];
+  double hz;
+  th_audio *a = NULL;
+  uint32_t rate = 0, ch = 0;
+  size_t frames = 0, plain_frames = 0;
+  OK(th_head_load_timing(h, S(azure), S("azure"), NULL, 0));
+  OK(th_head_eval_measures(h, 0.15, m, 8));
+  CHECK(m[0] < 0.5f); /* viseme 21 (p b m): lips closed */
+  OK(th_head_eval_measures(h, 0.3, m, 8));
+  CHECK(m[0] > 3.0f); /* viseme 2 (ɑ): open */
+  OK(th_head_horizon(h, &hz, NULL));
+  EXPECT(th_head_load_timing(h, S("[{\"VisemeId\":1,\"AudioOffset\":5},{\"VisemeId\":1}]"), S("azure"),
+                             NULL, 0),
+         TH_STATUS_PARSE);
+  CHECK(last_error_has("entry 2"));
+  EXPECT(th_head_load_timing(h, S(azure), S("nope"), NULL, 0), TH_STATUS_INVALID_ARGUMENT);
+  EXPECT(th_head_load_timing(h, NULL, 3, S("azure"), NULL, 0), TH_STATUS_NULL_ARGUMENT);
+  OK(th_head_load_timing(h, S(words), S("words"), S("en")));
+  {
+    float lo = 1e9f, hi = 0.0f;
+    int i;
+    for (i = 0; i <= 50; i++) {
+      OK(th_head_eval_measures(h, 0.1 + 0.5 * i / 50.0, m, 8));
+      if (m[0] < lo) lo = m[0];
+      if (m[0] > hi) hi = m[0];
+    }
+    CHECK(lo < 1.0f && hi > 3.0f); /* "papa" phonemised: the lips close and open */
+  }
+
+  OK(th_head_speak(h, S("Hello world"), S("en"), &a));
+  OK(th_audio_info(a, &rate, &ch, &plain_frames));
+  th_audio_free(a);
+  a = NULL;
+  OK(th_head_speak_ssml(h, S("Hello <break time=\"500ms\"/> world"), S("en"), &a));
+  OK(th_audio_info(a, &rate, &ch, &frames));
+  CHECK(frames > plain_frames + rate * 4 / 10); /* the break, not the markup read aloud */
+  th_audio_free(a);
+  a = NULL;
+  EXPECT(th_head_speak(h, S("<speak>Hello <break time=\"5 world</speak>"), S("en"), &a),
+         TH_STATUS_INVALID_ARGUMENT);
+  CHECK(a == NULL && last_error_has("byte 13"));
+}
+
 int main(int argc, char **argv) {
   struct log_count log = {0, 0};
   th_head *h = NULL;
@@ -552,6 +601,7 @@ int main(int argc, char **argv) {
   meshes(h);
   if (argc > 7 && strcmp(argv[7], "render") == 0) rendering(h, argv[6], argv[5]);
   audio_and_tts(h, argv[5], argv[4]);
+  vendor_timing(h);
   nan_wav(argv[6]);
   th_head_free(h);
   OK(th_set_log_callback(NULL, NULL, 0));
