@@ -606,6 +606,29 @@ fn azure_visemes_drive_the_lips() {
         let a = aperture_of(&ev, t);
         assert!(a > 3.0, "aperture {a:.2} mm at {t} (viseme 2)");
     }
+    // Oculus frames of the same "mama" (PP for p b m, aa), dominant viseme per 10-ms frame.
+    let mut csv = String::from("# frame_rate = 100\ntime,sil,PP,aa\n");
+    for i in 0..90 {
+        let t = i as f64 / 100.0;
+        let v = events
+            .iter()
+            .rev()
+            .find(|e| e.1 <= t + 1e-9)
+            .map_or(0, |e| e.0);
+        let (s, p, a) = match v {
+            21 => (0.1, 0.8, 0.1),
+            2 => (0.05, 0.15, 0.8),
+            _ => (0.9, 0.05, 0.05),
+        };
+        csv.push_str(&format!("{t},{s},{p},{a}\n"));
+    }
+    let oculus = read_file(&write("mama.csv", &csv), None, &ReadOptions::default()).unwrap();
+    let o: Vec<_> = oculus.segments().iter().map(|s| s.phone.as_str()).collect();
+    assert_eq!(o, phones);
+    let ev = Evaluator::new(&Mapping::default_mapping(), head())
+        .unwrap()
+        .with_timeline(&oculus);
+    assert!(aperture_of(&ev, 0.16) <= CLOSED_MM && aperture_of(&ev, 0.32) > 3.0);
     // Errors name the file, the entry and the problem.
     let bad = write(
         "bad.azure.json",

@@ -53,7 +53,11 @@ pub const OCULUS_VISEMES: [(&str, &str); 15] = [
 ];
 
 fn viseme_index(name: &str) -> Option<usize> {
-    let n = name.trim().trim_start_matches("viseme_");
+    let n = name.trim();
+    let n = match n.get(..7) {
+        Some(p) if p.eq_ignore_ascii_case("viseme_") => &n[7..],
+        _ => n,
+    };
     OCULUS_VISEMES
         .iter()
         .position(|(v, _)| v.eq_ignore_ascii_case(n))

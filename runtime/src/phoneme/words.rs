@@ -17,6 +17,9 @@ use super::textgrid::Interval;
 
 /// The most characters a word may have.
 pub const MAX_WORD_CHARS: usize = 256;
+/// The most words a file may have (each is phonemised by its own eSpeak NG call, about a
+/// millisecond): 200,000, some 20 hours of speech.
+pub const MAX_WORDS: usize = 200_000;
 
 /// Whether parsed JSON looks like word timestamps.
 pub(crate) fn looks_like(v: &Value) -> bool {
@@ -144,6 +147,12 @@ pub(crate) fn parse_value(v: &Value) -> Result<Vec<Interval>, String> {
                 text: text.to_string(),
             });
         }
+    }
+    if words.len() > MAX_WORDS {
+        return Err(format!(
+            "{} words; the most a file may have is {MAX_WORDS}",
+            words.len()
+        ));
     }
     for (k, w) in words.iter().enumerate() {
         if w.end < w.start {
