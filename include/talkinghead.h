@@ -339,8 +339,9 @@ th_status th_head_load_mapping(struct th_head *head, const char *path, size_t le
 // `head` a live handle; `path` readable for `len` bytes.
 th_status th_head_load_track(struct th_head *head, const char *path, size_t len);
 
-// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`) into a cleared, finished
-// phoneme timeline.
+// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`; the TTS vendors'
+// timing: `.azure.json`, `.oculus.json` or `.csv`, `.words.json`, or such JSON told by its
+// contents — docs/tts-timing.md) into a cleared, finished phoneme timeline.
 //
 // # Safety
 // `head` a live handle; `path` readable for `len` bytes.

@@ -182,8 +182,9 @@ pub unsafe extern "C" fn th_head_load_track(
     }
 }
 
-/// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`) into a cleared, finished
-/// phoneme timeline.
+/// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`; the TTS vendors'
+/// timing: `.azure.json`, `.oculus.json` or `.csv`, `.words.json`, or such JSON told by its
+/// contents — docs/tts-timing.md) into a cleared, finished phoneme timeline.
 ///
 /// # Safety
 /// `head` a live handle; `path` readable for `len` bytes.

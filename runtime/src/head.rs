@@ -293,8 +293,8 @@ impl Head {
         Ok(())
     }
 
-    /// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`) into a cleared
-    /// timeline and finishes it.
+    /// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`, and the TTS vendors'
+    /// timing: docs/tts-timing.md) into a cleared timeline and finishes it.
     pub fn load_phonemes(&mut self, path: &Path) -> Result<()> {
         let timeline = read_file(path, None, &ReadOptions::default())?;
         self.set_timeline(&timeline)
