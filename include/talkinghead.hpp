@@ -78,6 +78,12 @@ class Head {
   void load_mapping(const std::string &path) { check(th_head_load_mapping(h_, path.data(), path.size())); }
   void load_track(const std::string &path) { check(th_head_load_track(h_, path.data(), path.size())); }
   void load_phonemes(const std::string &path) { check(th_head_load_phonemes(h_, path.data(), path.size())); }
+  /// Timing data held in memory: `format` "azure", "oculus", "words" (phonemised by eSpeak NG
+  /// in `voice`, "en" when empty) or a label format (docs/tts-timing.md).
+  void load_timing(const std::string &data, const std::string &format, const std::string &voice = "") {
+    check(th_head_load_timing(h_, data.data(), data.size(), format.data(), format.size(),
+                              voice.empty() ? nullptr : voice.data(), voice.size()));
+  }
   void set_source(uint32_t source) { check(th_head_set_source(h_, source)); }
   void push_phoneme(const std::string &ipa, double onset, double duration) {
     check(th_head_push_phoneme(h_, ipa.data(), ipa.size(), onset, duration));

@@ -166,7 +166,7 @@ pub unsafe extern "C" fn th_head_speak(
 }
 
 /// `th_head_speak` with `text` read as SSML whatever it starts with: eSpeak NG acts on
-/// `<break>`, `<prosody>`, `<say-as>`, `<voice>`, `<audio>` and the rest and reads no markup
+/// `<break>`, `<prosody>`, `<say-as>`, `<voice>`, `<emphasis>` and the rest and reads no markup
 /// aloud; elements it does not know are skipped. Malformed SSML (an unterminated tag, an
 /// element never closed or closed out of order, a bare `&`) returns
 /// `TH_STATUS_INVALID_ARGUMENT` with the byte offset in `th_last_error_message`.
