@@ -704,7 +704,9 @@ fn word_timestamps_are_phonemised_into_their_intervals() {
     // The words and phones out as a TextGrid read back the same.
     let tg = tmp("hello.TextGrid");
     talkinghead::phoneme::textgrid::write_file(&tg, &labels.words, &labels.timeline, 2.0).unwrap();
-    let back = read_file(&tg, None, &ReadOptions::default()).unwrap();
+    let back_labels = read_labels(&tg, None, &ReadOptions::default()).unwrap();
+    assert_eq!(back_labels.words, labels.words, "the words tier reads back");
+    let back = back_labels.timeline;
     let trimmed: Vec<_> = back
         .segments()
         .iter()

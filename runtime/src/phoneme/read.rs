@@ -199,10 +199,27 @@ pub fn read_labels_bytes(
                 .map_err(|e| Error::parse(name, format!("{unit} {}: {e}", l.line)))?;
         }
     }
-    Ok(Labels {
-        timeline,
-        words: Vec::new(),
-    })
+    // A TextGrid's words tier (`words` or `word`, as `say --textgrid-out` writes it) comes along.
+    let words = if format == Format::TextGrid {
+        ["words", "word", "Words", "ORT-MAU"]
+            .iter()
+            .find_map(|t| textgrid::parse(&text, Some(t)).ok())
+            .map(|w| {
+                w.labels
+                    .into_iter()
+                    .filter(|l| !l.label.trim().is_empty())
+                    .map(|l| Interval {
+                        start: l.start,
+                        end: l.end,
+                        text: l.label,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
+    } else {
+        Vec::new()
+    };
+    Ok(Labels { timeline, words })
 }
 
 /// A label as a reader found it, before conversion to IPA.
