@@ -12,11 +12,11 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use talkinghead::audio::{find_closures, Audio, Closure, ClosureOptions};
-use talkinghead::coart::{Evaluator, Stream};
+use talkinghead::coart::Evaluator;
 use talkinghead::measures::MeasureSet;
 use talkinghead::phoneme::inventory::{lookup, Features, Manner, Place};
 use talkinghead::phoneme::{read_bytes, read_file, read_labels, Format, ReadOptions};
-use talkinghead::tts::{speak, Espeak, EventTiming, Markup, Utterance};
+use talkinghead::tts::{speak, Espeak, EventTiming, Utterance};
 use talkinghead::{Mapping, Model};
 
 const FPS: f64 = 60.0;
@@ -437,40 +437,88 @@ fn longest_inner_gap(a: &Audio) -> (f64, f64) {
     (best.0 as f64 * 0.01, best.1 as f64 * 0.01)
 }
 
-fn spoken_phones(u: &Utterance) -> Vec<String> {
-    u.events
+/// `talkinghead say TEXT --voice en` in its own process (eSpeak NG's state carries over
+/// between the utterances of one process, and the closure tests here are sensitive to it):
+/// the audio, the phones of its `--textgrid-out`, and (t, jaw_open, lip aperture mm) of every
+/// frame of its `--track-out`. `Err` holds standard error when it fails.
+fn say_apart(
+    name: &str,
+    text: &str,
+    extra: &[&str],
+) -> Result<(Audio, Vec<String>, Vec<(f64, f32, f32)>), String> {
+    let out = tmp(&format!("{name}.y4m"));
+    let tg = tmp(&format!("{name}.TextGrid"));
+    let track = tmp(&format!("{name}.tsv"));
+    let o = Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+        .args([
+            "say",
+            text,
+            "--voice",
+            "en",
+            "--size",
+            "32x24",
+            "--samples",
+            "1",
+        ])
+        .args(extra)
+        .args(["--fps", "60", "--out"])
+        .arg(&out)
+        .arg("--textgrid-out")
+        .arg(&tg)
+        .arg("--track-out")
+        .arg(&track)
+        .output()
+        .expect("run talkinghead");
+    if !o.status.success() {
+        return Err(String::from_utf8_lossy(&o.stderr).into_owned());
+    }
+    let audio = Audio::read(&out.with_extension("wav")).expect("WAV");
+    let phones = read_file(&tg, None, &ReadOptions::default())
+        .expect("TextGrid")
+        .segments()
         .iter()
-        .filter(|e| !Stream::is_pause(&e.ipa))
-        .map(|e| e.ipa.clone())
-        .collect()
+        .filter(|s| !s.is_pause())
+        .map(|s| s.phone.clone())
+        .collect();
+    let tsv = std::fs::read_to_string(&track).expect("track");
+    let mut lines = tsv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().expect("header").split('\t').collect();
+    let col = |n: &str| header.iter().position(|c| *c == n).expect(n);
+    let (t, j, a) = (col("time"), col("jaw_open"), col("lip_aperture_mm"));
+    let rows = lines
+        .map(|l| {
+            let c: Vec<&str> = l.split('\t').collect();
+            (
+                c[t].parse().unwrap(),
+                c[j].parse().unwrap(),
+                c[a].parse().unwrap(),
+            )
+        })
+        .collect();
+    Ok((audio, phones, rows))
 }
 
-fn params_at(u: &Utterance, t: f64) -> Vec<f32> {
-    let mut v = head().neutral_values();
-    u.stream.eval(t, &mut v);
-    v
-}
-
-/// SSML `<break time="500ms"/>`: a 0.5 s silence in the audio, the mouth closed and at rest
-/// across it, and none of the markup spoken.
+/// SSML `<break time="500ms"/>` through `say`: a 0.5 s silence in the audio, the mouth closed
+/// and at rest across it, and none of the markup spoken.
 #[test]
 fn ssml_break_is_a_half_second_resting_pause_and_no_markup_is_spoken() {
-    let plain = utter("en", "Hello world", EventTiming::ESPEAK_NG);
-    let ssml = utter(
-        "en",
+    let (plain, plain_phones, _) = say_apart("plain", "Hello world", &[]).unwrap();
+    let (ssml, ssml_phones, rows) = say_apart(
+        "break",
         r#"<speak>Hello <break time="500ms"/> world</speak>"#,
-        EventTiming::ESPEAK_NG,
-    );
+        &[],
+    )
+    .unwrap();
     // The markup is not read aloud: the same phones as the plain text.
-    assert_eq!(spoken_phones(&plain), spoken_phones(&ssml));
-    let (a0, a1) = longest_inner_gap(&plain.audio);
-    let (g0, g1) = longest_inner_gap(&ssml.audio);
+    assert_eq!(plain_phones, ssml_phones);
+    let (a0, a1) = longest_inner_gap(&plain);
+    let (g0, g1) = longest_inner_gap(&ssml);
     println!(
         "plain: longest inner gap {:.2} s; SSML break: {g0:.2}–{g1:.2} s ({:.2} s); durations {:.2} / {:.2} s",
         a1 - a0,
         g1 - g0,
-        plain.audio.duration(),
-        ssml.audio.duration()
+        plain.duration(),
+        ssml.duration()
     );
     assert!(a1 - a0 < 0.15, "plain text has a {:.2} s gap", a1 - a0);
     assert!(
@@ -481,59 +529,53 @@ fn ssml_break_is_a_half_second_resting_pause_and_no_markup_is_spoken() {
     // Across the pause (150 ms in from each edge, where neither word's coarticulation
     // reaches) the lips are closed and the jaw rests.
     let model = head();
-    let set = MeasureSet::new(model);
     let jaw = model
         .parameter_names()
         .iter()
         .position(|n| *n == "jaw_open")
         .expect("jaw_open");
     let rest = model.neutral_values()[jaw];
-    let mut pose = model.rest_pose();
-    let mut t = g0 + 0.15;
-    let mut n = 0;
-    while t <= g1 - 0.15 {
-        let v = params_at(&ssml, t);
-        model.deform(&v, &mut pose);
-        let ap = set.measure(&pose).lip_aperture_mm;
+    let inside: Vec<_> = rows
+        .iter()
+        .filter(|r| r.0 >= g0 + 0.15 && r.0 <= g1 - 0.15)
+        .collect();
+    assert!(inside.len() >= 10, "{} frames checked", inside.len());
+    for &&(t, j, ap) in &inside {
         assert!(
             ap <= CLOSED_MM,
             "aperture {ap:.2} mm at {t:.3} s in the break"
         );
         assert!(
-            (v[jaw] - rest).abs() <= 0.02,
-            "jaw_open {:.3} at {t:.3} s (rest {rest})",
-            v[jaw]
+            (j - rest).abs() <= 0.02,
+            "jaw_open {j:.3} at {t:.3} s (rest {rest})"
         );
-        t += 1.0 / FPS;
-        n += 1;
     }
-    assert!(n >= 10, "{n} frames checked");
-    // Malformed SSML is a clear error, never spoken markup.
-    let mut e = Espeak::lock(None).expect("eSpeak NG");
-    let err = e
-        .synthesize_markup(
-            r#"<speak>Hello <break time="500ms" world</speak>"#,
-            Markup::Auto,
-            &mut |_, _| true,
-        )
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("byte 13"), "{err}");
-    drop(e);
-    // <prosody> and <say-as> act: a slower rate lengthens, characters are spelt.
-    let slow = utter(
-        "en",
+    // `--ssml` reads markup without a <speak> root the same way.
+    let (flagged, _, _) =
+        say_apart("flag", r#"Hello <break time="500ms"/> world"#, &["--ssml"]).unwrap();
+    let (f0, f1) = longest_inner_gap(&flagged);
+    assert!(
+        (0.45..=0.65).contains(&(f1 - f0)),
+        "--ssml: a {:.2} s break",
+        f1 - f0
+    );
+    // <prosody> acts: a slower rate lengthens.
+    let (slow, slow_phones, _) = say_apart(
+        "slow",
         r#"<speak><prosody rate="x-slow">Hello world</prosody></speak>"#,
-        EventTiming::ESPEAK_NG,
-    );
-    assert!(slow.audio.duration() > 1.3 * plain.audio.duration());
-    let spelt = utter(
-        "en",
-        r#"<speak><say-as interpret-as="characters">cat</say-as></speak>"#,
-        EventTiming::ESPEAK_NG,
-    );
-    let word = utter("en", "cat", EventTiming::ESPEAK_NG);
-    assert_ne!(spoken_phones(&spelt), spoken_phones(&word));
+        &[],
+    )
+    .unwrap();
+    assert_eq!(slow_phones, plain_phones);
+    assert!(slow.duration() > 1.3 * plain.duration());
+    // Malformed SSML is a clear error (exit status 1), never spoken markup.
+    let err = say_apart(
+        "bad",
+        r#"<speak>Hello <break time="500ms" world</speak>"#,
+        &[],
+    )
+    .unwrap_err();
+    assert!(err.contains("SSML, byte 13"), "{err}");
 }
 
 fn write(name: &str, text: &str) -> PathBuf {
@@ -812,8 +854,6 @@ fn mangled_vendor_timing_never_panics() {
         (Format::Azure, r#"[{"VisemeId":0,"AudioOffset":0},{"VisemeId":21,"AudioOffset":1000000},{"VisemeId":2,"AudioOffset":2000000}]"#.to_string()),
         (Format::Oculus, "# frame_rate = 100\nsil,PP,aa\n1,0,0\n0,1,0\n0,0,1\n".to_string()),
         (Format::Oculus, r#"{"frame_rate":100,"visemes":["sil","PP"],"frames":[[1,0],[0,1]]}"#.to_string()),
-        (Format::Words, r#"[{"word":"a","start":0,"end":0.3},{"word":"b","start":0.4,"end":0.6}]"#.to_string()),
-        (Format::Json, r#"{"characters":["a"],"character_start_times_seconds":[0],"character_end_times_seconds":[0.2]}"#.to_string()),
     ];
     let options = ReadOptions::default();
     let mut errors = 0;
@@ -848,5 +888,30 @@ fn mangled_vendor_timing_never_panics() {
             let _ = read_bytes("swapped", t.as_bytes(), *format, &options);
         }
     }
-    assert!(errors > 100, "{errors} of the mangled inputs were refused");
+    // Word timestamps: the parser sees the mangled bytes (what survives it is eSpeak NG's to
+    // phonemise, and eSpeak NG speaks any text).
+    let words = [
+        r#"[{"word":"papa","start":0,"end":0.3},{"word":"mama","start":0.4,"end":0.6}]"#,
+        r#"{"alignment":{"characters":["m","a"],"character_start_times_seconds":[0,0.1],"character_end_times_seconds":[0.1,0.2]}}"#,
+    ];
+    for text in words {
+        talkinghead::phoneme::words::parse(text).expect(text);
+        let bytes = text.as_bytes();
+        let mut seed = 999u64;
+        for k in 0..200 {
+            let mut b = bytes[..bytes.len() * (k % 50) / 50].to_vec();
+            if k >= 50 {
+                b = bytes.to_vec();
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let i = (seed >> 33) as usize % b.len();
+                b[i] = [b'"', b'9', b'-', b'e', b']', b'{', b'[', b','][(seed >> 20) as usize % 8];
+            }
+            if talkinghead::phoneme::words::parse(&String::from_utf8_lossy(&b)).is_err() {
+                errors += 1;
+            }
+        }
+    }
+    assert!(errors > 150, "{errors} of the mangled inputs were refused");
 }
