@@ -437,15 +437,14 @@ fn longest_inner_gap(a: &Audio) -> (f64, f64) {
     (best.0 as f64 * 0.01, best.1 as f64 * 0.01)
 }
 
+/// What `say_apart` returns: the audio, the phones, (t, jaw_open, aperture mm) per frame.
+type Said = (Audio, Vec<String>, Vec<(f64, f32, f32)>);
+
 /// `talkinghead say TEXT --voice en` in its own process (eSpeak NG's state carries over
 /// between the utterances of one process, and the closure tests here are sensitive to it):
 /// the audio, the phones of its `--textgrid-out`, and (t, jaw_open, lip aperture mm) of every
 /// frame of its `--track-out`. `Err` holds standard error when it fails.
-fn say_apart(
-    name: &str,
-    text: &str,
-    extra: &[&str],
-) -> Result<(Audio, Vec<String>, Vec<(f64, f32, f32)>), String> {
+fn say_apart(name: &str, text: &str, extra: &[&str]) -> Result<Said, String> {
     let out = tmp(&format!("{name}.y4m"));
     let tg = tmp(&format!("{name}.TextGrid"));
     let track = tmp(&format!("{name}.tsv"));
