@@ -9,7 +9,7 @@ use talkinghead::pipeline::output::commit_all;
 use talkinghead::pipeline::{refuse_overwrite, Staged};
 use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
 use talkinghead::render::{Gpu, RenderSettings, VideoFormat};
-use talkinghead::tts::{speak, Espeak, EventTiming};
+use talkinghead::tts::{speak_markup, Espeak, EventTiming, Markup};
 use talkinghead::{Error, Head, Result};
 
 use crate::model_cmd::load_model;
@@ -56,6 +56,15 @@ pub struct SayArgs {
     raw_event_timing: bool,
     #[command(flatten)]
     weights: crate::weights_args::WeightArgs,
+    /// Read TEXT as SSML (`<break>`, `<prosody>`, `<say-as>` act; no markup is spoken); text
+    /// whose root element is `<speak` is SSML without it. Malformed SSML is an error naming
+    /// the byte.
+    #[arg(long)]
+    ssml: bool,
+    /// Also write what was spoken as a Praat TextGrid (long text format): tiers `words` and
+    /// `phones`, the phones with the onsets the articulation used.
+    #[arg(long)]
+    textgrid_out: Option<PathBuf>,
 }
 
 /// Where the WAV goes for an output path: FILE.wav beside a file, DIR/audio.wav in a folder
@@ -119,6 +128,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         Some(&wav),
         a.track_out.as_deref(),
         a.weights.out(),
+        a.textgrid_out.as_deref(),
     ]
     .into_iter()
     .flatten()
@@ -133,7 +143,8 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     } else {
         EventTiming::ESPEAK_NG
     };
-    let utt = speak(&mut engine, &text, &mapping, &model, timing)?;
+    let markup = if a.ssml { Markup::Ssml } else { Markup::Auto };
+    let utt = speak_markup(&mut engine, &text, markup, &mapping, &model, timing)?;
     drop(engine);
     crate::params_cmd::note_fallbacks(utt.stream.fallbacks());
     let duration = utt.audio.duration();
@@ -200,6 +211,10 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         utt.audio.write(&wav_now, WavFormat::Int16)?;
     }
     write_tracks(&a, &head, frames)?;
+    if let Some(t) = &a.textgrid_out {
+        let words = utt.word_intervals();
+        talkinghead::phoneme::textgrid::write_file(t, &words, &utt.timeline(), duration)?;
+    }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
         width,

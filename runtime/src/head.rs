@@ -33,7 +33,7 @@ use crate::phoneme::{read_file, ReadOptions, Timeline};
 use crate::pipeline::{self, DumpStats, Layer, ParamSource, Stack};
 use crate::render::{open_sink, FrameSink, Gpu, RenderSettings, Renderer, VideoFormat};
 use crate::track::{Player, Track};
-use crate::tts::{Espeak, EventTiming, Feeder};
+use crate::tts::{Espeak, EventTiming, Feeder, Markup};
 
 /// Where a head's parameters come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -305,8 +305,8 @@ impl Head {
         Ok(())
     }
 
-    /// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`) into a cleared
-    /// timeline and finishes it.
+    /// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`, and the TTS vendors'
+    /// timing: docs/tts-timing.md) into a cleared timeline and finishes it.
     pub fn load_phonemes(&mut self, path: &Path) -> Result<()> {
         let timeline = read_file(path, None, &ReadOptions::default())?;
         self.set_timeline(&timeline)
@@ -325,8 +325,24 @@ impl Head {
     /// phoneme timeline: the timeline is cleared, every phoneme event is pushed as it arrives
     /// (`t = 0` at the first sample, with eSpeak NG's event timing), and the timeline is
     /// finished at the audio's end. Returns the audio (mono, at the engine's rate) and the
-    /// number of events the timeline rejected.
+    /// number of events the timeline rejected. Text with a `<speak` root is SSML
+    /// ([`Head::speak_markup`]).
     pub fn speak(&mut self, engine: &mut Espeak, text: &str) -> Result<(Audio, usize)> {
+        self.speak_markup(engine, text, Markup::Auto)
+    }
+
+    /// [`Head::speak`] with the markup stated: with SSML, eSpeak NG acts on the elements
+    /// (`<break>`, `<prosody>`, `<say-as>`) and reads none aloud; malformed SSML is an
+    /// [`Error::Invalid`] naming the byte ([`crate::tts::check_ssml`]).
+    pub fn speak_markup(
+        &mut self,
+        engine: &mut Espeak,
+        text: &str,
+        markup: Markup,
+    ) -> Result<(Audio, usize)> {
+        if markup.is_ssml(text) {
+            crate::tts::check_ssml(text)?;
+        }
         self.clear();
         let mut feeder = Feeder::new(EventTiming::default());
         let mut pcm: Vec<i16> = Vec::new();
@@ -335,7 +351,7 @@ impl Head {
         let cues = &mut self.cues;
         cues.set_question(text.trim_end().ends_with('?'));
         let rate = engine.sample_rate();
-        engine.synthesize_with(text, &mut |samples, events| {
+        engine.synthesize_markup(text, markup, &mut |samples, events| {
             pcm.extend_from_slice(samples);
             // Stops are placed over the acoustic closures in the audio (tts::timing).
             feeder.push_audio_i16(samples, rate);
