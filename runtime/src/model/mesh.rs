@@ -1,6 +1,9 @@
-//! Triangle meshes in millimetres, with a material and per-vertex albedo.
+//! Triangle meshes in millimetres, with a material, per-vertex albedo and optionally texture
+//! coordinates and a textured [`Surface`].
 
 use glam::Vec3;
+
+use super::surface::Surface;
 use serde::{Deserialize, Serialize};
 
 /// What a mesh is made of; the renderer picks a shading model from it.
@@ -89,6 +92,11 @@ pub struct Mesh {
     pub triangles: Vec<[u32; 3]>,
     /// Per-vertex linear-RGB albedo in [0, 1]; empty means the material's default colour.
     pub colors: Vec<[f32; 3]>,
+    /// Per-vertex texture coordinates (glTF's convention: u right, v down from the image's
+    /// top-left corner); empty for an untextured mesh.
+    pub uvs: Vec<[f32; 2]>,
+    /// Textures and alpha (imported avatars); `None` draws the material's shading alone.
+    pub surface: Option<Surface>,
 }
 
 impl Mesh {
@@ -105,7 +113,15 @@ impl Mesh {
             positions,
             triangles,
             colors: Vec::new(),
+            uvs: Vec::new(),
+            surface: None,
         }
+    }
+
+    /// Whether the renderer draws it through its textured path (it has a [`Surface`] that
+    /// samples a texture or uses alpha or emission, and texture coordinates).
+    pub fn is_textured(&self) -> bool {
+        self.surface.as_ref().is_some_and(Surface::is_textured)
     }
 
     /// Number of vertices.
@@ -114,7 +130,8 @@ impl Mesh {
     }
 
     /// Checks that triangle indices are in range, no triangle repeats a vertex, positions are
-    /// finite and colours (if any) cover every vertex.
+    /// finite, colours and texture coordinates (if any) cover every vertex and the textures
+    /// are within their bounds.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.positions.len() as u64;
         if let Some(i) = self.positions.iter().position(|p| !p.is_finite()) {
@@ -141,6 +158,36 @@ impl Mesh {
                 self.colors.len(),
                 self.positions.len()
             ));
+        }
+        if !self.uvs.is_empty() && self.uvs.len() != self.positions.len() {
+            return Err(format!(
+                "mesh `{}`: {} texture coordinates for {} vertices",
+                self.name,
+                self.uvs.len(),
+                self.positions.len()
+            ));
+        }
+        if let Some(i) = self
+            .uvs
+            .iter()
+            .position(|t| !(t[0].is_finite() && t[1].is_finite()))
+        {
+            return Err(format!(
+                "mesh `{}`: texture coordinate {i} is not finite",
+                self.name
+            ));
+        }
+        if let Some(s) = &self.surface {
+            if (s.base_color.is_some() || s.emissive_texture.is_some()) && self.uvs.is_empty() {
+                return Err(format!(
+                    "mesh `{}`: a texture but no texture coordinates",
+                    self.name
+                ));
+            }
+            for t in s.textures() {
+                t.validate()
+                    .map_err(|e| format!("mesh `{}`: {e}", self.name))?;
+            }
         }
         Ok(())
     }

@@ -14,6 +14,7 @@ pub mod markers;
 pub mod mesh;
 pub mod obj;
 pub mod param;
+pub mod surface;
 pub mod volume;
 
 use glam::Vec3;
@@ -23,6 +24,7 @@ pub use deform::{DisplacementField, Joint, JointWeights, Motion, Pose};
 pub use markers::VirtualMarker;
 pub use mesh::{compute_normals, Material, Mesh};
 pub use param::{standard_parameters, ParamGroup, Parameter, ARTICULATORY_PARAMETERS};
+pub use surface::{AlphaMode, Surface, Texture};
 
 use crate::error::{Error, Result};
 

@@ -32,6 +32,7 @@ mod readback;
 pub mod renderer;
 pub mod shading;
 pub mod sink;
+mod texture;
 pub mod view;
 
 pub use dump::{dump, frame_count, DumpStats};

@@ -13,6 +13,8 @@ pub(crate) const CUT_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::De
 pub(crate) const DYNAMIC_STRIDE: u64 = 24;
 /// Bytes per vertex of the static buffer: albedo (3 × f32) and material index (u32).
 pub(crate) const STATIC_STRIDE: u64 = 16;
+/// Bytes per vertex of the texture-coordinate buffer of the textured pipelines (2 × f32).
+pub(crate) const UV_STRIDE: u64 = 8;
 
 pub(crate) struct Pipelines {
     pub opaque: wgpu::RenderPipeline,
@@ -28,6 +30,8 @@ struct Kind {
     vertex: &'static str,
     fragment: &'static str,
     mesh: bool,
+    /// Whether it reads texture coordinates (a third vertex buffer).
+    uvs: bool,
     cull: Option<wgpu::Face>,
     blend: Option<wgpu::BlendState>,
     write_mask: wgpu::ColorWrites,
@@ -44,6 +48,7 @@ impl Kind {
             vertex: "vs_main",
             fragment,
             mesh: true,
+            uvs: false,
             cull: Some(wgpu::Face::Back),
             blend: None,
             write_mask: wgpu::ColorWrites::ALL,
@@ -155,6 +160,7 @@ fn build(
 ) -> wgpu::RenderPipeline {
     let dynamic_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
     let static_attrs = wgpu::vertex_attr_array![2 => Float32x3, 3 => Uint32];
+    let uv_attrs = wgpu::vertex_attr_array![4 => Float32x2];
     let mesh_buffers = [
         Some(wgpu::VertexBufferLayout {
             array_stride: DYNAMIC_STRIDE,
@@ -166,6 +172,11 @@ fn build(
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &static_attrs,
         }),
+        Some(wgpu::VertexBufferLayout {
+            array_stride: UV_STRIDE,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &uv_attrs,
+        }),
     ];
     dev.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(k.label),
@@ -174,7 +185,11 @@ fn build(
             module,
             entry_point: Some(k.vertex),
             compilation_options: Default::default(),
-            buffers: if k.mesh { &mesh_buffers } else { &[] },
+            buffers: match (k.mesh, k.uvs) {
+                (false, _) => &[],
+                (true, false) => &mesh_buffers[..2],
+                (true, true) => &mesh_buffers,
+            },
         },
         primitive: wgpu::PrimitiveState {
             topology: wgpu::PrimitiveTopology::TriangleList,
@@ -207,4 +222,75 @@ fn build(
         multiview_mask: None,
         cache: None,
     })
+}
+
+/// The pipelines of textured meshes (`texture.wgsl`): opaque and alpha-masked, alpha-blended
+/// (also textured skin in the x-ray view), cut-away, and the opaque one of the mouth box.
+pub(crate) struct TexturedPipelines {
+    pub opaque: wgpu::RenderPipeline,
+    pub blend: wgpu::RenderPipeline,
+    pub cut: wgpu::RenderPipeline,
+    pub mouth: Option<wgpu::RenderPipeline>,
+}
+
+/// Builds the textured pipelines for `samples` per pixel (and the mouth box's, for
+/// `mouth_samples`, when given).
+pub(crate) fn textured(
+    dev: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    samples: u32,
+    mouth_samples: Option<u32>,
+) -> TexturedPipelines {
+    let source = concat!(include_str!("shader.wgsl"), include_str!("texture.wgsl"));
+    let module = dev.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("shader.wgsl + texture.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let tex = |label, fragment| Kind {
+        vertex: "vs_tex",
+        uvs: true,
+        ..Kind::mesh(label, fragment)
+    };
+    let blend = wgpu::BlendState {
+        color: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::SrcAlpha,
+            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+            operation: wgpu::BlendOperation::Add,
+        },
+        alpha: wgpu::BlendComponent::OVER,
+    };
+    TexturedPipelines {
+        opaque: build(dev, layout, &module, samples, tex("textured", "fs_tex")),
+        blend: build(
+            dev,
+            layout,
+            &module,
+            samples,
+            Kind {
+                blend: Some(blend),
+                depth_write: false,
+                ..tex("textured (blended)", "fs_tex")
+            },
+        ),
+        cut: build(
+            dev,
+            layout,
+            &module,
+            samples,
+            Kind {
+                cull: None,
+                depth_format: CUT_DEPTH_FORMAT,
+                ..tex("textured cut-away", "fs_cut_tex")
+            },
+        ),
+        mouth: mouth_samples.map(|n| {
+            build(
+                dev,
+                layout,
+                &module,
+                n,
+                tex("textured (mouth box)", "fs_tex"),
+            )
+        }),
+    }
 }

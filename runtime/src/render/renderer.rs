@@ -6,6 +6,7 @@ use super::image::Image;
 use super::pipelines::{Pipelines, COLOR_FORMAT, CUT_DEPTH_FORMAT, DEPTH_FORMAT, DYNAMIC_STRIDE};
 use super::readback::Readback;
 use super::shading::{self, globals, material_index, CutStyle, MaterialShading, GLOBALS_SIZE};
+use super::texture::{TexPass, Textured};
 use super::view::{Bounds, Camera, CutSide, Framing, View};
 use crate::error::{Error, Result};
 use crate::model::{Material, Model, Pose};
@@ -111,6 +112,8 @@ struct Draw {
     /// Whether it lies inside the mouth (cavity, tongue, teeth, gums): seen in the opaque
     /// views only through the mouth opening.
     inner: bool,
+    /// Its bind group in [`Textured`] when it is textured.
+    texture: Option<usize>,
 }
 
 /// The skin vertices around the mouth opening (a boundary loop of the lips' mesh), whose
@@ -250,6 +253,8 @@ pub struct Renderer {
     eye: glam::Vec3,
     inner_area: InnerArea,
     mouth_box: Option<MouthBox>,
+    /// Textures, texture coordinates and pipelines of textured meshes (imported avatars).
+    textured: Option<Textured>,
 }
 
 impl std::fmt::Debug for Renderer {
@@ -313,6 +318,7 @@ impl Renderer {
                     mesh.material,
                     Material::Cavity | Material::Tongue | Material::Teeth | Material::Gums
                 ),
+                texture: None,
             });
             base += mesh.positions.len();
         }
@@ -357,7 +363,7 @@ impl Renderer {
             gpu.queue.write_buffer(&index_buf, 0, &pad4(index_bytes));
         }
 
-        let (bind_group, pipelines, mouth_box) =
+        let (bind_group, pipelines, mouth_box, textured) =
             gpu.scoped("creating the render pipelines", |dev| {
                 let layout = dev.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                     label: Some("globals"),
@@ -411,8 +417,25 @@ impl Renderer {
                             rect: None,
                         }
                     });
-                (bind_group, pipelines, mouth_box)
+                let textured = Textured::new(
+                    dev,
+                    &gpu.queue,
+                    model,
+                    &layout,
+                    settings.samples,
+                    mouth_box.is_some().then_some(MOUTH_SAMPLES),
+                );
+                (bind_group, pipelines, mouth_box, textured)
             })?;
+        let textured = match textured? {
+            Some((t, of_mesh)) => {
+                for (d, g) in draws.iter_mut().zip(of_mesh) {
+                    d.texture = g;
+                }
+                Some(t)
+            }
+            None => None,
+        };
 
         let (w, h) = (settings.width, settings.height);
         let (msaa, resolve, resolve_view, depth, readback) =
@@ -481,6 +504,7 @@ impl Renderer {
             eye: glam::Vec3::ZERO,
             inner_area: InnerArea::All,
             mouth_box,
+            textured,
         };
         r.write_globals();
         r.ensure_cut_depth()?;
@@ -756,13 +780,16 @@ impl Renderer {
             pass.set_bind_group(0, &m.bind_group, &[]);
             pass.set_vertex_buffer(0, self.dynamic.slice(..));
             pass.set_vertex_buffer(1, self.statics.slice(..));
+            if let Some(t) = &self.textured {
+                pass.set_vertex_buffer(2, t.uvs.slice(..));
+            }
             pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.set_pipeline(&m.pipeline);
             for d in self.draws.iter().filter(|d| !d.inner) {
-                pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                self.draw(&mut pass, d, &m.pipeline, TexPass::Mouth);
             }
             for d in self.draws.iter().filter(|d| d.inner) {
-                pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                self.draw(&mut pass, d, &m.pipeline, TexPass::Mouth);
             }
         }
         encoder.copy_texture_to_texture(
@@ -984,23 +1011,27 @@ impl Renderer {
         pass.set_bind_group(0, &self.bind_group, &[]);
         pass.set_vertex_buffer(0, self.dynamic.slice(..));
         pass.set_vertex_buffer(1, self.statics.slice(..));
+        if let Some(t) = &self.textured {
+            pass.set_vertex_buffer(2, t.uvs.slice(..));
+        }
         pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+        let p = &self.pipelines;
         let translucent = |d: &Draw| MaterialShading::of(d.material).translucent;
         match self.settings.view {
             View::Xray => {
-                pass.set_pipeline(&self.pipelines.opaque);
+                pass.set_pipeline(&p.opaque);
                 for d in self.draws.iter().filter(|d| !translucent(d)) {
-                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    self.draw(&mut pass, d, &p.opaque, TexPass::Opaque);
                 }
-                pass.set_pipeline(&self.pipelines.xray_skin);
+                pass.set_pipeline(&p.xray_skin);
                 for d in self.draws.iter().filter(|d| translucent(d)) {
-                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    self.draw(&mut pass, d, &p.xray_skin, TexPass::Blended);
                 }
             }
             View::Cutaway => {
-                pass.set_pipeline(&self.pipelines.cut);
+                pass.set_pipeline(&p.cut);
                 for d in self.draws.iter().filter(|d| d.on_midline) {
-                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    self.draw(&mut pass, d, &p.cut, TexPass::Cut);
                 }
                 pass.set_stencil_reference(1);
                 for d in self.draws.iter().filter(|d| d.on_midline && d.solid) {
@@ -1013,9 +1044,9 @@ impl Renderer {
             }
             _ => {
                 // The skin first, so that what it hides fails the depth test early.
-                pass.set_pipeline(&self.pipelines.opaque);
+                pass.set_pipeline(&p.opaque);
                 for d in self.draws.iter().filter(|d| !d.inner) {
-                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    self.draw(&mut pass, d, &p.opaque, TexPass::Opaque);
                 }
                 match self.inner_area {
                     InnerArea::Nothing => return,
@@ -1023,9 +1054,27 @@ impl Renderer {
                     InnerArea::All => {}
                 }
                 for d in self.draws.iter().filter(|d| d.inner) {
-                    pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1);
+                    self.draw(&mut pass, d, &p.opaque, TexPass::Opaque);
                 }
             }
+        }
+    }
+
+    /// Draws `d` with `plain` (the pass's pipeline), or through the textured pipelines when it
+    /// is textured (then sets `plain` back).
+    fn draw(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        d: &Draw,
+        plain: &wgpu::RenderPipeline,
+        which: TexPass,
+    ) {
+        match (d.texture, &self.textured) {
+            (Some(g), Some(t)) => {
+                t.draw(pass, g, which, d.indices.clone(), d.base_vertex);
+                pass.set_pipeline(plain);
+            }
+            _ => pass.draw_indexed(d.indices.clone(), d.base_vertex, 0..1),
         }
     }
 

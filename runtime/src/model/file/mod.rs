@@ -32,6 +32,17 @@ pub use write::to_glb;
 use super::Model;
 use crate::error::{Error, Result};
 
+/// Splits GLB bytes into the JSON text and the BIN chunk (for the avatar import); errors say
+/// which part of the container is wrong, with byte offsets.
+pub(crate) fn unpack_glb(bytes: &[u8]) -> std::result::Result<(&str, &[u8]), String> {
+    glb::unpack(bytes)
+}
+
+/// Packs a JSON document and a binary buffer into GLB bytes (for the sample avatar).
+pub(crate) fn pack_glb(json: &[u8], bin: &[u8]) -> Vec<u8> {
+    glb::pack(json, bin)
+}
+
 /// Writes `model` to `path` as a `.glb` file.
 pub fn write_glb(model: &Model, path: &Path) -> Result<()> {
     let bytes = to_glb(model)?;

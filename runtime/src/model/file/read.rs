@@ -99,6 +99,8 @@ pub fn from_glb(bytes: &[u8], file: &str) -> Result<Model> {
             positions,
             triangles,
             colors,
+            uvs: Vec::new(),
+            surface: None,
         };
         mesh.validate().map_err(|m| g.err(m))?;
         meshes.push(mesh);

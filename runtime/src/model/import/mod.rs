@@ -10,8 +10,12 @@
 //! `jawForward`: −1 is the opposite motion). The import has no joints: jaw motion comes from the
 //! jaw blendshapes.
 
+mod accessor;
+pub mod avatar;
+pub mod image;
 pub mod layout;
 pub mod mapping;
+pub mod sample;
 mod split;
 
 use std::fmt;
@@ -19,6 +23,7 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
+pub use avatar::{find_mouth, import_gltf, import_gltf_file, is_gltf_name};
 pub use layout::{MeshLayout, MeshRanges};
 pub use mapping::{BlendshapeMapping, ShapeTerm, Side};
 
@@ -94,6 +99,11 @@ pub struct ImportReport {
     pub two_sided_residual: Vec<(String, f32)>,
     /// Whether the model has a tongue (needed for the tongue volume of eq. 9).
     pub tongue: bool,
+    /// Textured meshes and what they use (glTF/VRM and OBJ+MTL imports).
+    pub textures: Vec<String>,
+    /// Other facts of the import: skins baked, primitives left out, VRM version, how the
+    /// mouth was found.
+    pub notes: Vec<String>,
 }
 
 impl fmt::Display for ImportReport {
@@ -167,7 +177,14 @@ impl fmt::Display for ImportReport {
             } else {
                 "none (no tongue volume; tongue parameters move nothing)"
             }
-        )
+        )?;
+        for t in &self.textures {
+            writeln!(f, "textured: {t}")?;
+        }
+        for n in &self.notes {
+            writeln!(f, "{n}")?;
+        }
+        Ok(())
     }
 }
 
