@@ -1546,3 +1546,143 @@ fn framings_change_the_size_of_the_face_and_bad_ones_are_named() {
         "{err}"
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// A user's avatar: the generated sample avatar (glTF, ARKit morphs, a checker skin texture),
+// imported, driven by five seconds of real eSpeak NG speech, rendered with its texture.
+
+/// Whether an eSpeak NG phone is /p b m/ (aspiration and length marks aside).
+fn is_bilabial(ipa: &str) -> bool {
+    matches!(ipa.trim_end_matches(['ʰ', 'ː', 'ʲ']), "p" | "b" | "m")
+}
+
+#[test]
+fn an_imported_textured_avatar_speaks_with_its_texture_and_closes_its_lips_for_p_b_m() {
+    use talkinghead::coart::Mapping;
+    use talkinghead::model::import::{import_gltf_file, sample, BlendshapeMapping, ImportOptions};
+    use talkinghead::tts::{speak, Espeak, EventTiming};
+    use talkinghead::Head;
+
+    let dir = out_dir().join("avatar");
+    std::fs::create_dir_all(&dir).unwrap();
+    let glb = dir.join("sample-avatar.glb");
+    std::fs::write(&glb, sample::sample_avatar_glb().unwrap()).unwrap();
+    let (model, report) =
+        import_gltf_file(&glb, &BlendshapeMapping::arkit(), &ImportOptions::gltf()).unwrap();
+    assert!(model.meshes[0].is_textured(), "{report}");
+
+    // Five seconds of speech with bilabials, real eSpeak NG, the default mapping.
+    let text = "Bob and Pam may buy maps, plums and a bumper box of prime lamb by the pub, then mop up by the boat.";
+    let mut engine = Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
+    let u = speak(
+        &mut engine,
+        text,
+        &Mapping::default_mapping(),
+        &model,
+        EventTiming::default(),
+    )
+    .unwrap();
+    drop(engine);
+    let duration = u.audio.duration();
+    assert!((4.5..9.0).contains(&duration), "{duration} s of speech");
+    let events: Vec<(String, f64)> = u
+        .events
+        .iter()
+        .zip(&u.onsets)
+        .map(|(e, &t)| (e.ipa.clone(), t))
+        .collect();
+    let mut head = Head::new(model.clone()).unwrap();
+    head.set_stream(u.stream, duration).unwrap();
+
+    // The lips close on the avatar's own mesh at the middle of every /p b m/ segment and open
+    // elsewhere (the aperture between the inner-lip landmarks the import found).
+    let mut closures = Vec::new();
+    for (k, (ipa, onset)) in events.iter().enumerate() {
+        if !is_bilabial(ipa) {
+            continue;
+        }
+        let end = events.get(k + 1).map_or(duration, |e| e.1);
+        let mid = 0.5 * (onset + end);
+        let a = head.measures_at(mid).unwrap().lip_aperture_mm;
+        closures.push((ipa.clone(), mid, a));
+    }
+    assert!(closures.len() >= 8, "bilabials: {closures:?}");
+    let apertures: Vec<(f64, f32)> = (0..(duration * 50.0) as usize)
+        .map(|i| {
+            let t = i as f64 / 50.0;
+            (t, head.measures_at(t).unwrap().lip_aperture_mm)
+        })
+        .collect();
+    let (t_open, open) = apertures
+        .iter()
+        .copied()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    let worst = closures.iter().map(|c| c.2).fold(0.0f32, f32::max);
+    eprintln!(
+        "avatar: {:.2} s, {} bilabials, largest aperture at their middles {worst:.3} mm, widest opening {open:.1} mm",
+        duration,
+        closures.len()
+    );
+    assert!(worst <= 0.5, "lips not closed: {closures:?}");
+    assert!(open > 4.0, "the mouth never opens ({open} mm)");
+
+    // The whole utterance rendered (25 fps Y4M), and frames to look at.
+    let gpu = gpu();
+    let s = settings(View::Front, 192, 192);
+    head.attach_renderer_on(&gpu, s.clone()).unwrap();
+    let frames = head.frame_count(25.0, None, Some(duration)).unwrap();
+    let y4m = dir.join("avatar.y4m");
+    let format = VideoFormat {
+        width: 192,
+        height: 192,
+        fps: 25.0,
+    };
+    let mut sink = open_sink(&y4m, format, None).unwrap();
+    head.dump_to(frames, 25.0, sink.as_mut(), &mut |_| {})
+        .unwrap();
+    drop(sink);
+    assert_eq!(y4m_frames(&std::fs::read(&y4m).unwrap()) as u64, frames);
+
+    // The texture shows: the textured frame against the same avatar without its textures
+    // (same vertex colours). The checker's white squares leave the skin as it is, its grey
+    // squares darken it: both must cover a good part of the face.
+    let mut plain = model.clone();
+    for m in &mut plain.meshes {
+        m.surface = None;
+        m.uvs.clear();
+    }
+    let big = settings(View::Front, 256, 256);
+    let mut textured = Renderer::new(&gpu, &model, big.clone()).unwrap();
+    let mut untextured = Renderer::new(&gpu, &plain, big).unwrap();
+    for (name, t) in [("closed", closures[0].1), ("open", t_open)] {
+        let pose = head.pose_at(t).unwrap().clone();
+        let a = textured.render_image(&pose).unwrap();
+        let b = untextured.render_image(&pose).unwrap();
+        a.save_png(&dir.join(format!("{name}.png"))).unwrap();
+        b.save_png(&dir.join(format!("{name}-untextured.png")))
+            .unwrap();
+        let bg = a.rgba[..4].to_vec();
+        let (mut face, mut darker, mut same) = (0, 0, 0);
+        for (p, q) in a.rgba.chunks_exact(4).zip(b.rgba.chunks_exact(4)) {
+            if q[..3] == bg[..3] {
+                continue;
+            }
+            face += 1;
+            let lum = |c: &[u8]| c[0] as i32 + c[1] as i32 + c[2] as i32;
+            let d = lum(q) - lum(p);
+            if d > 60 {
+                darker += 1;
+            } else if d.abs() < 15 {
+                same += 1;
+            }
+        }
+        let (fd, fs) = (darker as f64 / face as f64, same as f64 / face as f64);
+        eprintln!("{name}: {face} head pixels, {fd:.2} darkened by the texture, {fs:.2} unchanged");
+        assert!(face > 10_000, "{name}: the head covers {face} pixels");
+        assert!(
+            fd > 0.15 && fs > 0.15,
+            "{name}: darker {fd:.2}, same {fs:.2}"
+        );
+    }
+}

@@ -100,10 +100,13 @@ struct Part {
     targets: Vec<Vec<Vec3>>,
 }
 
+/// A morph target of a mesh with a weight: (mesh, target, weight).
+type Bind = (usize, usize, f32);
+
 /// A named shape: weighted morph targets of meshes.
 #[derive(Debug, Clone, Default)]
 struct ShapeDef {
-    binds: Vec<(usize, usize, f32)>,
+    binds: Vec<Bind>,
 }
 
 /// Imports glTF/VRM bytes. `source` names the file in errors; `dir` is where a `.gltf`'s
@@ -596,7 +599,7 @@ fn target_names(m: &gltf::Mesh) -> Vec<String> {
 
 /// VRM 0.x blend-shape groups and VRM 1.0 expressions: name and binds (mesh, target,
 /// weight 0..1).
-fn vrm_shapes(doc: &gltf::Document) -> Vec<(String, Vec<(usize, usize, f32)>)> {
+fn vrm_shapes(doc: &gltf::Document) -> Vec<(String, Vec<Bind>)> {
     let mut out = Vec::new();
     let num = |v: &Value, k: &str| v.get(k).and_then(Value::as_f64);
     if let Some(groups) = doc
@@ -605,7 +608,7 @@ fn vrm_shapes(doc: &gltf::Document) -> Vec<(String, Vec<(usize, usize, f32)>)> {
         .and_then(Value::as_array)
     {
         for g in groups {
-            let binds: Vec<(usize, usize, f32)> = g
+            let binds: Vec<Bind> = g
                 .get("binds")
                 .and_then(Value::as_array)
                 .map(|b| {

@@ -63,7 +63,10 @@ pub fn front_uv(p: Vec3, centre: Vec3) -> [f32; 2] {
 }
 
 /// The shapes of the sample avatar: ARKit name and the default head's deltas per mesh.
-fn shapes(head: &Model) -> Result<Vec<(&'static str, Vec<Vec<Vec3>>)>> {
+/// Per mesh, per vertex displacements, millimetres.
+type Deltas = Vec<Vec<Vec3>>;
+
+fn shapes(head: &Model) -> Result<Vec<(&'static str, Deltas)>> {
     let rest = head.rest_pose();
     let delta = |settings: &[&str], scale: f32| -> Result<Vec<Vec<Vec3>>> {
         let params = head.params_from_settings(settings)?;
