@@ -125,9 +125,10 @@ impl Head {
         })
     }
 
-    /// A head for the model file (`.glb`) at `path`.
+    /// A head for the model file at `path`: a talkinghead `.glb`, or a glTF/VRM avatar
+    /// imported through the ARKit mapping ([`crate::model::import::load_model_file`]).
     pub fn from_model_file(path: &Path) -> Result<Head> {
-        Head::new(crate::model::file::read_glb(path)?)
+        Head::new(crate::model::import::load_model_file(path)?.0)
     }
 
     /// The model.

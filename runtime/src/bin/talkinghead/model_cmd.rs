@@ -5,7 +5,10 @@ use std::path::{Path, PathBuf};
 use crate::stdout::out;
 use clap::Subcommand;
 use talkinghead::model::file::{read_glb, write_glb};
-use talkinghead::model::import::{import_files, BlendshapeMapping, ImportOptions, MeshLayout};
+use talkinghead::model::import::{
+    import_files, import_gltf_file, is_gltf_name, load_model_file, sample, BlendshapeMapping,
+    ImportOptions, MeshLayout,
+};
 use talkinghead::model::obj::pose_to_obj;
 use talkinghead::pipeline::output::write_atomically;
 use talkinghead::pipeline::refuse_overwrite;
@@ -29,14 +32,21 @@ pub enum ModelCmd {
         #[arg(long)]
         model: Option<PathBuf>,
     },
-    /// Import a head from an OBJ neutral mesh and blendshape OBJs (same topology) into a .glb.
+    /// Import a head into a .glb: a glTF 2.0 / VRM avatar with ARKit-named morph targets
+    /// (--avatar), or an OBJ neutral mesh and blendshape OBJs of the same topology.
     Import {
+        /// A glTF 2.0 or VRM avatar (.glb, .gltf, .vrm) with ARKit-named morph targets (or
+        /// VRM blend-shape groups / expressions). The .glb written keeps the geometry, the
+        /// fields, the vertex colours and the mouth landmarks, not yet the textures: give the
+        /// avatar itself as --model to render it with them.
+        #[arg(long, conflicts_with_all = ["neutral", "shapes", "layout"], required_unless_present = "neutral")]
+        avatar: Option<PathBuf>,
         /// The neutral mesh (.obj or .obj.xz).
-        #[arg(long)]
-        neutral: PathBuf,
+        #[arg(long, requires = "shapes")]
+        neutral: Option<PathBuf>,
         /// Blendshape OBJs, or directories of them; a blendshape's name is its file name
         /// without .obj/.obj.xz.
-        #[arg(long, num_args = 1.., required = true)]
+        #[arg(long, num_args = 1..)]
         shapes: Vec<PathBuf>,
         /// Mapping from blendshape names to parameters (JSON); the shipped ARKit mapping
         /// (data/arkit-mapping.json) when omitted.
@@ -46,12 +56,21 @@ pub enum ModelCmd {
         /// omitted. data/ict-facekit-layout.json is the one for ICT FaceKit.
         #[arg(long)]
         layout: Option<PathBuf>,
-        /// Millimetres per OBJ unit (10 for centimetres, as ICT FaceKit).
-        #[arg(long, default_value_t = 1.0)]
-        scale: f32,
+        /// Millimetres per OBJ unit (10 for centimetres, as ICT FaceKit), or per glTF unit
+        /// (1000 when omitted: glTF's metres).
+        #[arg(long)]
+        scale: Option<f32>,
         /// Model name.
         #[arg(long, default_value = "imported head")]
         name: String,
+        /// Output file (.glb).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write the sample avatar (the default head as a plain glTF with ARKit morph targets and
+    /// a generated checker skin texture; generated, free to use) to try `--model` and
+    /// `model import --avatar` with.
+    SampleAvatar {
         /// Output file (.glb).
         #[arg(long)]
         out: PathBuf,
@@ -70,11 +89,25 @@ pub enum ModelCmd {
     },
 }
 
-/// Loads the model file `path` (.glb), or builds the default head.
+/// Loads the model file `path` (a talkinghead .glb, or a glTF/VRM avatar imported through the
+/// ARKit mapping, with a summary on stderr), or builds the default head.
 pub fn load_model(path: Option<&PathBuf>) -> Result<Model> {
     match path {
         None => Ok(Model::default_head()),
-        Some(p) => read_glb(p),
+        Some(p) if !is_gltf_name(p) => read_glb(p),
+        Some(p) => {
+            let (model, report) = load_model_file(p)?;
+            if let Some(r) = report {
+                eprintln!(
+                    "{}: imported as an avatar through the ARKit mapping: {} meshes, {} shapes used; parameters that move nothing: {}",
+                    p.display(),
+                    r.meshes.len(),
+                    r.shapes_used.len(),
+                    if r.undriven.is_empty() { "none".to_string() } else { r.undriven.join(", ") }
+                );
+            }
+            Ok(model)
+        }
     }
 }
 
@@ -103,6 +136,49 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
             );
             Ok(())
         }
+        ModelCmd::SampleAvatar { out } => {
+            refuse_overwrite(&out, &[])?;
+            let bytes = sample::sample_avatar_glb()?;
+            write_atomically(&out, |p| {
+                std::fs::write(p, &bytes).map_err(|e| Error::io(p, e))
+            })?;
+            eprintln!("wrote {} ({} bytes)", out.display(), bytes.len());
+            Ok(())
+        }
+        ModelCmd::Import {
+            avatar: Some(avatar),
+            mapping,
+            scale,
+            name,
+            out,
+            ..
+        } => {
+            let inputs: Vec<&Path> = std::iter::once(avatar.as_path())
+                .chain(mapping.iter().map(PathBuf::as_path))
+                .collect();
+            refuse_overwrite(&out, &inputs)?;
+            let mapping = match mapping {
+                Some(p) => BlendshapeMapping::read(&p)?,
+                None => BlendshapeMapping::arkit(),
+            };
+            let options = ImportOptions {
+                name,
+                scale: scale.unwrap_or(1000.0),
+                ..ImportOptions::gltf()
+            };
+            let (model, report) = import_gltf_file(&avatar, &mapping, &options)?;
+            write_atomically(&out, |p| write_glb(&model, p))?;
+            eprint!("{report}");
+            if model.meshes.iter().any(|m| m.surface.is_some()) {
+                eprintln!(
+                    "note: {} keeps no textures; render the avatar with `--model {}` to see them",
+                    out.display(),
+                    avatar.display()
+                );
+            }
+            eprintln!("wrote {}", out.display());
+            Ok(())
+        }
         ModelCmd::Import {
             neutral,
             shapes,
@@ -111,7 +187,14 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
             scale,
             name,
             out,
+            ..
         } => {
+            let Some(neutral) = neutral else {
+                return Err(Error::Invalid(
+                    "model import needs --avatar FILE or --neutral FILE --shapes …".into(),
+                ));
+            };
+            let scale = scale.unwrap_or(1.0);
             let mut inputs: Vec<&Path> = vec![&neutral];
             inputs.extend(shapes.iter().map(PathBuf::as_path));
             inputs.extend(mapping.iter().chain(layout.iter()).map(PathBuf::as_path));

@@ -959,7 +959,8 @@ fn read_part(
 /// Among the vertices of skin and lip meshes near the midline (|x| within 2 % of the head's
 /// width, at least 1 mm), the lower lip's candidates are those `jaw_open` moves by at least a
 /// quarter of its largest displacement, the upper lip's those it moves by at most a twentieth;
-/// the inner-lip pair is the closest (upper, lower) pair, and each outer-lip midpoint the most
+/// the inner-lip pair is the closest (upper, lower) pair (distance plus half their distances from
+/// the midline, so that a pair on the midline wins a tie), and each outer-lip midpoint the most
 /// forward candidate within 15 mm of its inner one. The chin is the vertex `jaw_open` moves
 /// most. The head is assumed symmetric about x = 0 (as glTF avatars are modelled).
 pub fn find_mouth(model: &Model) -> (Vec<Landmark>, String) {
@@ -1010,20 +1011,21 @@ pub fn find_mouth(model: &Model) -> (Vec<Landmark>, String) {
             }
         }
     }
-    // The closest pair, the upper one not below the lower one's level by more than 2 mm.
+    // The closest pair (nearest the midline among equally close ones), the upper one not
+    // below the lower one's level by more than 2 mm.
     let mut best: Option<(f32, usize, usize)> = None;
     for (i, u) in upper.iter().enumerate() {
         for (j, l) in lower.iter().enumerate() {
             if u.2.y < l.2.y - 2.0 {
                 continue;
             }
-            let d = u.2.distance_squared(l.2);
-            if best.is_none_or(|b| d < b.0) {
-                best = Some((d, i, j));
+            let cost = u.2.distance(l.2) + 0.5 * (u.2.x.abs() + l.2.x.abs());
+            if best.is_none_or(|b| cost < b.0) {
+                best = Some((cost, i, j));
             }
         }
     }
-    let Some((d2, i, j)) = best else {
+    let Some((_, i, j)) = best else {
         return none("no midline vertices above and below the jaw's reach");
     };
     let (u, l) = (upper[i], lower[j]);
@@ -1056,8 +1058,13 @@ pub fn find_mouth(model: &Model) -> (Vec<Landmark>, String) {
     }
     let note = format!(
         "mouth from the jaw_open morph: inner lips at ({:.1}, {:.1}, {:.1}) and ({:.1}, {:.1}, {:.1}) mm, {:.2} mm apart at rest; jaw_open moves the face up to {dmax:.1} mm",
-        u.2.x, u.2.y, u.2.z, l.2.x, l.2.y, l.2.z,
-        d2.sqrt()
+        u.2.x,
+        u.2.y,
+        u.2.z,
+        l.2.x,
+        l.2.y,
+        l.2.z,
+        u.2.distance(l.2)
     );
     (
         marks
@@ -1073,4 +1080,45 @@ pub fn find_mouth(model: &Model) -> (Vec<Landmark>, String) {
 
 fn face_mat(m: Material) -> bool {
     matches!(m, Material::Skin | Material::Lips)
+}
+
+/// Whether GLB or glTF JSON bytes are a talkinghead model file (`asset.extras.talkinghead`)
+/// rather than a user's avatar.
+pub fn is_talkinghead_file(bytes: &[u8]) -> bool {
+    let json: &[u8] = if bytes.starts_with(b"glTF") {
+        match crate::model::file::unpack_glb(bytes) {
+            Ok((j, _)) => j.as_bytes(),
+            Err(_) => return true, // let the model reader name the problem
+        }
+    } else {
+        bytes
+    };
+    serde_json::from_slice::<Value>(json)
+        .ok()
+        .is_none_or(|v| v.pointer("/asset/extras/talkinghead").is_some())
+}
+
+/// Loads a model file: a talkinghead `.glb` (as `model export` and `model import` write
+/// them), or any other glTF 2.0 / VRM avatar, imported through the shipped ARKit mapping
+/// (its report returned).
+pub fn load_model_file(path: &Path) -> Result<(Model, Option<ImportReport>)> {
+    let bytes = crate::limits::read_binary_file(path)?;
+    if is_talkinghead_file(&bytes)
+        && !path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("vrm"))
+    {
+        return Ok((
+            crate::model::file::from_glb(&bytes, &path.display().to_string())?,
+            None,
+        ));
+    }
+    let (model, report) = import_gltf(
+        &bytes,
+        &path.display().to_string(),
+        path.parent(),
+        &BlendshapeMapping::arkit(),
+        &ImportOptions::gltf(),
+    )?;
+    Ok((model, Some(report)))
 }

@@ -23,7 +23,9 @@ use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 
-pub use avatar::{find_mouth, import_gltf, import_gltf_file, is_gltf_name};
+pub use avatar::{
+    find_mouth, import_gltf, import_gltf_file, is_gltf_name, is_talkinghead_file, load_model_file,
+};
 pub use layout::{MeshLayout, MeshRanges};
 pub use mapping::{BlendshapeMapping, ShapeTerm, Side};
 
