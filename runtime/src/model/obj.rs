@@ -8,8 +8,9 @@ use glam::Vec3;
 use super::{Model, Pose};
 use crate::error::{Error, Result};
 
-/// A mesh read from an OBJ file: positions and triangles (polygons fanned), in file units.
-#[derive(Debug, Clone, PartialEq)]
+/// A mesh read from an OBJ file: positions and triangles (polygons fanned), in file units,
+/// with the texture coordinates and materials its faces name.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ObjMesh {
     /// Vertex positions in file order.
     pub positions: Vec<Vec3>,
@@ -21,19 +22,33 @@ pub struct ObjMesh {
     pub triangle_face: Vec<u32>,
     /// Group names in order of first appearance (`default` before any `g`/`o`).
     pub groups: Vec<String>,
+    /// Texture coordinates (`vt`, as written: v up from the image's bottom).
+    pub tex_coords: Vec<[f32; 2]>,
+    /// Per triangle, the `vt` of each corner ([`NO_TEX`] where a corner has none); empty when
+    /// the file has no `vt`.
+    pub triangle_tex: Vec<[u32; 3]>,
+    /// Per triangle, its `usemtl` material as an index into `materials`.
+    pub triangle_material: Vec<u32>,
+    /// Material names in order of first appearance (`""` before any `usemtl`).
+    pub materials: Vec<String>,
+    /// The material libraries the file names (`mtllib`), as written.
+    pub mtllibs: Vec<String>,
 }
 
-/// Parses OBJ text. `name` is used in error messages (`file.obj:12: …`). Supports `v`, `f` (with
-/// `v`, `v/vt`, `v//vn`, `v/vt/vn` and negative indices), `g` and `o`; other statements are
-/// ignored.
+/// A face corner without a texture coordinate.
+pub const NO_TEX: u32 = u32::MAX;
+
+/// Parses OBJ text. `name` is used in error messages (`file.obj:12: …`). Supports `v`, `vt`,
+/// `f` (with `v`, `v/vt`, `v//vn`, `v/vt/vn` and negative indices), `g`, `o`, `usemtl` and
+/// `mtllib`; other statements are ignored.
 pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
     let mut out = ObjMesh {
-        positions: Vec::new(),
-        triangles: Vec::new(),
-        triangle_group: Vec::new(),
-        triangle_face: Vec::new(),
         groups: vec!["default".to_string()],
+        materials: vec![String::new()],
+        ..ObjMesh::default()
     };
+    let mut material = 0u32;
+    let mut tex: Vec<u32> = Vec::with_capacity(8);
     let mut group = 0u32;
     let mut faces = 0u32;
     let mut corners: Vec<u32> = Vec::with_capacity(8);
@@ -65,10 +80,68 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
                 }
                 out.positions.push(Vec3::from(c));
             }
+            "vt" => {
+                let mut c = [0f32; 2];
+                for (k, slot) in c.iter_mut().enumerate() {
+                    let tok = it.next().ok_or_else(|| {
+                        Error::parse(
+                            name,
+                            format!("line {ln}: texture coordinate has {k} values, expected 2"),
+                        )
+                    })?;
+                    let v: f32 = tok
+                        .parse()
+                        .ok()
+                        .filter(|v: &f32| v.is_finite())
+                        .ok_or_else(|| {
+                            Error::parse(name, format!("line {ln}: `{tok}` is not a finite number"))
+                        })?;
+                    *slot = v;
+                }
+                out.tex_coords.push(c);
+            }
+            "usemtl" => {
+                let m = it.collect::<Vec<_>>().join(" ");
+                material = match out.materials.iter().position(|x| *x == m) {
+                    Some(i) => i as u32,
+                    None => {
+                        out.materials.push(m);
+                        (out.materials.len() - 1) as u32
+                    }
+                };
+            }
+            "mtllib" => {
+                let m = it.collect::<Vec<_>>().join(" ");
+                if !m.is_empty() && !out.mtllibs.contains(&m) {
+                    out.mtllibs.push(m);
+                }
+            }
             "f" => {
                 corners.clear();
+                tex.clear();
                 for tok in it {
-                    let idx = tok.split('/').next().unwrap_or("");
+                    let mut parts = tok.split('/');
+                    let idx = parts.next().unwrap_or("");
+                    let t = match parts.next().filter(|t| !t.is_empty()) {
+                        None => NO_TEX,
+                        Some(t) => {
+                            let i: i64 = t.parse().map_err(|_| {
+                                Error::parse(name, format!("line {ln}: bad texture index `{tok}`"))
+                            })?;
+                            let n = out.tex_coords.len() as i64;
+                            let r = if i > 0 { i - 1 } else { n + i };
+                            if i == 0 || r < 0 || r >= n {
+                                return Err(Error::parse(
+                                    name,
+                                    format!(
+                                        "line {ln}: texture index {i} out of range ({n} so far)"
+                                    ),
+                                ));
+                            }
+                            r as u32
+                        }
+                    };
+                    tex.push(t);
                     let i: i64 = idx.parse().map_err(|_| {
                         Error::parse(name, format!("line {ln}: bad face index `{tok}`"))
                     })?;
@@ -96,6 +169,13 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
                         out.triangles.push(t);
                         out.triangle_group.push(group);
                         out.triangle_face.push(face);
+                        out.triangle_material.push(material);
+                        if !out.tex_coords.is_empty() || !out.triangle_tex.is_empty() {
+                            // Triangles before the first `vt` had none.
+                            out.triangle_tex
+                                .resize(out.triangles.len() - 1, [NO_TEX; 3]);
+                            out.triangle_tex.push([tex[0], tex[k], tex[k + 1]]);
+                        }
                     }
                 }
             }

@@ -4,11 +4,18 @@ use std::path::{Path, PathBuf};
 
 use crate::stdout::out;
 use clap::Subcommand;
-use talkinghead::model::file::{read_glb, write_glb};
+
+use talkinghead::model::import::surfaces::to_glb_with_surfaces;
 use talkinghead::model::import::{
-    import_files, import_gltf_file, is_gltf_name, load_model_file, sample, BlendshapeMapping,
-    ImportOptions, MeshLayout,
+    import_files, import_gltf_file, load_model_file, sample, BlendshapeMapping, ImportOptions,
+    MeshLayout,
 };
+
+/// Writes `model` (with its textures) to `path` as a `.glb` file.
+fn write_glb(model: &Model, path: &Path) -> Result<()> {
+    let bytes = to_glb_with_surfaces(model)?;
+    std::fs::write(path, bytes).map_err(|e| Error::io(path, e))
+}
 use talkinghead::model::obj::pose_to_obj;
 use talkinghead::pipeline::output::write_atomically;
 use talkinghead::pipeline::refuse_overwrite;
@@ -36,9 +43,8 @@ pub enum ModelCmd {
     /// (--avatar), or an OBJ neutral mesh and blendshape OBJs of the same topology.
     Import {
         /// A glTF 2.0 or VRM avatar (.glb, .gltf, .vrm) with ARKit-named morph targets (or
-        /// VRM blend-shape groups / expressions). The .glb written keeps the geometry, the
-        /// fields, the vertex colours and the mouth landmarks, not yet the textures: give the
-        /// avatar itself as --model to render it with them.
+        /// VRM blend-shape groups / expressions); its textures are kept. The avatar can also
+        /// be given directly as --model (imported through the ARKit mapping).
         #[arg(long, conflicts_with_all = ["neutral", "shapes", "layout"], required_unless_present = "neutral")]
         avatar: Option<PathBuf>,
         /// The neutral mesh (.obj or .obj.xz).
@@ -52,6 +58,10 @@ pub enum ModelCmd {
         /// (data/arkit-mapping.json) when omitted.
         #[arg(long)]
         mapping: Option<PathBuf>,
+        /// The OBJ's material library (.mtl) whose map_Kd textures go onto the meshes; the
+        /// `mtllib` the neutral OBJ names, beside it, when omitted (and present).
+        #[arg(long, conflicts_with = "avatar")]
+        mtl: Option<PathBuf>,
         /// Mesh layout (JSON: face/vertex ranges, landmarks, regions); split by OBJ groups when
         /// omitted. data/ict-facekit-layout.json is the one for ICT FaceKit.
         #[arg(long)]
@@ -94,7 +104,6 @@ pub enum ModelCmd {
 pub fn load_model(path: Option<&PathBuf>) -> Result<Model> {
     match path {
         None => Ok(Model::default_head()),
-        Some(p) if !is_gltf_name(p) => read_glb(p),
         Some(p) => {
             let (model, report) = load_model_file(p)?;
             if let Some(r) = report {
@@ -169,13 +178,7 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
             let (model, report) = import_gltf_file(&avatar, &mapping, &options)?;
             write_atomically(&out, |p| write_glb(&model, p))?;
             eprint!("{report}");
-            if model.meshes.iter().any(|m| m.surface.is_some()) {
-                eprintln!(
-                    "note: {} keeps no textures; render the avatar with `--model {}` to see them",
-                    out.display(),
-                    avatar.display()
-                );
-            }
+
             eprintln!("wrote {}", out.display());
             Ok(())
         }
@@ -184,6 +187,7 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
             shapes,
             mapping,
             layout,
+            mtl,
             scale,
             name,
             out,
@@ -208,6 +212,7 @@ pub fn run(cmd: ModelCmd) -> Result<()> {
                 name,
                 scale,
                 layout,
+                mtl,
                 ..ImportOptions::default()
             };
             let (model, report) = import_files(&neutral, &shapes, &mapping, &options)?;

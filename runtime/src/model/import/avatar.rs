@@ -253,10 +253,7 @@ pub fn import_gltf(
     // Flatten into one vertex array with one group per part, as the OBJ import sees a head.
     let mut base = ObjMesh {
         positions: Vec::with_capacity(total),
-        triangles: Vec::new(),
-        triangle_group: Vec::new(),
-        triangle_face: Vec::new(),
-        groups: Vec::new(),
+        ..ObjMesh::default()
     };
     let mut offsets = Vec::with_capacity(parts.len());
     for (pi, p) in parts.iter().enumerate() {
@@ -323,10 +320,7 @@ pub fn import_gltf(
                     source: format!("{source} shape `{name}`"),
                     mesh: ObjMesh {
                         positions,
-                        triangles: Vec::new(),
-                        triangle_group: Vec::new(),
-                        triangle_face: Vec::new(),
-                        groups: Vec::new(),
+                        ..ObjMesh::default()
                     },
                 });
             }
@@ -414,7 +408,7 @@ pub fn import_gltf(
 }
 
 /// Buffer data by index: the GLB's BIN chunk, `data:` URIs, or files beside the `.gltf`.
-fn load_buffers(
+pub(super) fn load_buffers(
     doc: &gltf::Document,
     bin: Option<&[u8]>,
     dir: Option<&Path>,
@@ -817,6 +811,87 @@ fn read_part(
         }
         None => vec![[factor[0], factor[1], factor[2]]; n],
     };
+    let (surface, uv_set) = read_surface(&material, buffers, images, dir, source, place)?;
+    let uvs: Vec<[f32; 2]> = match uv_set.and_then(|s| prim.get(&gltf::Semantic::TexCoords(s))) {
+        Some(a) => {
+            let t = read_floats(&a, 2, buffers, &format!("{place} TEXCOORD")).map_err(err)?;
+            if t.len() != n * 2 {
+                return Err(err(format!(
+                    "{place} TEXCOORD: {} coordinates for {n} vertices",
+                    t.len() / 2
+                )));
+            }
+            t.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+        }
+        None if surface.base_color.is_some() || surface.emissive_texture.is_some() => {
+            return Err(err(format!(
+                "{place}: the material has a texture but the primitive has no TEXCOORD_{}",
+                uv_set.unwrap_or(0)
+            )))
+        }
+        None => Vec::new(),
+    };
+    let mut targets = Vec::new();
+    for (k, t) in prim.morph_targets().enumerate() {
+        match t.positions() {
+            Some(a) => {
+                let d = read_floats(&a, 3, buffers, &format!("{place} targets[{k}].POSITION"))
+                    .map_err(err)?;
+                if d.len() != n * 3 {
+                    return Err(err(format!(
+                        "{place} targets[{k}].POSITION: {} deltas for {n} vertices",
+                        d.len() / 3
+                    )));
+                }
+                targets.push(d.chunks_exact(3).map(Vec3::from_slice).collect());
+            }
+            None => targets.push(vec![Vec3::ZERO; n]),
+        }
+    }
+    let _ = doc;
+    let name = m
+        .name()
+        .or(node.name())
+        .map(str::to_string)
+        .unwrap_or_else(|| format!("mesh{}", m.index()));
+    let name = if m.primitives().len() > 1 {
+        format!("{name}.{}", prim.index())
+    } else {
+        name
+    };
+    let surface = (surface.is_textured() || surface.normal_texture.is_some()).then_some(surface);
+    Ok(Part {
+        material: guess_material(&[
+            &name,
+            material.name().unwrap_or(""),
+            node.name().unwrap_or(""),
+        ]),
+        name,
+        mesh: m.index(),
+        positions,
+        linear,
+        triangles,
+        uvs,
+        colors,
+        surface,
+        targets,
+    })
+}
+
+/// The [`Surface`] of a glTF material (base colour alpha, alpha mode, emission, textures and
+/// the base colour's texture transform) and the texture-coordinate set it samples. Images are
+/// decoded once per file (`images`).
+pub(super) fn read_surface(
+    material: &gltf::Material,
+    buffers: &[Vec<u8>],
+    images: &mut HashMap<usize, Arc<Texture>>,
+    dir: Option<&Path>,
+    source: &str,
+    place: &str,
+) -> Result<(Surface, Option<u32>)> {
+    let err = |m: String| Error::parse(source, m);
+    let pbr = material.pbr_metallic_roughness();
+    let factor = pbr.base_color_factor();
     let mut surface = Surface {
         alpha: factor[3],
         alpha_mode: match material.alpha_mode() {
@@ -886,70 +961,7 @@ fn read_part(
     if let Some(info) = material.normal_texture() {
         surface.normal_texture = Some(texture(info.texture(), "normal")?);
     }
-    let uvs: Vec<[f32; 2]> = match uv_set.and_then(|s| prim.get(&gltf::Semantic::TexCoords(s))) {
-        Some(a) => {
-            let t = read_floats(&a, 2, buffers, &format!("{place} TEXCOORD")).map_err(err)?;
-            if t.len() != n * 2 {
-                return Err(err(format!(
-                    "{place} TEXCOORD: {} coordinates for {n} vertices",
-                    t.len() / 2
-                )));
-            }
-            t.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
-        }
-        None if surface.base_color.is_some() || surface.emissive_texture.is_some() => {
-            return Err(err(format!(
-                "{place}: the material has a texture but the primitive has no TEXCOORD_{}",
-                uv_set.unwrap_or(0)
-            )))
-        }
-        None => Vec::new(),
-    };
-    let mut targets = Vec::new();
-    for (k, t) in prim.morph_targets().enumerate() {
-        match t.positions() {
-            Some(a) => {
-                let d = read_floats(&a, 3, buffers, &format!("{place} targets[{k}].POSITION"))
-                    .map_err(err)?;
-                if d.len() != n * 3 {
-                    return Err(err(format!(
-                        "{place} targets[{k}].POSITION: {} deltas for {n} vertices",
-                        d.len() / 3
-                    )));
-                }
-                targets.push(d.chunks_exact(3).map(Vec3::from_slice).collect());
-            }
-            None => targets.push(vec![Vec3::ZERO; n]),
-        }
-    }
-    let _ = doc;
-    let name = m
-        .name()
-        .or(node.name())
-        .map(str::to_string)
-        .unwrap_or_else(|| format!("mesh{}", m.index()));
-    let name = if m.primitives().len() > 1 {
-        format!("{name}.{}", prim.index())
-    } else {
-        name
-    };
-    let surface = (surface.is_textured() || surface.normal_texture.is_some()).then_some(surface);
-    Ok(Part {
-        material: guess_material(&[
-            &name,
-            material.name().unwrap_or(""),
-            node.name().unwrap_or(""),
-        ]),
-        name,
-        mesh: m.index(),
-        positions,
-        linear,
-        triangles,
-        uvs,
-        colors,
-        surface,
-        targets,
-    })
+    Ok((surface, uv_set))
 }
 
 /// Finds the mouth of an imported head from its `jaw_open` displacement fields and returns
@@ -1108,10 +1120,10 @@ pub fn load_model_file(path: &Path) -> Result<(Model, Option<ImportReport>)> {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("vrm"))
     {
-        return Ok((
-            crate::model::file::from_glb(&bytes, &path.display().to_string())?,
-            None,
-        ));
+        let source = path.display().to_string();
+        let mut model = crate::model::file::from_glb(&bytes, &source)?;
+        super::surfaces::read_surfaces(&mut model, &bytes, &source)?;
+        return Ok((model, None));
     }
     let (model, report) = import_gltf(
         &bytes,

@@ -15,8 +15,10 @@ pub mod avatar;
 pub mod image;
 pub mod layout;
 pub mod mapping;
+pub mod mtl;
 pub mod sample;
 mod split;
+pub mod surfaces;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -49,6 +51,9 @@ pub struct ImportOptions {
     /// are dropped from the sparse fields, so that the noise of exported blendshapes does not
     /// make them dense.
     pub threshold_mm: f32,
+    /// The OBJ's material library (its `map_Kd` textures go onto the meshes); `None` reads
+    /// the `mtllib` the neutral OBJ names, beside it, when that file exists.
+    pub mtl: Option<PathBuf>,
 }
 
 impl Default for ImportOptions {
@@ -58,6 +63,7 @@ impl Default for ImportOptions {
             scale: 1.0,
             layout: None,
             threshold_mm: 0.01,
+            mtl: None,
         }
     }
 }
@@ -306,14 +312,34 @@ pub fn import_files(
             .collect()
     });
     let shapes: Vec<Shape> = results.into_iter().collect::<Result<_>>()?;
-    let (model, mut report) = import_head(
-        &base,
-        &neutral.display().to_string(),
-        &shapes,
-        mapping,
-        options,
-    )?;
+    let source = neutral.display().to_string();
+    let (mut model, mut report) = import_head(&base, &source, &shapes, mapping, options)?;
     report.shapes_unused = unused;
+    let mtl = match &options.mtl {
+        Some(p) => Some(p.clone()),
+        None => base.mtllibs.first().and_then(|m| {
+            let p = neutral.parent().unwrap_or(Path::new(".")).join(m);
+            if p.is_file() {
+                Some(p)
+            } else {
+                report.notes.push(format!(
+                    "{source} names the material library {}, which is not there: no textures",
+                    p.display()
+                ));
+                None
+            }
+        }),
+    };
+    if let Some(mtl) = mtl {
+        mtl::apply_materials(
+            &mut model,
+            &base,
+            &source,
+            options.layout.as_ref(),
+            &mtl,
+            &mut report,
+        )?;
+    }
     Ok((model, report))
 }
 

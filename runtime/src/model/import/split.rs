@@ -12,6 +12,8 @@ pub(super) struct Split {
     pub meshes: Vec<(String, Material, Vec<u32>, Vec<u32>)>,
     /// Per mesh: triangles in local indices.
     pub triangles: Vec<Vec<[u32; 3]>>,
+    /// Per mesh: the OBJ triangle each of its triangles came from.
+    pub sources: Vec<Vec<u32>>,
     /// OBJ triangles in no mesh.
     pub dropped_faces: usize,
 }
@@ -43,6 +45,7 @@ pub(super) fn split(base: &ObjMesh, source: &str, layout: Option<&MeshLayout>) -
     let mut out = Split {
         meshes: Vec::new(),
         triangles: Vec::new(),
+        sources: Vec::new(),
         dropped_faces: 0,
     };
     match layout {
@@ -121,11 +124,13 @@ pub(super) fn split(base: &ObjMesh, source: &str, layout: Option<&MeshLayout>) -
                 }
                 out.meshes.push((m.name.clone(), m.material, verts, local));
                 out.triangles.push(Vec::new());
+                out.sources.push(Vec::new());
             }
-            for (tri, &mesh) in base.triangles.iter().zip(&owner_of) {
+            for (t, (tri, &mesh)) in base.triangles.iter().zip(&owner_of).enumerate() {
                 if mesh != NONE {
                     let local = &out.meshes[mesh as usize].3;
                     out.triangles[mesh as usize].push(tri.map(|v| local[v as usize]));
+                    out.sources[mesh as usize].push(t as u32);
                 }
             }
         }
@@ -134,12 +139,15 @@ pub(super) fn split(base: &ObjMesh, source: &str, layout: Option<&MeshLayout>) -
                 let mut verts = Vec::new();
                 let mut local = vec![NONE; n];
                 let mut tris = Vec::new();
-                for (tri, _) in base
+                let mut sources = Vec::new();
+                for (t, (tri, _)) in base
                     .triangles
                     .iter()
                     .zip(&base.triangle_group)
-                    .filter(|(_, &tg)| tg as usize == g)
+                    .enumerate()
+                    .filter(|(_, (_, &tg))| tg as usize == g)
                 {
+                    sources.push(t as u32);
                     tris.push(tri.map(|v| {
                         if local[v as usize] == NONE {
                             local[v as usize] = verts.len() as u32;
@@ -154,6 +162,7 @@ pub(super) fn split(base: &ObjMesh, source: &str, layout: Option<&MeshLayout>) -
                 out.meshes
                     .push((gname.clone(), guess_material(gname), verts, local));
                 out.triangles.push(tris);
+                out.sources.push(sources);
             }
         }
     }
