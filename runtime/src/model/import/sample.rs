@@ -233,8 +233,10 @@ pub fn sample_avatar_glb() -> Result<Vec<u8>> {
                 hi = hi.max(d[v]);
             }
             // Vertices not listed move by zero: the bounds must include it.
-            lo = lo.min(Vec3::ZERO);
-            hi = hi.max(Vec3::ZERO);
+            if moved.len() < n {
+                lo = lo.min(Vec3::ZERO);
+                hi = hi.max(Vec3::ZERO);
+            }
             let a = bin.accessor(json!({
                 "componentType": 5126, "count": n, "type": "VEC3",
                 "min": lo.to_array(), "max": hi.to_array(),
