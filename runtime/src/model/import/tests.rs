@@ -829,3 +829,25 @@ fn an_imported_avatar_keeps_its_textures_through_a_talkinghead_glb() {
         .all(|m| m.surface.is_none() && m.uvs.is_empty()));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn jpeg_textures_decode() {
+    let bytes = include_bytes!("../../../tests/data/blue-16x8.jpg");
+    let t = super::image::decode_image(bytes, "blue.jpg").unwrap();
+    assert_eq!((t.width, t.height, t.rgba.len()), (16, 8, 16 * 8 * 4));
+    // #3366cc within the JPEG's rounding.
+    for px in t.rgba.chunks_exact(4) {
+        let d = |a: u8, b: u8| (a as i32 - b as i32).abs();
+        assert!(
+            d(px[0], 0x33) <= 6 && d(px[1], 0x66) <= 6 && d(px[2], 0xcc) <= 6 && px[3] == 255,
+            "{px:?}"
+        );
+    }
+    // Truncated: an error naming the image, not a panic.
+    for n in [3, 20, 100, bytes.len() - 10] {
+        let _ = super::image::decode_image(&bytes[..n], "blue.jpg");
+    }
+    assert!(super::image::decode_image(&bytes[..20], "blue.jpg")
+        .unwrap_err()
+        .contains("blue.jpg"));
+}
