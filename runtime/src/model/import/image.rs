@@ -41,7 +41,12 @@ fn decode_png(bytes: &[u8], source: &str) -> Result<Texture, String> {
         let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]) as u64;
         check_size(source, be(&bytes[16..20]), be(&bytes[20..24]))?;
     }
-    let mut decoder = png::Decoder::new(Cursor::new(bytes));
+    // The decoder's own allocation limit (64 MiB by default) raised to the largest texture we
+    // take, at 16 bits per channel before stripping.
+    let limits = png::Limits {
+        bytes: (MAX_TEXTURE_TEXELS * 8) as usize,
+    };
+    let mut decoder = png::Decoder::new_with_limits(Cursor::new(bytes), limits);
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
     let bad = |e: png::DecodingError| format!("image {source}: PNG: {e}");
     let mut reader = decoder.read_info().map_err(bad)?;
