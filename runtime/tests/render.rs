@@ -1686,3 +1686,81 @@ fn an_imported_textured_avatar_speaks_with_its_texture_and_closes_its_lips_for_p
         );
     }
 }
+
+/// The textured path's alpha and emission: the synthetic head's skin with a texture whose
+/// left half is transparent under an alpha mask (the skin vanishes there, the background or
+/// what lies behind shows), then an emissive red (the skin turns redder), then every view.
+#[test]
+fn alpha_masks_and_emission_of_textured_meshes_show() {
+    use std::sync::Arc;
+    use talkinghead::model::{AlphaMode, Surface, Texture};
+    let gpu = gpu();
+    let plain = synthetic_head();
+    let pose = posed(&plain, &[]);
+    let texture = Arc::new(Texture {
+        source: "half transparent".into(),
+        width: 2,
+        height: 1,
+        rgba: vec![255, 255, 255, 0, 255, 255, 255, 255],
+    });
+    let textured = |surface: Surface| {
+        let mut m = plain.clone();
+        let skin = &mut m.meshes[0];
+        // u from the subject's right (x < 0, image left) to left.
+        skin.uvs = skin
+            .positions
+            .iter()
+            .map(|p| [if p.x > 0.0 { 0.75 } else { 0.25 }, 0.5])
+            .collect();
+        skin.surface = Some(surface);
+        m
+    };
+    let render = |m: &Model, view: View| {
+        let mut r = Renderer::new(&gpu, m, settings(view, 160, 120)).unwrap();
+        r.render_image(&pose).unwrap()
+    };
+    let base = render(&plain, View::Front);
+    let masked_model = textured(Surface {
+        base_color: Some(texture.clone()),
+        alpha_mode: AlphaMode::Mask(0.5),
+        ..Surface::default()
+    });
+    let masked = render(&masked_model, View::Front);
+    masked
+        .save_png(&out_dir().join("textured-mask.png"))
+        .unwrap();
+    // The front view shows the subject's right on the image's left.
+    let (left, right) = ((50, 60), (110, 60));
+    assert_ne!(
+        masked.pixel(left.0, left.1),
+        base.pixel(left.0, left.1),
+        "masked half"
+    );
+    assert_eq!(
+        masked.pixel(right.0, right.1),
+        base.pixel(right.0, right.1),
+        "opaque half"
+    );
+    let glowing = render(
+        &textured(Surface {
+            emissive: [0.6, 0.0, 0.0],
+            ..Surface::default()
+        }),
+        View::Front,
+    );
+    let (b, g) = (base.pixel(80, 60).unwrap(), glowing.pixel(80, 60).unwrap());
+    assert!(
+        g[0] as i32 > b[0] as i32 + 20 && g[1] == b[1],
+        "{b:?} → {g:?}"
+    );
+    // Every view draws the textured skin (its x-ray, cut-away and mouth-box pipelines).
+    for view in View::ALL {
+        let img = render(&masked_model, view);
+        let shown = img
+            .rgba
+            .chunks_exact(4)
+            .filter(|p| p[..3] != [236, 238, 242])
+            .count();
+        assert!(shown > 1000, "{view}: {shown} pixels show the head");
+    }
+}
