@@ -14,6 +14,7 @@ pub mod markers;
 pub mod mesh;
 pub mod obj;
 pub mod param;
+pub mod surface;
 pub mod volume;
 
 use glam::Vec3;
@@ -26,6 +27,7 @@ pub use param::{
     expression_parameters, standard_parameters, ParamGroup, Parameter, ARTICULATORY_PARAMETERS,
     EXPRESSION_PARAMETERS,
 };
+pub use surface::{AlphaMode, Surface, Texture};
 
 use crate::error::{Error, Result};
 
