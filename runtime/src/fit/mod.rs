@@ -26,6 +26,7 @@ pub mod reference;
 pub mod report;
 pub mod resynth;
 pub mod session;
+pub mod session_dir;
 pub mod simulate;
 pub mod sparse;
 
