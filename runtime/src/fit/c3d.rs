@@ -82,6 +82,37 @@ struct Param {
 
 /// Parses a C3D file's 3D points.
 pub fn parse(name: &str, b: &[u8]) -> Result<MarkerRecording> {
+    let (r, h) = header(name, b)?;
+    let (params, groups) = parameters(&r, h.pstart)?;
+    let find = |g: &str, p: &str| {
+        let gid = groups.iter().find(|x| x.1 == g).map(|x| x.0)?;
+        params.iter().find(|x| x.group == gid && x.name == p)
+    };
+    let labels = point_labels(name, b, find("POINT", "LABELS"), h.npoints)?;
+    let mm = point_units(b, find("POINT", "UNITS"));
+    let out = point_data(&r, &h, mm)?;
+    Ok(MarkerRecording {
+        names: labels,
+        rate: h.rate,
+        frames: out,
+    })
+}
+
+/// What the header block says, checked.
+struct Header {
+    /// Where the parameter section starts.
+    pstart: usize,
+    npoints: usize,
+    analog_per_frame: usize,
+    scale: f32,
+    data_block: usize,
+    rate: f64,
+    frames: usize,
+}
+
+/// The header block: the byte order (from the parameter section's processor type) and the
+/// sizes, each bounded.
+fn header<'a>(name: &'a str, b: &'a [u8]) -> Result<(Reader<'a>, Header)> {
     if b.len() < 512 {
         return Err(err(name, b.len(), "shorter than the 512-byte header"));
     }
@@ -144,11 +175,30 @@ pub fn parse(name: &str, b: &[u8]) -> Result<MarkerRecording> {
             format!("{frames} frames (at most {MAX_SAMPLES})"),
         ));
     }
-    // Parameters.
+    Ok((
+        r,
+        Header {
+            pstart,
+            npoints,
+            analog_per_frame,
+            scale,
+            data_block,
+            rate,
+            frames,
+        },
+    ))
+}
+
+/// A parameter group's id and name.
+type Group = (i8, String);
+
+/// The parameter section from `pstart`: its parameters and groups.
+fn parameters(r: &Reader, pstart: usize) -> Result<(Vec<Param>, Vec<Group>)> {
+    let (name, b) = (r.name, r.b);
     let nblocks = usize::from(b[pstart + 2]);
     let pend = (pstart + nblocks.max(1) * 512).min(b.len());
     let mut params: Vec<Param> = Vec::new();
-    let mut groups: Vec<(i8, String)> = Vec::new();
+    let mut groups: Vec<Group> = Vec::new();
     let mut o = pstart + 4;
     while o + 2 <= pend {
         let nlen = (b[o] as i8).unsigned_abs() as usize;
@@ -203,12 +253,18 @@ pub fn parse(name: &str, b: &[u8]) -> Result<MarkerRecording> {
         }
         o = off_at + next;
     }
-    let find = |g: &str, p: &str| {
-        let gid = groups.iter().find(|x| x.1 == g).map(|x| x.0)?;
-        params.iter().find(|x| x.group == gid && x.name == p)
-    };
+    Ok((params, groups))
+}
+
+/// The points' names: `POINT:LABELS` (`point_N` where it has none), made unique.
+fn point_labels(
+    name: &str,
+    b: &[u8],
+    param: Option<&Param>,
+    npoints: usize,
+) -> Result<Vec<String>> {
     let mut labels: Vec<String> = Vec::new();
-    if let Some(p) = find("POINT", "LABELS").filter(|p| p.kind == -1 && p.dims.len() == 2) {
+    if let Some(p) = param.filter(|p| p.kind == -1 && p.dims.len() == 2) {
         let (len, n) = (p.dims[0], p.dims[1]);
         for k in 0..n.min(npoints) {
             let at = p.data_at + k * len;
@@ -226,8 +282,13 @@ pub fn parse(name: &str, b: &[u8]) -> Result<MarkerRecording> {
             labels[i] = format!("{}_{}", labels[i], i + 1);
         }
     }
+    Ok(labels)
+}
+
+/// Millimetres per unit from `POINT:UNITS` (`m`, `cm`; else mm).
+fn point_units(b: &[u8], param: Option<&Param>) -> f64 {
     let mut mm = 1.0;
-    if let Some(p) = find("POINT", "UNITS").filter(|p| p.kind == -1) {
+    if let Some(p) = param.filter(|p| p.kind == -1) {
         let len = p.dims.first().copied().unwrap_or(0);
         if let Some(s) = b.get(p.data_at..p.data_at + len) {
             mm = match String::from_utf8_lossy(s)
@@ -241,14 +302,21 @@ pub fn parse(name: &str, b: &[u8]) -> Result<MarkerRecording> {
             };
         }
     }
-    // Data.
-    if data_block == 0 {
+    mm
+}
+
+/// The frames of 3D points (int16 times the scale or float32), in millimetres; a negative
+/// residual word is a gap.
+fn point_data(r: &Reader, h: &Header, mm: f64) -> Result<Vec<Vec<Option<DVec3>>>> {
+    let (name, b) = (r.name, r.b);
+    let (npoints, frames, scale) = (h.npoints, h.frames, h.scale);
+    if h.data_block == 0 {
         return Err(err(name, 16, "the data start at block 0"));
     }
-    let dstart = (data_block - 1) * 512;
+    let dstart = (h.data_block - 1) * 512;
     let float = scale < 0.0;
     let w = if float { 4 } else { 2 };
-    let per_frame = (npoints * 4 + analog_per_frame) * w;
+    let per_frame = (npoints * 4 + h.analog_per_frame) * w;
     let need = frames
         .checked_mul(per_frame)
         .and_then(|n| n.checked_add(dstart))
@@ -293,9 +361,5 @@ pub fn parse(name: &str, b: &[u8]) -> Result<MarkerRecording> {
         }
         out.push(row);
     }
-    Ok(MarkerRecording {
-        names: labels,
-        rate,
-        frames: out,
-    })
+    Ok(out)
 }
