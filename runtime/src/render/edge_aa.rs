@@ -79,19 +79,7 @@ pub fn smooth_copy(
     luma: &mut Vec<u8>,
     keep: Option<[u32; 4]>,
 ) -> usize {
-    let row = width * 4;
-    luma.clear();
-    luma.resize(width * height + width, 0);
-    for y in 0..height {
-        let s = &src[y * src_stride..y * src_stride + row];
-        out[y * out_stride..y * out_stride + row].copy_from_slice(s);
-        for (l, p) in luma[y * width..(y + 1) * width]
-            .iter_mut()
-            .zip(s.chunks_exact(4))
-        {
-            *l = luma_of(p);
-        }
-    }
+    copy_and_luma(src, src_stride, width, height, out, out_stride, luma);
     if width < 3 || height < 3 {
         return 0;
     }
@@ -101,34 +89,11 @@ pub fn smooth_copy(
     let lin = to_linear_table();
     let enc = to_srgb_table();
     let (w, h) = (width as i32, height as i32);
-    let l = |x: i32, y: i32| -> i32 { i32::from(luma[(y * w + x) as usize]) };
     let mut changed = 0usize;
     let inner = width - 2;
     for y in 1..h - 1 {
         let base = (y * w) as usize;
-        // The contrast test for the whole row, written so that it vectorises.
-        {
-            let up = &luma[base - width + 1..base - width + 1 + inner];
-            let dn = &luma[base + width + 1..base + width + 1 + inner];
-            let md = &luma[base + 1..base + 1 + inner];
-            let wr = &luma[base..base + inner];
-            let er = &luma[base + 2..base + 2 + inner];
-            let fl = &mut flags[..inner];
-            for i in 0..inner {
-                let hi = md[i].max(up[i]).max(dn[i]).max(wr[i]).max(er[i]);
-                let lo = md[i].min(up[i]).min(dn[i]).min(wr[i]).min(er[i]);
-                let need = (EDGE_MIN as u8).max(hi >> EDGE_REL_SHIFT);
-                fl[i] = u8::from(hi - lo >= need);
-            }
-            if let Some([kx, ky, kw, kh]) = keep {
-                let (ky, kx) = (ky as i32, kx as usize);
-                if y >= ky && y < ky + kh as i32 {
-                    let a = kx.saturating_sub(1).min(inner);
-                    let b = (kx + kw as usize).saturating_sub(1).min(inner);
-                    fl[a..b].fill(0);
-                }
-            }
-        }
+        flag_row(luma, &mut flags[..inner], base, width, y, keep);
         let mut x = 0i32;
         while x < w - 2 {
             // Skip runs of eight flat pixels at once.
@@ -144,81 +109,9 @@ pub fn smooth_copy(
             if flags[x as usize - 1] == 0 {
                 continue;
             }
-            let i = base + x as usize;
-            let m = i32::from(luma[i]);
-            let n = i32::from(luma[i - width]);
-            let s = i32::from(luma[i + width]);
-            let e = i32::from(luma[i + 1]);
-            let wv = i32::from(luma[i - 1]);
-            let hi = m.max(n).max(s).max(e).max(wv);
-            let lo = m.min(n).min(s).min(e).min(wv);
-            let range = hi - lo;
-            let (nw, ne, sw, se) = (
-                l(x - 1, y - 1),
-                l(x + 1, y - 1),
-                l(x - 1, y + 1),
-                l(x + 1, y + 1),
-            );
-            // Second differences across rows (a horizontal edge) and across columns.
-            let horz =
-                2 * (n + s - 2 * m).abs() + (nw + sw - 2 * wv).abs() + (ne + se - 2 * e).abs();
-            let vert =
-                2 * (wv + e - 2 * m).abs() + (nw + ne - 2 * n).abs() + (sw + se - 2 * s).abs();
-            let horizontal = horz >= vert;
-            // The neighbour across the edge: the side with the larger gradient.
-            let (l1, l2) = if horizontal { (n, s) } else { (wv, e) };
-            let (g1, g2) = ((l1 - m).abs(), (l2 - m).abs());
-            let (side_luma, step) = if g1 >= g2 { (l1, -1) } else { (l2, 1) };
-            let gradient = g1.max(g2) as f32 * 0.25;
-            // Luma half a pixel towards the neighbour, along the edge at offset k.
-            let (dx, dy, ox, oy) = if horizontal {
-                (1, 0, 0, step)
-            } else {
-                (0, 1, step, 0)
-            };
-            let local_avg = 0.5 * (m + side_luma) as f32;
-            let along = |k: i32| -> Option<f32> {
-                let (px, py) = (x + dx * k, y + dy * k);
-                let (qx, qy) = (px + ox, py + oy);
-                if px < 0 || py < 0 || px >= w || py >= h || qx < 0 || qy < 0 || qx >= w || qy >= h
-                {
-                    return None;
-                }
-                Some(0.5 * (l(px, py) + l(qx, qy)) as f32 - local_avg)
-            };
-            let search = |dir: i32| -> (i32, f32) {
-                let mut last = 0.0;
-                for k in 1..=SEARCH_STEPS {
-                    match along(dir * k) {
-                        Some(d) if d.abs() >= gradient => return (k, d),
-                        Some(d) => last = d,
-                        None => return (k, last),
-                    }
-                }
-                (SEARCH_STEPS + 1, last)
-            };
-            let (d_neg, end_neg) = search(-1);
-            let (d_pos, end_pos) = search(1);
-            let (dist, end_delta) = if d_neg < d_pos {
-                (d_neg, end_neg)
-            } else {
-                (d_pos, end_pos)
-            };
-            let length = (d_neg + d_pos) as f32;
-            let center_smaller = (m as f32) < local_avg;
-            let edge_offset = if (end_delta < 0.0) != center_smaller {
-                0.5 - dist as f32 / length
-            } else {
-                0.0
-            };
-            // Sub-pixel aliasing: how far the pixel stands out of its 3×3 neighbourhood.
-            let avg = (2 * (n + s + e + wv) + nw + ne + sw + se) as f32 / 12.0;
-            let sub = ((avg - m as f32).abs() / range as f32).clamp(0.0, 1.0);
-            let sub = (-2.0 * sub + 3.0) * sub * sub;
-            let offset = edge_offset.max(sub * sub * SUBPIX);
-            if offset <= 1.0 / 64.0 {
+            let Some((offset, ox, oy)) = blend_at(luma, width, h, x, y, base) else {
                 continue;
-            }
+            };
             let (nx, ny) = ((x + ox) as usize, (y + oy) as usize);
             let a = y as usize * src_stride + x as usize * 4;
             let b = ny * src_stride + nx * 4;
@@ -232,6 +125,147 @@ pub fn smooth_copy(
         }
     }
     changed
+}
+
+/// Copies the frame into `out` and fills `luma` (`width × height`, then `width` bytes of
+/// flags) with its luma.
+#[inline(always)]
+fn copy_and_luma(
+    src: &[u8],
+    src_stride: usize,
+    width: usize,
+    height: usize,
+    out: &mut [u8],
+    out_stride: usize,
+    luma: &mut Vec<u8>,
+) {
+    let row = width * 4;
+    luma.clear();
+    luma.resize(width * height + width, 0);
+    for y in 0..height {
+        let s = &src[y * src_stride..y * src_stride + row];
+        out[y * out_stride..y * out_stride + row].copy_from_slice(s);
+        for (l, p) in luma[y * width..(y + 1) * width]
+            .iter_mut()
+            .zip(s.chunks_exact(4))
+        {
+            *l = luma_of(p);
+        }
+    }
+}
+
+/// The contrast test for the inner pixels of row `y` (starting at `base` in `luma`) into `fl`,
+/// written so that it vectorises; nothing is flagged within `keep`.
+#[inline(always)]
+fn flag_row(luma: &[u8], fl: &mut [u8], base: usize, width: usize, y: i32, keep: Option<[u32; 4]>) {
+    let inner = fl.len();
+    let up = &luma[base - width + 1..base - width + 1 + inner];
+    let dn = &luma[base + width + 1..base + width + 1 + inner];
+    let md = &luma[base + 1..base + 1 + inner];
+    let wr = &luma[base..base + inner];
+    let er = &luma[base + 2..base + 2 + inner];
+    for i in 0..inner {
+        let hi = md[i].max(up[i]).max(dn[i]).max(wr[i]).max(er[i]);
+        let lo = md[i].min(up[i]).min(dn[i]).min(wr[i]).min(er[i]);
+        let need = (EDGE_MIN as u8).max(hi >> EDGE_REL_SHIFT);
+        fl[i] = u8::from(hi - lo >= need);
+    }
+    if let Some([kx, ky, kw, kh]) = keep {
+        let (ky, kx) = (ky as i32, kx as usize);
+        if y >= ky && y < ky + kh as i32 {
+            let a = kx.saturating_sub(1).min(inner);
+            let b = (kx + kw as usize).saturating_sub(1).min(inner);
+            fl[a..b].fill(0);
+        }
+    }
+}
+
+/// The blend of pixel (`x`, `y`) (at `base + x` in `luma`) across its edge: the weight of the
+/// neighbour and the neighbour's offset; `None` where it would change too little.
+#[inline(always)]
+fn blend_at(
+    luma: &[u8],
+    width: usize,
+    h: i32,
+    x: i32,
+    y: i32,
+    base: usize,
+) -> Option<(f32, i32, i32)> {
+    let w = width as i32;
+    let l = |x: i32, y: i32| -> i32 { i32::from(luma[(y * w + x) as usize]) };
+    let i = base + x as usize;
+    let m = i32::from(luma[i]);
+    let n = i32::from(luma[i - width]);
+    let s = i32::from(luma[i + width]);
+    let e = i32::from(luma[i + 1]);
+    let wv = i32::from(luma[i - 1]);
+    let hi = m.max(n).max(s).max(e).max(wv);
+    let lo = m.min(n).min(s).min(e).min(wv);
+    let range = hi - lo;
+    let (nw, ne, sw, se) = (
+        l(x - 1, y - 1),
+        l(x + 1, y - 1),
+        l(x - 1, y + 1),
+        l(x + 1, y + 1),
+    );
+    // Second differences across rows (a horizontal edge) and across columns.
+    let horz = 2 * (n + s - 2 * m).abs() + (nw + sw - 2 * wv).abs() + (ne + se - 2 * e).abs();
+    let vert = 2 * (wv + e - 2 * m).abs() + (nw + ne - 2 * n).abs() + (sw + se - 2 * s).abs();
+    let horizontal = horz >= vert;
+    // The neighbour across the edge: the side with the larger gradient.
+    let (l1, l2) = if horizontal { (n, s) } else { (wv, e) };
+    let (g1, g2) = ((l1 - m).abs(), (l2 - m).abs());
+    let (side_luma, step) = if g1 >= g2 { (l1, -1) } else { (l2, 1) };
+    let gradient = g1.max(g2) as f32 * 0.25;
+    // Luma half a pixel towards the neighbour, along the edge at offset k.
+    let (dx, dy, ox, oy) = if horizontal {
+        (1, 0, 0, step)
+    } else {
+        (0, 1, step, 0)
+    };
+    let local_avg = 0.5 * (m + side_luma) as f32;
+    let along = |k: i32| -> Option<f32> {
+        let (px, py) = (x + dx * k, y + dy * k);
+        let (qx, qy) = (px + ox, py + oy);
+        if px < 0 || py < 0 || px >= w || py >= h || qx < 0 || qy < 0 || qx >= w || qy >= h {
+            return None;
+        }
+        Some(0.5 * (l(px, py) + l(qx, qy)) as f32 - local_avg)
+    };
+    let search = |dir: i32| -> (i32, f32) {
+        let mut last = 0.0;
+        for k in 1..=SEARCH_STEPS {
+            match along(dir * k) {
+                Some(d) if d.abs() >= gradient => return (k, d),
+                Some(d) => last = d,
+                None => return (k, last),
+            }
+        }
+        (SEARCH_STEPS + 1, last)
+    };
+    let (d_neg, end_neg) = search(-1);
+    let (d_pos, end_pos) = search(1);
+    let (dist, end_delta) = if d_neg < d_pos {
+        (d_neg, end_neg)
+    } else {
+        (d_pos, end_pos)
+    };
+    let length = (d_neg + d_pos) as f32;
+    let center_smaller = (m as f32) < local_avg;
+    let edge_offset = if (end_delta < 0.0) != center_smaller {
+        0.5 - dist as f32 / length
+    } else {
+        0.0
+    };
+    // Sub-pixel aliasing: how far the pixel stands out of its 3×3 neighbourhood.
+    let avg = (2 * (n + s + e + wv) + nw + ne + sw + se) as f32 / 12.0;
+    let sub = ((avg - m as f32).abs() / range as f32).clamp(0.0, 1.0);
+    let sub = (-2.0 * sub + 3.0) * sub * sub;
+    let offset = edge_offset.max(sub * sub * SUBPIX);
+    if offset <= 1.0 / 64.0 {
+        return None;
+    }
+    Some((offset, ox, oy))
 }
 
 #[cfg(test)]
