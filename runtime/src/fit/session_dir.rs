@@ -152,3 +152,54 @@ pub fn write_index(
     std::fs::write(&sp, format!("{sim:#}\n")).map_err(|e| Error::io(&sp, e))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phoneme::{Segment, Timeline};
+    use glam::DVec3;
+
+    /// A folder written here (manifest, labels, coils, simulation.json) reads back; what an
+    /// utterance lacks is `None`, and a bad manifest line is an error naming the line.
+    #[test]
+    fn a_session_folder_reads_back() {
+        let dir = std::env::temp_dir().join(format!("th-session-dir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let labels = Timeline::from_segments([
+            Segment::new("_", 0.0, 0.2),
+            Segment::new("a", 0.2, 0.4),
+            Segment::new("_", 0.4, 0.6),
+        ])
+        .unwrap();
+        std::fs::write(dir.join("u1.json"), crate::phoneme::json::to_json(&labels)).unwrap();
+        let ema = EmaRecording {
+            names: vec!["tongue_tip".into()],
+            times: vec![0.0, 0.005, 0.01],
+            coils: vec![vec![Some(DVec3::new(1.0, 2.0, 0.0)); 3]],
+            has_z: false,
+        };
+        ema.write(&dir.join("u1.ema.tsv")).unwrap();
+        std::fs::write(dir.join("manifest.tsv"), manifest(&[("u1", "vcv", "a")])).unwrap();
+        std::fs::write(
+            dir.join("simulation.json"),
+            "{\"marker_noise_rms_mm\": 0.25}\n",
+        )
+        .unwrap();
+        let s = read(&dir, true).unwrap();
+        assert_eq!(s.recs.len(), 1);
+        assert_eq!(
+            (s.recs[0].name.as_str(), s.recs[0].corpus.as_str()),
+            ("u1", "vcv")
+        );
+        assert!(s.recs[0].markers.is_none());
+        assert_eq!(s.recs[0].ema.as_ref().map(|e| e.times.len()), Some(3));
+        assert_eq!(s.recs[0].labels.segments().len(), 3);
+        assert!(s.truth[0].is_none() && s.inner[0].is_none() && s.audio[0].is_none());
+        assert_eq!(s.marker_noise, Some(0.25));
+        std::fs::write(dir.join("manifest.tsv"), "utterance\tcorpus\ttext\nu1\n").unwrap();
+        let e = read(&dir, true).err().unwrap().to_string();
+        assert!(e.contains("manifest.tsv") && e.contains("line 2"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
