@@ -10,19 +10,21 @@
 
 use glam::{DMat3, DVec3};
 
+mod articulate;
+
 use super::corpus::{Corpus, Utterance};
 use super::innerlip::Rng;
 use super::preprocess::Midsagittal;
 use super::recording::{EmaRecording, MarkerRecording};
 use crate::audio::Audio;
-use crate::coart::{Evaluator, Mapping};
 use crate::error::{Error, Result};
-use crate::model::{Model, Pose, VertexRef};
+use crate::model::{Model, VertexRef};
 use crate::phoneme::PAUSE;
 use crate::phoneme::{Segment, Timeline};
 use crate::track::Track;
 use crate::tts::timing::segments;
 use crate::tts::{Espeak, EventTiming};
+use articulate::articulate;
 
 /// Standard deviation of the token-to-token variation of the phone targets, as a fraction of
 /// each parameter's range.
@@ -487,192 +489,4 @@ pub fn speak(engine: &mut Espeak, utt: &Utterance) -> Result<(Audio, Timeline)> 
     samples.extend_from_slice(&mono);
     samples.extend(std::iter::repeat_n(0.0, lead));
     Ok((Audio::new(synth.audio.rate, 1, samples)?, labels))
-}
-
-fn articulate(speaker: &Speaker, labels: Timeline, rng: &mut Rng) -> Result<Simulated> {
-    let model = &speaker.model;
-    // The speaker's phone targets vary from token to token around the default mapping's (the
-    // classic variability of speech): every target of every phone in this utterance moves by
-    // a normal deviate of `TARGET_SPREAD` of its parameter's range, reflected at its limits.
-    let mut mapping = Mapping::default_mapping();
-    let ranges: Vec<Option<(f32, f32)>> = mapping
-        .parameters
-        .iter()
-        .map(|n| {
-            model
-                .parameters
-                .iter()
-                .find(|p| &p.name == n)
-                .map(|p| (p.min, p.max))
-        })
-        .collect();
-    for entry in mapping.phones.values_mut() {
-        for (k, v) in entry.target.iter_mut().enumerate() {
-            if let Some(Some((lo, hi))) = ranges.get(k) {
-                // Reflected at the limits rather than cut off there, so that a target at a
-                // limit (most one-sided targets are at rest, 0) varies too.
-                let x = *v + (TARGET_SPREAD * f64::from(hi - lo) * rng.normal()) as f32;
-                let x = if x < *lo { 2.0 * lo - x } else { x };
-                let x = if x > *hi { 2.0 * hi - x } else { x };
-                *v = x.clamp(*lo, *hi);
-            }
-        }
-    }
-    let evaluator = Evaluator::new(&mapping, model)?.with_timeline(&labels);
-    let np = model.parameters.len();
-    // Smooth variation of every parameter (so that each one moves and differs from the mapping).
-    let waves: Vec<Vec<(f64, f64, f64)>> = (0..np)
-        .map(|_| {
-            (0..3)
-                .map(|_| {
-                    (
-                        0.03 + 0.05 * rng.uniform(),
-                        0.5 + 3.0 * rng.uniform(),
-                        6.3 * rng.uniform(),
-                    )
-                })
-                .collect()
-        })
-        .collect();
-    // The variation enters before the mapping's constraints, so that the speaker still closes
-    // the lips for /p b m/ and touches the ridge for /t d n/. A one-sided parameter (rest at
-    // its lower limit) varies above its rest value, as muscle tone does, instead of being cut
-    // off at the limit half of the time.
-    let mut offset = vec![0.0f32; np];
-    let params_at = |t: f64, out: &mut Vec<f32>, offset: &mut Vec<f32>| {
-        out.resize(np, 0.0);
-        for (k, p) in model.parameters.iter().enumerate() {
-            let range = f64::from(p.max - p.min);
-            let one_sided = p.neutral <= p.min;
-            let mut v = 0.0;
-            for &(a, f, ph) in &waves[k] {
-                let s = (2.0 * std::f64::consts::PI * f * t + ph).sin();
-                v += a * range * if one_sided { 0.5 * (1.0 + s) } else { s };
-            }
-            offset[k] = v as f32;
-        }
-        evaluator.eval_offset(t, offset, out);
-        for (k, p) in model.parameters.iter().enumerate() {
-            out[k] = out[k].clamp(p.min, p.max);
-        }
-    };
-    let head = HeadMotion::random(rng, speaker.head_motion);
-    let end = labels.end();
-    let rest: Pose = model.rest_pose();
-    let mut pose: Pose = model.rest_pose();
-    let at_rest = |at: &VertexRef, offset: f64| {
-        let v = model.position(&rest, *at).as_dvec3();
-        v + rest.normals[at.mesh][at.vertex as usize].as_dvec3() * offset
-    };
-    let mut y = Vec::new();
-    // Markers and truth at 60 Hz.
-    let nf = (end * MARKER_RATE).floor() as usize;
-    let mut names: Vec<String> = MOUNT.iter().map(|s| s.to_string()).collect();
-    names.extend(speaker.face.iter().map(|(n, _)| n.clone()));
-    let mut frames = Vec::with_capacity(nf);
-    let mut inner_frames = Vec::with_capacity(nf);
-    let mut truth = Track::new(
-        model.parameters.iter().map(|p| p.name.clone()).collect(),
-        MARKER_RATE,
-        0.0,
-    )?;
-    let il = [
-        model.landmark("upper_lip_inner_mid"),
-        model.landmark("lower_lip_inner_mid"),
-    ];
-    // Gaps: a few short dropouts of random face markers.
-    let mut gaps: Vec<(usize, usize, usize)> = Vec::new();
-    for _ in 0..3 {
-        let m = 3 + (rng.uniform() * speaker.face.len() as f64) as usize;
-        let start = (rng.uniform() * nf as f64) as usize;
-        gaps.push((m, start, start + 3 + (rng.uniform() * 8.0) as usize));
-    }
-    for i in 0..nf {
-        let t = i as f64 / MARKER_RATE;
-        params_at(t, &mut y, &mut offset);
-        truth.push_frame(&y)?;
-        model.deform(&y, &mut pose);
-        let mut row = Vec::with_capacity(names.len());
-        for p in &speaker.mount {
-            row.push(Some(head.apply(t, *p) + noise(rng, speaker.marker_noise)));
-        }
-        for (mi, (_, at)) in speaker.face.iter().enumerate() {
-            let v = model.position(&pose, *at).as_dvec3();
-            let n = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
-            let p = head.apply(t, speaker.place(at_rest(at, 2.0), v + n * 2.0));
-            let gap = gaps.iter().any(|&(m, a, b)| m == mi + 3 && i >= a && i < b);
-            row.push((!gap).then(|| p + noise(rng, speaker.marker_noise)));
-        }
-        frames.push(row);
-        inner_frames.push(
-            il.iter()
-                .map(|l| {
-                    l.map(|at| head.apply(t, speaker.warp(model.position(&pose, at).as_dvec3())))
-                })
-                .collect(),
-        );
-    }
-    // EMA at 200 Hz.
-    let ne = (end * EMA_RATE).floor() as usize;
-    let inv = speaker.ema_frame;
-    let mut times = Vec::with_capacity(ne);
-    let mut coils = vec![Vec::with_capacity(ne); speaker.coils.len()];
-    for i in 0..ne {
-        let t = i as f64 / EMA_RATE;
-        params_at(t, &mut y, &mut offset);
-        if speaker.coil_sites.iter().any(Option::is_some) {
-            model.deform(&y, &mut pose); // the off-surface sites need the normals
-        } else {
-            model.deform_positions(&y, &mut pose);
-        }
-        times.push(t);
-        for (ci, (_, at)) in speaker.coils.iter().enumerate() {
-            let (rest_p, moved) = match speaker.coil_sites.get(ci).and_then(Option::as_ref) {
-                Some(vm) => (vm.position(&rest).as_dvec3(), vm.position(&pose).as_dvec3()),
-                None => (at_rest(at, 0.0), model.position(&pose, *at).as_dvec3()),
-            };
-            let mut v = speaker.place(rest_p, moved);
-            v.x = 0.0;
-            // Speaker (z, y) → EMA (x, y): the inverse of the EMA frame's placement.
-            let (s, c) = inv.angle.sin_cos();
-            let (dz, dy) = (v.z - inv.tz, v.y - inv.ty);
-            let ex = c * dz + s * dy;
-            let ey = -s * dz + c * dy;
-            coils[ci].push(Some(
-                DVec3::new(ex, ey, 0.0) + noise2(rng, speaker.coil_noise),
-            ));
-        }
-    }
-    Ok(Simulated {
-        labels,
-        markers: MarkerRecording {
-            names,
-            rate: MARKER_RATE,
-            frames,
-        },
-        ema: EmaRecording {
-            names: speaker.coils.iter().map(|(n, _)| n.clone()).collect(),
-            times,
-            coils,
-            has_z: false,
-        },
-        truth,
-        inner: MarkerRecording {
-            names: vec!["inner_upper".into(), "inner_lower".into()],
-            rate: MARKER_RATE,
-            frames: inner_frames,
-        },
-    })
-}
-
-/// 3D Gaussian noise of RMS length `rms`.
-fn noise(rng: &mut Rng, rms: f64) -> DVec3 {
-    let sigma = rms / 3f64.sqrt();
-    DVec3::new(rng.normal(), rng.normal(), rng.normal()) * sigma
-}
-
-/// 2D (x, y) Gaussian noise of RMS length `rms`.
-fn noise2(rng: &mut Rng, rms: f64) -> DVec3 {
-    let sigma = rms / 2f64.sqrt();
-    DVec3::new(rng.normal(), rng.normal(), 0.0) * sigma
 }
