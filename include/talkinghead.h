@@ -39,6 +39,31 @@
 // Patch version of the library.
 #define TH_VERSION_PATCH 0
 
+// Blinks (a `th_head_set_behaviour` flag).
+#define TH_BEHAVIOUR_BLINK 1
+
+// Gaze: fixation on the target, saccades, aversion at turn starts.
+#define TH_BEHAVIOUR_GAZE 2
+
+// Head motion: idle sway, nods and tilts.
+#define TH_BEHAVIOUR_HEAD_MOTION 4
+
+// Brow raises on accents and questions.
+#define TH_BEHAVIOUR_BROWS 8
+
+// Every generator.
+#define TH_BEHAVIOUR_ALL 15
+
+// The eyes look at the camera (`th_head_set_gaze`).
+#define TH_GAZE_CAMERA 0
+
+// The eyes look away (20° to the subject's right, 10° down).
+#define TH_GAZE_AWAY 1
+
+// The eyes look at the point (x, y, z), millimetres from the midpoint between the eyes
+// (x to the subject's left, y up, z forward).
+#define TH_GAZE_POINT 2
+
 // Parameters come from the phoneme timeline through the mapping (the default).
 #define TH_SOURCE_PHONEMES 0
 
@@ -74,6 +99,15 @@
 
 // The head cut at the midsagittal plane, seen from the cut.
 #define TH_VIEW_CUTAWAY 4
+
+// ARKit's 52 blendshape weights (`eyeBlinkLeft` … `tongueOut`), each 0..1.
+#define TH_WEIGHTS_ARKIT 0
+
+// The Oculus/Meta 15 visemes (`sil`, `PP`, … `ou`), each 0..1, summing to 1.
+#define TH_WEIGHTS_OCULUS 1
+
+// Azure's viseme ID: one channel, `azure_viseme`, an integer 0..21 as a float.
+#define TH_WEIGHTS_AZURE 2
 
 // The result of every fallible call. Values are numbered in blocks and never reused:
 // 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering;
@@ -136,6 +170,9 @@ typedef struct th_audio th_audio;
 
 // A talking head (opaque): a model, its parameter source, and optionally a renderer.
 typedef struct th_head th_head;
+
+// A live sender of weights over UDP (opaque), made by `th_sender_new` for one head's model.
+typedef struct th_sender th_sender;
 
 // A log callback: `user_data` as given to `th_set_log_callback`, the level (`TH_LOG_*`), and
 // the message as UTF-8 bytes (`message[0..len]`, not NUL-terminated, valid only during the
@@ -305,6 +342,50 @@ th_status th_head_speak_ssml(struct th_head *head,
                              const char *voice,
                              size_t voice_len,
                              struct th_audio **out);
+
+// Turns the behaviour layer on with the generators in `flags` (`TH_BEHAVIOUR_*`, or 0 for
+// moods and gaze targets only) and the `seed` of their random draws (the same seed gives the
+// same frames); moods and gaze targets already set stay. `TH_STATUS_INVALID_ARGUMENT` for
+// unknown flag bits.
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_set_behaviour(struct th_head *head, uint32_t flags, uint64_t seed);
+
+// Turns the behaviour layer off (its moods and gaze targets are dropped).
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_disable_behaviour(struct th_head *head);
+
+// Sets the mood `name` (`neutral`, `happy`, `sad`, `angry`, `surprised`, `thinking`, or the
+// path of a mood file `NAME.json`) at `intensity` in [0, 1] from `t` seconds, fading in over
+// `fade` seconds (changes in time order). It moves expression parameters only; the speech's
+// closures still win. Parameters the model lacks are skipped. Turns the behaviour layer on
+// (with no generator) if it is off.
+//
+// # Safety
+// `head` a live handle; `name` readable for `name_len` bytes.
+th_status th_head_set_mood(struct th_head *head,
+                           const char *name,
+                           size_t name_len,
+                           float intensity,
+                           double t,
+                           double fade);
+
+// The eyes go to `target` (`TH_GAZE_CAMERA`, `TH_GAZE_AWAY`, or `TH_GAZE_POINT` with
+// `x, y, z` millimetres; ignored otherwise) from `t` seconds (changes in time order), with
+// the gaze generator's saccades and aversions about it when that is on. Turns the behaviour
+// layer on (with no generator) if it is off.
+//
+// # Safety
+// `head` a live handle.
+th_status th_head_set_gaze(struct th_head *head,
+                           uint32_t target,
+                           double x,
+                           double y,
+                           double z,
+                           double t);
 
 // The default head options: the built-in head and mapping.
 struct th_head_options th_head_options_default(void);
@@ -625,6 +706,60 @@ struct th_dump_options th_dump_options_default(void);
 th_status th_head_dump(struct th_head *head,
                        const struct th_dump_options *options,
                        uint64_t *frames);
+
+// The number of channels of `standard` (52, 15, 1) into `*count`.
+//
+// # Safety
+// `count` writable.
+th_status th_weights_channel_count(uint32_t standard_id, size_t *count);
+
+// Channel `index` of `standard`'s name (`"jawOpen"`, `"PP"`, `"azure_viseme"`), a static
+// NUL-terminated string; NULL for an unknown standard or an index out of range.
+const char *th_weights_channel_name(uint32_t standard_id, size_t index);
+
+// Evaluates `standard`'s weights at `t` seconds into `out[0..len]` (`len` ≥ the channel
+// count; that many are written, in `th_weights_channel_name`'s order). Computed from the
+// head's state (parameters and articulatory measures), not from the phone; expression
+// parameters the model lacks leave their channels at 0.
+//
+// # Safety
+// `head` a live handle; `out` writable for `len` floats.
+th_status th_head_eval_weights(struct th_head *head,
+                               uint32_t standard_id,
+                               double t,
+                               float *out,
+                               size_t len);
+
+// Opens a sender of the weights of `standards[0..count]` (`TH_WEIGHTS_…`; each frame carries
+// their channels in that order) to `url` (UTF-8, `url_len` bytes): `osc://HOST:PORT` sends
+// the VMC protocol (`/VMC/Ext/Blend/Val name value` per channel, then
+// `/VMC/Ext/Blend/Apply`, one OSC bundle a frame; `/VMC/Ext/Bone/Pos` for `Head` when the
+// model has head parameters), `jsonl://HOST:PORT` one JSON line a frame. On success `*out`
+// gets the handle (free it with `th_sender_free`).
+//
+// # Safety
+// `head` a live handle; `url` readable for `url_len` bytes; `standards` readable for `count`
+// values; `out` writable.
+th_status th_sender_new(struct th_head *head,
+                        const char *url,
+                        size_t url_len,
+                        const uint32_t *standards,
+                        size_t count,
+                        struct th_sender **out);
+
+// Sends one frame: `head`'s weights at `t` seconds (its clock: the audio time the frame
+// shows). A target nobody listens on yet is not an error.
+//
+// # Safety
+// `sender` a live handle from `th_sender_new`; `head` a live handle; neither used by another
+// thread now.
+th_status th_sender_send(struct th_sender *sender, struct th_head *head, double t);
+
+// Frees a sender; NULL does nothing.
+//
+// # Safety
+// `sender` NULL or a live handle from `th_sender_new`, not used afterwards.
+void th_sender_free(struct th_sender *sender);
 
 #ifdef __cplusplus
 }  // extern "C"
