@@ -92,7 +92,8 @@ fn default_head_structure() {
         assert!(m.mesh_index(name).is_some(), "mesh {name}");
     }
     assert!(
-        m.triangle_count() <= 21_000,
+        // 20,580 for the articulatory head, plus the two upper-lid shells.
+        m.triangle_count() <= 22_000,
         "{} triangles",
         m.triangle_count()
     );
@@ -183,6 +184,7 @@ fn closed_surfaces() {
         "upper_gum",
         "lower_gum",
         "eyes",
+        "eyelids",
     ] {
         assert_closed(name, &m.meshes[m.mesh_index(name).unwrap()].triangles);
     }
@@ -470,7 +472,8 @@ fn virtual_marker_follows_a_rigidly_moved_surface() {
     let mk = VirtualMarker::fit("chin", m, &rest, skin, tri, p).unwrap();
     assert!((mk.position(&rest) - p).length() < 1e-3);
     let moved = pose_with(m, &["jaw_open=1"]);
-    let expected = m.joints[0].transform(&moved.params).transform_point3(p);
+    let jaw = m.joints.iter().position(|j| j.name == "jaw").unwrap();
+    let expected = m.joint_global(jaw, &moved.params).transform_point3(p);
     let got = mk.position(&moved);
     assert!(
         (got - expected).length() < 0.05,

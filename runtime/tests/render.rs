@@ -118,6 +118,7 @@ fn synthetic_head() -> Model {
     }
     model.joints = vec![Joint {
         name: "jaw".into(),
+        parent: None,
         motions: vec![Motion::Rotation {
             param: jaw,
             pivot: Vec3::new(0.0, -10.0, -30.0),

@@ -80,6 +80,8 @@ fn motion_rigid(m: &Motion, value: f64) -> (Rigid, Rigid) {
 #[derive(Debug, Clone)]
 struct JointDef {
     motions: Vec<Motion>,
+    parent: Option<usize>,
+    /// The parameters of this joint's motions and of its ancestors' (its global transform's).
     params: Vec<usize>,
 }
 
@@ -190,11 +192,17 @@ impl SparseModel {
             .joints
             .iter()
             .map(|j| {
-                let mut params: Vec<usize> = j.motions.iter().map(Motion::param).collect();
+                let mut params: Vec<usize> = Vec::new();
+                let mut at = Some(j);
+                while let Some(jj) = at {
+                    params.extend(jj.motions.iter().map(Motion::param));
+                    at = jj.parent.map(|p| &model.joints[p]);
+                }
                 params.sort_unstable();
                 params.dedup();
                 JointDef {
                     motions: j.motions.clone(),
+                    parent: j.parent,
                     params,
                 }
             })
@@ -347,8 +355,14 @@ impl SparseModel {
             for e in &elems {
                 m = m.then(e.0);
             }
-            st.jt[ji] = m;
-            let d = &mut st.djt[ji];
+            // Parents come first (validated): their global transforms are ready.
+            let parent = j.parent.map(|p| st.jt[p]);
+            st.jt[ji] = match parent {
+                Some(pm) => m.then(pm),
+                None => m,
+            };
+            let (before, from) = st.djt.split_at_mut(ji);
+            let d = &mut from[0];
             d.clear();
             if jacobian {
                 for &k in &j.params {
@@ -374,6 +388,17 @@ impl SparseModel {
                         }
                         acc.a += t.a;
                         acc.b += t.b;
+                    }
+                    // d(P ∘ M) = P_lin · dM + dP ∘ M.
+                    if let (Some(pm), Some(pi)) = (parent, j.parent) {
+                        acc = Rigid {
+                            a: pm.a * acc.a,
+                            b: pm.a * acc.b,
+                        };
+                        if let Some(&(_, dp)) = before[pi].iter().find(|&&(kk, _)| kk == k) {
+                            acc.a += dp.a * m.a;
+                            acc.b += dp.a * m.b + dp.b;
+                        }
                     }
                     d.push((k, acc));
                 }
@@ -586,7 +611,12 @@ mod tests {
         let sm = SparseModel::new(&model, &markers);
         let mut y: Vec<f64> = vec![0.4, 0.2, -0.3, 0.5, 0.2, 0.3, 0.1, 0.2, 0.5, -0.4, 0.3, 0.2];
         // The expression channels too (eyelids, gaze, head, brows, smile): small values.
-        y.extend((12..model.parameters.len()).map(|k| 0.05 * ((k % 5) as f64 - 2.0)));
+        // Inside the hard limits, as the fit keeps them (one-sided channels stay ≥ 0).
+        y.extend((12..model.parameters.len()).map(|k| {
+            let p = &model.parameters[k];
+            (0.05 * ((k % 5) as f64 - 2.0) + 0.12)
+                .clamp(f64::from(p.hard_min), f64::from(p.hard_max))
+        }));
         let yf: Vec<f32> = y.iter().map(|&v| v as f32).collect();
         model.deform(&yf, &mut pose);
         let mut st = SparseState::default();

@@ -3,8 +3,13 @@
 //!
 //! Order of application, for every vertex: first every displacement field (in the rest frame,
 //! which is the jaw's frame for the tongue and lips), then the joints by linear blend skinning
-//! `v' = Σ_j w_j M_j v + (1 − Σ_j w_j) v`. That is how the tongue's components apply in the jaw's
+//! `v' = Σ_j w_j G_j v + (1 − Σ_j w_j) v`. That is how the tongue's components apply in the jaw's
 //! frame and the jaw then carries them, and it is exactly glTF's morph-then-skin order.
+//!
+//! Joints form a hierarchy: a joint's global transform is its parent's global transform times
+//! its own, `G_j = G_parent(j) · M_j` (a root joint has `G_j = M_j`), exactly glTF's node
+//! hierarchy. Every transform is expressed in the rest (model) frame, in which every joint's
+//! rest transform is the identity: the head joint carries the jaw, which carries the lower lip.
 
 use glam::{Affine3A, Quat, Vec3};
 use serde::{Deserialize, Serialize};
@@ -97,6 +102,9 @@ pub struct JointWeights {
 pub struct Joint {
     /// Name (becomes the glTF joint node's name), e.g. `jaw`.
     pub name: String,
+    /// The parent joint (an index into [`Model::joints`] smaller than this joint's own), whose
+    /// global transform this joint's motions compose with; `None` for a root joint.
+    pub parent: Option<usize>,
     /// Motions, applied first to last.
     pub motions: Vec<Motion>,
     /// Weights per mesh.
@@ -104,7 +112,8 @@ pub struct Joint {
 }
 
 impl Joint {
-    /// The joint's rigid transform for a full parameter vector (values already clamped).
+    /// The joint's own rigid transform `M_j` for a full parameter vector (values already
+    /// clamped), without its parent's; see [`Model::joint_global`].
     pub fn transform(&self, params: &[f32]) -> Affine3A {
         let mut m = Affine3A::IDENTITY;
         for motion in &self.motions {
@@ -225,6 +234,21 @@ impl Pose {
 }
 
 impl Model {
+    /// The global transform `G_j = G_parent · M_j` of joint `ji` for a full parameter vector
+    /// (values already clamped). Allocates nothing.
+    pub fn joint_global(&self, ji: usize, params: &[f32]) -> Affine3A {
+        let mut m = self.joints[ji].transform(params);
+        let mut at = self.joints[ji].parent;
+        while let Some(p) = at {
+            let pm = self.joints[p].transform(params);
+            if pm != Affine3A::IDENTITY {
+                m = pm * m;
+            }
+            at = self.joints[p].parent;
+        }
+        m
+    }
+
     /// A pose buffer for this model, deformed to the neutral values.
     pub fn rest_pose(&self) -> Pose {
         let mut pose = Pose::for_model(self);
@@ -270,10 +294,17 @@ impl Model {
             }
         }
         for (ji, joint) in self.joints.iter().enumerate() {
-            pose.joint_transforms[ji] = joint.transform(&pose.params);
+            let own = joint.transform(&pose.params);
+            // Parents come first (validated), so their global transforms are ready.
+            pose.joint_transforms[ji] = match joint.parent {
+                Some(p) if pose.joint_transforms[p] != Affine3A::IDENTITY => {
+                    pose.joint_transforms[p] * own
+                }
+                _ => own,
+            };
         }
         // Linear blend skinning with an implicit identity root joint:
-        // v' = d + Σ_j w_j (M_j d − d), where d is the displaced rest position.
+        // v' = d + Σ_j w_j (G_j d − d), where d is the displaced rest position.
         if self.joints.is_empty() {
             return;
         }

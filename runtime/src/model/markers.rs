@@ -101,6 +101,7 @@ mod tests {
             displacements: Vec::new(),
             joints: vec![Joint {
                 name: "j".into(),
+                parent: None,
                 motions: vec![
                     Motion::Rotation {
                         param: 0,

@@ -266,7 +266,16 @@ impl Model {
                 ));
             }
         }
-        for j in &self.joints {
+        for (ji, j) in self.joints.iter().enumerate() {
+            if let Some(p) = j.parent {
+                if p >= ji {
+                    return err(format!(
+                        "joint `{}`: parent index {p} is not an earlier joint (joints are listed \
+                         parents first)",
+                        j.name
+                    ));
+                }
+            }
             for m in &j.motions {
                 if m.param() >= np {
                     return err(format!(

@@ -6,6 +6,7 @@
 //! and the incisors sit near z = 0.
 
 mod cavity;
+mod expression;
 mod face;
 mod lips;
 mod parts;
@@ -35,6 +36,11 @@ const LOWER_GUM: usize = 5;
 const TONGUE: usize = 6;
 const EYES: usize = 7;
 const EARS: usize = 8;
+const EYELIDS: usize = 9;
+/// The head joint's index in the default head's joints (the root of the hierarchy).
+const HEAD_JOINT: usize = 0;
+
+pub use expression::NECK_PIVOT;
 
 /// Builds the default head.
 pub fn build() -> Model {
@@ -43,6 +49,9 @@ pub fn build() -> Model {
     let upper = teeth::build(teeth::Arch::Upper);
     let lower = teeth::build(teeth::Arch::Lower);
     let tongue = tongue::build();
+    let (eyelids, lid_side) = expression::eyelids();
+    let eyes = parts::eyes();
+    let ears = parts::ears();
     let mut params = standard_parameters();
     params.extend(expression_parameters());
     let pi = |name: &str| {
@@ -111,6 +120,7 @@ pub fn build() -> Model {
     let thrust_mm = Vec3::new(0.0, 0.0, 3.0);
     let jaw = Joint {
         name: "jaw".to_string(),
+        parent: Some(HEAD_JOINT),
         motions: vec![
             Motion::Rotation {
                 param: pi("jaw_open"),
@@ -222,6 +232,138 @@ pub fn build() -> Model {
         TONGUE,
         &thrust_back,
     ));
+    displacements.retain(|d| !d.vertices.is_empty());
+
+    // The expression rig (expression.rs, docs/expression.md): the head about the neck pivot,
+    // carrying every other joint; the eyes and upper lids about the eye centres.
+    let deg = |d: f32| d.to_radians();
+    let h = |p: &Vec3| expression::head_weight(*p);
+    let less = |ps: &[Vec3], jaw_w: &[f32]| -> Vec<f32> {
+        ps.iter()
+            .zip(jaw_w)
+            .map(|(p, &w)| (h(p) - w).max(0.0))
+            .collect()
+    };
+    let all_h = |ps: &[Vec3]| -> Vec<f32> { ps.iter().map(h).collect() };
+    let rot = |param: &str, pivot: Vec3, axis: Vec3, radians: f32| Motion::Rotation {
+        param: pi(param),
+        pivot,
+        axis,
+        radians_per_unit: radians,
+    };
+    let [yaw_d, pitch_d, roll_d] = expression::HEAD_DEGREES;
+    let head = Joint {
+        name: "head".to_string(),
+        parent: None,
+        // Roll, then pitch, then yaw (applied in this order to a vertex).
+        motions: vec![
+            rot("head_roll", NECK_PIVOT, -Vec3::Z, deg(roll_d)),
+            rot("head_pitch", NECK_PIVOT, -Vec3::X, deg(pitch_d)),
+            rot("head_yaw", NECK_PIVOT, Vec3::Y, deg(yaw_d)),
+        ],
+        weights: vec![
+            weights(SKIN, &less(&skin.mesh.positions, &skin_w)),
+            weights(CAVITY, &less(&cavity.mesh.positions, &cavity_w)),
+            weights(UPPER_TEETH, &all_h(&upper.teeth.positions)),
+            weights(UPPER_GUM, &all_h(&upper.gum.positions)),
+            weights(TONGUE, &less(&tongue.mesh.positions, &tongue_w)),
+            weights(EARS, &all_h(&ears.positions)),
+        ],
+    };
+    let [eye_yaw_d, eye_pitch_d] = expression::EYE_DEGREES;
+    let mut joints = vec![head, jaw];
+    for (side, name) in [(1.0f32, "left"), (-1.0, "right")] {
+        let c = Vec3::new(
+            face::EYE_CENTRE[0] * side,
+            face::EYE_CENTRE[1],
+            face::EYE_CENTRE[2],
+        );
+        let mine = |ps: &[Vec3]| -> Vec<f32> {
+            ps.iter()
+                .map(|p| if p.x * side > 0.0 { 1.0 } else { 0.0 })
+                .collect()
+        };
+        // Pitch (Fick: about the head's horizontal axis first), then yaw and vergence about the
+        // vertical; each eye turns inwards (towards −x for the left eye) with vergence.
+        joints.push(Joint {
+            name: format!("eye_{name}"),
+            parent: Some(HEAD_JOINT),
+            motions: vec![
+                rot("eye_pitch", c, -Vec3::X, deg(eye_pitch_d)),
+                rot("eye_yaw", c, Vec3::Y, deg(eye_yaw_d)),
+                rot(
+                    "eye_vergence",
+                    c,
+                    Vec3::Y * -side,
+                    expression::vergence_radians(),
+                ),
+            ],
+            weights: vec![weights(EYES, &mine(&eyes.positions))],
+        });
+    }
+    for (side, name) in [(1.0f32, "left"), (-1.0, "right")] {
+        let c = Vec3::new(
+            face::EYE_CENTRE[0] * side,
+            face::EYE_CENTRE[1],
+            face::EYE_CENTRE[2],
+        );
+        let mine: Vec<f32> = lid_side
+            .iter()
+            .map(|&s| if s == side { 1.0 } else { 0.0 })
+            .collect();
+        // Closing turns the lid down over the eye (about +x); the lid follows vertical gaze.
+        joints.push(Joint {
+            name: format!("upper_lid_{name}"),
+            parent: Some(HEAD_JOINT),
+            motions: vec![
+                rot(
+                    &format!("eye_blink_{name}"),
+                    c,
+                    Vec3::X,
+                    expression::lid_close_radians(),
+                ),
+                rot(
+                    "eye_pitch",
+                    c,
+                    -Vec3::X,
+                    deg(eye_pitch_d) * expression::LID_FOLLOWS_PITCH,
+                ),
+            ],
+            weights: vec![weights(EYELIDS, &mine)],
+        });
+    }
+    // Expression displacement fields on the skin and the cavity's lip rings.
+    let mut skin_normals = vec![Vec3::Z; skin.mesh.positions.len()];
+    super::compute_normals(
+        &skin.mesh.positions,
+        &skin.mesh.triangles,
+        &mut skin_normals,
+    );
+    for (name, param) in expression::SKIN_FIELDS {
+        let skin_d: Vec<Vec3> = skin
+            .mesh
+            .positions
+            .iter()
+            .zip(&skin_normals)
+            .map(|(&p, &n)| expression::skin_delta(name, p, n))
+            .collect();
+        let cav_d: Vec<Vec3> = (0..cavity.mesh.positions.len())
+            .map(|i| match cavity.skin_twin[i] {
+                Some(s) => skin_d[s as usize],
+                None => {
+                    let ls = cavity.lip_side[i];
+                    if ls == 0.0 {
+                        Vec3::ZERO
+                    } else {
+                        let twin = cavity.skin_twin[i % cavity.ring_len].expect("ring 0 has twins");
+                        skin_d[twin as usize] * ls.abs()
+                    }
+                }
+            })
+            .collect();
+        displacements.push(sparse(&format!("{name}_skin"), pi(param), SKIN, &skin_d));
+        displacements.push(sparse(&format!("{name}_cavity"), pi(param), CAVITY, &cav_d));
+    }
     displacements.retain(|d| !d.vertices.is_empty());
 
     // Landmarks and regions.
@@ -340,11 +482,12 @@ pub fn build() -> Model {
             upper.gum,
             lower.gum,
             tongue.mesh,
-            parts::eyes(),
-            parts::ears(),
+            eyes,
+            ears,
+            eyelids,
         ],
         displacements,
-        joints: vec![jaw],
+        joints,
         landmarks,
         regions,
         markers: Vec::new(),
@@ -355,6 +498,7 @@ pub fn build() -> Model {
     };
     debug_assert_eq!(model.meshes[EYES].name, "eyes");
     debug_assert_eq!(model.meshes[EARS].name, "ears");
+    debug_assert_eq!(model.meshes[EYELIDS].name, "eyelids");
     debug_assert_eq!(model.meshes[UPPER_GUM].name, "upper_gum");
     model
 }

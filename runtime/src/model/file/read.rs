@@ -191,8 +191,16 @@ pub fn from_glb(bytes: &[u8], file: &str) -> Result<Model> {
         if ji.skin_joint == 0 {
             return Err(g.err(format!("{place}: skin_joint 0 is the root joint")));
         }
+        if let Some(p) = ji.parent {
+            if p >= k {
+                return Err(g.err(format!(
+                    "{place}: parent {p} is not an earlier joint (joints are listed parents first)"
+                )));
+            }
+        }
         joints.push(Joint {
             name: ji.name.clone(),
+            parent: ji.parent,
             motions,
             weights: Vec::new(),
         });

@@ -84,6 +84,10 @@ pub struct JointInfo {
     pub node: usize,
     /// Index of the joint in `skins[0].joints` (0 is the root joint, so this is ≥ 1).
     pub skin_joint: usize,
+    /// The parent joint, an index into this `joints` list smaller than this joint's own
+    /// (its node is the parent node of this joint's node); absent for a root joint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<usize>,
     /// Elementary motions, applied first to last.
     pub motions: Vec<MotionInfo>,
 }

@@ -118,6 +118,7 @@ pub(crate) fn synthetic_model() -> Model {
     };
     let jaw = Joint {
         name: "jaw".into(),
+        parent: None,
         motions: vec![
             Motion::Rotation {
                 param: pi("jaw_open"),
@@ -156,6 +157,7 @@ pub(crate) fn synthetic_model() -> Model {
     };
     let extra = |name: &str, p: &str, t: Vec3| Joint {
         name: name.into(),
+        parent: None,
         motions: vec![Motion::Translation {
             param: pi(p),
             mm_per_unit: t,
@@ -170,7 +172,11 @@ pub(crate) fn synthetic_model() -> Model {
         jaw,
         extra("lip_a", "upper_lip_retract", Vec3::new(0.0, 0.0, -3.0)),
         extra("lip_b", "lower_lip_depress", Vec3::new(0.0, -3.0, 0.0)),
-        extra("lip_c", "lower_lip_retract", Vec3::new(1.0, 0.0, -2.0)),
+        // A child of the jaw: the node hierarchy (G = G_jaw · M) goes through the file too.
+        Joint {
+            parent: Some(0),
+            ..extra("lip_c", "lower_lip_retract", Vec3::new(1.0, 0.0, -2.0))
+        },
     ];
     let mut model = Model {
         name: "synthetic".into(),
@@ -257,8 +263,9 @@ fn export_load_deform_reproduces_vertices() {
 
 /// Evaluates the file as a glTF viewer would: morph targets weighted by the bound parameters,
 /// then skinning with the node hierarchy, the inverse bind matrices and JOINTS/WEIGHTS, each
-/// joint node posed as `M_j(params) · rest_local` (what docs/model-format.md prescribes). In
-/// metres, f64.
+/// joint node posed as `T(−p_parent) · M_j(params) · T(p_parent) · rest_local`, where `p_parent`
+/// is the parent joint node's rest translation in the head frame (zero for a root joint; what
+/// docs/model-format.md prescribes). In metres, f64.
 fn gltf_semantics_pose(bytes: &[u8], model: &Model, params: &[f32]) -> Vec<Vec<DVec3>> {
     let g = Glb::parse(bytes, "t.glb").unwrap();
     let x = g.extras().unwrap();
@@ -272,7 +279,11 @@ fn gltf_semantics_pose(bytes: &[u8], model: &Model, params: &[f32]) -> Vec<Vec<D
     let mut posed_local: Vec<DMat4> = nodes.iter().map(|n| n.local().as_dmat4()).collect();
     for (k, ji) in x.joints.iter().enumerate() {
         let m = Mat4::from(model.joints[k].transform(params)).as_dmat4();
-        posed_local[ji.node] = m * posed_local[ji.node];
+        let pp = model.joints[k].parent.map_or(Vec3::ZERO, |p| {
+            super::write::joint_pivot(model, &model.joints[p])
+        });
+        let t = DMat4::from_translation(pp.as_dvec3());
+        posed_local[ji.node] = t.inverse() * m * t * posed_local[ji.node];
     }
     let global = |mut n: usize| {
         let mut m = posed_local[n];

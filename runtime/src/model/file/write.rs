@@ -173,21 +173,40 @@ pub fn to_glb(model: &Model) -> Result<Vec<u8>> {
     let mut root_children: Vec<usize> = Vec::new();
     let mut ibms: Vec<Mat4> = vec![Mat4::IDENTITY];
     let mut joint_infos = Vec::with_capacity(nj);
+    let pivots: Vec<Vec3> = model.joints.iter().map(|j| joint_pivot(model, j)).collect();
+    let mut joint_children: Vec<Vec<usize>> = vec![Vec::new(); nj];
     for (ji, joint) in model.joints.iter().enumerate() {
-        let pivot = joint_pivot(model, joint);
-        nodes.push(json!({ "name": joint.name, "translation": vec3_json(pivot) }));
-        root_children.push(ji + 1);
+        // A child joint's node sits under its parent's, translated from the parent's pivot.
+        let pivot = pivots[ji];
+        let local = match joint.parent {
+            Some(p) => {
+                joint_children[p].push(ji + 1);
+                pivot - pivots[p]
+            }
+            None => {
+                root_children.push(ji + 1);
+                pivot
+            }
+        };
+        nodes.push(json!({ "name": joint.name, "translation": vec3_json(local) }));
         ibms.push(Mat4::from_translation(-pivot));
         joint_infos.push(JointInfo {
             name: joint.name.clone(),
             node: ji + 1,
             skin_joint: ji + 1,
+            parent: joint.parent,
             motions: joint
                 .motions
                 .iter()
                 .map(|m| motion_info(model, m))
                 .collect(),
         });
+    }
+
+    for (ji, children) in joint_children.into_iter().enumerate() {
+        if !children.is_empty() {
+            nodes[ji + 1]["children"] = json!(children);
+        }
     }
 
     let mut meshes = Vec::with_capacity(model.meshes.len());
