@@ -33,12 +33,12 @@ const LID_THICKNESS: f32 = 0.25;
 /// The lid shell's rest edge sits this far (mm) above the fissure's upper edge, under the fold.
 const LID_EDGE_ABOVE: f32 = 0.4;
 /// How far beyond the closing rotation the shell extends (radians of arc above its edge).
-const LID_SPAN: f32 = 1.35;
+const LID_SPAN: f32 = 1.7;
 
 /// Head-joint weight of a rest position: 1 over the head, falling smoothly to 0 down the neck
 /// (the shoulders do not move). Uses the height only, so a row of the neck turns as one ring.
 pub fn head_weight(p: Vec3) -> f32 {
-    smoothstep(-140.0, -45.0, p.y)
+    smoothstep(-150.0, -30.0, p.y)
 }
 
 /// The lid shell's outer radius at distance `dx` (mm, from the eye centre, either side): near
@@ -105,7 +105,7 @@ pub fn lid_close_radians() -> f32 {
 /// The upper lid shells of both eyes in one mesh (skin material, a closed thin shell each), and
 /// for each vertex which eye it belongs to (+1 left, −1 right).
 pub fn eyelids() -> (Mesh, Vec<f32>) {
-    let (na, ne) = (13usize, 11usize);
+    let (na, ne) = (17usize, 11usize);
     let mut pos = Vec::new();
     let mut col = Vec::new();
     let mut side_of = Vec::new();
@@ -118,7 +118,9 @@ pub fn eyelids() -> (Mesh, Vec<f32>) {
         // Grid: dx across the fissure (outer corner positive), angle from the edge up.
         for layer in 0..2 {
             for i in 0..na {
-                let dx = -12.3 + 24.6 * i as f32 / (na - 1) as f32;
+                // Denser towards the corners, where the shell's curvature across is largest.
+                let u = -1.0 + 2.0 * i as f32 / (na - 1) as f32;
+                let dx = 12.3 * (u * std::f32::consts::FRAC_PI_2).sin();
                 let r = lid_radius(dx) - LID_THICKNESS * layer as f32;
                 let rho = (r * r - dx * dx).max(1.0).sqrt();
                 let a0 = circle_angle(upper_edge(dx) + LID_EDGE_ABOVE, rho);
@@ -135,59 +137,55 @@ pub fn eyelids() -> (Mesh, Vec<f32>) {
         }
         let at = |layer: usize, i: usize, j: usize| base + ((layer * na + i) * ne + j) as u32;
         let mut side_tris: Vec<[u32; 3]> = Vec::new();
-        // Outer surface faces away from the eye centre; the inner one towards it; seal the
-        // four borders. Winding is fixed afterwards by `orient`.
+        // Outer layer (i, j) → (i + 1, j) → (i + 1, j + 1) → (i, j + 1), the inner layer the
+        // other way round, and the four borders between them: one consistently wound closed
+        // shell, turned outwards below by the sign of its volume.
         let mut quad = |a: u32, b: u32, c2: u32, d: u32| {
             side_tris.push([a, b, c2]);
             side_tris.push([a, c2, d]);
         };
-        for layer in 0..2 {
-            for i in 0..na - 1 {
-                for j in 0..ne - 1 {
-                    quad(
-                        at(layer, i, j),
-                        at(layer, i + 1, j),
-                        at(layer, i + 1, j + 1),
-                        at(layer, i, j + 1),
-                    );
-                }
+        let (li, lj) = (na - 1, ne - 1);
+        for i in 0..li {
+            for j in 0..lj {
+                quad(
+                    at(0, i, j),
+                    at(0, i + 1, j),
+                    at(0, i + 1, j + 1),
+                    at(0, i, j + 1),
+                );
+                quad(
+                    at(1, i, j),
+                    at(1, i, j + 1),
+                    at(1, i + 1, j + 1),
+                    at(1, i + 1, j),
+                );
             }
+            quad(at(0, i + 1, 0), at(0, i, 0), at(1, i, 0), at(1, i + 1, 0));
+            quad(
+                at(0, i, lj),
+                at(0, i + 1, lj),
+                at(1, i + 1, lj),
+                at(1, i, lj),
+            );
         }
-        for i in 0..na - 1 {
-            for j in [0, ne - 1] {
-                quad(at(0, i, j), at(0, i + 1, j), at(1, i + 1, j), at(1, i, j));
-            }
+        for j in 0..lj {
+            quad(at(0, 0, j), at(0, 0, j + 1), at(1, 0, j + 1), at(1, 0, j));
+            quad(
+                at(0, li, j + 1),
+                at(0, li, j),
+                at(1, li, j),
+                at(1, li, j + 1),
+            );
         }
-        for j in 0..ne - 1 {
-            for i in [0, na - 1] {
-                quad(at(0, i, j), at(0, i, j + 1), at(1, i, j + 1), at(1, i, j));
-            }
-        }
-        // Orient: outer layer outwards from the centre, inner inwards, borders outwards from
-        // the shell's mid-surface.
-        for t in &mut side_tris {
-            let [a, b, d] = t.map(|v| pos[v as usize]);
-            let n = (b - a).cross(d - a);
-            let m = (a + b + d) / 3.0;
-            let inner = t.iter().all(|&v| {
-                let v = (v - base) as usize;
-                v / (na * ne) == 1
-            });
-            let outer = t.iter().all(|&v| {
-                let v = (v - base) as usize;
-                v / (na * ne) == 0
-            });
-            let radial = (m - c).normalize_or_zero();
-            let want = if inner {
-                -radial
-            } else if outer {
-                radial
-            } else {
-                // A border: away from the shell's centre of mass (roughly the middle).
-                let mid = c + Vec3::new(0.0, 9.0, 9.0);
-                (m - mid).normalize_or_zero()
-            };
-            if n.dot(want) < 0.0 {
+        let volume: f32 = side_tris
+            .iter()
+            .map(|t| {
+                let [a, b, d] = t.map(|v| pos[v as usize] - c);
+                a.cross(b).dot(d)
+            })
+            .sum();
+        if volume < 0.0 {
+            for t in &mut side_tris {
                 t.swap(1, 2);
             }
         }
@@ -257,7 +255,7 @@ pub fn skin_delta(field: &str, p: Vec3, n: Vec3) -> Vec3 {
                     * gauss(p.y, 28.0, 13.0)
                     * (1.0 - smoothstep(52.0, 62.0, p.y))
                     * front;
-                slide(Vec3::new(3.5 * sx, 5.5, -4.0)) * corner
+                slide(Vec3::new(3.5 * sx, 7.0, -6.0)) * corner
                     + slide(Vec3::new(0.0, 3.0, 0.0)) * cheek
                     + n * (2.0 * cheek)
             } else {
@@ -277,8 +275,9 @@ pub fn skin_delta(field: &str, p: Vec3, n: Vec3) -> Vec3 {
         }
         "nose_wrinkle" => {
             // AU 9: the skin of the nose's sides and bridge up and bunched; the alae lifted.
-            let w = gauss(ax, 8.0, 8.0) * gauss(p.y, 42.0, 16.0) * smoothstep(14.0, 22.0, p.y);
-            let bridge = gauss(ax, 4.0, 8.0) * gauss(p.y, 58.0, 8.0);
+            let w =
+                gauss(ax, 8.0, 8.0) * gauss(p.y, 42.0, 16.0) * smoothstep(14.0, 22.0, p.y) * front;
+            let bridge = gauss(ax, 4.0, 8.0) * gauss(p.y, 58.0, 8.0) * front;
             slide(Vec3::new(0.0, 3.5, 0.0)) * w + n * (1.0 * bridge)
         }
         "lower_lid_left" | "lower_lid_right" => {

@@ -40,7 +40,8 @@ const EYELIDS: usize = 9;
 /// The head joint's index in the default head's joints (the root of the hierarchy).
 const HEAD_JOINT: usize = 0;
 
-pub use expression::NECK_PIVOT;
+pub use expression::{lid_close_radians, vergence_radians, NECK_PIVOT};
+pub use face::{EYE_CENTRE, EYE_RADIUS};
 
 /// Builds the default head.
 pub fn build() -> Model {
@@ -316,11 +317,14 @@ pub fn build() -> Model {
             name: format!("upper_lid_{name}"),
             parent: Some(HEAD_JOINT),
             motions: vec![
+                // Closed at blink = 1 whatever the gaze: the closing turn includes the most
+                // the lid can have risen with the eyes (eye_pitch = 1).
                 rot(
                     &format!("eye_blink_{name}"),
                     c,
                     Vec3::X,
-                    expression::lid_close_radians(),
+                    expression::lid_close_radians()
+                        + deg(eye_pitch_d) * expression::LID_FOLLOWS_PITCH,
                 ),
                 rot(
                     "eye_pitch",
