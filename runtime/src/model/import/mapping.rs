@@ -208,7 +208,17 @@ mod tests {
         let (_, shift) = m.terms.iter().find(|(n, _)| n == "jaw_shift").unwrap();
         assert_eq!(shift[0].side, Side::Positive);
         assert_eq!(shift[1].side, Side::Negative);
-        assert_eq!(m.extra_parameters.len(), 3);
+        assert_eq!(m.extra_parameters.len(), 2);
+        // `smile` is the expression channel now, not an extra parameter; every expression term
+        // is optional.
+        assert!(m.extra_parameters.iter().all(|p| p.name != "smile"));
+        for (name, terms) in &m.terms {
+            if crate::model::EXPRESSION_PARAMETERS.contains(&name.as_str()) {
+                assert!(terms.iter().all(|t| t.optional), "{name}");
+            }
+        }
+        let (_, yaw) = m.terms.iter().find(|(n, _)| n == "eye_yaw").unwrap();
+        assert_eq!(yaw.len(), 4);
     }
 
     #[test]

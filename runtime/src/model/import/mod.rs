@@ -25,7 +25,8 @@ pub use mapping::{BlendshapeMapping, ShapeTerm, Side};
 use crate::error::{Error, Result};
 use crate::model::obj::{read_obj, ObjMesh};
 use crate::model::{
-    standard_parameters, DisplacementField, Landmark, Mesh, Model, Region, TongueInfo, VertexRef,
+    expression_parameters, standard_parameters, DisplacementField, Landmark, Mesh, Model, Region,
+    TongueInfo, VertexRef,
 };
 use split::{split, NONE};
 
@@ -94,6 +95,9 @@ pub struct ImportReport {
     pub two_sided_residual: Vec<(String, f32)>,
     /// Whether the model has a tongue (needed for the tongue volume of eq. 9).
     pub tongue: bool,
+    /// Expression channels left out of the model: the mapping has no term for them or the head
+    /// none of their blendshapes.
+    pub expression_missing: Vec<String>,
 }
 
 impl fmt::Display for ImportReport {
@@ -148,6 +152,13 @@ impl fmt::Display for ImportReport {
             writeln!(
                 f,
                 "two-sided `{p}`: linear field is off by up to {r:.2} mm at ±1"
+            )?;
+        }
+        if !self.expression_missing.is_empty() {
+            writeln!(
+                f,
+                "expression channels left out (no blendshapes for them): {}",
+                self.expression_missing.join(", ")
             )?;
         }
         writeln!(
@@ -315,6 +326,25 @@ pub fn import_head(
         )));
     }
     let mut parameters = standard_parameters();
+    // The expression channels the mapping names and the head has a blendshape for (in the
+    // default head's order); the others are reported, not fatal.
+    let has_shape = |terms: &[ShapeTerm]| {
+        terms.iter().any(|t| {
+            t.shapes
+                .iter()
+                .any(|name| shapes.iter().any(|s| s.name == *name))
+        })
+    };
+    let mut expression_missing = Vec::new();
+    for p in expression_parameters() {
+        if mapping.extra_parameters.iter().any(|q| q.name == p.name) {
+            continue; // the mapping defines its own
+        }
+        match mapping.terms.iter().find(|(n, _)| *n == p.name) {
+            Some((_, terms)) if has_shape(terms) => parameters.push(p),
+            _ => expression_missing.push(p.name),
+        }
+    }
     for (i, p) in mapping.extra_parameters.iter().enumerate() {
         if parameters.iter().any(|q| q.name == p.name) {
             return Err(Error::parse(
@@ -361,7 +391,10 @@ pub fn import_head(
         }
     }
     let sp = split(base, source, options.layout.as_ref())?;
-    let mut report = ImportReport::default();
+    let mut report = ImportReport {
+        expression_missing: expression_missing.clone(),
+        ..ImportReport::default()
+    };
     let users = |v: usize| sp.meshes.iter().filter(|m| m.3[v] != NONE).count();
     let kept = (0..n).filter(|&v| users(v) > 0).count();
     report.obj_vertices = n;
@@ -390,6 +423,9 @@ pub fn import_head(
     let mut dense = vec![Vec3::ZERO; n];
     let (mut pos_side, mut neg_side) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
     for (pname, terms) in &mapping.terms {
+        if expression_missing.contains(pname) {
+            continue;
+        }
         let pi = parameters
             .iter()
             .position(|p| p.name == *pname)

@@ -225,6 +225,21 @@ fn imports_the_ict_facekit_head() {
         report.shapes_unused
     );
     assert_eq!(model.vertex_count(), 26_117);
+    // The trimmed ICT head has mouthSmile_L/_R only: `smile` is the expression channel (group
+    // expression), the other expression channels are left out and reported.
+    let smile = &model.parameters[model.param_index("smile").unwrap()];
+    assert_eq!(smile.group, crate::model::ParamGroup::Expression);
+    assert!(!report.undriven.contains(&"smile".to_string()));
+    for name in crate::model::EXPRESSION_PARAMETERS {
+        if name != "smile" {
+            assert!(model.param_index(name).is_err(), "{name}");
+            assert!(
+                report.expression_missing.contains(&name.to_string()),
+                "{name}"
+            );
+        }
+    }
+    assert!(report.to_string().contains("expression channels left out"));
     for p in &crate::model::ARTICULATORY_PARAMETERS[..8] {
         assert!(
             !report.undriven.contains(&p.to_string()),
