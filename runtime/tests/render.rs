@@ -709,6 +709,61 @@ fn opening_the_jaw_changes_the_mouth_and_not_the_forehead() {
     );
 }
 
+/// Each expression channel at its extreme changes the picture where it acts and not where it
+/// does not (front view): the eyelids and gaze the eyes, the brows the brows, smile and frown the
+/// mouth, the head's rotation almost everything. Also writes the channel grid's frames into
+/// `target/render-test/expression-*.png` to look at.
+#[test]
+fn expression_channels_change_the_picture_where_they_act() {
+    use talkinghead::model::default_head::EYE_CENTRE;
+    let model = Model::default_head();
+    let gpu = gpu();
+    let mut r = Renderer::new(&gpu, &model, settings(View::Front, 256, 256)).unwrap();
+    let rest_img = r.render_image(&posed(&model, &[])).unwrap();
+    let rest = model.rest_pose();
+    let at = |name: &str| model.position(&rest, model.landmark(name).unwrap());
+    let eye_l = Vec3::from(EYE_CENTRE) + Vec3::Z * 12.0;
+    let eye_r = eye_l * Vec3::new(-1.0, 1.0, 1.0);
+    let brow_l = Vec3::new(28.0, 86.0, 2.0);
+    let mouth = (at("upper_lip_outer_mid") + at("lower_lip_outer_mid")) * 0.5;
+    let corner_l = at("mouth_corner_left");
+    let cases: [(&str, &[(Vec3, f32)], &[Vec3]); 9] = [
+        ("eye_blink_left=1", &[(eye_l, 0.3)], &[eye_r, mouth]),
+        ("eye_yaw=1", &[(eye_l, 0.1), (eye_r, 0.1)], &[mouth]),
+        ("eye_pitch=-1", &[(eye_l, 0.1), (eye_r, 0.1)], &[mouth]),
+        ("brow_inner_raise=1", &[(brow_l, 0.1)], &[mouth]),
+        ("brow_lower=1", &[(brow_l, 0.1)], &[mouth]),
+        ("smile=1", &[(corner_l, 0.1)], &[eye_l]),
+        ("frown=1", &[(corner_l, 0.1)], &[eye_l]),
+        ("head_yaw=1", &[(mouth, 0.3), (eye_l, 0.3)], &[]),
+        ("head_pitch=1", &[(mouth, 0.3), (eye_l, 0.3)], &[]),
+    ];
+    let dir = out_dir();
+    let images: Vec<Image> = cases
+        .iter()
+        .map(|(set, ..)| r.render_image(&posed(&model, &[set])).unwrap())
+        .collect();
+    let px = |p: Vec3| r.project(p).unwrap();
+    let unit = (px(eye_l).x - px(eye_r).x).abs() / 64.0; // pixels per millimetre
+    let boxed = |mm: f32, ratio: f32| glam::Vec2::new(mm * unit, mm * unit * ratio);
+    for ((set, acts, still), img) in cases.into_iter().zip(images) {
+        img.save_png(&dir.join(format!("expression-{}.png", set.replace('=', "-"))))
+            .unwrap();
+        for &(c, least) in acts {
+            let f = changed_fraction(&rest_img, &img, px(c), boxed(8.0, 0.6));
+            assert!(
+                f >= least as f64,
+                "{set}: only {:.1} % changed around {c}",
+                f * 100.0
+            );
+        }
+        for &c in still {
+            let f = changed_fraction(&rest_img, &img, px(c), boxed(6.0, 0.5));
+            assert!(f < 0.01, "{set}: {:.1} % changed around {c}", f * 100.0);
+        }
+    }
+}
+
 #[test]
 fn the_still_command_writes_a_png_and_rejects_bad_input() {
     let exe = env!("CARGO_BIN_EXE_talkinghead");
