@@ -400,6 +400,16 @@ th_status th_head_parameter_count(struct th_head *head, size_t *count);
 // the size required (`buf` NULL with `cap` 0 asks for it only, and succeeds). Also `*min`/`*max` (each may be NULL): its valid range
 // (dimensionless, 0 neutral).
 //
+// Parameters are named at run time (there are no index constants: an imported head has its
+// own table). The default head's 27, in order: the twelve articulatory ones `jaw_open`,
+// `jaw_shift`, `jaw_thrust`, `lip_rounding`, `upper_lip_raise`, `lower_lip_depress`,
+// `upper_lip_retract`, `lower_lip_retract`, `tongue_dorsum_raise`, `tongue_body_raise`,
+// `tongue_tip_raise`, `tongue_tip_advance`, then the fifteen expression channels
+// `eye_blink_left`, `eye_blink_right`, `eye_yaw`, `eye_pitch`, `eye_vergence`, `head_yaw`,
+// `head_pitch`, `head_roll`, `brow_inner_raise`, `brow_outer_raise`, `brow_lower`, `smile`,
+// `frown`, `cheek_raise`, `nose_wrinkle` (docs/expression.md). Look a name up by index here
+// and address parameters by name; an imported head may lack any expression channel.
+//
 // # Safety
 // `head` a live handle; `buf` NULL or writable for `cap` bytes; the others NULL or writable.
 th_status th_head_parameter_info(struct th_head *head,

@@ -67,7 +67,18 @@ fn export_then_info_and_pose_read_the_glb() {
         .output()
         .unwrap();
     assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("jaw_open"));
+    let info = String::from_utf8_lossy(&out.stdout);
+    assert!(info.contains("jaw_open"));
+    // The expression channels went through the file: listed with their group, and the joint
+    // hierarchy (head, jaw, eyes, lids) with them.
+    for name in talkinghead::model::EXPRESSION_PARAMETERS {
+        assert!(
+            info.lines()
+                .any(|l| l.split_whitespace().take(2).eq([name, "expression"])),
+            "model info lacks `{name}  expression`:\n{info}"
+        );
+    }
+    assert!(info.contains("6 joints"), "{info}");
     let obj = tmp("default_open.obj");
     let (ok, err) = run(&[
         "model",

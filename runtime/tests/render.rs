@@ -727,7 +727,9 @@ fn expression_channels_change_the_picture_where_they_act() {
     let brow_l = Vec3::new(28.0, 86.0, 2.0);
     let mouth = (at("upper_lip_outer_mid") + at("lower_lip_outer_mid")) * 0.5;
     let corner_l = at("mouth_corner_left");
-    let cases: [(&str, &[(Vec3, f32)], &[Vec3]); 9] = [
+    // (setting, where it must change at least this fraction, where nothing may change)
+    type Case<'a> = (&'a str, &'a [(Vec3, f32)], &'a [Vec3]);
+    let cases: [Case; 9] = [
         ("eye_blink_left=1", &[(eye_l, 0.3)], &[eye_r, mouth]),
         ("eye_yaw=1", &[(eye_l, 0.1), (eye_r, 0.1)], &[mouth]),
         ("eye_pitch=-1", &[(eye_l, 0.1), (eye_r, 0.1)], &[mouth]),

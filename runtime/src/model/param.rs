@@ -62,6 +62,19 @@ pub enum ParamGroup {
     Other,
 }
 
+impl ParamGroup {
+    /// The group's name as files write it (`jaw`, `lips`, `tongue`, `expression`, `other`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ParamGroup::Jaw => "jaw",
+            ParamGroup::Lips => "lips",
+            ParamGroup::Tongue => "tongue",
+            ParamGroup::Expression => "expression",
+            ParamGroup::Other => "other",
+        }
+    }
+}
+
 /// One named, dimensionless model parameter.
 ///
 /// Guarantees (checked by [`Parameter::validate`]): all numbers are finite,

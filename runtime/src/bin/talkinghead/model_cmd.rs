@@ -166,8 +166,14 @@ pub fn info_text(model: &Model) -> String {
         };
         let _ = writeln!(
             s,
-            "  {:<22} neutral {:+.2}  valid [{:+.2}, {:+.2}]  {:<32} {}",
-            p.name, p.neutral, p.min, p.max, limits, p.description
+            "  {:<22} {:<10} neutral {:+.2}  valid [{:+.2}, {:+.2}]  {:<32} {}",
+            p.name,
+            p.group.name(),
+            p.neutral,
+            p.min,
+            p.max,
+            limits,
+            p.description
         );
     }
     let _ = writeln!(s, "meshes ({}):", model.meshes.len());
