@@ -1030,3 +1030,46 @@ fn a_joint_whose_parent_comes_later_is_invalid() {
     let e = m.validate().unwrap_err().to_string();
     assert!(e.contains("parent"), "{e}");
 }
+
+/// Teeth a viewer sees with the lips closed (from the front and from either three-quarter
+/// side): tooth vertices with no skin triangle between them and the camera.
+fn teeth_seen(m: &Model, pose: &Pose) -> usize {
+    let skin = m.mesh_index("skin").unwrap();
+    let blockers: Vec<[Vec3; 3]> = m.meshes[skin]
+        .triangles
+        .iter()
+        .map(|t| t.map(|i| pose.positions[skin][i as usize]))
+        .filter(|[a, ..]| a.z > -40.0 && a.y.abs() < 35.0 && a.x.abs() < 60.0)
+        .collect();
+    let dirs = [Vec3::Z, Vec3::new(0.6, 0.0, 0.8), Vec3::new(-0.6, 0.0, 0.8)];
+    ["upper_teeth", "lower_teeth"]
+        .iter()
+        .map(|n| {
+            let mi = m.mesh_index(n).unwrap();
+            pose.positions[mi]
+                .iter()
+                .filter(|p| p.z > -25.0)
+                .filter(|&&p| {
+                    dirs.iter()
+                        .any(|&d| !blockers.iter().any(|[a, b, c]| ray_hits(p, d, *a, *b, *c)))
+                })
+                .count()
+        })
+        .sum()
+}
+
+#[test]
+fn smile_and_frown_keep_the_teeth_behind_closed_lips() {
+    let m = head();
+    assert_eq!(teeth_seen(m, &m.rest_pose()), 0, "teeth seen at rest");
+    for s in [
+        "smile=1",
+        "frown=1",
+        "smile=0.5",
+        "frown=0.5",
+        "cheek_raise=1",
+    ] {
+        let n = teeth_seen(m, &pose_with(m, &[s]));
+        assert_eq!(n, 0, "{s}: {n} tooth vertices seen through closed lips");
+    }
+}

@@ -261,7 +261,7 @@ pub fn skin_delta(field: &str, p: Vec3, n: Vec3) -> Vec3 {
             } else {
                 let chin = gauss(ax, 18.0, 10.0) * gauss(p.y, -18.0, 9.0) * front;
                 slide(Vec3::new(1.0 * sx, -4.0, 0.0)) * corner
-                    + n * (1.5 * corner)
+                    + n * (2.5 * corner)
                     + slide(Vec3::new(0.0, -1.5, 0.0)) * chin
             }
         }
