@@ -1073,3 +1073,41 @@ fn smile_and_frown_keep_the_teeth_behind_closed_lips() {
         assert_eq!(n, 0, "{s}: {n} tooth vertices seen through closed lips");
     }
 }
+
+/// At every expression channel 0 the head deforms bit for bit as the articulatory head without
+/// the expression rig (no head joint, the jaw a root joint, no expression fields): the rig
+/// changes nothing the twelve parameters, the fit or the goldens see.
+#[test]
+fn the_expression_rig_is_an_exact_no_op_at_zero() {
+    let m = head();
+    let expr: Vec<usize> = talkinghead::model::EXPRESSION_PARAMETERS
+        .iter()
+        .map(|n| m.param_index(n).unwrap())
+        .collect();
+    let mut bare = m.clone();
+    bare.displacements.retain(|f| !expr.contains(&f.param));
+    bare.joints.retain(|j| j.name == "jaw");
+    bare.joints[0].parent = None;
+    bare.validate().unwrap();
+    let (mut a, mut b) = (m.rest_pose(), bare.rest_pose());
+    let mut state = 0x9e37_79b9u32;
+    for _ in 0..40 {
+        let params: Vec<f32> = m
+            .parameters
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+                let u = (state >> 8) as f32 / (1u32 << 24) as f32;
+                if expr.contains(&i) {
+                    0.0
+                } else {
+                    p.min + (p.max - p.min) * u
+                }
+            })
+            .collect();
+        m.deform(&params, &mut a);
+        bare.deform(&params, &mut b);
+        assert!(a.positions == b.positions, "{params:?}: positions differ");
+    }
+}
