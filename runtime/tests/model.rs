@@ -919,6 +919,28 @@ fn closed_lids_cover_the_eyes_and_open_eyes_show_the_iris() {
     // The upper lid follows vertical gaze: looking down hides more of the eye, up shows more.
     let count = |s: &str| visible_eyeball(m, &pose_with(m, &[s]), 1.0).len();
     assert!(count("eye_pitch=-1") < count("eye_pitch=0"));
+    // The skin's upper-lid fold (the lowest front skin vertex over the left eye's middle) rises
+    // when looking up and lowers when looking down.
+    let skin = m.mesh_index("skin").unwrap();
+    let rest = m.rest_pose();
+    let fold = rest.positions[skin]
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| (p.x - 32.0).abs() < 2.5 && p.y > 72.0 && p.y < 78.0 && p.z > -2.0)
+        .min_by(|a, b| a.1.y.total_cmp(&b.1.y))
+        .unwrap()
+        .0;
+    let dy = |s: &str| pose_with(m, &[s]).positions[skin][fold].y - rest.positions[skin][fold].y;
+    assert!(
+        dy("eye_pitch=1") > 0.8,
+        "the fold rises {} mm",
+        dy("eye_pitch=1")
+    );
+    assert!(
+        dy("eye_pitch=-1") < -0.8,
+        "the fold lowers {} mm",
+        dy("eye_pitch=-1")
+    );
 }
 
 #[test]

@@ -197,7 +197,7 @@ pub fn eyelids() -> (Mesh, Vec<f32>) {
 }
 
 /// Which skin fields the expression channels get: (field name, parameter name).
-pub const SKIN_FIELDS: [(&str, &str); 9] = [
+pub const SKIN_FIELDS: [(&str, &str); 10] = [
     ("brow_inner_raise", "brow_inner_raise"),
     ("brow_outer_raise", "brow_outer_raise"),
     ("brow_lower", "brow_lower"),
@@ -207,6 +207,7 @@ pub const SKIN_FIELDS: [(&str, &str); 9] = [
     ("nose_wrinkle", "nose_wrinkle"),
     ("lower_lid_left", "eye_blink_left"),
     ("lower_lid_right", "eye_blink_right"),
+    ("upper_lid_fold_follows_gaze", "eye_pitch"),
 ];
 
 /// Displacement of a skin vertex at rest position `p` (rest normal `n`) for `param = 1`,
@@ -296,6 +297,18 @@ pub fn skin_delta(field: &str, p: Vec3, n: Vec3) -> Vec3 {
             let t = Vec3::new(0.0, r.z, -r.y).normalize_or_zero();
             let radius_ok = smoothstep(EYE_RADIUS - 2.0, EYE_RADIUS, r.length());
             t * (1.3 * w * radius_ok)
+        }
+        "upper_lid_fold_follows_gaze" => {
+            // The skin's upper-lid fold rises a little when the eyes look up (and lowers when
+            // they look down), along the eyeball; the lid shell under it moves further.
+            let (dx, dy) = (ax - EYE_CENTRE[0], p.y - EYE_CENTRE[1]);
+            let over = smoothstep(-1.0, 3.0, dy) * (1.0 - smoothstep(7.0, 12.0, dy));
+            let across = 1.0 - smoothstep(9.0, 15.0, dx.abs());
+            let c = Vec3::new(EYE_CENTRE[0] * sx, EYE_CENTRE[1], EYE_CENTRE[2]);
+            let r = p - c;
+            let t = Vec3::new(0.0, r.z, -r.y).normalize_or_zero();
+            let radius_ok = smoothstep(EYE_RADIUS - 2.0, EYE_RADIUS, r.length());
+            t * (1.5 * over * across * front * radius_ok)
         }
         _ => Vec3::ZERO,
     }
