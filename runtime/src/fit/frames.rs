@@ -58,9 +58,15 @@ pub fn observable(objective: &Objective, y_ref: &[f64], planar: &[bool]) -> Vec<
             n.sqrt()
         })
         .collect();
-    let top = norms.iter().copied().fold(0.0, f64::max);
+    // The largest among the fitted parameters only: the expression channels (the head's
+    // rotation moves every point far more per unit) must not raise the bar.
+    let fitted = |k: usize| objective.fitted.get(k).copied().unwrap_or(true);
+    let top = (0..np)
+        .filter(|&k| fitted(k))
+        .map(|k| norms[k])
+        .fold(0.0, f64::max);
     (0..np)
-        .map(|k| norms[k] > OBSERVABLE * top && objective.fitted.get(k).copied().unwrap_or(true))
+        .map(|k| norms[k] > OBSERVABLE * top && fitted(k))
         .collect()
 }
 
