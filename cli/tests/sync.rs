@@ -488,7 +488,17 @@ fn play_sends_vmc_and_json_lines_on_the_clock() {
             })
             .collect();
         assert_eq!(vals.len(), 52 + 15);
-        assert_eq!(msgs.last().unwrap().address, "/VMC/Ext/Blend/Apply");
+        // Apply after the blend values, then the head bone (the default head has head_*).
+        let apply = msgs
+            .iter()
+            .position(|m| m.address == "/VMC/Ext/Blend/Apply")
+            .expect("Apply");
+        assert!(msgs[..apply]
+            .iter()
+            .rev()
+            .take(vals.len())
+            .all(|m| m.address == "/VMC/Ext/Blend/Val"));
+        assert_eq!(msgs.last().unwrap().address, "/VMC/Ext/Bone/Pos");
         assert!(vals.iter().all(|(_, v)| (0.0..=1.0).contains(v)));
         let get = |n: &str| vals.iter().find(|(k, _)| k == n).unwrap().1;
         frames.push(((*arrived - t0).as_secs_f64(), t, get("jawOpen"), get("PP")));

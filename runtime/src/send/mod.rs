@@ -291,7 +291,20 @@ mod tests {
                 .filter(|m| m.address == "/VMC/Ext/Blend/Val")
                 .collect();
             assert_eq!(vals.len(), 52 + 15);
-            assert_eq!(msgs.last().unwrap().address, "/VMC/Ext/Blend/Apply");
+            // Apply follows every blend value (a head bone, when the model has head
+            // parameters, comes after it).
+            let apply = msgs
+                .iter()
+                .position(|m| m.address == "/VMC/Ext/Blend/Apply")
+                .expect("Apply");
+            let last_val = msgs
+                .iter()
+                .rposition(|m| m.address == "/VMC/Ext/Blend/Val")
+                .unwrap();
+            assert!(apply > last_val);
+            assert!(msgs[apply + 1..]
+                .iter()
+                .all(|m| m.address == "/VMC/Ext/Bone/Pos"));
             let mut visemes = 0.0;
             for v in &vals {
                 let [Arg::Str(name), Arg::Float(x)] = &v.args[..] else {

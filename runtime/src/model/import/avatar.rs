@@ -340,6 +340,7 @@ pub fn import_gltf(
     report.fields = r.fields;
     report.undriven = r.undriven;
     report.two_sided_residual = r.two_sided_residual;
+    report.expression_missing = r.expression_missing;
     report.shapes_unused = shapes
         .iter()
         .map(|(n, _)| n.clone())
@@ -671,6 +672,9 @@ fn guess_material(names: &[&str]) -> Material {
         Material::Gums
     } else if has("lash") || has("brow") || has("hair") || has("cloth") || has("highlight") {
         Material::Other
+    } else if has("lid") {
+        // Eyelids are skin (checked before "eye").
+        Material::Skin
     } else if has("eye") || has("iris") || has("pupil") || has("cornea") {
         Material::Eye
     } else if has("lip") {

@@ -476,10 +476,8 @@ fn the_sample_avatar_imports_as_the_default_head_with_its_morphs_and_texture() {
         assert!(r.shapes_used.iter().any(|s| s == name), "{name}: {r}");
     }
     assert!(r.shapes_unused.contains(&"tongueOut".to_string()), "{r}");
-    assert!(
-        r.skipped_optional.iter().any(|s| s.contains("mouthSmile")),
-        "{r}"
-    );
+    // No mouthSmile shape: the expression channel `smile` is left out and reported.
+    assert!(r.expression_missing.iter().any(|s| s == "smile"), "{r}");
     // The mouth found from the jaw morph lies on the default head's inner lips.
     for name in ["upper_lip_inner_mid", "lower_lip_inner_mid"] {
         let p = |model: &Model| {
