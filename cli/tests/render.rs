@@ -1616,23 +1616,11 @@ fn framings_change_the_size_of_the_face_and_bad_ones_are_named() {
 }
 
 /// Issue 14: the behaviour layer gives bit-identical frames for the same seed (frames rendered
-/// in a different order included); once the expression parameters are rigged, another seed
-/// gives other frames.
+/// in a different order included); another seed gives other frames.
 #[test]
 fn behaviour_frames_are_bit_identical_for_a_seed() {
     use talkinghead::behaviour::Settings;
     let model = Model::default_head();
-    // Whether the lids move vertices yet (the face rig lands separately).
-    let rigged = {
-        let mut a = model.rest_pose();
-        let mut b = model.rest_pose();
-        let mut y = model.neutral_values();
-        model.deform(&y, &mut a);
-        y[model.param_index("eye_blink_left").unwrap()] = 1.0;
-        y[model.param_index("head_yaw").unwrap()] = 0.5;
-        model.deform(&y, &mut b);
-        a.positions != b.positions
-    };
     let gpu = gpu();
     let frames = |seed: u64, order: &[usize]| {
         let mut head = talkinghead::Head::new(model.clone()).unwrap();
@@ -1666,11 +1654,7 @@ fn behaviour_frames_are_bit_identical_for_a_seed() {
         frames(1, &backward),
         "same seed, frames in another order"
     );
-    if rigged {
-        assert_ne!(a, frames(2, &forward), "another seed gives the same frames");
-    } else {
-        eprintln!("the expression parameters move no vertices yet: seeds not compared on pixels");
-    }
+    assert_ne!(a, frames(2, &forward), "another seed gives the same frames");
 }
 
 // ---------------------------------------------------------------------------------------------
