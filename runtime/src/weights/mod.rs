@@ -227,23 +227,7 @@ impl WeightMap {
 }
 
 /// The expression parameters the ARKit channels read by name.
-const EXPRESSION: [&str; 15] = [
-    "eye_blink_left",
-    "eye_blink_right",
-    "eye_yaw",
-    "eye_pitch",
-    "eye_vergence",
-    "head_yaw",
-    "head_pitch",
-    "head_roll",
-    "brow_inner_raise",
-    "brow_outer_raise",
-    "brow_lower",
-    "smile",
-    "frown",
-    "cheek_raise",
-    "nose_wrinkle",
-];
+const EXPRESSION: [&str; 15] = crate::model::EXPRESSION_PARAMETERS;
 
 /// Computes a model's weights from its state. Made once per model; parameters are found by
 /// name, and a model that lacks some (an imported head without expression parameters, say)
