@@ -18,7 +18,7 @@
 
 use serde_json::Value;
 
-use super::read::{RawLabel, RawLabels};
+use super::raw::{RawLabel, RawLabels};
 use super::symbols::SymbolSet;
 
 /// How long the last viseme of a list lasts, seconds (Azure's lists end with silence, 0).

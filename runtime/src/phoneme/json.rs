@@ -10,7 +10,7 @@
 
 use serde::Deserialize;
 
-use super::read::{RawLabel, RawLabels};
+use super::raw::{RawLabel, RawLabels};
 use super::symbols::SymbolSet;
 
 /// The `format` value of a JSON timeline.

@@ -6,7 +6,7 @@
 //! exponent, all are seconds (as wavesurfer and many aligners write). HTS full-context labels
 //! (`x^y-a+z=…`) are reduced to their centre phone `a`.
 
-use super::read::{number, RawLabel, RawLabels};
+use super::raw::{number, RawLabel, RawLabels};
 
 pub(crate) fn parse(text: &str) -> Result<RawLabels, String> {
     let mut rows = Vec::new();

@@ -11,6 +11,7 @@ mod lab;
 pub mod oculus;
 mod pho;
 pub mod polly;
+mod raw;
 pub mod read;
 pub mod symbols;
 pub mod textgrid;

@@ -25,7 +25,7 @@
 
 use serde_json::Value;
 
-use super::read::{RawLabel, RawLabels};
+use super::raw::{RawLabel, RawLabels};
 use super::symbols::SymbolSet;
 
 /// The shortest run of one dominant viseme kept as its own segment, seconds.
@@ -117,7 +117,7 @@ pub(crate) fn parse_csv(text: &str) -> Result<RawLabels, String> {
             for key in ["frame_rate", "fps"] {
                 if let Some(v) = c.strip_prefix(key) {
                     let v = v.trim_start_matches([' ', '=', ':']).trim();
-                    let r = super::read::number(v, "frame rate", n)?;
+                    let r = super::raw::number(v, "frame rate", n)?;
                     rate = Some(check_rate(r, &format!("line {n}"))?);
                 }
             }
@@ -153,7 +153,7 @@ pub(crate) fn parse_csv(text: &str) -> Result<RawLabels, String> {
         let mut w = [0.0f64; 15];
         let mut start = None;
         for (i, cell) in cells.iter().enumerate() {
-            let v = super::read::number(cell, &format!("column {}", i + 1), n)?;
+            let v = super::raw::number(cell, &format!("column {}", i + 1), n)?;
             match cols[i] {
                 Some(j) => w[j] = v,
                 None => start = Some(v),

@@ -2,7 +2,7 @@
 //! comments start with `;`; the phones are SAMPA; `_` is silence. Segments follow each other
 //! from time 0.
 
-use super::read::{number, RawLabel, RawLabels};
+use super::raw::{number, RawLabel, RawLabels};
 
 pub(crate) fn parse(text: &str) -> Result<RawLabels, String> {
     let mut out = RawLabels::default();

@@ -6,7 +6,7 @@
 use serde::Deserialize;
 
 use super::inventory::PAUSE;
-use super::read::{RawLabel, RawLabels};
+use super::raw::{RawLabel, RawLabels};
 
 /// Duration given to the last viseme of a file, seconds.
 pub const LAST_VISEME_SECONDS: f64 = 0.1;

@@ -1,5 +1,5 @@
 //! Praat TextGrid files in both text formats ("long" with `xmin = …` lines and "short" with
-//! bare values), after decoding (UTF-8 or UTF-16, see [`super::read::decode_text`]).
+//! bare values), after decoding (UTF-8 or UTF-16, see [`super::raw::decode_text`]).
 //!
 //! Both formats carry the same sequence of values; the parser reads only the quoted strings and
 //! the bare numbers, in order, and ignores the rest (`xmin =`, `item [1]:`, `<exists>`), which
@@ -9,7 +9,7 @@
 //! [`write`] writes the long text format (interval tiers only), which [`parse`] reads back to
 //! the same intervals: times are written in Rust's shortest round-trip form.
 
-use super::read::{RawLabel, RawLabels};
+use super::raw::{RawLabel, RawLabels};
 use super::timeline::Timeline;
 
 /// One labelled interval of a tier, seconds (`start < end`).
