@@ -20,6 +20,7 @@ pub mod error;
 pub mod evaluate;
 pub mod fit;
 pub mod head;
+mod json_file;
 pub mod limits;
 pub mod measures;
 pub mod model;

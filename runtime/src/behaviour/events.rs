@@ -86,21 +86,8 @@ pub fn events_from_json(
     model: &Model,
     behaviour: &mut Behaviour,
 ) -> Result<Vec<String>> {
-    let file: File = serde_json::from_str(text).map_err(|e| {
-        Error::parse(
-            name,
-            format!("line {}, column {}: {e}", e.line(), e.column()),
-        )
-    })?;
-    if file.format != FORMAT || file.version != 1 {
-        return Err(Error::parse(
-            name,
-            format!(
-                "format `{}` version {}: expected `{FORMAT}` version 1",
-                file.format, file.version
-            ),
-        ));
-    }
+    let file: File = crate::json_file::parse(name, text)?;
+    crate::json_file::check_format(name, &file.format, file.version, FORMAT)?;
     let mut notes = Vec::new();
     for (i, e) in file.events.iter().enumerate() {
         let at = |m: String| Error::parse(name, format!("event {} (t = {} s): {m}", i + 1, e.t));

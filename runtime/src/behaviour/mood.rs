@@ -124,21 +124,8 @@ impl Mood {
             name: String,
             params: BTreeMap<String, f32>,
         }
-        let f: File = serde_json::from_str(text).map_err(|e| {
-            Error::parse(
-                name,
-                format!("line {}, column {}: {e}", e.line(), e.column()),
-            )
-        })?;
-        if f.format != FORMAT || f.version != 1 {
-            return Err(Error::parse(
-                name,
-                format!(
-                    "format `{}` version {}: expected `{FORMAT}` version 1",
-                    f.format, f.version
-                ),
-            ));
-        }
+        let f: File = crate::json_file::parse(name, text)?;
+        crate::json_file::check_format(name, &f.format, f.version, FORMAT)?;
         for (k, v) in &f.params {
             if !v.is_finite() || v.abs() > 1.0 {
                 return Err(Error::parse(

@@ -280,12 +280,7 @@ pub struct Undershoot {
 impl Mapping {
     /// Parses and validates mapping JSON; `name` names the input in errors.
     pub fn from_json(name: &str, text: &str) -> Result<Mapping> {
-        let m: Mapping = serde_json::from_str(text).map_err(|e| {
-            Error::parse(
-                name,
-                format!("line {}, column {}: {e}", e.line(), e.column()),
-            )
-        })?;
+        let m: Mapping = crate::json_file::parse(std::path::Path::new(name), text)?;
         m.validate().map_err(|msg| Error::parse(name, msg))?;
         Ok(m)
     }

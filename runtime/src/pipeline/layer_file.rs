@@ -72,21 +72,8 @@ pub fn read_layers(path: &Path, model: &Model) -> Result<Vec<Box<dyn Layer>>> {
 
 /// Parses a layer file's text (`name` names it in errors).
 pub fn layers_from_json(name: &Path, text: &str, model: &Model) -> Result<Vec<Box<dyn Layer>>> {
-    let file: File = serde_json::from_str(text).map_err(|e| {
-        Error::parse(
-            name,
-            format!("line {}, column {}: {e}", e.line(), e.column()),
-        )
-    })?;
-    if file.format != FORMAT || file.version != 1 {
-        return Err(Error::parse(
-            name,
-            format!(
-                "format `{}` version {}: expected `{FORMAT}` version 1",
-                file.format, file.version
-            ),
-        ));
-    }
+    let file: File = crate::json_file::parse(name, text)?;
+    crate::json_file::check_format(name, &file.format, file.version, FORMAT)?;
     let mut out: Vec<Box<dyn Layer>> = Vec::new();
     for (i, e) in file.layers.iter().enumerate() {
         let at = |m: String| Error::parse(name, format!("layer {} (`{}`): {m}", i + 1, e.name));

@@ -11,19 +11,7 @@ use crate::model::{Model, Pose, VertexRef, ARTICULATORY_PARAMETERS};
 /// clamped to 0..15 mm), the tongue tip's position relative to the upper incisor tip (mm, +z
 /// forward, +y up), and four soft contacts in 0..1 (`exp(-distance / 1.5 mm)`, the lips'
 /// `exp(-aperture / 1 mm)`).
-pub const FEATURE_NAMES: [&str; 25] = [
-    "jaw_open",
-    "jaw_shift",
-    "jaw_thrust",
-    "lip_rounding",
-    "upper_lip_raise",
-    "lower_lip_depress",
-    "upper_lip_retract",
-    "lower_lip_retract",
-    "tongue_dorsum_raise",
-    "tongue_body_raise",
-    "tongue_tip_raise",
-    "tongue_tip_advance",
+pub const FEATURE_NAMES: [&str; 25] = with_articulatory([
     "lip_aperture_mm",
     "lip_width_mm",
     "lip_protrusion_mm",
@@ -37,7 +25,22 @@ pub const FEATURE_NAMES: [&str; 25] = [
     "tip_contact",
     "dorsum_contact",
     "labiodental",
-];
+]);
+
+/// The twelve articulatory parameter names ([`ARTICULATORY_PARAMETERS`]) followed by `rest`.
+const fn with_articulatory(rest: [&'static str; 13]) -> [&'static str; 25] {
+    let mut out = [""; 25];
+    let mut i = 0;
+    while i < 12 {
+        out[i] = ARTICULATORY_PARAMETERS[i];
+        i += 1;
+    }
+    while i < 25 {
+        out[i] = rest[i - 12];
+        i += 1;
+    }
+    out
+}
 
 /// Number of features.
 pub const FEATURE_COUNT: usize = FEATURE_NAMES.len();
