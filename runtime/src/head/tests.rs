@@ -1,6 +1,7 @@
 //! Tests of [`super::Head`].
 
 use super::*;
+use crate::render::RenderSettings;
 
 fn head() -> Head {
     Head::new(Model::default_head()).unwrap()
