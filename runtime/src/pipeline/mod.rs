@@ -13,12 +13,14 @@
 //! ```
 //!
 //! [`source`] is what gives parameters at `t`, [`layer`] what goes over it, [`driver`] the
-//! frame loop and the frame-count rule, [`output`] the staged outputs (temporary file beside
-//! the final one, renamed into place when complete; removed on failure or interruption).
+//! frame loop and the frame-count rule, [`live`] the live loop on the audio clock, [`output`]
+//! the staged outputs (temporary file beside the final one, renamed into place when complete;
+//! removed on failure or interruption).
 
 pub mod driver;
 pub mod layer;
 pub mod layer_file;
+pub mod live;
 pub mod output;
 pub mod source;
 
