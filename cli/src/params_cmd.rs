@@ -216,7 +216,7 @@ pub fn run(a: ParamsArgs) -> Result<()> {
         }
         track.push_frame(&frame)?;
     }
-    write_track(&track, &a.out, a.format.as_deref())?;
+    track.write_as(&a.out, a.format.as_deref())?;
     eprintln!(
         "wrote {} ({} frames at {} fps, {} columns; look-ahead {:.3} s)",
         a.out.display(),
@@ -266,55 +266,4 @@ fn panels(track: &Track, model: &Model, np: usize) -> Vec<Panel> {
             }
         })
         .collect()
-}
-
-fn write_track(track: &Track, path: &Path, format: Option<&str>) -> Result<()> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    let fmt = format
-        .map(str::to_ascii_lowercase)
-        .or(ext)
-        .unwrap_or_default();
-    let text = match fmt.as_str() {
-        "tsv" => track.to_tsv(),
-        "csv" => {
-            let mut s = format!("time,{}\n", track.names().join(","));
-            for i in 0..track.len() {
-                s.push_str(&format!("{:.6}", track.time(i)));
-                for v in track.frame(i) {
-                    s.push_str(&format!(",{v}"));
-                }
-                s.push('\n');
-            }
-            s
-        }
-        "json" => {
-            let frames: Vec<serde_json::Value> = (0..track.len())
-                .map(|i| {
-                    let vals: Vec<serde_json::Value> = track
-                        .frame(i)
-                        .iter()
-                        .map(|v| {
-                            serde_json::Number::from_f64(f64::from(*v))
-                                .map_or(serde_json::Value::Null, serde_json::Value::Number)
-                        })
-                        .collect();
-                    serde_json::json!({"time": track.time(i), "values": vals})
-                })
-                .collect();
-            let v = serde_json::json!({"rate_hz": track.rate(), "names": track.names(), "frames": frames});
-            serde_json::to_string_pretty(&v).unwrap_or_default()
-        }
-        other => {
-            return Err(Error::Invalid(format!(
-                "{}: unknown output format `{other}` (use .tsv, .csv or .json, or --format)",
-                path.display()
-            )))
-        }
-    };
-    talkinghead::pipeline::output::write_atomically(path, |p| {
-        std::fs::write(p, text).map_err(|e| Error::io(p, e))
-    })
 }

@@ -1,6 +1,8 @@
 //! Parameter trajectories: fixed-rate tracks of named values (the output of fitting, and an
-//! input the head can play instead of phonemes), their TSV files, resampling and slicing.
+//! input the head can play instead of phonemes), their TSV files (and CSV/JSON exports),
+//! resampling and slicing.
 
+mod formats;
 mod player;
 mod tsv;
 
