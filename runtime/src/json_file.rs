@@ -1,12 +1,21 @@
 //! The one way the library reads its JSON input files (mappings, layer files, event files, mood
-//! files): serde's errors with their line and column, and the file's `format` tag and `version`
-//! checked against what the reader accepts, each error naming the file.
+//! files, the import's mesh layouts and blendshape mappings): the text within the size limit
+//! (UTF-8 or UTF-16 with a byte-order mark), serde's errors with their line and column, and the
+//! file's `format` tag and `version` checked against what the reader accepts, each error naming
+//! the file.
 
 use std::path::Path;
 
 use serde::de::DeserializeOwned;
 
 use crate::error::{Error, Result};
+
+/// The text of the file at `path` (at most [`crate::limits::MAX_TEXT_FILE_BYTES`]; see
+/// [`crate::phoneme::read::decode_text`] for the encodings).
+pub(crate) fn read_text(path: &Path) -> Result<String> {
+    let bytes = crate::limits::read_text_file(path)?;
+    crate::phoneme::read::decode_text(&path.display().to_string(), &bytes)
+}
 
 /// Parses `text` as `T`; an error names `name`, the line and the column.
 pub(crate) fn parse<T: DeserializeOwned>(name: &Path, text: &str) -> Result<T> {

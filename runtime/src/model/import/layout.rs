@@ -10,6 +10,9 @@ use serde::Deserialize;
 use crate::error::{Error, Result};
 use crate::model::Material;
 
+/// The file's `format` tag (version 1).
+const FORMAT: &str = "talkinghead-mesh-layout";
+
 /// One mesh of a layout: a name, a material and inclusive `[first, last]` ranges (0-based) of
 /// OBJ faces and of OBJ vertices. The mesh holds the triangles of its faces, plus every
 /// triangle whose three vertices lie in its vertex ranges, and the vertices they use (a vertex
@@ -79,30 +82,16 @@ struct LayoutFile {
 impl MeshLayout {
     /// Reads a layout file.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = crate::limits::read_text_file(path)?;
-        let text = String::from_utf8(bytes)
-            .map_err(|e| Error::parse(path, format!("not UTF-8 text: {e}")))?;
+        let text = crate::json_file::read_text(path)?;
         Self::from_json(&text, &path.display().to_string())
     }
 
     /// Parses layout JSON; `source` names it in errors. Ranges must be ordered and must not
     /// overlap between meshes.
     pub fn from_json(text: &str, source: &str) -> Result<Self> {
-        let f: LayoutFile = serde_json::from_str(text).map_err(|e| {
-            Error::parse(
-                source,
-                format!("line {} column {}: {e}", e.line(), e.column()),
-            )
-        })?;
-        if f.format != "talkinghead-mesh-layout" || f.version != 1 {
-            return Err(Error::parse(
-                source,
-                format!(
-                    "format `{}` version {}, expected `talkinghead-mesh-layout` version 1",
-                    f.format, f.version
-                ),
-            ));
-        }
+        let name = Path::new(source);
+        let f: LayoutFile = crate::json_file::parse(name, text)?;
+        crate::json_file::check_format(name, &f.format, f.version, FORMAT)?;
         let mut meshes = Vec::new();
         let mut faces: Vec<([u32; 2], usize)> = Vec::new();
         let mut verts: Vec<([u32; 2], usize)> = Vec::new();

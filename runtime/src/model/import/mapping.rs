@@ -10,6 +10,9 @@ use serde::Deserialize;
 use crate::error::{Error, Result};
 use crate::model::{ParamGroup, Parameter};
 
+/// The file's `format` tag (version 1).
+const FORMAT: &str = "talkinghead-blendshape-mapping";
+
 /// The shipped mapping for ARKit blendshape names (`data/arkit-mapping.json`).
 pub const ARKIT_MAPPING_JSON: &str = include_str!("../../../../data/arkit-mapping.json");
 
@@ -115,39 +118,16 @@ impl BlendshapeMapping {
 
     /// Reads a mapping file.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = crate::limits::read_text_file(path)?;
-        let text = String::from_utf8(bytes)
-            .map_err(|e| Error::parse(path, format!("not UTF-8 text: {e}")))?;
+        let text = crate::json_file::read_text(path)?;
         Self::from_json(&text, &path.display().to_string())
     }
 
     /// Parses mapping JSON; `source` names it in errors. Parameter names are checked against
     /// the model later, by the import (which knows the full table).
     pub fn from_json(text: &str, source: &str) -> Result<Self> {
-        let f: MappingFile = serde_json::from_str(text).map_err(|e| {
-            Error::parse(
-                source,
-                format!("line {} column {}: {e}", e.line(), e.column()),
-            )
-        })?;
-        if f.format != "talkinghead-blendshape-mapping" {
-            return Err(Error::parse(
-                source,
-                format!(
-                    "format is `{}`, expected `talkinghead-blendshape-mapping`",
-                    f.format
-                ),
-            ));
-        }
-        if f.version != 1 {
-            return Err(Error::parse(
-                source,
-                format!(
-                    "version {} is not supported (this runtime reads version 1)",
-                    f.version
-                ),
-            ));
-        }
+        let name = Path::new(source);
+        let f: MappingFile = crate::json_file::parse(name, text)?;
+        crate::json_file::check_format(name, &f.format, f.version, FORMAT)?;
         let mut extra_parameters = Vec::new();
         for (i, p) in f.parameters.iter().enumerate() {
             let param = Parameter {

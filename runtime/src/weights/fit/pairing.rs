@@ -8,6 +8,7 @@ use nalgebra::Matrix3;
 
 use super::FitOptions;
 use crate::error::{Error, Result};
+use crate::model::import::MeshLayout;
 use crate::model::obj::read_obj;
 use crate::model::Model;
 
@@ -111,14 +112,15 @@ pub fn pair_ict(model: &Model, ict_dir: &Path, layout: &Path, o: &FitOptions) ->
         .ok_or_else(|| Error::Invalid("the model has no `skin` mesh".into()))?;
     let rest = model.rest_pose();
     let neutral = read_obj(&ict_dir.join("generic_neutral_mesh.obj.xz"))?;
-    let layout_text = std::fs::read_to_string(layout).map_err(|e| Error::io(layout, e))?;
-    let layout_json: serde_json::Value = serde_json::from_str(&layout_text)
-        .map_err(|e| Error::parse(layout, format!("line {}: {e}", e.line())))?;
+    let layout_file = MeshLayout::read(layout)?;
     let mut src = Vec::new();
     let mut dst = Vec::new();
     for name in ALIGN_LANDMARKS {
-        let i = layout_json["landmarks"][name]
-            .as_u64()
+        let i = layout_file
+            .landmarks
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
             .ok_or_else(|| Error::parse(layout, format!("no landmark `{name}`")))?;
         let p = *neutral
             .positions
