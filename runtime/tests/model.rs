@@ -238,6 +238,63 @@ fn lips_close_and_open() {
     assert!(lm(m, &round, "upper_lip_outer_mid").z > lm(m, &rest, "upper_lip_outer_mid").z + 5.0);
 }
 
+/// Real speakers' outer-lip distance (the UL–LL coils on the vermilion) is smallest in the
+/// bilabial closure, in rounding (/w u/) and in /f v/ (docs/coarticulation.md, "Lip geometry"):
+/// the model's UL–LL landmarks must come closer with rounding and with `lower_lip_retract`, and
+/// the skin's front midline must keep its rows in order (no fold).
+#[test]
+fn rounding_and_the_labiodental_bring_the_outer_lips_together() {
+    let m = head();
+    let ul_ll =
+        |p: &Pose| (lm(m, p, "upper_lip_outer_mid") - lm(m, p, "lower_lip_outer_mid")).length();
+    for jaw in ["jaw_open=0", "jaw_open=0.3"] {
+        let plain = ul_ll(&pose_with(m, &[jaw]));
+        let round = ul_ll(&pose_with(m, &[jaw, "lip_rounding=1"]));
+        assert!(
+            round < plain - 1.5,
+            "{jaw}: UL–LL {round} mm rounded, {plain} mm spread"
+        );
+    }
+    for jaw in ["jaw_open=0", "jaw_open=0.02"] {
+        let plain = ul_ll(&pose_with(m, &[jaw]));
+        let f = ul_ll(&pose_with(m, &[jaw, "lower_lip_retract=1"]));
+        assert!(
+            f < plain - 0.5,
+            "{jaw}: UL–LL {f} mm at /f/, {plain} mm at rest"
+        );
+    }
+    // The front midline column, from the nose to the chin: deformed heights keep the rest order
+    // on each lip (the slit rows are where the two lips meet).
+    let skin = m.mesh_index("skin").unwrap();
+    let rest = &m.meshes[skin].positions;
+    let mut column: Vec<usize> = (0..rest.len())
+        .filter(|&i| rest[i].x.abs() < 0.01 && rest[i].z > 0.0 && rest[i].y.abs() < 25.0)
+        .collect();
+    column.sort_by(|&a, &b| rest[a].y.total_cmp(&rest[b].y));
+    assert!(column.len() > 20, "{} midline vertices", column.len());
+    for s in [
+        &["lip_rounding=1"][..],
+        &["lower_lip_retract=1"],
+        &["lip_rounding=1", "lower_lip_retract=1", "jaw_open=0.3"],
+    ] {
+        let p = pose_with(m, s);
+        for w in column.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if (rest[a].y < 0.0) != (rest[b].y < 0.0) || rest[a].y == rest[b].y {
+                continue;
+            }
+            assert!(
+                p.positions[skin][b].y > p.positions[skin][a].y,
+                "{s:?}: the midline rows at rest y {} and {} swap (y {} and {})",
+                rest[a].y,
+                rest[b].y,
+                p.positions[skin][a].y,
+                p.positions[skin][b].y
+            );
+        }
+    }
+}
+
 #[test]
 fn lower_lip_reaches_the_upper_incisors() {
     let m = head();
@@ -1131,5 +1188,29 @@ fn the_expression_rig_is_an_exact_no_op_at_zero() {
         m.deform(&params, &mut a);
         bare.deform(&params, &mut b);
         assert!(a.positions == b.positions, "{params:?}: positions differ");
+    }
+}
+
+#[test]
+#[ignore]
+fn zz_probe_lips() {
+    let m = head();
+    for s in [
+        &[][..],
+        &["lip_rounding=1"],
+        &["lower_lip_retract=1"],
+        &["jaw_open=0.3"],
+        &["lip_rounding=1", "jaw_open=0.3"],
+        &["lip_rounding=1", "jaw_open=0.1"],
+    ] {
+        let p = pose_with(m, s);
+        let g = |n| lm(m, &p, n);
+        let (ul, ll) = (g("upper_lip_outer_mid"), g("lower_lip_outer_mid"));
+        println!(
+            "{s:?}: UL {ul:.2} LL {ll:.2} |UL-LL| {:.2} inner U {:.2} L {:.2}",
+            (ul - ll).length(),
+            g("upper_lip_inner_mid"),
+            g("lower_lip_inner_mid"),
+        );
     }
 }

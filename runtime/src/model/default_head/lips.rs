@@ -58,10 +58,22 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
     let across = (1.0 - (ax / (w + 8.0)).powi(2)).max(0.0); // 1 mid-lip, 0 beyond the corners
     match param {
         "lip_rounding" => {
-            // Protrude and narrow the mouth; the lips stay together (the jaw opens them).
+            // The orbicularis oris is a sphincter: it protrudes the lips and draws them towards
+            // the mouth's centre, narrowing the mouth and bringing the vermilion of both lips
+            // towards the slit (rounded vowels have the smaller lip opening; docs/coarticulation.md
+            // "Lip geometry"). The slit itself stays where it is, so closed lips stay closed and
+            // never cross; the jaw opens them.
             let protrude = 8.0 * region * (0.35 + 0.65 * across);
             let narrow = -0.38 * p.x * region;
-            Vec3::new(narrow, 0.0, protrude)
+            let h = p.y.abs();
+            let toward_slit = if side == 0.0 {
+                0.0
+            } else {
+                // Linear in the height from the slit (slope 0.27 < 1: rows keep their order),
+                // 1.2 mm at the vermilion's most forward point, none above the lip.
+                1.2 * (h / 4.5).min(1.0) * (1.0 - smoothstep(4.5, 14.0, h)) * region * across
+            };
+            Vec3::new(narrow, -side.signum() * toward_slit, protrude)
         }
         "upper_lip_raise" => {
             let f = upper
@@ -85,12 +97,18 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
             Vec3::new(0.0, -0.8, -4.0) * f
         }
         "lower_lip_retract" => {
-            let f = lower
-                * (-(ax / 22.0).powf(2.5)).exp()
-                * (1.0 - smoothstep(3.0, 18.0, -p.y))
-                * smoothstep(-40.0, -5.0, p.z);
-            // Back and a little down, under the upper lip, to the upper incisors' edge.
-            Vec3::new(0.0, -1.2, -9.3) * f
+            // Labiodental: the lower lip is drawn up and back until its inner edge meets the
+            // upper incisors' edge. The inner edge goes back 9.3 mm (to the incisal edge, which
+            // lies 1.5 mm below the slit and 10 mm behind it); the vermilion below it goes back
+            // less and rises, so the lip's outer face comes up under the upper lip and the
+            // outer-lip distance (UL–LL) is smaller than at rest, as in real /f v/.
+            let d = (-p.y).max(0.0);
+            // Linear up to the vermilion's most forward point (the row order is kept: the rise
+            // grows by 0.84 mm per mm of depth), then fading out over the chin.
+            let a = (d / 4.5).min(1.0);
+            let fade = 1.0 - smoothstep(4.5, 18.0, d);
+            let f = lower * (-(ax / 22.0).powf(2.5)).exp() * fade * smoothstep(-40.0, -5.0, p.z);
+            Vec3::new(0.0, -1.2 + 3.8 * a, -9.3 + 6.0 * a) * f
         }
         _ => Vec3::ZERO,
     }
