@@ -299,7 +299,8 @@ fn rounding_and_the_labiodental_bring_the_outer_lips_together() {
 fn lower_lip_reaches_the_upper_incisors() {
     let m = head();
     let ut = m.mesh_index("upper_teeth").unwrap();
-    for jaw in ["jaw_open=0", "jaw_open=0.02"] {
+    // Up to the labiodental constraint's jaw bound (coart::default): the lip makes the contact.
+    for jaw in ["jaw_open=0", "jaw_open=0.02", "jaw_open=0.08"] {
         let p = pose_with(m, &["lower_lip_retract=1", jaw]);
         let lip = lm(m, &p, "lower_lip_inner_mid");
         let d = signed_distance(lip, &p.positions[ut], &m.meshes[ut].triangles, |_| true).unwrap();
@@ -1199,6 +1200,7 @@ fn zz_probe_lips() {
         &[][..],
         &["lip_rounding=1"],
         &["lower_lip_retract=1"],
+        &["lower_lip_retract=1", "jaw_open=0.08"],
         &["jaw_open=0.3"],
         &["lip_rounding=1", "jaw_open=0.3"],
         &["lip_rounding=1", "jaw_open=0.1"],

@@ -170,7 +170,11 @@ fn consonant(place: Place, manner: Manner) -> Entry {
             e.set(LLRET, 0.0, MEDIUM);
         }
         Labiodental => {
-            e.set(JAW, 0.02, s);
+            // The jaw is highest in coronals, /s ʃ/ above all (Lee, Beckman & Jackson 1994);
+            // in labials it is coarticulated with the neighbouring vowels (Jun, Lee, Beckman &
+            // de Jong 1991): a lower target than /s/'s and the consonants' jaw dominance, while
+            // the lower lip makes the contact (the labiodental constraint bounds the jaw).
+            e.set(JAW, 0.06, CONSONANT_JAW);
             e.set(LLRET, 1.0, s);
             e.set(LLD, 0.0, s);
             e.set(ULR, 0.25, MEDIUM);
@@ -332,7 +336,9 @@ fn constraints() -> Vec<Constraint> {
             class: Vec::new(),
             ramp_s: 0.03,
             params: bounds(&[
-                ("jaw_open", max(0.02)),
+                // The most open jaw at which the default head's lower lip still reaches the
+                // upper incisors' edge (model::default_head::lips).
+                ("jaw_open", max(0.08)),
                 ("lower_lip_retract", min(1.0)),
                 ("lower_lip_depress", value(0.0)),
             ]),

@@ -98,17 +98,20 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
         }
         "lower_lip_retract" => {
             // Labiodental: the lower lip is drawn up and back until its inner edge meets the
-            // upper incisors' edge. The inner edge goes back 9.3 mm (to the incisal edge, which
-            // lies 1.5 mm below the slit and 10 mm behind it); the vermilion below it goes back
-            // less and rises, so the lip's outer face comes up under the upper lip and the
-            // outer-lip distance (UL–LL) is smaller than at rest, as in real /f v/.
+            // upper incisors' edge. The inner edge goes back 9.3 mm and up 1.3 mm over the
+            // incisal edge (which lies 1.5 mm below the slit and 10 mm behind it), so the contact
+            // holds with the jaw up to 0.08 open: the lip, not the jaw, makes the constriction
+            // (lip–jaw motor equivalence), and the jaw stays free to follow the vowels. The
+            // vermilion below the edge goes back less and rises, so the lip's outer face comes
+            // up under the upper lip and the outer-lip distance (UL–LL) is smaller than at rest,
+            // as in real /f v/.
             let d = (-p.y).max(0.0);
             // Linear up to the vermilion's most forward point (the row order is kept: the rise
-            // grows by 0.84 mm per mm of depth), then fading out over the chin.
+            // grows by 0.62 mm per mm of depth), then fading out over the chin.
             let a = (d / 4.5).min(1.0);
             let fade = 1.0 - smoothstep(4.5, 18.0, d);
             let f = lower * (-(ax / 22.0).powf(2.5)).exp() * fade * smoothstep(-40.0, -5.0, p.z);
-            Vec3::new(0.0, -1.2 + 3.8 * a, -9.3 + 6.0 * a) * f
+            Vec3::new(0.0, -0.2 + 2.8 * a, -9.3 + 6.0 * a) * f
         }
         _ => Vec3::ZERO,
     }
