@@ -42,35 +42,53 @@ struct RingSpec {
     palate: bool,
 }
 
-/// Builds the cavity from the skin's slit. `upper` and `lower` run from the right corner to the
-/// left corner and share their end vertices.
-pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
-    // The loop: the upper edge right→left, then the lower edge left→right without the corners.
-    let mut loop_src: Vec<u32> = upper.to_vec();
-    loop_src.extend(lower[1..lower.len() - 1].iter().rev());
-    let n_up = upper.len();
-    let m = loop_src.len();
-    let corner_x = skin_pos[upper[0] as usize]
-        .x
-        .abs()
-        .max(skin_pos[upper[n_up - 1] as usize].x.abs());
-    // Loop coordinates: c in [−1, 1] across, and whether the point is on the upper half.
-    let coords: Vec<(f32, bool)> = loop_src
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| {
-            let c = (skin_pos[v as usize].x / corner_x).clamp(-1.0, 1.0);
-            (c, k < n_up)
-        })
-        .collect();
+const LIPC: [f32; 3] = [0.55, 0.2, 0.2];
+const MUCOSA: [f32; 3] = [0.62, 0.26, 0.27];
+const GUM: [f32; 3] = [0.78, 0.40, 0.42];
+const PALATE: [f32; 3] = [0.72, 0.40, 0.40];
+const FLOOR: [f32; 3] = [0.60, 0.26, 0.28];
+const PHARYNX: [f32; 3] = [0.45, 0.14, 0.16];
 
-    let lipc = [0.55, 0.2, 0.2];
-    let mucosa = [0.62, 0.26, 0.27];
-    let gum = [0.78, 0.40, 0.42];
-    let palatec = [0.72, 0.40, 0.40];
-    let floor = [0.60, 0.26, 0.28];
-    let phar = [0.45, 0.14, 0.16];
-    let y = Vec3::Y;
+/// The ring after the last oral one (the mouth's floor ends there).
+const LAST_ORAL: usize = 10;
+
+/// The slit as one loop: the upper edge right→left, then the lower edge left→right without the
+/// corners; with each point's coordinate across (c in [−1, 1]) and whether it is on the upper
+/// half.
+struct SlitLoop {
+    vertices: Vec<u32>,
+    coords: Vec<(f32, bool)>,
+    n_up: usize,
+}
+
+impl SlitLoop {
+    fn new(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> SlitLoop {
+        let mut vertices: Vec<u32> = upper.to_vec();
+        vertices.extend(lower[1..lower.len() - 1].iter().rev());
+        let n_up = upper.len();
+        let corner_x = skin_pos[upper[0] as usize]
+            .x
+            .abs()
+            .max(skin_pos[upper[n_up - 1] as usize].x.abs());
+        let coords = vertices
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| {
+                let c = (skin_pos[v as usize].x / corner_x).clamp(-1.0, 1.0);
+                (c, k < n_up)
+            })
+            .collect();
+        SlitLoop {
+            vertices,
+            coords,
+            n_up,
+        }
+    }
+}
+
+/// The rings behind the slit: along the lips, over the vestibules, under the palate, then the
+/// bend into the pharynx.
+fn ring_specs() -> Vec<RingSpec> {
     let r = |z: f32,
              yc: f32,
              w: f32,
@@ -82,7 +100,7 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
              lip: f32,
              palate: bool| RingSpec {
         centre: Vec3::new(0.0, yc, z),
-        up: y,
+        up: Vec3::Y,
         half_width: w,
         top,
         bottom,
@@ -92,6 +110,7 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
         lip,
         palate,
     };
+    let (lipc, mucosa, gum, palatec, floor) = (LIPC, MUCOSA, GUM, PALATE, FLOOR);
     let mut specs = vec![
         r(7.5, 0.0, 24.0, 2.5, 2.5, 9.0, lipc, lipc, 0.7, false),
         r(6.5, 0.0, 26.0, 8.0, 7.0, 12.0, mucosa, mucosa, 0.35, false),
@@ -131,42 +150,69 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
             top: half,
             bottom: half,
             arch: 0.0,
-            colour_top: phar,
-            colour_bottom: if k < 3 { floor } else { phar },
+            colour_top: PHARYNX,
+            colour_bottom: if k < 3 { FLOOR } else { PHARYNX },
             lip: 0.0,
             palate: false,
         });
     }
+    specs
+}
 
-    let mut positions: Vec<Vec3> = loop_src.iter().map(|&v| skin_pos[v as usize]).collect();
-    let mut colours = vec![lipc; m];
-    let mut jaw = Vec::new();
-    let mut lip_side = Vec::new();
-    let mut palate = Vec::new();
-    let mut skin_twin: Vec<Option<u32>> = loop_src.iter().map(|&v| Some(v)).collect();
-    let lower_weight = |c: f32| 0.5 + 0.5 * smoothstep(0.0, 0.45, (1.0 - c * c).max(0.0).sqrt());
-    for &(c, up) in &coords {
-        jaw.push(if up {
-            if c.abs() >= 0.999 {
-                0.5
-            } else {
-                0.0
-            }
-        } else {
-            lower_weight(c)
-        });
-        lip_side.push(if c.abs() >= 0.999 {
-            0.0
-        } else if up {
-            1.0
-        } else {
-            -1.0
-        });
+/// Jaw weight of the lower half at coordinate `c` across: full at the midline, half at the
+/// corners (as the lower lip's skin).
+fn lower_weight(c: f32) -> f32 {
+    0.5 + 0.5 * smoothstep(0.0, 0.45, (1.0 - c * c).max(0.0).sqrt())
+}
+
+/// The cavity's vertices and their metadata while they are laid out ring by ring.
+struct Layout {
+    positions: Vec<Vec3>,
+    colours: Vec<[f32; 3]>,
+    jaw: Vec<f32>,
+    lip_side: Vec<f32>,
+    palate: Vec<u32>,
+    skin_twin: Vec<Option<u32>>,
+}
+
+impl Layout {
+    /// Ring 0: the skin's slit vertices themselves.
+    fn slit(skin_pos: &[Vec3], slit: &SlitLoop) -> Layout {
+        let (jaw, lip_side) = slit
+            .coords
+            .iter()
+            .map(|&(c, up)| {
+                let corner = c.abs() >= 0.999;
+                let jaw = match (up, corner) {
+                    (true, true) => 0.5,
+                    (true, false) => 0.0,
+                    (false, _) => lower_weight(c),
+                };
+                let side = match (corner, up) {
+                    (true, _) => 0.0,
+                    (false, true) => 1.0,
+                    (false, false) => -1.0,
+                };
+                (jaw, side)
+            })
+            .unzip();
+        Layout {
+            positions: slit
+                .vertices
+                .iter()
+                .map(|&v| skin_pos[v as usize])
+                .collect(),
+            colours: vec![LIPC; slit.vertices.len()],
+            jaw,
+            lip_side,
+            palate: Vec::new(),
+            skin_twin: slit.vertices.iter().map(|&v| Some(v)).collect(),
+        }
     }
-    for (d, s) in specs.iter().enumerate() {
-        let depth = d + 1;
-        let last_oral = 10;
-        for (k, &(c, up)) in coords.iter().enumerate() {
+
+    /// Ring `depth` (from 1) of `spec`.
+    fn ring(&mut self, skin_pos: &[Vec3], slit: &SlitLoop, depth: usize, s: &RingSpec) {
+        for (k, &(c, up)) in slit.coords.iter().enumerate() {
             let sdir = (1.0 - c * c).max(0.0).sqrt();
             let v = if up {
                 s.top * sdir.powf(0.55)
@@ -177,61 +223,83 @@ pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
             let mut p = s.centre + Vec3::X * x + s.up * v;
             if depth <= 3 {
                 // Follow the lips' curve: start from the slit point and move inwards.
-                let slit = skin_pos[loop_src[k] as usize];
-                p.z = slit.z - (7.5 - s.centre.z) - s.arch * 0.15 * c * c;
+                let slit_point = skin_pos[slit.vertices[k] as usize];
+                p.z = slit_point.z - (7.5 - s.centre.z) - s.arch * 0.15 * c * c;
             } else {
                 p.z -= s.arch * c * c;
             }
-            positions.push(p);
-            colours.push(if up { s.colour_top } else { s.colour_bottom });
+            self.positions.push(p);
+            self.colours
+                .push(if up { s.colour_top } else { s.colour_bottom });
             // The back of the floor and the pharynx's front wall follow the jaw as little as the
             // tongue's root does, and less and less going down.
             let back = 0.45
-                + 0.55 * (1.0 - smoothstep((last_oral - 2) as f32, last_oral as f32, depth as f32));
-            let down = 1.0 - smoothstep(last_oral as f32, (last_oral + 5) as f32, depth as f32);
+                + 0.55 * (1.0 - smoothstep((LAST_ORAL - 2) as f32, LAST_ORAL as f32, depth as f32));
+            let down = 1.0 - smoothstep(LAST_ORAL as f32, (LAST_ORAL + 5) as f32, depth as f32);
             let w = if up {
                 0.0
             } else {
                 lower_weight(c) * back * down
             };
-            jaw.push(w);
-            lip_side.push(if up { s.lip } else { -s.lip });
-            skin_twin.push(None);
+            self.jaw.push(w);
+            self.lip_side.push(if up { s.lip } else { -s.lip });
+            self.skin_twin.push(None);
             if s.palate && up && sdir > 0.25 {
-                palate.push((positions.len() - 1) as u32);
+                self.palate.push((self.positions.len() - 1) as u32);
             }
         }
     }
-    let rings = specs.len() + 1;
-    let mut tris = Vec::new();
-    ring_bands(&mut tris, 0, m, rings, false);
-    let last: Vec<u32> = ((rings - 1) * m..rings * m).map(|i| i as u32).collect();
-    let centre =
-        last.iter().map(|&i| positions[i as usize]).sum::<Vec3>() / m as f32 - Vec3::Y * 4.0;
-    let apex = positions.len() as u32;
-    positions.push(centre);
-    colours.push(phar);
-    jaw.push(0.0);
-    lip_side.push(0.0);
-    skin_twin.push(None);
-    fan(&mut tris, apex, &last, false);
-    // Orient so that normals face the air inside the mouth: a triangle on the floor of ring 6
-    // must face up.
-    let probe = tris[(6 * m + n_up + (m - n_up) / 2) * 2];
-    let [a, b, cc] = probe.map(|i| positions[i as usize]);
-    if (b - a).cross(cc - a).y < 0.0 {
-        for t in &mut tris {
-            t.swap(1, 2);
+
+    /// Joins the rings into bands, closes the last ring with a fan and orients the triangles so
+    /// that their normals face the air inside the mouth.
+    fn close(&mut self, rings: usize, m: usize, n_up: usize) -> Vec<[u32; 3]> {
+        let mut tris = Vec::new();
+        ring_bands(&mut tris, 0, m, rings, false);
+        let last: Vec<u32> = ((rings - 1) * m..rings * m).map(|i| i as u32).collect();
+        let centre = last
+            .iter()
+            .map(|&i| self.positions[i as usize])
+            .sum::<Vec3>()
+            / m as f32
+            - Vec3::Y * 4.0;
+        let apex = self.positions.len() as u32;
+        self.positions.push(centre);
+        self.colours.push(PHARYNX);
+        self.jaw.push(0.0);
+        self.lip_side.push(0.0);
+        self.skin_twin.push(None);
+        fan(&mut tris, apex, &last, false);
+        // A triangle on the floor of ring 6 must face up.
+        let probe = tris[(6 * m + n_up + (m - n_up) / 2) * 2];
+        let [a, b, cc] = probe.map(|i| self.positions[i as usize]);
+        if (b - a).cross(cc - a).y < 0.0 {
+            for t in &mut tris {
+                t.swap(1, 2);
+            }
         }
+        tris
     }
-    let mut mesh = Mesh::new("cavity", Material::Cavity, positions, tris);
-    mesh.colors = colours;
+}
+
+/// Builds the cavity from the skin's slit. `upper` and `lower` run from the right corner to the
+/// left corner and share their end vertices.
+pub fn build(skin_pos: &[Vec3], upper: &[u32], lower: &[u32]) -> Cavity {
+    let slit = SlitLoop::new(skin_pos, upper, lower);
+    let m = slit.vertices.len();
+    let specs = ring_specs();
+    let mut layout = Layout::slit(skin_pos, &slit);
+    for (d, s) in specs.iter().enumerate() {
+        layout.ring(skin_pos, &slit, d + 1, s);
+    }
+    let tris = layout.close(specs.len() + 1, m, slit.n_up);
+    let mut mesh = Mesh::new("cavity", Material::Cavity, layout.positions, tris);
+    mesh.colors = layout.colours;
     Cavity {
         mesh,
-        jaw_weight: jaw,
-        lip_side,
-        palate,
-        skin_twin,
+        jaw_weight: layout.jaw,
+        lip_side: layout.lip_side,
+        palate: layout.palate,
+        skin_twin: layout.skin_twin,
         ring_len: m,
     }
 }
