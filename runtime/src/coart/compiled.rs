@@ -5,6 +5,7 @@
 use std::collections::HashMap;
 
 use super::mapping::{Mapping, MAX_HOLD_S};
+use crate::error::{Error, Result};
 use crate::phoneme::inventory::{self, feature_distance, Features, PAUSE};
 use crate::phoneme::Segment;
 
@@ -433,13 +434,22 @@ pub(crate) struct ParamMap {
 }
 
 impl ParamMap {
-    pub fn new(mapping: &Mapping, names: &[&str], neutral: Vec<f32>) -> ParamMap {
+    /// The map from `mapping`'s parameters to the output `names` (with `neutral` values for
+    /// the ones the mapping lacks), after checking the mapping and that there is one neutral
+    /// value per name.
+    pub fn new(mapping: &Mapping, names: &[&str], neutral: Vec<f32>) -> Result<ParamMap> {
+        mapping.validate().map_err(Error::Invalid)?;
+        if names.len() != neutral.len() {
+            return Err(Error::Invalid(
+                "one neutral value per parameter is needed".into(),
+            ));
+        }
         let to_out = mapping
             .parameters
             .iter()
             .map(|p| names.iter().position(|n| n == p))
             .collect();
-        ParamMap { to_out, neutral }
+        Ok(ParamMap { to_out, neutral })
     }
 
     /// The mapping-order values of `out` (model order) into `frame`, for the parameters the

@@ -4,7 +4,7 @@ use std::collections::HashMap;
 
 use super::compiled::{Compiled, Fallback, ParamMap, Seg};
 use super::mapping::{Mapping, MAX_PARAMETERS};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::Model;
 use crate::phoneme::Timeline;
 
@@ -34,12 +34,7 @@ impl Evaluator {
     /// An evaluator writing frames over `names` (with `neutral` values for parameters the
     /// mapping lacks).
     pub fn for_parameters(mapping: &Mapping, names: &[&str], neutral: Vec<f32>) -> Result<Self> {
-        mapping.validate().map_err(Error::Invalid)?;
-        if names.len() != neutral.len() {
-            return Err(Error::Invalid(
-                "one neutral value per parameter is needed".into(),
-            ));
-        }
+        let map = ParamMap::new(mapping, names, neutral)?;
         let unmapped = mapping
             .parameters
             .iter()
@@ -48,7 +43,7 @@ impl Evaluator {
             .collect();
         Ok(Evaluator {
             compiled: Compiled::new(mapping),
-            map: ParamMap::new(mapping, names, neutral),
+            map,
             segs: Vec::new(),
             end: 0.0,
             fallbacks: Vec::new(),

@@ -21,7 +21,7 @@ use std::collections::HashMap;
 
 use super::compiled::{Compiled, Fallback, ParamMap, Seg};
 use super::mapping::{Mapping, MAX_PARAMETERS};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::Model;
 use crate::phoneme::timeline::{push_segment, Rejected};
 use crate::phoneme::{Segment, PAUSE};
@@ -58,15 +58,10 @@ impl Stream {
 
     /// A stream writing frames over `names` (see [`super::Evaluator::for_parameters`]).
     pub fn for_parameters(mapping: &Mapping, names: &[&str], neutral: Vec<f32>) -> Result<Self> {
-        mapping.validate().map_err(Error::Invalid)?;
-        if names.len() != neutral.len() {
-            return Err(Error::Invalid(
-                "one neutral value per parameter is needed".into(),
-            ));
-        }
+        let map = ParamMap::new(mapping, names, neutral)?;
         Ok(Stream {
             compiled: Compiled::new(mapping),
-            map: ParamMap::new(mapping, names, neutral),
+            map,
             segs: Vec::new(),
             n_final: 0,
             tail: Vec::new(),

@@ -190,24 +190,9 @@ pub fn build() -> Model {
                 )
             })
             .collect();
-        let cav_d: Vec<Vec3> = (0..cavity.mesh.positions.len())
-            .map(|i| match cavity.skin_twin[i] {
-                Some(s) => skin_d[s as usize],
-                None => {
-                    let ls = cavity.lip_side[i];
-                    if ls == 0.0 {
-                        Vec3::ZERO
-                    } else {
-                        // Inner lip rings move like the slit point in front of them, less and
-                        // less deep inside.
-                        let ring_pos = i % cavity.ring_len;
-                        let twin = cavity.skin_twin[ring_pos].expect("ring 0 has twins");
-                        lips::lip_delta(param, skin.mesh.positions[twin as usize], ls.signum())
-                            * ls.abs()
-                    }
-                }
-            })
-            .collect();
+        let cav_d = cavity_field(&cavity, &skin_d, |twin, side| {
+            lips::lip_delta(param, skin.mesh.positions[twin as usize], side)
+        });
         displacements.push(sparse(&format!("{name}_skin"), p, SKIN, &skin_d));
         displacements.push(sparse(&format!("{name}_cavity"), p, CAVITY, &cav_d));
     }
@@ -351,20 +336,7 @@ pub fn build() -> Model {
             .zip(&skin_normals)
             .map(|(&p, &n)| expression::skin_delta(name, p, n))
             .collect();
-        let cav_d: Vec<Vec3> = (0..cavity.mesh.positions.len())
-            .map(|i| match cavity.skin_twin[i] {
-                Some(s) => skin_d[s as usize],
-                None => {
-                    let ls = cavity.lip_side[i];
-                    if ls == 0.0 {
-                        Vec3::ZERO
-                    } else {
-                        let twin = cavity.skin_twin[i % cavity.ring_len].expect("ring 0 has twins");
-                        skin_d[twin as usize] * ls.abs()
-                    }
-                }
-            })
-            .collect();
+        let cav_d = cavity_field(&cavity, &skin_d, |twin, _| skin_d[twin as usize]);
         displacements.push(sparse(&format!("{name}_skin"), pi(param), SKIN, &skin_d));
         displacements.push(sparse(&format!("{name}_cavity"), pi(param), CAVITY, &cav_d));
     }
@@ -510,6 +482,31 @@ pub fn build() -> Model {
 /// Displacements smaller than this (millimetres per unit) are left out of the sparse fields:
 /// invisible, and they would make every deformer touch the whole head.
 const SPARSE_MM: f32 = 0.005;
+
+/// A skin field carried onto the cavity: ring 0 (the slit) moves with its skin twin; the inner
+/// lip rings move like the slit point in front of them, less and less deep inside (`lip_side`),
+/// by `ring(twin, side)` for that slit point on the ring's lip side (+1 upper, −1 lower); the
+/// rest of the cavity stays.
+fn cavity_field(
+    cavity: &cavity::Cavity,
+    skin_d: &[Vec3],
+    ring: impl Fn(u32, f32) -> Vec3,
+) -> Vec<Vec3> {
+    (0..cavity.mesh.positions.len())
+        .map(|i| match cavity.skin_twin[i] {
+            Some(s) => skin_d[s as usize],
+            None => {
+                let ls = cavity.lip_side[i];
+                if ls == 0.0 {
+                    Vec3::ZERO
+                } else {
+                    let twin = cavity.skin_twin[i % cavity.ring_len].expect("ring 0 has twins");
+                    ring(twin, ls.signum()) * ls.abs()
+                }
+            }
+        })
+        .collect()
+}
 
 /// A sparse displacement field from a dense per-vertex list (negligible deltas dropped).
 fn sparse(name: &str, param: usize, mesh: usize, dense: &[Vec3]) -> DisplacementField {
