@@ -247,20 +247,18 @@ fn rounding_and_the_labiodental_bring_the_outer_lips_together() {
     let m = head();
     let ul_ll =
         |p: &Pose| (lm(m, p, "upper_lip_outer_mid") - lm(m, p, "lower_lip_outer_mid")).length();
-    for jaw in ["jaw_open=0", "jaw_open=0.3"] {
+    // (gesture, jaw, by how much at least UL–LL shrinks, mm)
+    for (gesture, jaw, less) in [
+        ("lip_rounding=1", "jaw_open=0", 1.5),
+        ("lip_rounding=1", "jaw_open=0.3", 1.5),
+        ("lower_lip_retract=1", "jaw_open=0", 0.5),
+        ("lower_lip_retract=1", "jaw_open=0.02", 0.5),
+    ] {
         let plain = ul_ll(&pose_with(m, &[jaw]));
-        let round = ul_ll(&pose_with(m, &[jaw, "lip_rounding=1"]));
+        let moved = ul_ll(&pose_with(m, &[jaw, gesture]));
         assert!(
-            round < plain - 1.5,
-            "{jaw}: UL–LL {round} mm rounded, {plain} mm spread"
-        );
-    }
-    for jaw in ["jaw_open=0", "jaw_open=0.02"] {
-        let plain = ul_ll(&pose_with(m, &[jaw]));
-        let f = ul_ll(&pose_with(m, &[jaw, "lower_lip_retract=1"]));
-        assert!(
-            f < plain - 0.5,
-            "{jaw}: UL–LL {f} mm at /f/, {plain} mm at rest"
+            moved < plain - less,
+            "{gesture} {jaw}: UL–LL {moved} mm, {plain} mm without"
         );
     }
     // The front midline column, from the nose to the chin: deformed heights keep the rest order
