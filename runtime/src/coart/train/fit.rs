@@ -47,6 +47,15 @@ pub(super) fn fit_parameter(
     problem.store(&x, mapping);
 }
 
+/// One segment's dominance term at a frame (see `Problem::eval`).
+struct Term {
+    slot: usize,
+    side: usize,
+    theta: f64,
+    dist: f64,
+    d: f64,
+}
+
 impl<'a> Problem<'a> {
     /// The slots and the initial unknowns (the compiled mapping's values).
     fn new(
@@ -131,6 +140,27 @@ impl<'a> Problem<'a> {
             (self.nx, self.rest_slot, self.floor, self.lead, self.reg);
         let under = |s: &Seg| self.under(s);
         let active = |i: usize| self.active(i);
+        // A segment's dominance at time t (None where its gate is shut): its slot, the side of
+        // its θ unknown (2 before the centre, 3 after), θ, |Δt|^c and the dominance itself.
+        let term = |s: &Seg, t: f64| -> Option<Term> {
+            let gate = f64::from(compiled.gate(s, t));
+            if gate <= 0.0 {
+                return None;
+            }
+            let slot = slot_of[&s.phone];
+            let dt = t - s.centre + lead;
+            let side = if dt < 0.0 { 2 } else { 3 };
+            let theta = x[4 * slot + side].exp();
+            let dist = dt.abs().powf(expo[slot]);
+            let d = gate * (x[4 * slot + 1] - theta * dist).exp();
+            Some(Term {
+                slot,
+                side,
+                theta,
+                dist,
+                d,
+            })
+        };
         let mut cost = 0.0;
         let mut row = vec![0.0f64; nx];
         let mut touched: Vec<usize> = Vec::new();
@@ -149,21 +179,12 @@ impl<'a> Problem<'a> {
             let mut num = floor * x[4 * rest_slot];
             let mut den = floor;
             for s in &ss[lo..hi] {
-                let gate = f64::from(compiled.gate(s, f.t));
-                if gate <= 0.0 {
+                let Some(tm) = term(s, f.t) else {
                     continue;
-                }
-                let sl = slot_of[&s.phone];
-                let dt = f.t - s.centre + lead;
-                let (th, _) = if dt < 0.0 {
-                    (x[4 * sl + 2], 2)
-                } else {
-                    (x[4 * sl + 3], 3)
                 };
-                let d = gate * (x[4 * sl + 1] - th.exp() * dt.abs().powf(expo[sl])).exp();
                 let (k, base) = under(s);
-                num += d * (base + k * x[4 * sl]);
-                den += d;
+                num += tm.d * (base + k * x[4 * tm.slot]);
+                den += tm.d;
             }
             let y = num / den;
             let r = y - f.y;
@@ -183,21 +204,21 @@ impl<'a> Problem<'a> {
             };
             add(4 * rest_slot, floor / den, &mut row);
             for s in &ss[lo..hi] {
-                let gate = f64::from(compiled.gate(s, f.t));
-                if gate <= 0.0 {
+                let Some(Term {
+                    slot: sl,
+                    side,
+                    theta,
+                    dist,
+                    d,
+                }) = term(s, f.t)
+                else {
                     continue;
-                }
-                let sl = slot_of[&s.phone];
-                let dt = f.t - s.centre + lead;
-                let side = if dt < 0.0 { 2 } else { 3 };
-                let th = x[4 * sl + side].exp();
-                let xa = dt.abs().powf(expo[sl]);
-                let d = gate * (x[4 * sl + 1] - th * xa).exp();
+                };
                 let (k, base) = under(s);
                 let dy_dd = (base + k * x[4 * sl] - y) / den;
                 add(4 * sl, k * d / den, &mut row);
                 add(4 * sl + 1, dy_dd * d, &mut row);
-                add(4 * sl + side, dy_dd * d * (-th * xa), &mut row);
+                add(4 * sl + side, dy_dd * d * (-theta * dist), &mut row);
             }
             touched.retain(|&i| active(i));
             for &i in &touched {
