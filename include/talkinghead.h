@@ -25,6 +25,87 @@
 
 #include <stddef.h>
 #include <stdint.h>
+/* TH_MUST_USE marks the calls whose th_status must be looked at: a compiler that knows the
+ * attribute warns (-Wunused-result) where a program drops it. Define it before including this
+ * header to override it (as empty to turn the warnings off). */
+#ifndef TH_MUST_USE
+#if defined(__cplusplus) && __cplusplus >= 201703L
+#define TH_MUST_USE [[nodiscard]]
+#elif defined(__GNUC__) || defined(__clang__)
+#define TH_MUST_USE __attribute__((warn_unused_result))
+#else
+#define TH_MUST_USE
+#endif
+#endif
+
+// The result of every fallible call. Values are numbered in blocks and never reused:
+// 0 success; 1-99 general; 100s input/output and parsing; 200s model; 300s rendering;
+// 400s audio; 500s text-to-speech. th_status_str gives the name, th_status_string the
+// meaning.
+enum th_status
+#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
+  : uint32_t
+#endif
+ {
+  // Success.
+  TH_STATUS_OK = 0,
+  // A pointer argument that must not be NULL was NULL.
+  TH_STATUS_NULL_ARGUMENT = 1,
+  // An argument is outside what the call accepts (zero length, NaN, out of range, unknown
+  // enumerator value, a segment out of order, ...); the last error message says which.
+  TH_STATUS_INVALID_ARGUMENT = 2,
+  // The call panicked inside the library; the handle it was given is now poisoned.
+  TH_STATUS_PANIC = 3,
+  // The handle was poisoned by an earlier panic: only its _free call may be made on it.
+  TH_STATUS_POISONED = 4,
+  // An output buffer is too small; where the call has a `needed` output, it says how big.
+  TH_STATUS_BUFFER_TOO_SMALL = 5,
+  // The operation is not supported by this build or this head.
+  TH_STATUS_UNSUPPORTED = 6,
+  // A string argument is not valid UTF-8.
+  TH_STATUS_INVALID_UTF8 = 7,
+  // The ABI version passed at creation is not this library's (see th_abi_version).
+  TH_STATUS_ABI_MISMATCH = 8,
+  // An options struct's struct_size is none this library knows (smaller than the first
+  // version's, larger than this header's, or between versions); the message lists the sizes
+  // accepted.
+  TH_STATUS_STRUCT_SIZE = 9,
+  // A file could not be read or written.
+  TH_STATUS_IO = 100,
+  // A file is malformed (the message names the place).
+  TH_STATUS_PARSE = 101,
+  // The model is invalid (its parts do not fit together).
+  TH_STATUS_MODEL = 200,
+  // A parameter name the model does not have.
+  TH_STATUS_UNKNOWN_PARAMETER = 201,
+  // The GPU (or software Vulkan) failed: a validation or internal device error, or a readback
+  // that failed.
+  TH_STATUS_RENDER = 300,
+  // The call needs a renderer and none is attached (th_head_attach_renderer).
+  TH_STATUS_NO_RENDERER = 301,
+  // No graphics adapter was found: no GPU driver and no software Vulkan (the message says what
+  // to install).
+  TH_STATUS_NO_ADAPTER = 302,
+  // The GPU device was lost (driver reset, removal); the renderer keeps failing: detach it and
+  // attach a new one.
+  TH_STATUS_DEVICE_LOST = 303,
+  // The GPU device ran out of memory (try a smaller image, fewer samples or fewer frames in
+  // flight).
+  TH_STATUS_DEVICE_OUT_OF_MEMORY = 304,
+  // No usable audio device, or it failed.
+  TH_STATUS_AUDIO = 400,
+  // The text-to-speech engine (eSpeak NG) is missing or failed; the message says how to
+  // install it.
+  TH_STATUS_TTS = 500,
+};
+#ifndef __cplusplus
+#if __STDC_VERSION__ >= 202311L
+typedef enum th_status th_status;
+#else
+typedef uint32_t th_status;
+#endif
+#endif
+
 
 // The ABI version of this header; pass it to `th_head_new`. It changes whenever a function's
 // signature or a struct's layout changes incompatibly.
@@ -100,6 +181,17 @@
 // The head cut at the midsagittal plane, seen from the cut.
 #define TH_VIEW_CUTAWAY 4
 
+// No anti-aliasing with 1 sample per pixel (`th_render_options.antialias`).
+#define TH_ANTIALIAS_NONE 0
+
+// With 1 sample per pixel, the edges of each frame smoothed as it is read back (an
+// FXAA-style filter: a few per cent of the frame's cost). The default.
+#define TH_ANTIALIAS_EDGES 1
+
+// `TH_ANTIALIAS_EDGES`, and in the opaque views the box around the lips and teeth drawn with
+// 4× multisampling (about 1.6× the cost of a 1-sample frame on a software rasterizer).
+#define TH_ANTIALIAS_EDGES_AND_LIPS 2
+
 // ARKit's 52 blendshape weights (`eyeBlinkLeft` … `tongueOut`), each 0..1.
 #define TH_WEIGHTS_ARKIT 0
 
@@ -108,61 +200,6 @@
 
 // Azure's viseme ID: one channel, `azure_viseme`, an integer 0..21 as a float.
 #define TH_WEIGHTS_AZURE 2
-
-// The result of every fallible call. Values are numbered in blocks and never reused:
-// 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering;
-// 400s audio; 500s text-to-speech.
-enum th_status
-#if defined(__cplusplus) || __STDC_VERSION__ >= 202311L
-  : uint32_t
-#endif // defined(__cplusplus) || __STDC_VERSION__ >= 202311L
- {
-  // Success.
-  TH_STATUS_OK = 0,
-  // A pointer argument that must not be NULL was NULL.
-  TH_STATUS_NULL_ARGUMENT = 1,
-  // An argument is outside what the call accepts (zero length, NaN, out of range, unknown
-  // enumerator value, a segment out of order, …); the last error message says which.
-  TH_STATUS_INVALID_ARGUMENT = 2,
-  // The call panicked inside the library; the handle it was given is now poisoned.
-  TH_STATUS_PANIC = 3,
-  // The handle was poisoned by an earlier panic: only `_free` may be called on it.
-  TH_STATUS_POISONED = 4,
-  // An output buffer is too small; where the call has a `needed` output, it says how big.
-  TH_STATUS_BUFFER_TOO_SMALL = 5,
-  // The operation is not supported by this build or this head.
-  TH_STATUS_UNSUPPORTED = 6,
-  // A string argument is not valid UTF-8.
-  TH_STATUS_INVALID_UTF8 = 7,
-  // The ABI version passed at creation is not this library's (see `th_abi_version`).
-  TH_STATUS_ABI_MISMATCH = 8,
-  // An options struct whose `struct_size` this library does not know.
-  TH_STATUS_STRUCT_SIZE = 9,
-  // A file could not be read or written.
-  TH_STATUS_IO = 100,
-  // A file is malformed (the message names the place).
-  TH_STATUS_PARSE = 101,
-  // The model is invalid (its parts do not fit together).
-  TH_STATUS_MODEL = 200,
-  // A parameter name the model does not have.
-  TH_STATUS_UNKNOWN_PARAMETER = 201,
-  // The GPU (or software Vulkan) is missing or failed; a lost device keeps failing.
-  TH_STATUS_RENDER = 300,
-  // The call needs a renderer and none is attached (`th_head_attach_renderer`).
-  TH_STATUS_NO_RENDERER = 301,
-  // No usable audio device, or it failed.
-  TH_STATUS_AUDIO = 400,
-  // The text-to-speech engine (eSpeak NG) is missing or failed; the message says how to
-  // install it.
-  TH_STATUS_TTS = 500,
-};
-#ifndef __cplusplus
-#if __STDC_VERSION__ >= 202311L
-typedef enum th_status th_status;
-#else
-typedef uint32_t th_status;
-#endif // __STDC_VERSION__ >= 202311L
-#endif // __cplusplus
 
 // Sampled audio owned by the library (opaque): from `th_wav_load` or `th_head_speak`; free it
 // with `th_audio_free`.
@@ -218,6 +255,10 @@ typedef struct th_render_options {
   uint32_t background_rgb;
   // Frames `th_head_render_submit` may queue before one is received, 1 to 8 (default 3).
   uint32_t frames_in_flight;
+  // With `samples` 1: a `TH_ANTIALIAS_` value (default `TH_ANTIALIAS_EDGES`); ignored with
+  // 4 samples. Added after the first release (ABI 1 still): a `struct_size` of the first
+  // version's 28 bytes reads as the default.
+  uint32_t antialias;
 } th_render_options;
 
 // Options of `th_head_dump`. Initialise with `TH_DUMP_OPTIONS_INIT` or
@@ -260,6 +301,10 @@ uint32_t th_abi_version(void);
 // `"TH_STATUS_UNKNOWN"` for a value that is none.
 const char *th_status_str(uint32_t status);
 
+// What `status` means, one sentence (`"Success."`, …), a static NUL-terminated string; for a
+// value that is no status, a sentence saying so.
+const char *th_status_string(uint32_t status);
+
 // Copies the calling thread's last error message (empty if none, and after any successful
 // call) and a NUL into `buf[0..cap]`. `*needed` (may be NULL) gets the size required, NUL
 // included; `buf` NULL with `cap` 0 asks for it (and succeeds). Returns
@@ -267,13 +312,15 @@ const char *th_status_str(uint32_t status);
 // change the last error.
 //
 // # Safety
-// `buf` must be NULL or valid for `cap` bytes; `needed` NULL or writable.
+// `buf` must be NULL or valid for `cap` bytes.
+TH_MUST_USE
 th_status th_last_error_message(char *buf, size_t cap, size_t *needed);
 
 // Installs the log callback for the whole process (NULL removes it); messages up to
 // `max_level` (`TH_LOG_ERROR` … `TH_LOG_DEBUG`) are passed. `user_data` is handed back to
 // every call; the callback runs on the thread whose library call logs (so it must be
 // thread-safe if heads are used from several threads). Do not call this from the callback.
+TH_MUST_USE
 th_status th_set_log_callback(th_log_callback callback, void *user_data, uint32_t max_level);
 
 // Reads a WAV file (integer PCM of 8–32 bits or 32-bit float, any channel count, 1 Hz to
@@ -282,6 +329,7 @@ th_status th_set_log_callback(th_log_callback callback, void *user_data, uint32_
 //
 // # Safety
 // `path` readable for `len` bytes; `out` writable.
+TH_MUST_USE
 th_status th_wav_load(const char *path, size_t len, struct th_audio **out);
 
 // Frees audio; `th_audio_free(NULL)` does nothing.
@@ -294,20 +342,26 @@ void th_audio_free(struct th_audio *audio);
 //
 // # Safety
 // `audio` a live handle; the outputs NULL or writable.
-th_status th_audio_info(struct th_audio *audio, uint32_t *rate, uint32_t *channels, size_t *frames);
+TH_MUST_USE
+th_status th_audio_info(const struct th_audio *audio,
+                        uint32_t *rate,
+                        uint32_t *channels,
+                        size_t *frames);
 
 // Copies the samples, interleaved, in [-1, 1], into `out[0..len]` (`len` ≥ frames × channels).
 //
 // # Safety
 // `audio` a live handle; `out` writable for `len` floats.
-th_status th_audio_samples(struct th_audio *audio, float *out, size_t len);
+TH_MUST_USE
+th_status th_audio_samples(const struct th_audio *audio, float *out, size_t len);
 
 // Copies the samples, interleaved, as 16-bit PCM (clipped, rounded) into `out[0..len]`
 // (`len` ≥ frames × channels).
 //
 // # Safety
 // `audio` a live handle; `out` writable for `len` values.
-th_status th_audio_samples_i16(struct th_audio *audio, int16_t *out, size_t len);
+TH_MUST_USE
+th_status th_audio_samples_i16(const struct th_audio *audio, int16_t *out, size_t len);
 
 // Speaks `text` (UTF-8) with eSpeak NG, loaded at run time (`libespeak-ng.so.1`, or the file
 // `$TALKINGHEAD_ESPEAK_LIB` names), in `voice` (a name, file identifier or language such as
@@ -321,6 +375,7 @@ th_status th_audio_samples_i16(struct th_audio *audio, int16_t *out, size_t len)
 // # Safety
 // `head` a live handle; `text` readable for `len` bytes; `voice` NULL or readable for
 // `voice_len` bytes; `out` writable.
+TH_MUST_USE
 th_status th_head_speak(struct th_head *head,
                         const char *text,
                         size_t len,
@@ -336,6 +391,7 @@ th_status th_head_speak(struct th_head *head,
 //
 // # Safety
 // As `th_head_speak`.
+TH_MUST_USE
 th_status th_head_speak_ssml(struct th_head *head,
                              const char *text,
                              size_t len,
@@ -350,12 +406,14 @@ th_status th_head_speak_ssml(struct th_head *head,
 //
 // # Safety
 // `head` a live handle.
+TH_MUST_USE
 th_status th_head_set_behaviour(struct th_head *head, uint32_t flags, uint64_t seed);
 
 // Turns the behaviour layer off (its moods and gaze targets are dropped).
 //
 // # Safety
 // `head` a live handle.
+TH_MUST_USE
 th_status th_head_disable_behaviour(struct th_head *head);
 
 // Sets the mood `name` (`neutral`, `happy`, `sad`, `angry`, `surprised`, `thinking`, or the
@@ -366,6 +424,7 @@ th_status th_head_disable_behaviour(struct th_head *head);
 //
 // # Safety
 // `head` a live handle; `name` readable for `name_len` bytes.
+TH_MUST_USE
 th_status th_head_set_mood(struct th_head *head,
                            const char *name,
                            size_t name_len,
@@ -380,6 +439,7 @@ th_status th_head_set_mood(struct th_head *head,
 //
 // # Safety
 // `head` a live handle.
+TH_MUST_USE
 th_status th_head_set_gaze(struct th_head *head,
                            uint32_t target,
                            double x,
@@ -396,6 +456,7 @@ struct th_head_options th_head_options_default(void);
 // # Safety
 // `options` must be NULL or a readable `th_head_options` whose paths are readable for their
 // lengths; `out` writable.
+TH_MUST_USE
 th_status th_head_new(uint32_t abi_version,
                       const struct th_head_options *options,
                       struct th_head **out);
@@ -411,6 +472,7 @@ void th_head_free(struct th_head *head);
 //
 // # Safety
 // `head` a live handle; `path` readable for `len` bytes.
+TH_MUST_USE
 th_status th_head_load_mapping(struct th_head *head, const char *path, size_t len);
 
 // Loads a trajectory file (TSV track; columns named after parameters) for the track source.
@@ -418,6 +480,7 @@ th_status th_head_load_mapping(struct th_head *head, const char *path, size_t le
 //
 // # Safety
 // `head` a live handle; `path` readable for `len` bytes.
+TH_MUST_USE
 th_status th_head_load_track(struct th_head *head, const char *path, size_t len);
 
 // Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`; the TTS vendors'
@@ -426,6 +489,7 @@ th_status th_head_load_track(struct th_head *head, const char *path, size_t len)
 //
 // # Safety
 // `head` a live handle; `path` readable for `len` bytes.
+TH_MUST_USE
 th_status th_head_load_phonemes(struct th_head *head, const char *path, size_t len);
 
 // Reads timing data held in memory, `data[0..len]` (UTF-8, or UTF-16 with a BOM), in the
@@ -441,6 +505,7 @@ th_status th_head_load_phonemes(struct th_head *head, const char *path, size_t l
 // # Safety
 // `head` a live handle; `data` readable for `len` bytes; `format` readable for `format_len`
 // bytes; `voice` NULL or readable for `voice_len` bytes.
+TH_MUST_USE
 th_status th_head_load_timing(struct th_head *head,
                               const char *data,
                               size_t len,
@@ -451,9 +516,7 @@ th_status th_head_load_timing(struct th_head *head,
 
 // Chooses the parameter source: `TH_SOURCE_PHONEMES`, `TH_SOURCE_TRACK` (which needs a
 // loaded track) or `TH_SOURCE_CALLBACK` (which needs `th_head_set_callback_source`).
-//
-// # Safety
-// `head` a live handle.
+TH_MUST_USE
 th_status th_head_set_source(struct th_head *head, uint32_t source);
 
 // Pushes a phoneme: IPA as UTF-8 bytes `ipa[0..len]`, onset and duration in seconds (finite,
@@ -465,6 +528,7 @@ th_status th_head_set_source(struct th_head *head, uint32_t source);
 //
 // # Safety
 // `head` a live handle; `ipa` readable for `len` bytes.
+TH_MUST_USE
 th_status th_head_push_phoneme(struct th_head *head,
                                const char *ipa,
                                size_t len,
@@ -476,44 +540,35 @@ th_status th_head_push_phoneme(struct th_head *head,
 //
 // # Safety
 // `head` a live handle; `ipa` readable for `len` bytes.
+TH_MUST_USE
 th_status th_head_push_event(struct th_head *head, const char *ipa, size_t len, double onset);
 
 // Ends the utterance at `end` seconds: every time is final; pushes fail until
 // `th_head_clear`. An `end` before the newest onset, and a second finish, are
 // `TH_STATUS_INVALID_ARGUMENT` (nothing changes).
-//
-// # Safety
-// `head` a live handle.
+TH_MUST_USE
 th_status th_head_finish(struct th_head *head, double end);
 
 // Empties the phoneme timeline (a new utterance).
-//
-// # Safety
-// `head` a live handle.
+TH_MUST_USE
 th_status th_head_clear(struct th_head *head);
 
 // Drops phonemes that cannot influence times at or after `t` seconds (memory stays bounded
 // in a long stream); earlier times are no longer exact.
-//
-// # Safety
-// `head` a live handle.
+TH_MUST_USE
 th_status th_head_advance(struct th_head *head, double t);
 
 // `*horizon` gets the latest time (seconds) whose parameters no later push can change: the
 // newest onset (of `th_head_push_phoneme` or `th_head_push_event`) minus the look-ahead; `INFINITY` after `th_head_finish` or with a track;
 // `-INFINITY` before any phoneme. `*lookahead` (may be NULL) gets the look-ahead, seconds.
-//
-// # Safety
-// `head` a live handle; `horizon` writable; `lookahead` NULL or writable.
-th_status th_head_horizon(struct th_head *head,
+TH_MUST_USE
+th_status th_head_horizon(const struct th_head *head,
                           double *horizon,
                           double *lookahead);
 
 // `*count` gets the number of parameters (the length of every parameter array).
-//
-// # Safety
-// `head` a live handle; `count` writable.
-th_status th_head_parameter_count(struct th_head *head, size_t *count);
+TH_MUST_USE
+th_status th_head_parameter_count(const struct th_head *head, size_t *count);
 
 // Copies parameter `index`'s name and a NUL into `buf[0..cap]`; `*needed` (may be NULL) gets
 // the size required (`buf` NULL with `cap` 0 asks for it only, and succeeds). Also `*min`/`*max` (each may be NULL): its valid range
@@ -530,8 +585,9 @@ th_status th_head_parameter_count(struct th_head *head, size_t *count);
 // and address parameters by name; an imported head may lack any expression channel.
 //
 // # Safety
-// `head` a live handle; `buf` NULL or writable for `cap` bytes; the others NULL or writable.
-th_status th_head_parameter_info(struct th_head *head,
+// `buf` NULL or writable for `cap` bytes.
+TH_MUST_USE
+th_status th_head_parameter_info(const struct th_head *head,
                                  size_t index,
                                  char *buf,
                                  size_t cap,
@@ -543,8 +599,9 @@ th_status th_head_parameter_info(struct th_head *head,
 // that many are written).
 //
 // # Safety
-// `head` a live handle; `out` writable for `len` floats.
-th_status th_head_eval_params(struct th_head *head, double t, float *out, size_t len);
+// `out` writable for `len` floats.
+TH_MUST_USE
+th_status th_head_eval_params(const struct th_head *head, double t, float *out, size_t len);
 
 // The number of articulatory measures (the same for every head).
 size_t th_measure_count(void);
@@ -558,6 +615,7 @@ const char *th_measure_name(size_t index);
 //
 // # Safety
 // `head` a live handle; `out` writable for `len` floats.
+TH_MUST_USE
 th_status th_head_eval_measures(struct th_head *head, double t, float *out, size_t len);
 
 // Makes a C callback the head's parameter source (`TH_SOURCE_CALLBACK`); `end` (seconds,
@@ -568,6 +626,7 @@ th_status th_head_eval_measures(struct th_head *head, double t, float *out, size
 // # Safety
 // `head` a live handle; `callback` callable with `user` as `th_params_fn` says, for as long
 // as it is the head's source.
+TH_MUST_USE
 th_status th_head_set_callback_source(struct th_head *head,
                                       th_params_fn callback,
                                       void *user,
@@ -581,6 +640,7 @@ th_status th_head_set_callback_source(struct th_head *head,
 //
 // # Safety
 // `head` a live handle; `name` and `param` readable for their lengths.
+TH_MUST_USE
 th_status th_head_set_offset(struct th_head *head,
                              const char *name,
                              size_t name_len,
@@ -592,19 +652,22 @@ th_status th_head_set_offset(struct th_head *head,
 //
 // # Safety
 // `head` a live handle; `name` readable for `name_len` bytes.
+TH_MUST_USE
 th_status th_head_remove_layer(struct th_head *head, const char *name, size_t name_len);
 
 // Removes every layer.
 //
 // # Safety
 // `head` a live handle.
+TH_MUST_USE
 th_status th_head_clear_layers(struct th_head *head);
 
 // `*count` gets the number of meshes (skin, teeth, tongue, …).
 //
 // # Safety
 // `head` a live handle; `count` writable.
-th_status th_head_mesh_count(struct th_head *head, size_t *count);
+TH_MUST_USE
+th_status th_head_mesh_count(const struct th_head *head, size_t *count);
 
 // Mesh `mesh`'s name (into `buf[0..cap]` with a NUL; `*needed` gets the size required; `buf`
 // may be NULL with `cap` 0 when only the counts are wanted), and its vertex and triangle
@@ -612,7 +675,8 @@ th_status th_head_mesh_count(struct th_head *head, size_t *count);
 //
 // # Safety
 // `head` a live handle; `buf` NULL or writable for `cap` bytes; the others NULL or writable.
-th_status th_head_mesh_info(struct th_head *head,
+TH_MUST_USE
+th_status th_head_mesh_info(const struct th_head *head,
                             size_t mesh,
                             char *buf,
                             size_t cap,
@@ -625,13 +689,15 @@ th_status th_head_mesh_info(struct th_head *head,
 //
 // # Safety
 // `head` a live handle; `out` writable for `len` values.
-th_status th_head_mesh_indices(struct th_head *head, size_t mesh, uint32_t *out, size_t len);
+TH_MUST_USE
+th_status th_head_mesh_indices(const struct th_head *head, size_t mesh, uint32_t *out, size_t len);
 
 // Mesh `mesh`'s deformed vertex positions at `t` seconds, x y z per vertex, millimetres, into
 // `out[0..len]` (`len` ≥ 3 × vertices).
 //
 // # Safety
 // `head` a live handle; `out` writable for `len` floats.
+TH_MUST_USE
 th_status th_head_mesh_positions(struct th_head *head,
                                  size_t mesh,
                                  double t,
@@ -643,6 +709,7 @@ th_status th_head_mesh_positions(struct th_head *head,
 //
 // # Safety
 // `head` a live handle; `out` writable for `len` floats.
+TH_MUST_USE
 th_status th_head_mesh_normals(struct th_head *head, size_t mesh, double t, float *out, size_t len);
 
 // The default render options: 640×480, 4 samples, front view.
@@ -654,18 +721,21 @@ struct th_render_options th_render_options_default(void);
 //
 // # Safety
 // `head` a live handle; `options` NULL or a readable `th_render_options`.
+TH_MUST_USE
 th_status th_head_attach_renderer(struct th_head *head, const struct th_render_options *options);
 
 // Drops the head's renderer, if any (its GPU memory is freed).
 //
 // # Safety
 // `head` a live handle.
+TH_MUST_USE
 th_status th_head_detach_renderer(struct th_head *head);
 
 // Changes the attached renderer's view (`TH_VIEW_`), with that view's default camera.
 //
 // # Safety
 // `head` a live handle.
+TH_MUST_USE
 th_status th_head_set_view(struct th_head *head, uint32_t view_);
 
 // Renders the head at `t` seconds into `rgba[0..len]`: RGBA8 sRGB, top row first, rows
@@ -674,6 +744,7 @@ th_status th_head_set_view(struct th_head *head, uint32_t view_);
 //
 // # Safety
 // `head` a live handle; `rgba` writable for `len` bytes.
+TH_MUST_USE
 th_status th_head_render(struct th_head *head, double t, uint8_t *rgba, size_t len, size_t stride);
 
 // Deforms the head at `t` seconds and queues its frame on the device without waiting (the
@@ -683,6 +754,7 @@ th_status th_head_render(struct th_head *head, double t, uint8_t *rgba, size_t l
 //
 // # Safety
 // `head` a live handle.
+TH_MUST_USE
 th_status th_head_render_submit(struct th_head *head, double t);
 
 // Waits for the oldest submitted frame and copies it into `rgba[0..len]` (layout as
@@ -691,6 +763,7 @@ th_status th_head_render_submit(struct th_head *head, double t);
 //
 // # Safety
 // `head` a live handle; `rgba` writable for `len` bytes; `t` NULL or writable.
+TH_MUST_USE
 th_status th_head_render_receive(struct th_head *head,
                                  uint8_t *rgba,
                                  size_t len,
@@ -701,7 +774,8 @@ th_status th_head_render_receive(struct th_head *head,
 //
 // # Safety
 // `head` a live handle; `width` and `height` writable.
-th_status th_head_render_size(struct th_head *head, uint32_t *width, uint32_t *height);
+TH_MUST_USE
+th_status th_head_render_size(const struct th_head *head, uint32_t *width, uint32_t *height);
 
 // The default dump options (60 fps, the whole source, no output set).
 struct th_dump_options th_dump_options_default(void);
@@ -713,6 +787,7 @@ struct th_dump_options th_dump_options_default(void);
 // # Safety
 // `head` a live handle; `options` a readable `th_dump_options` whose strings are readable for
 // their lengths; `frames` NULL or writable.
+TH_MUST_USE
 th_status th_head_dump(struct th_head *head,
                        const struct th_dump_options *options,
                        uint64_t *frames);
@@ -721,6 +796,7 @@ th_status th_head_dump(struct th_head *head,
 //
 // # Safety
 // `count` writable.
+TH_MUST_USE
 th_status th_weights_channel_count(uint32_t standard_id, size_t *count);
 
 // Channel `index` of `standard`'s name (`"jawOpen"`, `"PP"`, `"azure_viseme"`), a static
@@ -734,6 +810,7 @@ const char *th_weights_channel_name(uint32_t standard_id, size_t index);
 //
 // # Safety
 // `head` a live handle; `out` writable for `len` floats.
+TH_MUST_USE
 th_status th_head_eval_weights(struct th_head *head,
                                uint32_t standard_id,
                                double t,
@@ -750,6 +827,7 @@ th_status th_head_eval_weights(struct th_head *head,
 // # Safety
 // `head` a live handle; `url` readable for `url_len` bytes; `standards` readable for `count`
 // values; `out` writable.
+TH_MUST_USE
 th_status th_sender_new(struct th_head *head,
                         const char *url,
                         size_t url_len,
@@ -763,6 +841,7 @@ th_status th_sender_new(struct th_head *head,
 // # Safety
 // `sender` a live handle from `th_sender_new`; `head` a live handle; neither used by another
 // thread now.
+TH_MUST_USE
 th_status th_sender_send(struct th_sender *sender, struct th_head *head, double t);
 
 // Frees a sender; NULL does nothing.
@@ -779,5 +858,5 @@ void th_sender_free(struct th_sender *sender);
 
 /* Initialisers for the option structs (the same values as th_..._default()). */
 #define TH_HEAD_OPTIONS_INIT { (uint32_t)sizeof(th_head_options), NULL, 0, NULL, 0 }
-#define TH_RENDER_OPTIONS_INIT { (uint32_t)sizeof(th_render_options), 640, 480, 4, TH_VIEW_FRONT, 0xECEEF2u, 3 }
+#define TH_RENDER_OPTIONS_INIT { (uint32_t)sizeof(th_render_options), 640, 480, 4, TH_VIEW_FRONT, 0xECEEF2u, 3, TH_ANTIALIAS_EDGES }
 #define TH_DUMP_OPTIONS_INIT { (uint32_t)sizeof(th_dump_options), TH_RENDER_OPTIONS_INIT, 60.0, 0.0, NULL, 0, NULL, 0 }

@@ -33,7 +33,7 @@ class Error : public std::runtime_error {
 /// The calling thread's last error message.
 inline std::string last_error() {
   size_t need = 0;
-  th_last_error_message(nullptr, 0, &need);
+  if (th_last_error_message(nullptr, 0, &need) != TH_STATUS_OK) return std::string();
   std::string s(need, '\0');
   if (need == 0 || th_last_error_message(&s[0], s.size(), nullptr) != TH_STATUS_OK) return std::string();
   s.resize(need - 1);
@@ -110,7 +110,7 @@ class Head {
     std::vector<std::string> names;
     for (size_t i = 0, n = parameter_count(); i < n; i++) {
       size_t need = 0;
-      th_head_parameter_info(h_, i, nullptr, 0, &need, nullptr, nullptr);
+      check(th_head_parameter_info(h_, i, nullptr, 0, &need, nullptr, nullptr));
       std::string s(need, '\0');
       check(th_head_parameter_info(h_, i, &s[0], s.size(), nullptr, nullptr, nullptr));
       s.resize(need - 1);

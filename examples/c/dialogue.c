@@ -25,7 +25,7 @@ struct phone {
 
 static int fail(const char *what) {
   char m[512];
-  th_last_error_message(m, sizeof m, NULL);
+  if (th_last_error_message(m, sizeof m, NULL) != TH_STATUS_OK) m[0] = '\0';
   fprintf(stderr, "dialogue: %s: %s\n", what, m);
   return 1;
 }
@@ -96,9 +96,13 @@ static double speak(th_head *head, const char *text, const char *wav_path) {
   int16_t *pcm;
   double seconds;
   if (th_head_speak(head, text, strlen(text), "en", 2, &audio) != TH_STATUS_OK) return -1;
-  th_audio_info(audio, &rate, NULL, &frames);
+  if (th_audio_info(audio, &rate, NULL, &frames) != TH_STATUS_OK) frames = 0;
   pcm = (int16_t *)malloc(frames * sizeof *pcm + 1);
-  th_audio_samples_i16(audio, pcm, frames);
+  if (frames == 0 || th_audio_samples_i16(audio, pcm, frames) != TH_STATUS_OK) {
+    free(pcm);
+    th_audio_free(audio);
+    return -1;
+  }
   write_wav(wav_path, pcm, frames, rate);
   seconds = (double)frames / rate;
   free(pcm);
@@ -191,7 +195,8 @@ int main(int argc, char **argv) {
       memset(rgba, measures[0] >= 0.0f && measures[0] < 25.0f ? (int)(measures[0] * 10.0f) : 0, WIDTH * HEIGHT * 4);
     }
     write_frame(out, rgba, planes);
-    th_head_advance(head, t); /* what is behind the clock can go */
+    /* what is behind the clock can go */
+    if (th_head_advance(head, t) != TH_STATUS_OK) return fail("th_head_advance");
   }
   fclose(out);
   free(rgba);

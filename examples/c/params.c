@@ -14,7 +14,7 @@
 
 static int fail(const char *what) {
   char m[512];
-  th_last_error_message(m, sizeof m, NULL);
+  if (th_last_error_message(m, sizeof m, NULL) != TH_STATUS_OK) m[0] = '\0';
   fprintf(stderr, "params: %s: %s\n", what, m);
   return 1;
 }

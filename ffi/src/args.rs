@@ -6,30 +6,60 @@ use std::path::PathBuf;
 
 use crate::status::{th_status, Failure, FfiResult};
 
+/// The bytes at `ptr[0..len]`, at most `max` of them. NULL is a failure.
+///
+/// # Safety
+/// `ptr` must be NULL or point to `len` readable bytes.
+pub unsafe fn bytes_arg<'a>(
+    ptr: *const c_char,
+    len: usize,
+    max: u64,
+    what: &str,
+) -> FfiResult<&'a [u8]> {
+    if ptr.is_null() {
+        return Err(Failure::null(what));
+    }
+    if isize::try_from(len).is_err() || len as u64 > max {
+        return Err(Failure::invalid(format!(
+            "`{what}`: length {len} is more than {max} bytes"
+        )));
+    }
+    // SAFETY: non-null, and the caller guarantees `len` readable bytes.
+    Ok(unsafe { std::slice::from_raw_parts(ptr.cast::<u8>(), len) })
+}
+
 /// The UTF-8 string at `ptr[0..len]`. NULL, zero length and invalid UTF-8 are failures.
 ///
 /// # Safety
 /// `ptr` must be NULL or point to `len` readable bytes.
 pub unsafe fn str_arg<'a>(ptr: *const c_char, len: usize, what: &str) -> FfiResult<&'a str> {
-    if ptr.is_null() {
-        return Err(Failure::null(what));
-    }
-    if len == 0 {
+    if len == 0 && !ptr.is_null() {
         return Err(Failure::invalid(format!("`{what}` is empty (length 0)")));
     }
-    if isize::try_from(len).is_err() {
-        return Err(Failure::invalid(format!(
-            "`{what}`: length {len} is too large"
-        )));
-    }
-    // SAFETY: non-null, and the caller guarantees `len` readable bytes.
-    let bytes = unsafe { std::slice::from_raw_parts(ptr.cast::<u8>(), len) };
+    // SAFETY: forwarded contract.
+    let bytes = unsafe { bytes_arg(ptr, len, isize::MAX as u64, what)? };
     std::str::from_utf8(bytes).map_err(|e| {
         Failure::new(
             th_status::InvalidUtf8,
             format!("`{what}` is not valid UTF-8 (at byte {})", e.valid_up_to()),
         )
     })
+}
+
+/// An optional string: NULL with length 0 is `None`.
+///
+/// # Safety
+/// As [`str_arg`].
+pub unsafe fn optional_str<'a>(
+    ptr: *const c_char,
+    len: usize,
+    what: &str,
+) -> FfiResult<Option<&'a str>> {
+    if ptr.is_null() && len == 0 {
+        return Ok(None);
+    }
+    // SAFETY: forwarded contract.
+    unsafe { str_arg(ptr, len, what) }.map(Some)
 }
 
 /// A file path from `ptr[0..len]` (UTF-8).
@@ -72,12 +102,43 @@ pub fn finite(x: f64, what: &str) -> FfiResult<f64> {
     }
 }
 
-/// Reads an options struct whose first field is `uint32_t struct_size`; it must equal
-/// `size_of::<T>()` (this is the first version of every options struct).
+/// An options struct whose first field is `uint32_t struct_size`. A program built against an
+/// older header passes the older, smaller size: the fields it knows are read, the newer ones
+/// take their defaults.
+pub trait Options: Copy {
+    /// The size of every released version, oldest first; the last is `size_of::<Self>()`.
+    const SIZES: &'static [usize];
+
+    /// The defaults (what `th_..._default()` returns and the `_INIT` macro spells).
+    fn defaults() -> Self;
+
+    /// The options from `ptr`, whose `struct_size` is `size`, one of [`Options::SIZES`]. The
+    /// default reads the first `size` bytes over the defaults: right where each version only
+    /// appended fields.
+    ///
+    /// # Safety
+    /// `ptr` must point to `size` readable bytes.
+    unsafe fn read_version(ptr: *const Self, size: usize) -> Self {
+        let mut v = Self::defaults();
+        // SAFETY: `size` readable bytes at `ptr` (the caller's contract), and `size` is at
+        // most `size_of::<Self>()` (one of SIZES); every field of `Self` is plain data.
+        unsafe {
+            std::ptr::copy_nonoverlapping(
+                ptr.cast::<u8>(),
+                std::ptr::addr_of_mut!(v).cast::<u8>(),
+                size,
+            );
+        }
+        v
+    }
+}
+
+/// Reads an options struct (see [`Options`]): its `struct_size` must be the size of one of
+/// its versions, else [`th_status::StructSize`] with the sizes this library reads.
 ///
 /// # Safety
-/// `ptr` must be NULL or point to a readable `T` whose first field is its size.
-pub unsafe fn options<T: Copy>(ptr: *const T, what: &str) -> FfiResult<T> {
+/// `ptr` must be NULL or point to a readable options struct of the size its first field says.
+pub unsafe fn options<T: Options>(ptr: *const T, what: &str) -> FfiResult<T> {
     if ptr.is_null() {
         return Err(Failure::null(what));
     }
@@ -85,35 +146,38 @@ pub unsafe fn options<T: Copy>(ptr: *const T, what: &str) -> FfiResult<T> {
         return Err(Failure::invalid(format!("`{what}` is not aligned")));
     }
     // SAFETY: non-null and aligned; every options struct starts with a u32.
-    let size = unsafe { ptr.cast::<u32>().read() };
-    let expected = std::mem::size_of::<T>();
-    if usize::try_from(size).ok() != Some(expected) {
-        return Err(Failure::new(
-            th_status::StructSize,
-            format!("`{what}->struct_size` is {size}; this library's is {expected} (initialise it with the _INIT macro or the _default() call)"),
-        ));
-    }
-    // SAFETY: the caller guarantees a readable T; its size matches.
-    Ok(unsafe { ptr.read() })
+    let size = unsafe { ptr.cast::<u32>().read() } as usize;
+    let (first, current) = (T::SIZES[0], std::mem::size_of::<T>());
+    debug_assert_eq!(T::SIZES.last(), Some(&current));
+    let problem = if size < first {
+        format!("smaller than the first version's {first}")
+    } else if size > current {
+        format!("larger than this library's {current}: the program was built against a newer talkinghead.h")
+    } else if !T::SIZES.contains(&size) {
+        "between the sizes of two versions".to_string()
+    } else {
+        // SAFETY: the caller's contract: `size` readable bytes.
+        return Ok(unsafe { T::read_version(ptr, size) });
+    };
+    Err(Failure::new(
+        th_status::StructSize,
+        format!(
+            "`{what}->struct_size` is {size}, {problem}; this library reads {:?} (initialise it with the _INIT macro or the _default() call)",
+            T::SIZES
+        ),
+    ))
 }
 
-/// Writes `value` through the output pointer `out` (checked for NULL before any work).
+/// Options that may be NULL for the defaults.
 ///
 /// # Safety
-/// `out` must be NULL or valid for writing a `T`.
-pub unsafe fn write_out<T>(out: *mut T, value: T) {
-    if !out.is_null() {
-        // SAFETY: non-null; the caller guarantees it is writable.
-        unsafe { out.write(value) };
-    }
-}
-
-/// Fails when the output pointer `out` is NULL.
-pub fn need_out<T>(out: *mut T, what: &str) -> FfiResult {
-    if out.is_null() {
-        Err(Failure::null(what))
+/// As [`options`].
+pub unsafe fn options_or_default<T: Options>(ptr: *const T, what: &str) -> FfiResult<T> {
+    if ptr.is_null() {
+        Ok(T::defaults())
     } else {
-        Ok(())
+        // SAFETY: forwarded contract.
+        unsafe { options(ptr, what) }
     }
 }
 
@@ -149,17 +213,16 @@ pub unsafe fn out_slice<'a, T>(
 /// buffer is written only when it is big enough.
 ///
 /// # Safety
-/// `buf` must be NULL or valid for writing `cap` bytes; `needed` NULL or writable.
+/// `buf` must be NULL or valid for writing `cap` bytes.
 pub unsafe fn copy_string(
     s: &str,
     buf: *mut c_char,
     cap: usize,
-    needed: *mut usize,
+    needed: Option<&mut usize>,
     what: &str,
 ) -> FfiResult {
     let need = s.len() + 1;
-    // SAFETY: forwarded contract.
-    unsafe { write_out(needed, need) };
+    crate::handle::put(needed, need);
     if buf.is_null() && cap != 0 {
         return Err(Failure::null(what));
     }

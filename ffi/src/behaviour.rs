@@ -7,7 +7,8 @@ use std::ffi::c_char;
 use talkinghead::behaviour::{GazeTarget, Mood, Settings};
 
 use crate::args::{self, finite};
-use crate::head::{th_head, with_head};
+use crate::handle::write;
+use crate::head::th_head;
 use crate::status::{th_status, Failure};
 
 /// Blinks (a `th_head_set_behaviour` flag).
@@ -37,30 +38,27 @@ pub const TH_GAZE_POINT: u32 = 2;
 /// # Safety
 /// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_set_behaviour(
-    head: *mut th_head,
+pub extern "C" fn th_head_set_behaviour(
+    head: Option<&mut th_head>,
     flags: u32,
     seed: u64,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            if flags & !TH_BEHAVIOUR_ALL != 0 {
-                return Err(Failure::invalid(format!(
-                    "behaviour flags {flags:#x}: only TH_BEHAVIOUR_* bits (0x0..0xf)"
-                )));
-            }
-            let settings = Settings {
-                seed,
-                blink: flags & TH_BEHAVIOUR_BLINK != 0,
-                gaze: flags & TH_BEHAVIOUR_GAZE != 0,
-                head_motion: flags & TH_BEHAVIOUR_HEAD_MOTION != 0,
-                brows: flags & TH_BEHAVIOUR_BROWS != 0,
-            };
-            h.behaviour_mut().set_settings(settings);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        if flags & !TH_BEHAVIOUR_ALL != 0 {
+            return Err(Failure::invalid(format!(
+                "behaviour flags {flags:#x}: only TH_BEHAVIOUR_* bits (0x0..0xf)"
+            )));
+        }
+        let settings = Settings {
+            seed,
+            blink: flags & TH_BEHAVIOUR_BLINK != 0,
+            gaze: flags & TH_BEHAVIOUR_GAZE != 0,
+            head_motion: flags & TH_BEHAVIOUR_HEAD_MOTION != 0,
+            brows: flags & TH_BEHAVIOUR_BROWS != 0,
+        };
+        h.behaviour_mut().set_settings(settings);
+        Ok(())
+    })
 }
 
 /// Turns the behaviour layer off (its moods and gaze targets are dropped).
@@ -68,14 +66,11 @@ pub unsafe extern "C" fn th_head_set_behaviour(
 /// # Safety
 /// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_disable_behaviour(head: *mut th_head) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            h.disable_behaviour();
-            Ok(())
-        })
-    }
+pub extern "C" fn th_head_disable_behaviour(head: Option<&mut th_head>) -> th_status {
+    write(head, |h| {
+        h.disable_behaviour();
+        Ok(())
+    })
 }
 
 /// Sets the mood `name` (`neutral`, `happy`, `sad`, `angry`, `surprised`, `thinking`, or the
@@ -88,27 +83,25 @@ pub unsafe extern "C" fn th_head_disable_behaviour(head: *mut th_head) -> th_sta
 /// `head` a live handle; `name` readable for `name_len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_set_mood(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     name: *const c_char,
     name_len: usize,
     intensity: f32,
     t: f64,
     fade: f64,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let name = args::str_arg(name, name_len, "name")?;
-            let intensity = finite(f64::from(intensity), "intensity")? as f32;
-            let t = finite(t, "t")?;
-            let fade = finite(fade, "fade")?;
-            let mood = Mood::named_or_file(name)?;
-            let model = h.model().clone();
-            h.behaviour_mut()
-                .set_mood(&model, &mood, intensity, t, fade)?;
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let name = unsafe { args::str_arg(name, name_len, "name")? };
+        let intensity = finite(f64::from(intensity), "intensity")? as f32;
+        let t = finite(t, "t")?;
+        let fade = finite(fade, "fade")?;
+        let mood = Mood::named_or_file(name)?;
+        let model = h.model().clone();
+        h.behaviour_mut()
+            .set_mood(&model, &mood, intensity, t, fade)?;
+        Ok(())
+    })
 }
 
 /// The eyes go to `target` (`TH_GAZE_CAMERA`, `TH_GAZE_AWAY`, or `TH_GAZE_POINT` with
@@ -119,33 +112,30 @@ pub unsafe extern "C" fn th_head_set_mood(
 /// # Safety
 /// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_set_gaze(
-    head: *mut th_head,
+pub extern "C" fn th_head_set_gaze(
+    head: Option<&mut th_head>,
     target: u32,
     x: f64,
     y: f64,
     z: f64,
     t: f64,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let t = finite(t, "t")?;
-            let target = match target {
-                TH_GAZE_CAMERA => GazeTarget::Camera,
-                TH_GAZE_AWAY => GazeTarget::Away,
-                TH_GAZE_POINT => {
-                    let p = [finite(x, "x")?, finite(y, "y")?, finite(z, "z")?];
-                    GazeTarget::Point(p)
-                }
-                other => {
-                    return Err(Failure::invalid(format!(
-                        "gaze target {other}: use TH_GAZE_CAMERA, TH_GAZE_AWAY or TH_GAZE_POINT"
-                    )))
-                }
-            };
-            h.behaviour_mut().set_gaze(target, t)?;
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        let t = finite(t, "t")?;
+        let target = match target {
+            TH_GAZE_CAMERA => GazeTarget::Camera,
+            TH_GAZE_AWAY => GazeTarget::Away,
+            TH_GAZE_POINT => {
+                let p = [finite(x, "x")?, finite(y, "y")?, finite(z, "z")?];
+                GazeTarget::Point(p)
+            }
+            other => {
+                return Err(Failure::invalid(format!(
+                    "gaze target {other}: use TH_GAZE_CAMERA, TH_GAZE_AWAY or TH_GAZE_POINT"
+                )))
+            }
+        };
+        h.behaviour_mut().set_gaze(target, t)?;
+        Ok(())
+    })
 }

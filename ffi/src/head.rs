@@ -2,25 +2,24 @@
 //! (phonemes or a track), pushing phonemes, and evaluation at time `t` into caller arrays.
 
 use std::ffi::c_char;
+use std::path::Path;
 use std::ptr;
-use std::sync::atomic::AtomicBool;
 
 use talkinghead::limits::MAX_TEXT_FILE_BYTES;
 use talkinghead::measures::MEASURE_NAMES;
 use talkinghead::phoneme::{read_bytes, Format, ReadOptions};
 use talkinghead::{Head, Model, Source};
 
-use crate::args::{self, copy_string, finite, need_out, out_slice, str_arg, write_out};
+use crate::args::{self, copy_string, finite, out_slice, str_arg, Options};
 use crate::boundary;
+use crate::handle::{self, impl_handle, need, put, read, set, write, Guarded};
 use crate::log::{log, TH_LOG_WARN};
-use crate::status::{th_status, Failure, FfiResult};
+use crate::status::{th_status, Failure};
 use crate::TH_ABI_VERSION;
 
 /// A talking head (opaque): a model, its parameter source, and optionally a renderer.
-pub struct th_head {
-    pub(crate) poisoned: AtomicBool,
-    pub(crate) head: Head,
-}
+pub struct th_head(Guarded<Head>);
+impl_handle!(th_head, Head, "head");
 
 /// Parameters come from the phoneme timeline through the mapping (the default).
 pub const TH_SOURCE_PHONEMES: u32 = 0;
@@ -43,39 +42,23 @@ pub struct th_head_options {
     pub mapping_path_len: usize,
 }
 
+impl Options for th_head_options {
+    const SIZES: &'static [usize] = &[std::mem::size_of::<th_head_options>()];
+    fn defaults() -> Self {
+        th_head_options {
+            struct_size: Self::SIZES[0] as u32,
+            model_path: ptr::null(),
+            model_path_len: 0,
+            mapping_path: ptr::null(),
+            mapping_path_len: 0,
+        }
+    }
+}
+
 /// The default head options: the built-in head and mapping.
 #[no_mangle]
 pub extern "C" fn th_head_options_default() -> th_head_options {
-    let d = th_head_options {
-        struct_size: std::mem::size_of::<th_head_options>() as u32,
-        model_path: ptr::null(),
-        model_path_len: 0,
-        mapping_path: ptr::null(),
-        mapping_path_len: 0,
-    };
-    boundary!(value d, { d })
-}
-
-/// Runs `body` on the head behind `head` inside the panic boundary (NULL and poisoned handles
-/// are refused).
-///
-/// # Safety
-/// `head` must be NULL or a live handle from `th_head_new`, not used by another thread now.
-pub(crate) unsafe fn with_head(
-    head: *mut th_head,
-    body: impl FnOnce(&mut Head) -> FfiResult,
-) -> th_status {
-    if head.is_null() {
-        return boundary!({ Err(Failure::null("head")) });
-    }
-    // SAFETY: a live handle; the two references are to disjoint fields.
-    let (poisoned, inner) = unsafe {
-        (
-            &*ptr::addr_of!((*head).poisoned),
-            &mut *ptr::addr_of_mut!((*head).head),
-        )
-    };
-    boundary!(poisoned, { body(inner) })
+    th_head_options::defaults()
 }
 
 /// Creates a head. `abi_version` must be `TH_ABI_VERSION` (the header's); `options` may be
@@ -88,28 +71,22 @@ pub(crate) unsafe fn with_head(
 pub unsafe extern "C" fn th_head_new(
     abi_version: u32,
     options: *const th_head_options,
-    out: *mut *mut th_head,
+    out: Option<&mut *mut th_head>,
 ) -> th_status {
-    boundary!({
+    handle::create(out, || {
         if abi_version != TH_ABI_VERSION {
             return Err(Failure::new(
                 th_status::AbiMismatch,
                 format!("the program was built with ABI version {abi_version}; this library has ABI version {TH_ABI_VERSION}: rebuild against this library's talkinghead.h"),
             ));
         }
-        need_out(out, "out")?;
-        let o = if options.is_null() {
-            th_head_options_default()
-        } else {
-            // SAFETY: the caller's contract.
-            unsafe { args::options(options, "options")? }
-        };
-        // SAFETY: the caller's contract on the paths.
-        let model =
-            unsafe { args::optional_path(o.model_path, o.model_path_len, "options->model_path")? };
-        // SAFETY: as above.
-        let mapping = unsafe {
-            args::optional_path(o.mapping_path, o.mapping_path_len, "options->mapping_path")?
+        // SAFETY: the caller's contract on `options` and its paths.
+        let (model, mapping) = unsafe {
+            let o = args::options_or_default(options, "options")?;
+            (
+                args::optional_path(o.model_path, o.model_path_len, "options->model_path")?,
+                args::optional_path(o.mapping_path, o.mapping_path_len, "options->mapping_path")?,
+            )
         };
         let mut head = match model {
             Some(p) => Head::from_model_file(&p)?,
@@ -118,13 +95,7 @@ pub unsafe extern "C" fn th_head_new(
         if let Some(p) = mapping {
             head.load_mapping(&p)?;
         }
-        let handle = Box::new(th_head {
-            poisoned: AtomicBool::new(false),
-            head,
-        });
-        // SAFETY: checked non-null above.
-        unsafe { out.write(Box::into_raw(handle)) };
-        Ok(())
+        Ok(head)
     })
 }
 
@@ -134,12 +105,24 @@ pub unsafe extern "C" fn th_head_new(
 /// # Safety
 /// `head` must be NULL or a live handle, not used afterwards.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_free(head: *mut th_head) {
-    boundary!(value(), {
-        if !head.is_null() {
-            // SAFETY: a live handle from Box::into_raw, freed once.
-            drop(unsafe { Box::from_raw(head) });
-        }
+pub unsafe extern "C" fn th_head_free(head: Option<Box<th_head>>) {
+    handle::free(head);
+}
+
+/// A call on `head` with the file `path[0..len]`.
+///
+/// # Safety
+/// `path` readable for `len` bytes.
+unsafe fn with_path(
+    head: Option<&mut th_head>,
+    path: *const c_char,
+    len: usize,
+    body: impl FnOnce(&mut Head, &Path) -> talkinghead::Result<()>,
+) -> th_status {
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let p = unsafe { args::path_arg(path, len, "path")? };
+        Ok(body(h, &p)?)
     })
 }
 
@@ -149,17 +132,12 @@ pub unsafe extern "C" fn th_head_free(head: *mut th_head) {
 /// `head` a live handle; `path` readable for `len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_load_mapping(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     path: *const c_char,
     len: usize,
 ) -> th_status {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let p = args::path_arg(path, len, "path")?;
-            Ok(h.load_mapping(&p)?)
-        })
-    }
+    unsafe { with_path(head, path, len, Head::load_mapping) }
 }
 
 /// Loads a trajectory file (TSV track; columns named after parameters) for the track source.
@@ -169,17 +147,12 @@ pub unsafe extern "C" fn th_head_load_mapping(
 /// `head` a live handle; `path` readable for `len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_load_track(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     path: *const c_char,
     len: usize,
 ) -> th_status {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let p = args::path_arg(path, len, "path")?;
-            Ok(h.load_track(&p)?)
-        })
-    }
+    unsafe { with_path(head, path, len, Head::load_track) }
 }
 
 /// Reads a label file (`.pho`, `.lab`, `.TextGrid`, `.marks`, `.json`; the TTS vendors'
@@ -190,20 +163,12 @@ pub unsafe extern "C" fn th_head_load_track(
 /// `head` a live handle; `path` readable for `len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_load_phonemes(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     path: *const c_char,
     len: usize,
 ) -> th_status {
     // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let p = args::path_arg(path, len, "path")?;
-            let before = h.fallbacks().len();
-            h.load_phonemes(&p)?;
-            report_fallbacks(h, before);
-            Ok(())
-        })
-    }
+    unsafe { with_path(head, path, len, |h, p| reporting(h, |h| h.load_phonemes(p))) }
 }
 
 /// Reads timing data held in memory, `data[0..len]` (UTF-8, or UTF-16 with a BOM), in the
@@ -221,7 +186,7 @@ pub unsafe extern "C" fn th_head_load_phonemes(
 /// bytes; `voice` NULL or readable for `voice_len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_load_timing(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     data: *const c_char,
     len: usize,
     format: *const c_char,
@@ -229,70 +194,55 @@ pub unsafe extern "C" fn th_head_load_timing(
     voice: *const c_char,
     voice_len: usize,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let name = args::str_arg(format, format_len, "format")?;
-            let fmt = Format::from_name(name).ok_or_else(|| {
-                Failure::invalid(format!(
-                    "unknown timing format `{name}` (azure, oculus, words, pho, lab, textgrid, polly, json)"
-                ))
-            })?;
-            if data.is_null() {
-                return Err(Failure::null("data"));
-            }
-            if isize::try_from(len).is_err() || len as u64 > MAX_TEXT_FILE_BYTES {
-                return Err(Failure::invalid(format!(
-                    "`data`: length {len} is more than {} MiB",
-                    MAX_TEXT_FILE_BYTES >> 20
-                )));
-            }
-            // SAFETY: non-null, and the caller guarantees `len` readable bytes.
-            let bytes = std::slice::from_raw_parts(data.cast::<u8>(), len);
-            let voice = if voice.is_null() && voice_len == 0 {
-                None
-            } else {
-                Some(args::str_arg(voice, voice_len, "voice")?.to_string())
-            };
-            let options = ReadOptions {
-                voice,
-                ..Default::default()
-            };
-            let timeline = read_bytes(&format!("{name} timing data"), bytes, fmt, &options)?;
-            let before = h.fallbacks().len();
-            h.set_timeline(&timeline)?;
-            report_fallbacks(h, before);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let (name, bytes, voice) = unsafe {
+            (
+                str_arg(format, format_len, "format")?,
+                args::bytes_arg(data, len, MAX_TEXT_FILE_BYTES, "data")?,
+                args::optional_str(voice, voice_len, "voice")?,
+            )
+        };
+        let fmt = Format::from_name(name).ok_or_else(|| {
+            Failure::invalid(format!(
+                "unknown timing format `{name}` (azure, oculus, words, pho, lab, textgrid, polly, json)"
+            ))
+        })?;
+        let options = ReadOptions {
+            voice: voice.map(str::to_string),
+            ..Default::default()
+        };
+        let timeline = read_bytes(&format!("{name} timing data"), bytes, fmt, &options)?;
+        Ok(reporting(h, |h| h.set_timeline(&timeline))?)
+    })
 }
 
 /// Chooses the parameter source: `TH_SOURCE_PHONEMES`, `TH_SOURCE_TRACK` (which needs a
 /// loaded track) or `TH_SOURCE_CALLBACK` (which needs `th_head_set_callback_source`).
-///
-/// # Safety
-/// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_set_source(head: *mut th_head, source: u32) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let s = match source {
-                TH_SOURCE_PHONEMES => Source::Phonemes,
-                TH_SOURCE_TRACK => Source::Track,
-                crate::layer::TH_SOURCE_CALLBACK => Source::Custom,
-                other => {
-                    return Err(Failure::invalid(format!(
-                        "`source` {other} is not a TH_SOURCE_ value"
-                    )))
-                }
-            };
-            Ok(h.set_source(s)?)
-        })
-    }
+pub extern "C" fn th_head_set_source(head: Option<&mut th_head>, source: u32) -> th_status {
+    write(head, |h| {
+        let s = match source {
+            TH_SOURCE_PHONEMES => Source::Phonemes,
+            TH_SOURCE_TRACK => Source::Track,
+            crate::layer::TH_SOURCE_CALLBACK => Source::Custom,
+            other => {
+                return Err(Failure::invalid(format!(
+                    "`source` {other} is not a TH_SOURCE_ value"
+                )))
+            }
+        };
+        Ok(h.set_source(s)?)
+    })
 }
 
-fn report_fallbacks(h: &Head, before: usize) {
+/// Runs `f` on `h` and logs (`TH_LOG_WARN`) each phoneme it had to replace.
+pub(crate) fn reporting<T>(
+    h: &mut Head,
+    f: impl FnOnce(&mut Head) -> talkinghead::Result<T>,
+) -> talkinghead::Result<T> {
+    let before = h.fallbacks().len();
+    let value = f(h)?;
     for f in h.fallbacks().iter().skip(before) {
         log(
             TH_LOG_WARN,
@@ -302,6 +252,7 @@ fn report_fallbacks(h: &Head, before: usize) {
             ),
         );
     }
+    Ok(value)
 }
 
 /// Pushes a phoneme: IPA as UTF-8 bytes `ipa[0..len]`, onset and duration in seconds (finite,
@@ -315,24 +266,18 @@ fn report_fallbacks(h: &Head, before: usize) {
 /// `head` a live handle; `ipa` readable for `len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_push_phoneme(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     ipa: *const c_char,
     len: usize,
     onset: f64,
     duration: f64,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let ipa = str_arg(ipa, len, "ipa")?;
-            let onset = finite(onset, "onset")?;
-            let duration = finite(duration, "duration")?;
-            let before = h.fallbacks().len();
-            h.push_phoneme(ipa, onset, duration)?;
-            report_fallbacks(h, before);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let ipa = unsafe { str_arg(ipa, len, "ipa")? };
+        let (onset, duration) = (finite(onset, "onset")?, finite(duration, "duration")?);
+        Ok(reporting(h, |h| h.push_phoneme(ipa, onset, duration))?)
+    })
 }
 
 /// Pushes a phoneme event (onset only, seconds): it lasts until the next onset or
@@ -342,102 +287,66 @@ pub unsafe extern "C" fn th_head_push_phoneme(
 /// `head` a live handle; `ipa` readable for `len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_push_event(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     ipa: *const c_char,
     len: usize,
     onset: f64,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let ipa = str_arg(ipa, len, "ipa")?;
-            let onset = finite(onset, "onset")?;
-            let before = h.fallbacks().len();
-            h.push_event(ipa, onset)?;
-            report_fallbacks(h, before);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let ipa = unsafe { str_arg(ipa, len, "ipa")? };
+        let onset = finite(onset, "onset")?;
+        Ok(reporting(h, |h| h.push_event(ipa, onset))?)
+    })
 }
 
 /// Ends the utterance at `end` seconds: every time is final; pushes fail until
 /// `th_head_clear`. An `end` before the newest onset, and a second finish, are
 /// `TH_STATUS_INVALID_ARGUMENT` (nothing changes).
-///
-/// # Safety
-/// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_finish(head: *mut th_head, end: f64) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe { with_head(head, |h| Ok(h.finish(finite(end, "end")?)?)) }
+pub extern "C" fn th_head_finish(head: Option<&mut th_head>, end: f64) -> th_status {
+    write(head, |h| Ok(h.finish(finite(end, "end")?)?))
 }
 
 /// Empties the phoneme timeline (a new utterance).
-///
-/// # Safety
-/// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_clear(head: *mut th_head) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            h.clear();
-            Ok(())
-        })
-    }
+pub extern "C" fn th_head_clear(head: Option<&mut th_head>) -> th_status {
+    write(head, |h| {
+        h.clear();
+        Ok(())
+    })
 }
 
 /// Drops phonemes that cannot influence times at or after `t` seconds (memory stays bounded
 /// in a long stream); earlier times are no longer exact.
-///
-/// # Safety
-/// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_advance(head: *mut th_head, t: f64) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe { with_head(head, |h| Ok(h.advance(finite(t, "t")?)?)) }
+pub extern "C" fn th_head_advance(head: Option<&mut th_head>, t: f64) -> th_status {
+    write(head, |h| Ok(h.advance(finite(t, "t")?)?))
 }
 
 /// `*horizon` gets the latest time (seconds) whose parameters no later push can change: the
 /// newest onset (of `th_head_push_phoneme` or `th_head_push_event`) minus the look-ahead; `INFINITY` after `th_head_finish` or with a track;
 /// `-INFINITY` before any phoneme. `*lookahead` (may be NULL) gets the look-ahead, seconds.
-///
-/// # Safety
-/// `head` a live handle; `horizon` writable; `lookahead` NULL or writable.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_horizon(
-    head: *mut th_head,
-    horizon: *mut f64,
-    lookahead: *mut f64,
+pub extern "C" fn th_head_horizon(
+    head: Option<&th_head>,
+    horizon: Option<&mut f64>,
+    lookahead: Option<&mut f64>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            need_out(horizon, "horizon")?;
-            write_out(horizon, h.horizon());
-            write_out(lookahead, h.lookahead());
-            Ok(())
-        })
-    }
+    read(head, |h| {
+        *need(horizon, "horizon")? = h.horizon();
+        put(lookahead, h.lookahead());
+        Ok(())
+    })
 }
 
 /// `*count` gets the number of parameters (the length of every parameter array).
-///
-/// # Safety
-/// `head` a live handle; `count` writable.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_parameter_count(
-    head: *mut th_head,
-    count: *mut usize,
+pub extern "C" fn th_head_parameter_count(
+    head: Option<&th_head>,
+    count: Option<&mut usize>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            need_out(count, "count")?;
-            write_out(count, h.parameter_count());
-            Ok(())
-        })
-    }
+    read(head, |h| set(count, "count", h.parameter_count()))
 }
 
 /// Copies parameter `index`'s name and a NUL into `buf[0..cap]`; `*needed` (may be NULL) gets
@@ -455,54 +364,48 @@ pub unsafe extern "C" fn th_head_parameter_count(
 /// and address parameters by name; an imported head may lack any expression channel.
 ///
 /// # Safety
-/// `head` a live handle; `buf` NULL or writable for `cap` bytes; the others NULL or writable.
+/// `buf` NULL or writable for `cap` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_parameter_info(
-    head: *mut th_head,
+    head: Option<&th_head>,
     index: usize,
     buf: *mut c_char,
     cap: usize,
-    needed: *mut usize,
-    min: *mut f32,
-    max: *mut f32,
+    needed: Option<&mut usize>,
+    min: Option<&mut f32>,
+    max: Option<&mut f32>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let i = args::index(index, h.parameter_count(), "index")?;
-            let p = &h.model().parameters[i];
-            copy_string(&p.name, buf, cap, needed, "buf")?;
-            write_out(min, p.min);
-            write_out(max, p.max);
-            Ok(())
-        })
-    }
+    read(head, |h| {
+        let p = &h.model().parameters[args::index(index, h.parameter_count(), "index")?];
+        // SAFETY: the caller's contract.
+        unsafe { copy_string(&p.name, buf, cap, needed, "buf")? };
+        put(min, p.min);
+        put(max, p.max);
+        Ok(())
+    })
 }
 
 /// Evaluates the parameters at `t` seconds into `out[0..len]` (`len` ≥ the parameter count;
 /// that many are written).
 ///
 /// # Safety
-/// `head` a live handle; `out` writable for `len` floats.
+/// `out` writable for `len` floats.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_eval_params(
-    head: *mut th_head,
+    head: Option<&th_head>,
     t: f64,
     out: *mut f32,
     len: usize,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let t = finite(t, "t")?;
-            let n = h.parameter_count();
-            let out = out_slice(out, len, n, "out")?;
-            let mut y = vec![0.0; n];
-            h.params_at(t, &mut y)?;
-            out[..n].copy_from_slice(&y);
-            Ok(())
-        })
-    }
+    read(head, |h| {
+        let (t, n) = (finite(t, "t")?, h.parameter_count());
+        // SAFETY: the caller's contract.
+        let out = unsafe { out_slice(out, len, n, "out")? };
+        let mut y = vec![0.0; n];
+        h.params_at(t, &mut y)?;
+        out[..n].copy_from_slice(&y);
+        Ok(())
+    })
 }
 
 /// The number of articulatory measures (the same for every head).
@@ -537,21 +440,19 @@ pub extern "C" fn th_measure_name(index: usize) -> *const c_char {
 /// `head` a live handle; `out` writable for `len` floats.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_eval_measures(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     t: f64,
     out: *mut f32,
     len: usize,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let t = finite(t, "t")?;
-            let out = out_slice(out, len, MEASURE_NAMES.len(), "out")?;
-            let m = h.measures_at(t)?.values();
-            out[..m.len()].copy_from_slice(&m);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        let t = finite(t, "t")?;
+        // SAFETY: the caller's contract.
+        let out = unsafe { out_slice(out, len, MEASURE_NAMES.len(), "out")? };
+        let m = h.measures_at(t)?.values();
+        out[..m.len()].copy_from_slice(&m);
+        Ok(())
+    })
 }
 
 #[cfg(test)]
@@ -564,18 +465,24 @@ mod tests {
         // SAFETY: valid out pointer; the handle is used on this thread only and freed once.
         unsafe {
             assert_eq!(
-                th_head_new(TH_ABI_VERSION, ptr::null(), &mut h),
+                th_head_new(TH_ABI_VERSION, ptr::null(), Some(&mut h)),
                 th_status::Ok
             );
             let mut n = 0usize;
-            assert_eq!(th_head_parameter_count(h, &mut n), th_status::Ok);
-            let s = with_head(h, |_| panic!("deliberate"));
+            assert_eq!(
+                th_head_parameter_count(h.as_ref(), Some(&mut n)),
+                th_status::Ok
+            );
+            let s = write(h.as_mut(), |_| panic!("deliberate"));
             assert_eq!(s, th_status::Panic);
             assert!(crate::status::last_error().contains("deliberate"));
             let mut m = 0usize;
-            assert_eq!(th_head_parameter_count(h, &mut m), th_status::Poisoned);
+            assert_eq!(
+                th_head_parameter_count(h.as_ref(), Some(&mut m)),
+                th_status::Poisoned
+            );
             assert_eq!(m, 0, "no output on failure");
-            th_head_free(h);
+            th_head_free(Some(Box::from_raw(h)));
         }
     }
 }

@@ -7,7 +7,8 @@ use std::ffi::{c_char, c_void};
 use talkinghead::pipeline::{Envelope, Offset, ParamSource};
 
 use crate::args::{self, finite};
-use crate::head::{th_head, with_head};
+use crate::handle::write;
+use crate::head::th_head;
 use crate::status::{th_status, Failure};
 
 /// Parameters come from the callback set with `th_head_set_callback_source`.
@@ -58,25 +59,22 @@ impl ParamSource for Callback {
 /// as it is the head's source.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_set_callback_source(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     callback: th_params_fn,
     user: *mut c_void,
     end: f64,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let f = callback.ok_or_else(|| Failure::null("callback"))?;
-            let end = finite(end, "end")?;
-            if end <= 0.0 {
-                return Err(Failure::invalid(format!(
-                    "`end` {end} must be a positive number of seconds"
-                )));
-            }
-            h.set_custom_source(Box::new(Callback { f, user, end }));
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        let f = callback.ok_or_else(|| Failure::null("callback"))?;
+        let end = finite(end, "end")?;
+        if end <= 0.0 {
+            return Err(Failure::invalid(format!(
+                "`end` {end} must be a positive number of seconds"
+            )));
+        }
+        h.set_custom_source(Box::new(Callback { f, user, end }));
+        Ok(())
+    })
 }
 
 /// Puts a constant offset layer named `name` on the head: `value` is added to parameter
@@ -89,23 +87,25 @@ pub unsafe extern "C" fn th_head_set_callback_source(
 /// `head` a live handle; `name` and `param` readable for their lengths.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_set_offset(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     name: *const c_char,
     name_len: usize,
     param: *const c_char,
     param_len: usize,
     value: f32,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let name = args::str_arg(name, name_len, "name")?;
-            let param = args::str_arg(param, param_len, "param")?;
-            let value = finite(f64::from(value), "value")? as f32;
-            let layer = Offset::new(name, h.model(), &[(param, value)], Envelope::ALWAYS)?;
-            Ok(h.push_layer(Box::new(layer))?)
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let (name, param) = unsafe {
+            (
+                args::str_arg(name, name_len, "name")?,
+                args::str_arg(param, param_len, "param")?,
+            )
+        };
+        let value = finite(f64::from(value), "value")? as f32;
+        let layer = Offset::new(name, h.model(), &[(param, value)], Envelope::ALWAYS)?;
+        Ok(h.push_layer(Box::new(layer))?)
+    })
 }
 
 /// Removes the layer named `name`; `TH_STATUS_INVALID_ARGUMENT` when there is none.
@@ -114,21 +114,19 @@ pub unsafe extern "C" fn th_head_set_offset(
 /// `head` a live handle; `name` readable for `name_len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_remove_layer(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     name: *const c_char,
     name_len: usize,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let name = args::str_arg(name, name_len, "name")?;
-            if h.remove_layer(name) {
-                Ok(())
-            } else {
-                Err(Failure::invalid(format!("the head has no layer `{name}`")))
-            }
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let name = unsafe { args::str_arg(name, name_len, "name")? };
+        if h.remove_layer(name) {
+            Ok(())
+        } else {
+            Err(Failure::invalid(format!("the head has no layer `{name}`")))
+        }
+    })
 }
 
 /// Removes every layer.
@@ -136,12 +134,9 @@ pub unsafe extern "C" fn th_head_remove_layer(
 /// # Safety
 /// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_clear_layers(head: *mut th_head) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            h.clear_layers();
-            Ok(())
-        })
-    }
+pub extern "C" fn th_head_clear_layers(head: Option<&mut th_head>) -> th_status {
+    write(head, |h| {
+        h.clear_layers();
+        Ok(())
+    })
 }

@@ -20,6 +20,7 @@
 pub mod args;
 pub mod audio;
 pub mod behaviour;
+pub mod handle;
 pub mod head;
 pub mod layer;
 pub mod log;
@@ -75,6 +76,19 @@ pub extern "C" fn th_status_str(status: u32) -> *const c_char {
     })
 }
 
+/// What `status` means, one sentence (`"Success."`, …), a static NUL-terminated string; for a
+/// value that is no status, a sentence saying so.
+#[no_mangle]
+pub extern "C" fn th_status_string(status: u32) -> *const c_char {
+    boundary!(value c"Not a talkinghead status.".as_ptr(), {
+        status::ALL_STATUSES
+            .iter()
+            .find(|s| **s as u32 == status)
+            .map_or(c"Not a talkinghead status.", |s| s.message())
+            .as_ptr()
+    })
+}
+
 /// Copies the calling thread's last error message (empty if none, and after any successful
 /// call) and a NUL into `buf[0..cap]`. `*needed` (may be NULL) gets the size required, NUL
 /// included; `buf` NULL with `cap` 0 asks for it (and succeeds). Returns
@@ -82,12 +96,12 @@ pub extern "C" fn th_status_str(status: u32) -> *const c_char {
 /// change the last error.
 ///
 /// # Safety
-/// `buf` must be NULL or valid for `cap` bytes; `needed` NULL or writable.
+/// `buf` must be NULL or valid for `cap` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_last_error_message(
     buf: *mut c_char,
     cap: usize,
-    needed: *mut usize,
+    needed: Option<&mut usize>,
 ) -> th_status {
     let message = status::last_error();
     let s = boundary!({

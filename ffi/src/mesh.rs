@@ -3,8 +3,9 @@
 
 use std::ffi::c_char;
 
-use crate::args::{copy_string, finite, index, need_out, out_slice, write_out};
-use crate::head::{th_head, with_head};
+use crate::args::{copy_string, finite, index, out_slice};
+use crate::handle::{put, read, set, write};
+use crate::head::th_head;
 use crate::status::th_status;
 
 /// `*count` gets the number of meshes (skin, teeth, tongue, …).
@@ -12,15 +13,11 @@ use crate::status::th_status;
 /// # Safety
 /// `head` a live handle; `count` writable.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_mesh_count(head: *mut th_head, count: *mut usize) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            need_out(count, "count")?;
-            write_out(count, h.model().meshes.len());
-            Ok(())
-        })
-    }
+pub extern "C" fn th_head_mesh_count(
+    head: Option<&th_head>,
+    count: Option<&mut usize>,
+) -> th_status {
+    read(head, |h| set(count, "count", h.model().meshes.len()))
 }
 
 /// Mesh `mesh`'s name (into `buf[0..cap]` with a NUL; `*needed` gets the size required; `buf`
@@ -31,25 +28,22 @@ pub unsafe extern "C" fn th_head_mesh_count(head: *mut th_head, count: *mut usiz
 /// `head` a live handle; `buf` NULL or writable for `cap` bytes; the others NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_mesh_info(
-    head: *mut th_head,
+    head: Option<&th_head>,
     mesh: usize,
     buf: *mut c_char,
     cap: usize,
-    needed: *mut usize,
-    vertices: *mut usize,
-    triangles: *mut usize,
+    needed: Option<&mut usize>,
+    vertices: Option<&mut usize>,
+    triangles: Option<&mut usize>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let i = index(mesh, h.model().meshes.len(), "mesh")?;
-            let m = &h.model().meshes[i];
-            copy_string(&m.name, buf, cap, needed, "buf")?;
-            write_out(vertices, m.positions.len());
-            write_out(triangles, m.triangles.len());
-            Ok(())
-        })
-    }
+    read(head, |h| {
+        let m = &h.model().meshes[index(mesh, h.model().meshes.len(), "mesh")?];
+        // SAFETY: the caller's contract.
+        unsafe { copy_string(&m.name, buf, cap, needed, "buf")? };
+        put(vertices, m.positions.len());
+        put(triangles, m.triangles.len());
+        Ok(())
+    })
 }
 
 /// Mesh `mesh`'s triangles as vertex indices into `out[0..len]` (`len` ≥ 3 × triangles;
@@ -59,23 +53,20 @@ pub unsafe extern "C" fn th_head_mesh_info(
 /// `head` a live handle; `out` writable for `len` values.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_mesh_indices(
-    head: *mut th_head,
+    head: Option<&th_head>,
     mesh: usize,
     out: *mut u32,
     len: usize,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let i = index(mesh, h.model().meshes.len(), "mesh")?;
-            let tris = &h.model().meshes[i].triangles;
-            let out = out_slice(out, len, tris.len() * 3, "out")?;
-            for (o, t) in out.chunks_exact_mut(3).zip(tris) {
-                o.copy_from_slice(t);
-            }
-            Ok(())
-        })
-    }
+    read(head, |h| {
+        let tris = &h.model().meshes[index(mesh, h.model().meshes.len(), "mesh")?].triangles;
+        // SAFETY: the caller's contract.
+        let out = unsafe { out_slice(out, len, tris.len() * 3, "out")? };
+        for (o, t) in out.chunks_exact_mut(3).zip(tris) {
+            o.copy_from_slice(t);
+        }
+        Ok(())
+    })
 }
 
 fn write_vectors<V: Copy + Into<[f32; 3]>>(out: &mut [f32], v: &[V]) {
@@ -91,30 +82,30 @@ enum PoseArray {
     Normals,
 }
 
+/// # Safety
+/// `out` NULL or writable for `len` floats.
 unsafe fn mesh_array(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     mesh: usize,
     t: f64,
     out: *mut f32,
     len: usize,
     which: PoseArray,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let t = finite(t, "t")?;
-            let i = index(mesh, h.model().meshes.len(), "mesh")?;
-            let n = h.model().meshes[i].positions.len() * 3;
-            let out = out_slice(out, len, n, "out")?;
-            let pose = h.pose_at(t)?;
-            let v = match which {
-                PoseArray::Positions => &pose.positions[i],
-                PoseArray::Normals => &pose.normals[i],
-            };
-            write_vectors(out, v);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        let t = finite(t, "t")?;
+        let i = index(mesh, h.model().meshes.len(), "mesh")?;
+        let n = h.model().meshes[i].positions.len() * 3;
+        // SAFETY: the caller's contract.
+        let out = unsafe { out_slice(out, len, n, "out")? };
+        let pose = h.pose_at(t)?;
+        let v = match which {
+            PoseArray::Positions => &pose.positions[i],
+            PoseArray::Normals => &pose.normals[i],
+        };
+        write_vectors(out, v);
+        Ok(())
+    })
 }
 
 /// Mesh `mesh`'s deformed vertex positions at `t` seconds, x y z per vertex, millimetres, into
@@ -124,7 +115,7 @@ unsafe fn mesh_array(
 /// `head` a live handle; `out` writable for `len` floats.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_mesh_positions(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     mesh: usize,
     t: f64,
     out: *mut f32,
@@ -141,7 +132,7 @@ pub unsafe extern "C" fn th_head_mesh_positions(
 /// `head` a live handle; `out` writable for `len` floats.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_mesh_normals(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     mesh: usize,
     t: f64,
     out: *mut f32,

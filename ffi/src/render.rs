@@ -5,9 +5,9 @@ use std::ffi::c_char;
 
 use talkinghead::render::{RenderSettings, View, MAX_SIZE};
 
-use crate::args::{self, finite, need_out, write_out};
-use crate::boundary;
-use crate::head::{th_head, with_head};
+use crate::args::{self, finite, out_slice, Options};
+use crate::handle::{need, put, read, write};
+use crate::head::th_head;
 use crate::log::{log, TH_LOG_INFO};
 use crate::status::{th_status, Failure, FfiResult};
 
@@ -21,6 +21,15 @@ pub const TH_VIEW_THREE_QUARTER: u32 = 2;
 pub const TH_VIEW_XRAY: u32 = 3;
 /// The head cut at the midsagittal plane, seen from the cut.
 pub const TH_VIEW_CUTAWAY: u32 = 4;
+
+/// No anti-aliasing with 1 sample per pixel (`th_render_options.antialias`).
+pub const TH_ANTIALIAS_NONE: u32 = 0;
+/// With 1 sample per pixel, the edges of each frame smoothed as it is read back (an
+/// FXAA-style filter: a few per cent of the frame's cost). The default.
+pub const TH_ANTIALIAS_EDGES: u32 = 1;
+/// `TH_ANTIALIAS_EDGES`, and in the opaque views the box around the lips and teeth drawn with
+/// 4× multisampling (about 1.6× the cost of a 1-sample frame on a software rasterizer).
+pub const TH_ANTIALIAS_EDGES_AND_LIPS: u32 = 2;
 
 /// Options of a renderer. Initialise with `TH_RENDER_OPTIONS_INIT` or
 /// `th_render_options_default()`.
@@ -41,21 +50,32 @@ pub struct th_render_options {
     pub background_rgb: u32,
     /// Frames `th_head_render_submit` may queue before one is received, 1 to 8 (default 3).
     pub frames_in_flight: u32,
+    /// With `samples` 1: a `TH_ANTIALIAS_` value (default `TH_ANTIALIAS_EDGES`); ignored with
+    /// 4 samples. Added after the first release (ABI 1 still): a `struct_size` of the first
+    /// version's 28 bytes reads as the default.
+    pub antialias: u32,
+}
+
+impl Options for th_render_options {
+    const SIZES: &'static [usize] = &[28, std::mem::size_of::<th_render_options>()];
+    fn defaults() -> Self {
+        th_render_options {
+            struct_size: std::mem::size_of::<th_render_options>() as u32,
+            width: 640,
+            height: 480,
+            samples: 4,
+            view: TH_VIEW_FRONT,
+            background_rgb: 0xECEEF2,
+            frames_in_flight: 3,
+            antialias: TH_ANTIALIAS_EDGES,
+        }
+    }
 }
 
 /// The default render options: 640×480, 4 samples, front view.
 #[no_mangle]
 pub extern "C" fn th_render_options_default() -> th_render_options {
-    let d = th_render_options {
-        struct_size: std::mem::size_of::<th_render_options>() as u32,
-        width: 640,
-        height: 480,
-        samples: 4,
-        view: TH_VIEW_FRONT,
-        background_rgb: 0xECEEF2,
-        frames_in_flight: 3,
-    };
-    boundary!(value d, { d })
+    th_render_options::defaults()
 }
 
 fn view(v: u32) -> FfiResult<View> {
@@ -81,7 +101,19 @@ fn settings(o: &th_render_options) -> FfiResult<RenderSettings> {
         )));
     }
     let [_, r, g, b] = o.background_rgb.to_be_bytes();
+    let (smooth_edges, lip_msaa) = match o.antialias {
+        TH_ANTIALIAS_NONE => (false, false),
+        TH_ANTIALIAS_EDGES => (true, false),
+        TH_ANTIALIAS_EDGES_AND_LIPS => (true, true),
+        other => {
+            return Err(Failure::invalid(format!(
+                "`antialias` {other} is not a TH_ANTIALIAS_ value"
+            )))
+        }
+    };
     let s = RenderSettings {
+        smooth_edges,
+        lip_msaa,
         width: o.width,
         height: o.height,
         samples: o.samples,
@@ -103,27 +135,21 @@ fn settings(o: &th_render_options) -> FfiResult<RenderSettings> {
 /// `head` a live handle; `options` NULL or a readable `th_render_options`.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_attach_renderer(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     options: *const th_render_options,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let o = if options.is_null() {
-                th_render_options_default()
-            } else {
-                args::options(options, "options")?
-            };
-            h.attach_renderer(settings(&o)?)?;
-            if let Some(r) = h.renderer() {
-                log(
-                    TH_LOG_INFO,
-                    &format!("renderer on {}", r.gpu().adapter_summary()),
-                );
-            }
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let o = unsafe { args::options_or_default(options, "options")? };
+        h.attach_renderer(settings(&o)?)?;
+        if let Some(r) = h.renderer() {
+            log(
+                TH_LOG_INFO,
+                &format!("renderer on {}", r.gpu().adapter_summary()),
+            );
+        }
+        Ok(())
+    })
 }
 
 /// Drops the head's renderer, if any (its GPU memory is freed).
@@ -131,14 +157,11 @@ pub unsafe extern "C" fn th_head_attach_renderer(
 /// # Safety
 /// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_detach_renderer(head: *mut th_head) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            h.detach_renderer();
-            Ok(())
-        })
-    }
+pub extern "C" fn th_head_detach_renderer(head: Option<&mut th_head>) -> th_status {
+    write(head, |h| {
+        h.detach_renderer();
+        Ok(())
+    })
 }
 
 /// Changes the attached renderer's view (`TH_VIEW_`), with that view's default camera.
@@ -146,15 +169,12 @@ pub unsafe extern "C" fn th_head_detach_renderer(head: *mut th_head) -> th_statu
 /// # Safety
 /// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_set_view(head: *mut th_head, view_: u32) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let v = view(view_)?;
-            let r = h.renderer_mut().ok_or_else(no_renderer)?;
-            Ok(r.set_view(v, None)?)
-        })
-    }
+pub extern "C" fn th_head_set_view(head: Option<&mut th_head>, view_: u32) -> th_status {
+    write(head, |h| {
+        let v = view(view_)?;
+        let r = h.renderer_mut().ok_or_else(no_renderer)?;
+        Ok(r.set_view(v, None)?)
+    })
 }
 
 fn no_renderer() -> Failure {
@@ -172,21 +192,33 @@ fn no_renderer() -> Failure {
 /// `head` a live handle; `rgba` writable for `len` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_render(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     t: f64,
     rgba: *mut u8,
     len: usize,
     stride: usize,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let t = finite(t, "t")?;
-            let need = frame_need(h, stride)?;
-            let out = args::out_slice(rgba, len, need, "rgba")?;
-            Ok(h.render_at(t, &mut out[..need], stride)?)
-        })
-    }
+    write(head, |h| {
+        let t = finite(t, "t")?;
+        // SAFETY: the caller's contract.
+        let out = unsafe { frame_out(h, rgba, len, stride)? };
+        Ok(h.render_at(t, out, stride)?)
+    })
+}
+
+/// The caller's frame buffer `rgba[0..len]`, cut to the size a frame with `stride` needs.
+///
+/// # Safety
+/// `rgba` NULL or writable for `len` bytes.
+unsafe fn frame_out<'a>(
+    h: &talkinghead::Head,
+    rgba: *mut u8,
+    len: usize,
+    stride: usize,
+) -> FfiResult<&'a mut [u8]> {
+    let need = frame_need(h, stride)?;
+    // SAFETY: forwarded contract.
+    Ok(&mut unsafe { out_slice(rgba, len, need, "rgba")? }[..need])
 }
 
 fn frame_need(h: &talkinghead::Head, stride: usize) -> FfiResult<usize> {
@@ -212,15 +244,12 @@ fn frame_need(h: &talkinghead::Head, stride: usize) -> FfiResult<usize> {
 /// # Safety
 /// `head` a live handle.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_render_submit(head: *mut th_head, t: f64) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let t = finite(t, "t")?;
-            h.renderer().ok_or_else(no_renderer)?;
-            Ok(h.submit_at(t)?)
-        })
-    }
+pub extern "C" fn th_head_render_submit(head: Option<&mut th_head>, t: f64) -> th_status {
+    write(head, |h| {
+        let t = finite(t, "t")?;
+        h.renderer().ok_or_else(no_renderer)?;
+        Ok(h.submit_at(t)?)
+    })
 }
 
 /// Waits for the oldest submitted frame and copies it into `rgba[0..len]` (layout as
@@ -231,26 +260,22 @@ pub unsafe extern "C" fn th_head_render_submit(head: *mut th_head, t: f64) -> th
 /// `head` a live handle; `rgba` writable for `len` bytes; `t` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_render_receive(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     rgba: *mut u8,
     len: usize,
     stride: usize,
-    t: *mut f64,
+    t: Option<&mut f64>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let need = frame_need(h, stride)?;
-            let out = args::out_slice(rgba, len, need, "rgba")?;
-            match h.receive(&mut out[..need], stride)? {
-                Some(time) => {
-                    write_out(t, time);
-                    Ok(())
-                }
-                None => Err(Failure::invalid("no frame is in flight: submit one first")),
-            }
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract.
+        let out = unsafe { frame_out(h, rgba, len, stride)? };
+        let time = h.receive(out, stride)?;
+        put(
+            t,
+            time.ok_or_else(|| Failure::invalid("no frame is in flight: submit one first"))?,
+        );
+        Ok(())
+    })
 }
 
 /// `*width` and `*height` get the attached renderer's image size, pixels.
@@ -258,22 +283,17 @@ pub unsafe extern "C" fn th_head_render_receive(
 /// # Safety
 /// `head` a live handle; `width` and `height` writable.
 #[no_mangle]
-pub unsafe extern "C" fn th_head_render_size(
-    head: *mut th_head,
-    width: *mut u32,
-    height: *mut u32,
+pub extern "C" fn th_head_render_size(
+    head: Option<&th_head>,
+    width: Option<&mut u32>,
+    height: Option<&mut u32>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            need_out(width, "width")?;
-            need_out(height, "height")?;
-            let r = h.renderer().ok_or_else(no_renderer)?;
-            write_out(width, r.settings().width);
-            write_out(height, r.settings().height);
-            Ok(())
-        })
-    }
+    read(head, |h| {
+        let (width, height) = (need(width, "width")?, need(height, "height")?);
+        let r = h.renderer().ok_or_else(no_renderer)?;
+        (*width, *height) = (r.settings().width, r.settings().height);
+        Ok(())
+    })
 }
 
 /// Options of `th_head_dump`. Initialise with `TH_DUMP_OPTIONS_INIT` or
@@ -304,20 +324,71 @@ pub struct th_dump_options {
     pub audio_len: usize,
 }
 
+/// `th_dump_options` as the first version of the header had it: its `render` the 28 bytes of
+/// the first `th_render_options`, so every later field sat 8 bytes earlier.
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct DumpOptionsV1 {
+    struct_size: u32,
+    render: [u32; 7],
+    fps: f64,
+    duration: f64,
+    output: *const c_char,
+    output_len: usize,
+    audio: *const c_char,
+    audio_len: usize,
+}
+
+impl Options for th_dump_options {
+    const SIZES: &'static [usize] = &[
+        std::mem::size_of::<DumpOptionsV1>(),
+        std::mem::size_of::<th_dump_options>(),
+    ];
+    fn defaults() -> Self {
+        th_dump_options {
+            struct_size: std::mem::size_of::<th_dump_options>() as u32,
+            render: th_render_options::defaults(),
+            fps: 60.0,
+            duration: 0.0,
+            output: std::ptr::null(),
+            output_len: 0,
+            audio: std::ptr::null(),
+            audio_len: 0,
+        }
+    }
+    unsafe fn read_version(ptr: *const Self, size: usize) -> Self {
+        if size == std::mem::size_of::<Self>() {
+            // SAFETY: a whole current struct (the caller's contract).
+            return unsafe { ptr.read() };
+        }
+        // SAFETY: the first version's bytes (the caller's contract), aligned as this one.
+        let v1 = unsafe { ptr.cast::<DumpOptionsV1>().read() };
+        let mut render = th_render_options::defaults();
+        // SAFETY: the first version's render options are a prefix of the current ones.
+        unsafe {
+            std::ptr::copy_nonoverlapping(
+                v1.render.as_ptr(),
+                std::ptr::addr_of_mut!(render).cast::<u32>(),
+                7,
+            )
+        };
+        th_dump_options {
+            struct_size: v1.struct_size,
+            render,
+            fps: v1.fps,
+            duration: v1.duration,
+            output: v1.output,
+            output_len: v1.output_len,
+            audio: v1.audio,
+            audio_len: v1.audio_len,
+        }
+    }
+}
+
 /// The default dump options (60 fps, the whole source, no output set).
 #[no_mangle]
 pub extern "C" fn th_dump_options_default() -> th_dump_options {
-    let d = th_dump_options {
-        struct_size: std::mem::size_of::<th_dump_options>() as u32,
-        render: th_render_options_default(),
-        fps: 60.0,
-        duration: 0.0,
-        output: std::ptr::null(),
-        output_len: 0,
-        audio: std::ptr::null(),
-        audio_len: 0,
-    };
-    boundary!(value d, { d })
+    th_dump_options::defaults()
 }
 
 /// Renders the head's source (phonemes or track) from t = 0 to a video or frames, with a
@@ -329,31 +400,35 @@ pub extern "C" fn th_dump_options_default() -> th_dump_options {
 /// their lengths; `frames` NULL or writable.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_dump(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     options: *const th_dump_options,
-    frames: *mut u64,
+    frames: Option<&mut u64>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let o = args::options(options, "options")?;
-            let r = args::options(&o.render, "options->render")?;
-            let settings = settings(&r)?;
-            let fps = finite(o.fps, "options->fps")?;
-            let duration = finite(o.duration, "options->duration")?;
-            if duration < 0.0 {
-                return Err(Failure::invalid(format!(
-                    "`options->duration` {duration} is negative"
-                )));
-            }
-            let out = args::path_arg(o.output, o.output_len, "options->output")?;
-            let audio = args::optional_path(o.audio, o.audio_len, "options->audio")?;
-            let duration = (duration > 0.0).then_some(duration);
-            let stats = h.dump(settings, fps, duration, &out, audio.as_deref())?;
-            write_out(frames, stats.frames);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        // SAFETY: the caller's contract; `o.render` is a whole struct.
+        let o = unsafe { args::options(options, "options")? };
+        let settings = settings(&unsafe { args::options(&o.render, "options->render")? })?;
+        let fps = finite(o.fps, "options->fps")?;
+        let duration = finite(o.duration, "options->duration")?;
+        if duration < 0.0 {
+            return Err(Failure::invalid(format!(
+                "`options->duration` {duration} is negative"
+            )));
+        }
+        // SAFETY: the caller's contract on the strings.
+        let (out, audio) = unsafe {
+            (
+                args::path_arg(o.output, o.output_len, "options->output")?,
+                args::optional_path(o.audio, o.audio_len, "options->audio")?,
+            )
+        };
+        let duration = (duration > 0.0).then_some(duration);
+        let stats = h.dump(settings, fps, duration, &out, audio.as_deref())?;
+        put(frames, stats.frames);
+        Ok(())
+    })
 }
+
+const _: () = assert!(std::mem::size_of::<DumpOptionsV1>() == 80);
 
 const _: () = assert!(MAX_SIZE == 4096, "the option docs say 4096");

@@ -3,103 +3,115 @@
 
 use std::any::Any;
 use std::cell::RefCell;
+use std::ffi::CStr;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::log::{log, TH_LOG_DEBUG, TH_LOG_ERROR};
 
-/// The result of every fallible call. Values are numbered in blocks and never reused:
-/// 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s rendering;
-/// 400s audio; 500s text-to-speech.
-#[repr(u32)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum th_status {
-    /// Success.
-    Ok = 0,
-    /// A pointer argument that must not be NULL was NULL.
-    NullArgument = 1,
-    /// An argument is outside what the call accepts (zero length, NaN, out of range, unknown
-    /// enumerator value, a segment out of order, …); the last error message says which.
-    InvalidArgument = 2,
-    /// The call panicked inside the library; the handle it was given is now poisoned.
-    Panic = 3,
-    /// The handle was poisoned by an earlier panic: only `_free` may be called on it.
-    Poisoned = 4,
-    /// An output buffer is too small; where the call has a `needed` output, it says how big.
-    BufferTooSmall = 5,
-    /// The operation is not supported by this build or this head.
-    Unsupported = 6,
-    /// A string argument is not valid UTF-8.
-    InvalidUtf8 = 7,
-    /// The ABI version passed at creation is not this library's (see `th_abi_version`).
-    AbiMismatch = 8,
-    /// An options struct whose `struct_size` this library does not know.
-    StructSize = 9,
-    /// A file could not be read or written.
-    Io = 100,
-    /// A file is malformed (the message names the place).
-    Parse = 101,
-    /// The model is invalid (its parts do not fit together).
-    Model = 200,
-    /// A parameter name the model does not have.
-    UnknownParameter = 201,
-    /// The GPU (or software Vulkan) is missing or failed; a lost device keeps failing.
-    Render = 300,
-    /// The call needs a renderer and none is attached (`th_head_attach_renderer`).
-    NoRenderer = 301,
-    /// No usable audio device, or it failed.
-    Audio = 400,
-    /// The text-to-speech engine (eSpeak NG) is missing or failed; the message says how to
-    /// install it.
-    Tts = 500,
+/// `s` (which ends in its only NUL) as a C string.
+const fn cstr(s: &'static str) -> &'static CStr {
+    match CStr::from_bytes_with_nul(s.as_bytes()) {
+        Ok(c) => c,
+        Err(_) => c"?",
+    }
 }
 
-/// Every status, for `th_status_str` and the tests.
-pub(crate) const ALL_STATUSES: [th_status; 18] = [
-    th_status::Ok,
-    th_status::NullArgument,
-    th_status::InvalidArgument,
-    th_status::Panic,
-    th_status::Poisoned,
-    th_status::BufferTooSmall,
-    th_status::Unsupported,
-    th_status::InvalidUtf8,
-    th_status::AbiMismatch,
-    th_status::StructSize,
-    th_status::Io,
-    th_status::Parse,
-    th_status::Model,
-    th_status::UnknownParameter,
-    th_status::Render,
-    th_status::NoRenderer,
-    th_status::Audio,
-    th_status::Tts,
-];
-
-impl th_status {
-    /// The status's name as a NUL-terminated string.
-    pub fn name(self) -> &'static std::ffi::CStr {
-        match self {
-            th_status::Ok => c"TH_STATUS_OK",
-            th_status::NullArgument => c"TH_STATUS_NULL_ARGUMENT",
-            th_status::InvalidArgument => c"TH_STATUS_INVALID_ARGUMENT",
-            th_status::Panic => c"TH_STATUS_PANIC",
-            th_status::Poisoned => c"TH_STATUS_POISONED",
-            th_status::BufferTooSmall => c"TH_STATUS_BUFFER_TOO_SMALL",
-            th_status::Unsupported => c"TH_STATUS_UNSUPPORTED",
-            th_status::InvalidUtf8 => c"TH_STATUS_INVALID_UTF8",
-            th_status::AbiMismatch => c"TH_STATUS_ABI_MISMATCH",
-            th_status::StructSize => c"TH_STATUS_STRUCT_SIZE",
-            th_status::Io => c"TH_STATUS_IO",
-            th_status::Parse => c"TH_STATUS_PARSE",
-            th_status::Model => c"TH_STATUS_MODEL",
-            th_status::UnknownParameter => c"TH_STATUS_UNKNOWN_PARAMETER",
-            th_status::Render => c"TH_STATUS_RENDER",
-            th_status::NoRenderer => c"TH_STATUS_NO_RENDERER",
-            th_status::Audio => c"TH_STATUS_AUDIO",
-            th_status::Tts => c"TH_STATUS_TTS",
+/// Declares the status table once: the Rust enum `th_status` (which the header's enum is
+/// written from, see [`header_enum`]), `ALL_STATUSES`, and each status's name and message.
+macro_rules! statuses {
+    ($($variant:ident = $value:literal, $name:literal, $message:literal;)*) => {
+        /// The result of every fallible call. Values are numbered in blocks and never reused:
+        /// 0 success; 1–99 general; 100s input/output and parsing; 200s model; 300s
+        /// rendering; 400s audio; 500s text-to-speech.
+        #[repr(u32)]
+        #[must_use]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum th_status {
+            $(#[doc = $message] $variant = $value,)*
         }
+
+        /// Every status, in the order of the table.
+        pub const ALL_STATUSES: &[th_status] = &[$(th_status::$variant,)*];
+
+        impl th_status {
+            /// The status's name (`TH_STATUS_OK`, …) as a NUL-terminated string.
+            pub fn name(self) -> &'static CStr {
+                match self {
+                    $(th_status::$variant => cstr(concat!($name, "\0")),)*
+                }
+            }
+
+            /// What the status means, one sentence, as a NUL-terminated string.
+            pub fn message(self) -> &'static CStr {
+                match self {
+                    $(th_status::$variant => cstr(concat!($message, "\0")),)*
+                }
+            }
+        }
+    };
+}
+
+statuses! {
+    Ok = 0, "TH_STATUS_OK", "Success.";
+    NullArgument = 1, "TH_STATUS_NULL_ARGUMENT", "A pointer argument that must not be NULL was NULL.";
+    InvalidArgument = 2, "TH_STATUS_INVALID_ARGUMENT", "An argument is outside what the call accepts (zero length, NaN, out of range, unknown enumerator value, a segment out of order, ...); the last error message says which.";
+    Panic = 3, "TH_STATUS_PANIC", "The call panicked inside the library; the handle it was given is now poisoned.";
+    Poisoned = 4, "TH_STATUS_POISONED", "The handle was poisoned by an earlier panic: only its _free call may be made on it.";
+    BufferTooSmall = 5, "TH_STATUS_BUFFER_TOO_SMALL", "An output buffer is too small; where the call has a `needed` output, it says how big.";
+    Unsupported = 6, "TH_STATUS_UNSUPPORTED", "The operation is not supported by this build or this head.";
+    InvalidUtf8 = 7, "TH_STATUS_INVALID_UTF8", "A string argument is not valid UTF-8.";
+    AbiMismatch = 8, "TH_STATUS_ABI_MISMATCH", "The ABI version passed at creation is not this library's (see th_abi_version).";
+    StructSize = 9, "TH_STATUS_STRUCT_SIZE", "An options struct's struct_size is none this library knows (smaller than the first version's, larger than this header's, or between versions); the message lists the sizes accepted.";
+    Io = 100, "TH_STATUS_IO", "A file could not be read or written.";
+    Parse = 101, "TH_STATUS_PARSE", "A file is malformed (the message names the place).";
+    Model = 200, "TH_STATUS_MODEL", "The model is invalid (its parts do not fit together).";
+    UnknownParameter = 201, "TH_STATUS_UNKNOWN_PARAMETER", "A parameter name the model does not have.";
+    Render = 300, "TH_STATUS_RENDER", "The GPU (or software Vulkan) failed: a validation or internal device error, or a readback that failed.";
+    NoRenderer = 301, "TH_STATUS_NO_RENDERER", "The call needs a renderer and none is attached (th_head_attach_renderer).";
+    NoAdapter = 302, "TH_STATUS_NO_ADAPTER", "No graphics adapter was found: no GPU driver and no software Vulkan (the message says what to install).";
+    DeviceLost = 303, "TH_STATUS_DEVICE_LOST", "The GPU device was lost (driver reset, removal); the renderer keeps failing: detach it and attach a new one.";
+    DeviceOutOfMemory = 304, "TH_STATUS_DEVICE_OUT_OF_MEMORY", "The GPU device ran out of memory (try a smaller image, fewer samples or fewer frames in flight).";
+    Audio = 400, "TH_STATUS_AUDIO", "No usable audio device, or it failed.";
+    Tts = 500, "TH_STATUS_TTS", "The text-to-speech engine (eSpeak NG) is missing or failed; the message says how to install it.";
+}
+
+/// The header's `th_status` enum, written from the table above (the header generator puts it
+/// before the declarations). In C before C23 `th_status` is a `uint32_t`; in C++ and C23 the
+/// enum itself, with `uint32_t` as its type.
+pub fn header_enum() -> String {
+    let mut s = String::from(
+        "// The result of every fallible call. Values are numbered in blocks and never reused:\n\
+         // 0 success; 1-99 general; 100s input/output and parsing; 200s model; 300s rendering;\n\
+         // 400s audio; 500s text-to-speech. th_status_str gives the name, th_status_string the\n\
+         // meaning.\n\
+         enum th_status\n\
+         #if defined(__cplusplus) || __STDC_VERSION__ >= 202311L\n  : uint32_t\n\
+         #endif\n {\n",
+    );
+    for st in ALL_STATUSES {
+        let mut line = String::from("  //");
+        for word in st.message().to_string_lossy().split(' ') {
+            if line.len() + 1 + word.len() > 95 {
+                s.push_str(&line);
+                s.push('\n');
+                line = String::from("  //");
+            }
+            line.push(' ');
+            line.push_str(word);
+        }
+        s.push_str(&format!(
+            "{line}\n  {} = {},\n",
+            st.name().to_string_lossy(),
+            *st as u32
+        ));
     }
+    s.push_str(
+        "};\n#ifndef __cplusplus\n#if __STDC_VERSION__ >= 202311L\n\
+         typedef enum th_status th_status;\n#else\ntypedef uint32_t th_status;\n\
+         #endif\n#endif\n",
+    );
+    s
 }
 
 /// A failed call: its status and the message the calling thread's last error gets.
@@ -141,6 +153,11 @@ impl From<talkinghead::Error> for Failure {
             E::UnknownParameter { .. } => th_status::UnknownParameter,
             E::Model(_) => th_status::Model,
             E::Render(_) => th_status::Render,
+            E::Device { kind, .. } => match kind {
+                talkinghead::DeviceFailure::NoAdapter => th_status::NoAdapter,
+                talkinghead::DeviceFailure::Lost => th_status::DeviceLost,
+                talkinghead::DeviceFailure::OutOfMemory => th_status::DeviceOutOfMemory,
+            },
             E::Audio(_) => th_status::Audio,
             E::Tts(_) => th_status::Tts,
         };

@@ -4,15 +4,15 @@
 
 use std::ffi::{c_char, CString};
 use std::ptr;
-use std::sync::atomic::AtomicBool;
 use std::sync::OnceLock;
 
 use talkinghead::send::Sender;
 use talkinghead::weights::{Solver, Standard};
 
-use crate::args::{self, finite, need_out, out_slice, write_out};
+use crate::args::{self, finite, out_slice};
 use crate::boundary;
-use crate::head::{th_head, with_head};
+use crate::handle::{self, impl_handle, into_raw, need, write, Guarded};
+use crate::head::th_head;
 use crate::status::{th_status, Failure, FfiResult};
 
 /// ARKit's 52 blendshape weights (`eyeBlinkLeft` … `tongueOut`), each 0..1.
@@ -51,15 +51,13 @@ fn names(s: Standard) -> &'static [CString] {
 /// # Safety
 /// `count` writable.
 #[no_mangle]
-pub unsafe extern "C" fn th_weights_channel_count(
+pub extern "C" fn th_weights_channel_count(
     standard_id: u32,
-    count: *mut usize,
+    count: Option<&mut usize>,
 ) -> th_status {
     boundary!({
-        need_out(count, "count")?;
-        let n = standard(standard_id)?.channels().len();
-        // SAFETY: checked non-null; the caller's contract.
-        unsafe { write_out(count, n) };
+        let count = need(count, "count")?;
+        *count = standard(standard_id)?.channels().len();
         Ok(())
     })
 }
@@ -85,36 +83,32 @@ pub extern "C" fn th_weights_channel_name(standard_id: u32, index: usize) -> *co
 /// `head` a live handle; `out` writable for `len` floats.
 #[no_mangle]
 pub unsafe extern "C" fn th_head_eval_weights(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     standard_id: u32,
     t: f64,
     out: *mut f32,
     len: usize,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            let s = standard(standard_id)?;
-            let t = finite(t, "t")?;
-            let n = s.channels().len();
-            let out = out_slice(out, len, n, "out")?;
-            let mut params = vec![0.0; h.parameter_count()];
-            h.params_at(t, &mut params)?;
-            let solver = Solver::new(h.model());
-            let pose = h.pose_at(t)?;
-            let mut w = vec![0.0; n];
-            solver.weights(s, &params, pose, &mut w)?;
-            out[..n].copy_from_slice(&w);
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        let s = standard(standard_id)?;
+        let t = finite(t, "t")?;
+        let n = s.channels().len();
+        // SAFETY: the caller's contract.
+        let out = unsafe { out_slice(out, len, n, "out")? };
+        let mut params = vec![0.0; h.parameter_count()];
+        h.params_at(t, &mut params)?;
+        let solver = Solver::new(h.model());
+        let pose = h.pose_at(t)?;
+        let mut w = vec![0.0; n];
+        solver.weights(s, &params, pose, &mut w)?;
+        out[..n].copy_from_slice(&w);
+        Ok(())
+    })
 }
 
 /// A live sender of weights over UDP (opaque), made by `th_sender_new` for one head's model.
-pub struct th_sender {
-    poisoned: AtomicBool,
-    sender: Sender,
-}
+pub struct th_sender(Guarded<Sender>);
+impl_handle!(th_sender, Sender, "sender");
 
 /// Opens a sender of the weights of `standards[0..count]` (`TH_WEIGHTS_…`; each frame carries
 /// their channels in that order) to `url` (UTF-8, `url_len` bytes): `osc://HOST:PORT` sends
@@ -128,46 +122,39 @@ pub struct th_sender {
 /// values; `out` writable.
 #[no_mangle]
 pub unsafe extern "C" fn th_sender_new(
-    head: *mut th_head,
+    head: Option<&mut th_head>,
     url: *const c_char,
     url_len: usize,
     standards: *const u32,
     count: usize,
-    out: *mut *mut th_sender,
+    out: Option<&mut *mut th_sender>,
 ) -> th_status {
-    // SAFETY: the caller's contract.
-    unsafe {
-        with_head(head, |h| {
-            need_out(out, "out")?;
-            let url = args::str_arg(url, url_len, "url")?;
-            if standards.is_null() || count == 0 {
-                return Err(Failure::invalid(
-                    "`standards` needs at least one TH_WEIGHTS_… value",
-                ));
-            }
-            if count > 3 {
-                return Err(Failure::invalid(format!(
-                    "`count` {count}: there are 3 standards"
-                )));
-            }
-            if !standards.is_aligned() {
-                return Err(Failure::invalid("`standards` is not aligned"));
-            }
-            // SAFETY: non-null, aligned, `count` readable values (the caller's contract).
-            let ids = std::slice::from_raw_parts(standards, count);
-            let list = ids
-                .iter()
-                .map(|s| standard(*s))
-                .collect::<FfiResult<Vec<_>>>()?;
-            let sender = Sender::open(url, h.model(), &list)?;
-            let handle = Box::new(th_sender {
-                poisoned: AtomicBool::new(false),
-                sender,
-            });
-            write_out(out, Box::into_raw(handle));
-            Ok(())
-        })
-    }
+    write(head, |h| {
+        let out = need(out, "out")?;
+        // SAFETY: the caller's contract.
+        let url = unsafe { args::str_arg(url, url_len, "url")? };
+        if standards.is_null() || count == 0 {
+            return Err(Failure::invalid(
+                "`standards` needs at least one TH_WEIGHTS_… value",
+            ));
+        }
+        if count > 3 {
+            return Err(Failure::invalid(format!(
+                "`count` {count}: there are 3 standards"
+            )));
+        }
+        if !standards.is_aligned() {
+            return Err(Failure::invalid("`standards` is not aligned"));
+        }
+        // SAFETY: non-null, aligned, `count` readable values (the caller's contract).
+        let ids = unsafe { std::slice::from_raw_parts(standards, count) };
+        let list = ids
+            .iter()
+            .map(|s| standard(*s))
+            .collect::<FfiResult<Vec<_>>>()?;
+        *out = into_raw(Sender::open(url, h.model(), &list)?);
+        Ok(())
+    })
 }
 
 /// Sends one frame: `head`'s weights at `t` seconds (its clock: the audio time the frame
@@ -177,33 +164,16 @@ pub unsafe extern "C" fn th_sender_new(
 /// `sender` a live handle from `th_sender_new`; `head` a live handle; neither used by another
 /// thread now.
 #[no_mangle]
-pub unsafe extern "C" fn th_sender_send(
-    sender: *mut th_sender,
-    head: *mut th_head,
+pub extern "C" fn th_sender_send(
+    sender: Option<&mut th_sender>,
+    head: Option<&mut th_head>,
     t: f64,
 ) -> th_status {
-    if sender.is_null() {
-        return boundary!({ Err(Failure::null("sender")) });
-    }
-    // SAFETY: a live handle; the two references are to disjoint fields.
-    let (poisoned, inner) = unsafe {
-        (
-            &*ptr::addr_of!((*sender).poisoned),
-            &mut *ptr::addr_of_mut!((*sender).sender),
-        )
-    };
-    boundary!(poisoned, {
+    write(sender, |s| {
         let t = finite(t, "t")?;
-        // SAFETY: the caller's contract on `head`.
-        let status = unsafe {
-            with_head(head, |h| {
-                inner.send_at(h, t)?;
-                Ok(())
-            })
-        };
-        match status {
+        match write(head, |h| Ok(s.send_at(h, t)?)) {
             th_status::Ok => Ok(()),
-            s => Err(Failure::new(s, crate::status::last_error())),
+            status => Err(Failure::new(status, crate::status::last_error())),
         }
     })
 }
@@ -213,11 +183,6 @@ pub unsafe extern "C" fn th_sender_send(
 /// # Safety
 /// `sender` NULL or a live handle from `th_sender_new`, not used afterwards.
 #[no_mangle]
-pub unsafe extern "C" fn th_sender_free(sender: *mut th_sender) {
-    boundary!(value(), {
-        if !sender.is_null() {
-            // SAFETY: a handle from Box::into_raw in th_sender_new, freed once.
-            drop(unsafe { Box::from_raw(sender) });
-        }
-    })
+pub unsafe extern "C" fn th_sender_free(sender: Option<Box<th_sender>>) {
+    handle::free(sender);
 }

@@ -281,7 +281,13 @@ fn abi_from_c_under_valgrind() {
 
 fn generated_header() -> String {
     let crate_dir = root().join("ffi");
-    let config = cbindgen::Config::from_file(crate_dir.join("cbindgen.toml")).unwrap();
+    let mut config = cbindgen::Config::from_file(crate_dir.join("cbindgen.toml")).unwrap();
+    // The status enum comes from the one table in ffi/src/status.rs.
+    let before = config.after_includes.take().unwrap_or_default();
+    config.after_includes = Some(format!(
+        "{before}\n{}",
+        talkinghead_ffi::status::header_enum()
+    ));
     let mut out = Vec::new();
     cbindgen::Builder::new()
         .with_crate(&crate_dir)
@@ -289,7 +295,10 @@ fn generated_header() -> String {
         .generate()
         .expect("cbindgen failed")
         .write(&mut out);
-    String::from_utf8(out).unwrap()
+    // Every call that returns a status is TH_MUST_USE.
+    String::from_utf8(out)
+        .unwrap()
+        .replace("\nth_status th_", "\nTH_MUST_USE\nth_status th_")
 }
 
 #[test]

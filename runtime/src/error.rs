@@ -42,6 +42,15 @@ pub enum Error {
     /// The message says what failed and, where it helps, what to install.
     #[error("rendering: {0}")]
     Render(String),
+    /// The graphics device could not be had or is gone: no adapter, a lost device, or the
+    /// device out of memory ([`DeviceFailure`]); the message says what failed.
+    #[error("rendering: {message}")]
+    Device {
+        /// Which failure.
+        kind: DeviceFailure,
+        /// What failed and, where it helps, what to install.
+        message: String,
+    },
     /// No usable audio output device, or the device failed while playing.
     #[error("audio: {0}")]
     Audio(String),
@@ -67,6 +76,18 @@ impl Error {
             source,
         }
     }
+}
+
+/// What went wrong with the graphics device ([`Error::Device`]), for callers that react
+/// differently to each (the C ABI gives each its own status).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeviceFailure {
+    /// No adapter: no GPU driver and no software Vulkan.
+    NoAdapter,
+    /// The device was lost (driver reset, removal, `destroy`); it keeps failing.
+    Lost,
+    /// The device ran out of memory.
+    OutOfMemory,
 }
 
 /// The crate's result type.

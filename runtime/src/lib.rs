@@ -33,7 +33,7 @@ pub mod tts;
 pub mod weights;
 
 pub use coart::{Evaluator, Mapping, Stream};
-pub use error::{Error, Result};
+pub use error::{DeviceFailure, Error, Result};
 pub use head::{Head, Source};
 pub use measures::{MeasureSet, Measures};
 pub use model::{Material, Mesh, Model, Parameter, Pose};

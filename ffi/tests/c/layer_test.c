@@ -14,7 +14,8 @@ static int failures = 0;
   do {                                                                         \
     if (!(cond)) {                                                             \
       char m_[512];                                                            \
-      th_last_error_message(m_, sizeof m_, NULL);                              \
+      if (th_last_error_message(m_, sizeof m_, NULL) != TH_STATUS_OK)          \
+        m_[0] = '\0';                                                         \
       fprintf(stderr, "%s:%d: check failed: %s (last error: %s)\n", __FILE__, \
               __LINE__, #cond, m_);                                            \
       failures++;                                                              \

@@ -6,7 +6,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use crate::error::{Error, Result};
+use crate::error::{DeviceFailure, Error, Result};
 
 /// What to install when no adapter is found.
 pub const INSTALL_HINT: &str = "install a Vulkan driver: on Debian/Ubuntu `apt-get install \
@@ -20,7 +20,23 @@ pub struct Gpu {
     pub(crate) device: wgpu::Device,
     pub(crate) queue: wgpu::Queue,
     info: wgpu::AdapterInfo,
-    errors: Arc<Mutex<Vec<String>>>,
+    errors: Arc<Mutex<Vec<Recorded>>>,
+}
+
+/// An error the device reported outside a scope, and the [`DeviceFailure`] it is, if any.
+type Recorded = (Option<DeviceFailure>, String);
+
+/// The [`DeviceFailure`] a wgpu error is, if any.
+fn failure_of(e: &wgpu::Error) -> Option<DeviceFailure> {
+    matches!(e, wgpu::Error::OutOfMemory { .. }).then_some(DeviceFailure::OutOfMemory)
+}
+
+/// One error of `kind` (a [`Error::Device`]) or else a [`Error::Render`].
+fn device_error(kind: Option<DeviceFailure>, message: String) -> Error {
+    match kind {
+        Some(kind) => Error::Device { kind, message },
+        None => Error::Render(message),
+    }
 }
 
 impl std::fmt::Debug for Gpu {
@@ -97,10 +113,11 @@ impl Gpu {
                     ..Default::default()
                 }),
             )
-            .map_err(|e| {
-                Error::Render(format!(
+            .map_err(|e| Error::Device {
+                kind: DeviceFailure::NoAdapter,
+                message: format!(
                     "no graphics adapter for backends {backends:?} ({e}); {INSTALL_HINT}"
-                ))
+                ),
             })?;
         let info = adapter.get_info();
         let limits = wgpu::Limits::default().using_resolution(adapter.limits());
@@ -119,13 +136,16 @@ impl Gpu {
         let sink = Arc::clone(&errors);
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
             if let Ok(mut v) = sink.lock() {
-                v.push(e.to_string());
+                v.push((failure_of(&e), e.to_string()));
             }
         }));
         let lost = Arc::clone(&errors);
         device.set_device_lost_callback(move |reason, message| {
             if let Ok(mut v) = lost.lock() {
-                v.push(format!("device lost ({reason:?}): {message}"));
+                v.push((
+                    Some(DeviceFailure::Lost),
+                    format!("device lost ({reason:?}): {message}"),
+                ));
             }
         });
         Ok(Gpu {
@@ -178,13 +198,15 @@ impl Gpu {
         let v = pollster::block_on(validation.pop());
         let o = pollster::block_on(oom.pop());
         match v.or(o) {
-            Some(e) => Err(Error::Render(format!("{what}: {e}"))),
+            Some(e) => Err(device_error(failure_of(&e), format!("{what}: {e}"))),
             None => Ok(value),
         }
     }
 
     /// Returns (and clears) the errors the uncaptured-error handler recorded since the last
-    /// check, as one [`Error::Render`] naming `what`.
+    /// check, as one error naming `what`: [`Error::Device`] when one of them was a lost
+    /// device (which is kept, so that every later check fails too) or out of memory, else
+    /// [`Error::Render`].
     pub fn check(&self, what: &str) -> Result<()> {
         let mut v = match self.errors.lock() {
             Ok(v) => v,
@@ -193,9 +215,16 @@ impl Gpu {
         if v.is_empty() {
             return Ok(());
         }
-        let msg = v.join("; ");
-        v.clear();
-        Err(Error::Render(format!("{what}: {msg}")))
+        let msg = v
+            .iter()
+            .map(|(_, m)| m.as_str())
+            .collect::<Vec<_>>()
+            .join("; ");
+        let kind = [DeviceFailure::Lost, DeviceFailure::OutOfMemory]
+            .into_iter()
+            .find(|k| v.iter().any(|(f, _)| *f == Some(*k)));
+        v.retain(|(f, _)| *f == Some(DeviceFailure::Lost));
+        Err(device_error(kind, format!("{what}: {msg}")))
     }
 
     /// Blocks until the device has finished `submission` (or all work, for `None`).
@@ -219,7 +248,13 @@ mod tests {
         let e = Gpu::with_backends(wgpu::Backends::METAL).unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("mesa-vulkan-drivers"), "{msg}");
-        assert!(matches!(e, Error::Render(_)));
+        assert!(matches!(
+            e,
+            Error::Device {
+                kind: DeviceFailure::NoAdapter,
+                ..
+            }
+        ));
     }
 
     fn bad_buffer(dev: &wgpu::Device) -> wgpu::Buffer {
@@ -242,6 +277,26 @@ mod tests {
         let e = gpu.check("after a bad buffer").unwrap_err();
         assert!(matches!(e, Error::Render(_)), "{e}");
         assert!(gpu.check("again").is_ok(), "errors are reported once");
+    }
+
+    #[test]
+    fn a_lost_device_is_a_device_error_on_every_check() {
+        let gpu = Gpu::new().expect("a Vulkan adapter (lavapipe) for the render tests");
+        gpu.device.destroy();
+        let _ = gpu.wait(None);
+        for _ in 0..2 {
+            let e = gpu.check("after destroy").unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::Device {
+                        kind: DeviceFailure::Lost,
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
+        }
     }
 
     #[test]
