@@ -432,3 +432,89 @@ pub unsafe extern "C" fn th_head_dump(
 const _: () = assert!(std::mem::size_of::<DumpOptionsV1>() == 80);
 
 const _: () = assert!(MAX_SIZE == 4096, "the option docs say 4096");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read_sized<T: Options>(mut o: T, size: usize) -> FfiResult<T> {
+        // SAFETY: `o` is a whole T; its first field is the u32 size.
+        unsafe {
+            std::ptr::addr_of_mut!(o).cast::<u32>().write(size as u32);
+            args::options(&o, "options")
+        }
+    }
+
+    #[test]
+    fn the_default_render_options_are_the_librarys_defaults() {
+        assert_eq!(
+            settings(&th_render_options::defaults()).unwrap(),
+            RenderSettings::default()
+        );
+    }
+
+    #[test]
+    fn older_render_options_take_the_new_fields_defaults() {
+        let mut o = th_render_options::defaults();
+        o.width = 320;
+        o.antialias = TH_ANTIALIAS_NONE;
+        let old = read_sized(o, 28).unwrap();
+        assert_eq!(old.width, 320, "the fields the old struct has are read");
+        assert_eq!(
+            old.antialias, TH_ANTIALIAS_EDGES,
+            "the new one is the default"
+        );
+        let new = read_sized(o, std::mem::size_of::<th_render_options>()).unwrap();
+        assert_eq!(new.antialias, TH_ANTIALIAS_NONE);
+        assert!(!settings(&new).unwrap().smooth_edges);
+    }
+
+    #[test]
+    fn sizes_outside_the_versions_are_refused_with_the_sizes_read() {
+        let o = th_render_options::defaults();
+        for (size, says) in [
+            (0, "smaller than the first version's 28"),
+            (24, "smaller than the first version's 28"),
+            (30, "between the sizes of two versions"),
+            (36, "larger than this library's 32"),
+        ] {
+            let e = read_sized(o, size).unwrap_err();
+            assert_eq!(e.status, th_status::StructSize);
+            assert!(e.message.contains(says), "{size}: {}", e.message);
+            assert!(e.message.contains("[28, 32]"), "{}", e.message);
+        }
+    }
+
+    #[test]
+    fn first_version_dump_options_are_read_at_their_own_offsets() {
+        let path = c"out.y4m";
+        let mut v1 = DumpOptionsV1 {
+            struct_size: 80,
+            render: [28, 48, 32, 1, TH_VIEW_PROFILE, 0x102030, 2],
+            fps: 25.0,
+            duration: 1.5,
+            output: path.as_ptr(),
+            output_len: 7,
+            audio: std::ptr::null(),
+            audio_len: 0,
+        };
+        // SAFETY: a whole first-version struct, read as that version.
+        let o = unsafe {
+            args::options(
+                std::ptr::addr_of_mut!(v1).cast::<th_dump_options>(),
+                "options",
+            )
+        }
+        .unwrap();
+        assert_eq!((o.fps, o.duration, o.output_len), (25.0, 1.5, 7));
+        assert_eq!(o.output, path.as_ptr());
+        // SAFETY: a whole struct.
+        let r = unsafe { args::options(&o.render, "options->render") }.unwrap();
+        assert_eq!((r.width, r.height, r.samples), (48, 32, 1));
+        assert_eq!(
+            (r.view, r.background_rgb, r.frames_in_flight),
+            (1, 0x102030, 2)
+        );
+        assert_eq!(r.antialias, TH_ANTIALIAS_EDGES);
+    }
+}

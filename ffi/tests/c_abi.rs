@@ -137,20 +137,33 @@ enum Mode {
     Valgrind,
 }
 
-/// Compiles C or C++ `sources` against the built library into `dir/name`.
+/// Compiles C or C++ `sources` against the built library and this header into `dir/name`.
 fn build(sources: &[PathBuf], dir: &Path, name: &str, mode: Mode) -> PathBuf {
+    build_with(sources, dir, name, mode, &root().join("include"))
+}
+
+/// [`build`] with the header found in `include`. A dropped status is an error
+/// (`-Werror=unused-result`, which TH_MUST_USE triggers).
+fn build_with(sources: &[PathBuf], dir: &Path, name: &str, mode: Mode, include: &Path) -> PathBuf {
     let cpp = sources
         .iter()
         .any(|s| s.extension().is_some_and(|e| e == "cpp"));
     let exe = dir.join(name);
     let mut cmd = Command::new(if cpp { "c++" } else { "cc" });
-    cmd.args(["-g", "-O1", "-Wall", "-Wextra", "-Werror"])
-        .arg(if cpp { "-std=c++11" } else { "-std=c99" })
-        .arg("-I")
-        .arg(root().join("include"))
-        .args(sources)
-        .arg("-o")
-        .arg(&exe);
+    cmd.args([
+        "-g",
+        "-O1",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        "-Werror=unused-result",
+    ])
+    .arg(if cpp { "-std=c++11" } else { "-std=c99" })
+    .arg("-I")
+    .arg(include)
+    .args(sources)
+    .arg("-o")
+    .arg(&exe);
     if mode == Mode::Sanitizers {
         cmd.args([
             "-fsanitize=address,undefined",
@@ -199,18 +212,24 @@ fn exec(exe: &Path, args: &[&std::ffi::OsStr], mode: Mode) -> String {
 }
 
 fn abi_test(mode: Mode, render: bool) {
+    abi_test_with(mode, render, &root().join("include"), "");
+}
+
+/// Builds ffi/tests/c/abi_test.c against the header in `include` and runs it on the fixtures.
+fn abi_test_with(mode: Mode, render: bool, include: &Path, tag: &str) {
     let f = fixtures();
     let name = match mode {
         Mode::Plain => "plain",
         Mode::Sanitizers => "sanitizers",
         Mode::Valgrind => "valgrind",
     };
-    let dir = tmp(&format!("abi-{name}"));
-    let exe = build(
+    let dir = tmp(&format!("abi-{name}{tag}"));
+    let exe = build_with(
         &[root().join("ffi/tests/c/abi_test.c")],
         &dir,
         "abi_test",
         mode,
+        include,
     );
     let mut args: Vec<&std::ffi::OsStr> = vec![
         f.model.as_os_str(),
@@ -277,6 +296,135 @@ fn abi_from_c_with_sanitizers() {
 #[test]
 fn abi_from_c_under_valgrind() {
     abi_test(Mode::Valgrind, true);
+}
+
+/// A program built against the first header (`ffi/tests/c/compat/talkinghead-0.1.0-abi1.h`,
+/// the header of eb90a20: a 28-byte `th_render_options` and an 80-byte `th_dump_options`
+/// holding it) runs against this library, rendering and dumping included: the old
+/// `struct_size`s are read and the fields added since take their defaults.
+#[test]
+fn a_program_built_against_the_first_header_runs_against_this_library() {
+    let include = tmp("compat-include");
+    std::fs::copy(
+        root().join("ffi/tests/c/compat/talkinghead-0.1.0-abi1.h"),
+        include.join("talkinghead.h"),
+    )
+    .unwrap();
+    // The sizes really are the first version's.
+    let sizes = include.join("sizes.c");
+    std::fs::write(
+        &sizes,
+        "#include \"talkinghead.h\"\n\
+         _Static_assert(sizeof(th_render_options) == 28, \"render\");\n\
+         _Static_assert(sizeof(th_dump_options) == 80, \"dump\");\n",
+    )
+    .unwrap();
+    run(Command::new("cc")
+        .args(["-std=c11", "-fsyntax-only", "-I"])
+        .arg(&include)
+        .arg(&sizes));
+    abi_test_with(Mode::Plain, true, &include, "-v0.1.0");
+}
+
+/// TH_MUST_USE is on the status returns: dropping one is an error under
+/// `-Werror=unused-result`, in C and in C++17; using it compiles.
+#[test]
+fn a_dropped_status_fails_to_compile_with_werror_unused_result() {
+    let dir = tmp("must-use");
+    for (compiler, std_, ext) in [("cc", "-std=c99", "c"), ("c++", "-std=c++17", "cpp")] {
+        for (body, compiles) in [
+            ("th_head_clear(h);", false),
+            ("if (th_head_clear(h) != TH_STATUS_OK) return 1;", true),
+        ] {
+            let file = dir.join(format!("drop.{ext}"));
+            std::fs::write(
+                &file,
+                format!("#include \"talkinghead.h\"\nint f(th_head *h);\nint f(th_head *h) {{ {body} return 0; }}\n"),
+            )
+            .unwrap();
+            let out = Command::new(compiler)
+                .args([std_, "-Werror=unused-result", "-c", "-o"])
+                .arg(dir.join("drop.o"))
+                .arg("-I")
+                .arg(root().join("include"))
+                .arg(&file)
+                .output()
+                .unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(
+                out.status.success(),
+                compiles,
+                "{compiler} {std_} `{body}`: {err}"
+            );
+            if !compiles {
+                assert!(err.contains("unused-result"), "{err}");
+            }
+        }
+    }
+}
+
+/// The fields of a struct `name` in the header, as C expressions below `prefix` (`render.width`
+/// for the render options inside the dump options).
+fn header_fields(header: &str, name: &str, prefix: &str) -> Vec<String> {
+    let start = header
+        .find(&format!("typedef struct {name} {{"))
+        .unwrap_or_else(|| panic!("no struct {name}"));
+    let body = &header[start..];
+    let body = &body[..body.find(&format!("}} {name};")).unwrap()];
+    let mut fields = Vec::new();
+    for line in body.lines().skip(1).map(str::trim) {
+        let Some(decl) = line.strip_suffix(';') else {
+            continue;
+        };
+        let mut words: Vec<&str> = decl.split_whitespace().collect();
+        let field = words.pop().unwrap().trim_start_matches('*');
+        match words
+            .iter()
+            .find(|w| w.starts_with("th_") && w.ends_with("_options"))
+        {
+            Some(inner) => {
+                fields.extend(header_fields(header, inner, &format!("{prefix}{field}.")))
+            }
+            None => fields.push(format!("{prefix}{field}")),
+        }
+    }
+    fields
+}
+
+/// Each `TH_…_OPTIONS_INIT` macro gives, field by field (every field the header declares,
+/// nested ones too), what the library's `th_…_options_default()` returns; and those are the
+/// library's own defaults (`render::tests` checks the render options against
+/// `RenderSettings::default()`).
+#[test]
+fn init_macros_match_the_rust_defaults() {
+    let header = std::fs::read_to_string(root().join("include/talkinghead.h")).unwrap();
+    let mut c = String::from(
+        "#include <stdio.h>\n#include \"talkinghead.h\"\nint main(void) {\n  int bad = 0, n = 0;\n",
+    );
+    let mut count = 0;
+    for s in ["head", "render", "dump"] {
+        let ty = format!("th_{s}_options");
+        let macro_ = format!("TH_{}_OPTIONS_INIT", s.to_uppercase());
+        c.push_str(&format!(
+            "  {{\n    {ty} a = {macro_};\n    {ty} b = {ty}_default();\n"
+        ));
+        for f in header_fields(&header, &ty, "") {
+            count += 1;
+            c.push_str(&format!(
+                "    n++;\n    if (a.{f} != b.{f}) {{ printf(\"{ty}.{f} differs\\n\"); bad++; }}\n"
+            ));
+        }
+        c.push_str("  }\n");
+    }
+    c.push_str("  printf(\"%d fields, %d differ\\n\", n, bad);\n  return bad != 0;\n}\n");
+    // 5 head fields, 8 render fields, and the dump's 7 besides its render's 8.
+    assert_eq!(count, 5 + 8 + (7 + 8), "{c}");
+    let dir = tmp("init-macros");
+    let src = dir.join("init.c");
+    std::fs::write(&src, &c).unwrap();
+    let exe = build(&[src], &dir, "init", Mode::Plain);
+    let out = exec(&exe, &[], Mode::Plain);
+    assert!(out.contains(&format!("{count} fields, 0 differ")), "{out}");
 }
 
 fn generated_header() -> String {
