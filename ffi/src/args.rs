@@ -243,6 +243,16 @@ pub unsafe fn copy_string(
     Ok(())
 }
 
+/// What the header's constant `v` stands for in `table` (constant, meaning); another value is
+/// an invalid-argument failure naming the argument `what` and the constants' `prefix`.
+pub fn choice<T: Copy>(v: u32, table: &[(u32, T)], what: &str, prefix: &str) -> FfiResult<T> {
+    table
+        .iter()
+        .find(|(c, _)| *c == v)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| Failure::invalid(format!("`{what}` {v} is not a {prefix} value")))
+}
+
 /// A C index (`size_t`) checked against `count`.
 pub fn index(i: usize, count: usize, what: &str) -> FfiResult<usize> {
     if i < count {

@@ -222,17 +222,12 @@ pub unsafe extern "C" fn th_head_load_timing(
 #[no_mangle]
 pub extern "C" fn th_head_set_source(head: Option<&mut th_head>, source: u32) -> th_status {
     write(head, |h| {
-        let s = match source {
-            TH_SOURCE_PHONEMES => Source::Phonemes,
-            TH_SOURCE_TRACK => Source::Track,
-            crate::layer::TH_SOURCE_CALLBACK => Source::Custom,
-            other => {
-                return Err(Failure::invalid(format!(
-                    "`source` {other} is not a TH_SOURCE_ value"
-                )))
-            }
-        };
-        Ok(h.set_source(s)?)
+        let sources = [
+            (TH_SOURCE_PHONEMES, Source::Phonemes),
+            (TH_SOURCE_TRACK, Source::Track),
+            (crate::layer::TH_SOURCE_CALLBACK, Source::Custom),
+        ];
+        Ok(h.set_source(args::choice(source, &sources, "source", "TH_SOURCE_")?)?)
     })
 }
 

@@ -67,26 +67,14 @@ pub extern "C" fn th_abi_version() -> u32 {
 /// `"TH_STATUS_UNKNOWN"` for a value that is none.
 #[no_mangle]
 pub extern "C" fn th_status_str(status: u32) -> *const c_char {
-    boundary!(value c"TH_STATUS_UNKNOWN".as_ptr(), {
-        status::ALL_STATUSES
-            .iter()
-            .find(|s| **s as u32 == status)
-            .map_or(c"TH_STATUS_UNKNOWN", |s| s.name())
-            .as_ptr()
-    })
+    status::describe(status, th_status::name, c"TH_STATUS_UNKNOWN")
 }
 
 /// What `status` means, one sentence (`"Success."`, …), a static NUL-terminated string; for a
 /// value that is no status, a sentence saying so.
 #[no_mangle]
 pub extern "C" fn th_status_string(status: u32) -> *const c_char {
-    boundary!(value c"Not a talkinghead status.".as_ptr(), {
-        status::ALL_STATUSES
-            .iter()
-            .find(|s| **s as u32 == status)
-            .map_or(c"Not a talkinghead status.", |s| s.message())
-            .as_ptr()
-    })
+    status::describe(status, th_status::message, c"Not a talkinghead status.")
 }
 
 /// Copies the calling thread's last error message (empty if none, and after any successful

@@ -79,18 +79,14 @@ pub extern "C" fn th_render_options_default() -> th_render_options {
 }
 
 fn view(v: u32) -> FfiResult<View> {
-    Ok(match v {
-        TH_VIEW_FRONT => View::Front,
-        TH_VIEW_PROFILE => View::Profile,
-        TH_VIEW_THREE_QUARTER => View::ThreeQuarter,
-        TH_VIEW_XRAY => View::Xray,
-        TH_VIEW_CUTAWAY => View::Cutaway,
-        other => {
-            return Err(Failure::invalid(format!(
-                "`view` {other} is not a TH_VIEW_ value"
-            )))
-        }
-    })
+    let views = [
+        (TH_VIEW_FRONT, View::Front),
+        (TH_VIEW_PROFILE, View::Profile),
+        (TH_VIEW_THREE_QUARTER, View::ThreeQuarter),
+        (TH_VIEW_XRAY, View::Xray),
+        (TH_VIEW_CUTAWAY, View::Cutaway),
+    ];
+    args::choice(v, &views, "view", "TH_VIEW_")
 }
 
 fn settings(o: &th_render_options) -> FfiResult<RenderSettings> {
@@ -101,16 +97,13 @@ fn settings(o: &th_render_options) -> FfiResult<RenderSettings> {
         )));
     }
     let [_, r, g, b] = o.background_rgb.to_be_bytes();
-    let (smooth_edges, lip_msaa) = match o.antialias {
-        TH_ANTIALIAS_NONE => (false, false),
-        TH_ANTIALIAS_EDGES => (true, false),
-        TH_ANTIALIAS_EDGES_AND_LIPS => (true, true),
-        other => {
-            return Err(Failure::invalid(format!(
-                "`antialias` {other} is not a TH_ANTIALIAS_ value"
-            )))
-        }
-    };
+    // (smooth edges, multisampled lips)
+    let modes = [
+        (TH_ANTIALIAS_NONE, (false, false)),
+        (TH_ANTIALIAS_EDGES, (true, false)),
+        (TH_ANTIALIAS_EDGES_AND_LIPS, (true, true)),
+    ];
+    let (smooth_edges, lip_msaa) = args::choice(o.antialias, &modes, "antialias", "TH_ANTIALIAS_")?;
     let s = RenderSettings {
         smooth_edges,
         lip_msaa,

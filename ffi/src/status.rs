@@ -76,6 +76,20 @@ statuses! {
     Tts = 500, "TH_STATUS_TTS", "The text-to-speech engine (eSpeak NG) is missing or failed; the message says how to install it.";
 }
 
+/// `text` of the status numbered `value`, or `unknown` for a number that is none, as the
+/// pointer `th_status_str` and `th_status_string` return.
+pub fn describe(
+    value: u32,
+    text: fn(th_status) -> &'static CStr,
+    unknown: &'static CStr,
+) -> *const std::ffi::c_char {
+    ALL_STATUSES
+        .iter()
+        .find(|s| **s as u32 == value)
+        .map_or(unknown, |s| text(*s))
+        .as_ptr()
+}
+
 /// The header's `th_status` enum, written from the table above (the header generator puts it
 /// before the declarations). In C before C23 `th_status` is a `uint32_t`; in C++ and C23 the
 /// enum itself, with `uint32_t` as its type.

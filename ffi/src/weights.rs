@@ -23,14 +23,12 @@ pub const TH_WEIGHTS_OCULUS: u32 = 1;
 pub const TH_WEIGHTS_AZURE: u32 = 2;
 
 fn standard(s: u32) -> FfiResult<Standard> {
-    match s {
-        TH_WEIGHTS_ARKIT => Ok(Standard::Arkit),
-        TH_WEIGHTS_OCULUS => Ok(Standard::Oculus),
-        TH_WEIGHTS_AZURE => Ok(Standard::Azure),
-        other => Err(Failure::invalid(format!(
-            "`standard` {other} is not TH_WEIGHTS_ARKIT, TH_WEIGHTS_OCULUS or TH_WEIGHTS_AZURE"
-        ))),
-    }
+    let standards = [
+        (TH_WEIGHTS_ARKIT, Standard::Arkit),
+        (TH_WEIGHTS_OCULUS, Standard::Oculus),
+        (TH_WEIGHTS_AZURE, Standard::Azure),
+    ];
+    args::choice(s, &standards, "standard", "TH_WEIGHTS_")
 }
 
 fn names(s: Standard) -> &'static [CString] {

@@ -137,6 +137,16 @@ enum Mode {
     Valgrind,
 }
 
+impl Mode {
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Plain => "plain",
+            Mode::Sanitizers => "sanitizers",
+            Mode::Valgrind => "valgrind",
+        }
+    }
+}
+
 /// Compiles C or C++ `sources` against the built library and this header into `dir/name`.
 fn build(sources: &[PathBuf], dir: &Path, name: &str, mode: Mode) -> PathBuf {
     build_with(sources, dir, name, mode, &root().join("include"))
@@ -218,11 +228,7 @@ fn abi_test(mode: Mode, render: bool) {
 /// Builds ffi/tests/c/abi_test.c against the header in `include` and runs it on the fixtures.
 fn abi_test_with(mode: Mode, render: bool, include: &Path, tag: &str) {
     let f = fixtures();
-    let name = match mode {
-        Mode::Plain => "plain",
-        Mode::Sanitizers => "sanitizers",
-        Mode::Valgrind => "valgrind",
-    };
+    let name = mode.name();
     let dir = tmp(&format!("abi-{name}{tag}"));
     let exe = build_with(
         &[root().join("ffi/tests/c/abi_test.c")],
@@ -504,11 +510,7 @@ int th_header_check(void) {
 
 fn examples(mode: Mode) {
     let f = fixtures();
-    let name = match mode {
-        Mode::Plain => "plain",
-        Mode::Sanitizers => "sanitizers",
-        Mode::Valgrind => "valgrind",
-    };
+    let name = mode.name();
     let dir = tmp(&format!("examples-{name}"));
     let ex = root().join("examples");
     let params = build(&[ex.join("c/params.c")], &dir, "params", mode);
@@ -651,14 +653,19 @@ fn installed_library_builds_with_pkg_config() {
         .current_dir(&dir)
         .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
     // find_package(talkinghead): the shared and the static target.
+    // Configures and builds the CMake project `source` in `build` with the installation.
+    let cmake = |source: &str, build: &Path| {
+        run(Command::new("cmake")
+            .arg("-S")
+            .arg(root().join(source))
+            .arg("-B")
+            .arg(build)
+            .arg(format!("-DCMAKE_PREFIX_PATH={}", prefix.display()))
+            .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
+        run(Command::new("cmake").arg("--build").arg(build));
+    };
     let fp = dir.join("find-package");
-    run(Command::new("cmake")
-        .arg("-S")
-        .arg(root().join("examples/find-package"))
-        .arg("-B")
-        .arg(&fp)
-        .arg(format!("-DCMAKE_PREFIX_PATH={}", prefix.display())));
-    run(Command::new("cmake").arg("--build").arg(&fp));
+    cmake("examples/find-package", &fp);
     for exe in ["params", "params_static"] {
         let out = run(Command::new(fp.join(exe)).env_remove("LD_LIBRARY_PATH"));
         assert!(out.contains("jaw_bone_deg"), "{exe}: {out}");
@@ -669,13 +676,7 @@ fn installed_library_builds_with_pkg_config() {
     assert!(!needed.contains("libtalkinghead"), "{needed}");
     // examples/CMakeLists.txt builds the examples against the same installation.
     let build = dir.join("cmake-build");
-    run(Command::new("cmake")
-        .arg("-S")
-        .arg(root().join("examples"))
-        .arg("-B")
-        .arg(&build)
-        .env("PKG_CONFIG_PATH", prefix.join("lib/pkgconfig")));
-    run(Command::new("cmake").arg("--build").arg(&build));
+    cmake("examples", &build);
     let out = run(Command::new(build.join("params")).env_remove("LD_LIBRARY_PATH"));
     assert!(out.contains("jaw_bone_deg"), "{out}");
     let out = run(Command::new(build.join("hello")).env_remove("LD_LIBRARY_PATH"));

@@ -13,25 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "talkinghead.h"
-
-static int failures = 0;
-
-#define CHECK(cond)                                                            \
-  do {                                                                         \
-    if (!(cond)) {                                                             \
-      char m_[512];                                                            \
-      if (th_last_error_message(m_, sizeof m_, NULL) != TH_STATUS_OK)          \
-        m_[0] = '\0';                                                         \
-      fprintf(stderr, "%s:%d: check failed: %s (last error: %s)\n", __FILE__, \
-              __LINE__, #cond, m_);                                            \
-      failures++;                                                              \
-    }                                                                          \
-  } while (0)
-
-#define EXPECT(call, status) CHECK((call) == (status))
-#define OK(call) EXPECT(call, TH_STATUS_OK)
-#define S(str) (str), strlen(str)
+#include "check.h"
 
 struct log_count {
   int messages;
@@ -328,25 +310,24 @@ static void rendering(th_head *h, const char *out_dir, const char *wav) {
   EXPECT(th_head_render(h, 0.1, NULL, 0, 0), TH_STATUS_NO_RENDERER);
   EXPECT(th_head_render_size(h, &w, &ht), TH_STATUS_NO_RENDERER);
   EXPECT(th_head_set_view(h, TH_VIEW_PROFILE), TH_STATUS_NO_RENDERER);
-  o.width = 0;
-  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
-  o.width = 64;
-  o.height = 48;
-  o.samples = 3;
-  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
-  o.samples = 1;
-  o.view = 99;
-  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
-  o.view = TH_VIEW_FRONT;
-  o.background_rgb = 0x1000000;
-  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
-  o.background_rgb = 0x202020;
-  o.frames_in_flight = 0;
-  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_INVALID_ARGUMENT);
-  o.frames_in_flight = 3;
-  o.struct_size = 0;
-  EXPECT(th_head_attach_renderer(h, &o), TH_STATUS_STRUCT_SIZE);
-  o.struct_size = sizeof o;
+  {
+    /* One field at a time set to a bad value (then to the good one the rest of the test uses). */
+    struct { uint32_t *field, bad, good, status; } bad[] = {
+        {&o.width, 0, 64, TH_STATUS_INVALID_ARGUMENT},
+        {&o.height, 0, 48, TH_STATUS_INVALID_ARGUMENT},
+        {&o.samples, 3, 1, TH_STATUS_INVALID_ARGUMENT},
+        {&o.view, 99, TH_VIEW_FRONT, TH_STATUS_INVALID_ARGUMENT},
+        {&o.background_rgb, 0x1000000, 0x202020, TH_STATUS_INVALID_ARGUMENT},
+        {&o.frames_in_flight, 0, 3, TH_STATUS_INVALID_ARGUMENT},
+        {&o.struct_size, 0, sizeof o, TH_STATUS_STRUCT_SIZE},
+    };
+    size_t i;
+    for (i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+      *bad[i].field = bad[i].bad;
+      EXPECT(th_head_attach_renderer(h, &o), (th_status)bad[i].status);
+      *bad[i].field = bad[i].good;
+    }
+  }
   EXPECT(th_head_attach_renderer(NULL, &o), TH_STATUS_NULL_ARGUMENT);
   OK(th_head_attach_renderer(h, &o));
   OK(th_head_render_size(h, &w, &ht));

@@ -6,24 +6,8 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "talkinghead.h"
+#include "check.h"
 
-static int failures = 0;
-
-#define CHECK(cond)                                                            \
-  do {                                                                         \
-    if (!(cond)) {                                                             \
-      char m_[512];                                                            \
-      if (th_last_error_message(m_, sizeof m_, NULL) != TH_STATUS_OK)          \
-        m_[0] = '\0';                                                         \
-      fprintf(stderr, "%s:%d: check failed: %s (last error: %s)\n", __FILE__, \
-              __LINE__, #cond, m_);                                            \
-      failures++;                                                              \
-    }                                                                          \
-  } while (0)
-
-#define OK(call) CHECK((call) == TH_STATUS_OK)
-#define S(str) (str), strlen(str)
 
 #define MAXP 64
 
