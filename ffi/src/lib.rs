@@ -20,6 +20,7 @@
 pub mod args;
 pub mod audio;
 pub mod behaviour;
+pub mod handle;
 pub mod head;
 pub mod layer;
 pub mod log;
@@ -66,13 +67,14 @@ pub extern "C" fn th_abi_version() -> u32 {
 /// `"TH_STATUS_UNKNOWN"` for a value that is none.
 #[no_mangle]
 pub extern "C" fn th_status_str(status: u32) -> *const c_char {
-    boundary!(value c"TH_STATUS_UNKNOWN".as_ptr(), {
-        status::ALL_STATUSES
-            .iter()
-            .find(|s| **s as u32 == status)
-            .map_or(c"TH_STATUS_UNKNOWN", |s| s.name())
-            .as_ptr()
-    })
+    status::describe(status, th_status::name, c"TH_STATUS_UNKNOWN")
+}
+
+/// What `status` means, one sentence (`"Success."`, …), a static NUL-terminated string; for a
+/// value that is no status, a sentence saying so.
+#[no_mangle]
+pub extern "C" fn th_status_string(status: u32) -> *const c_char {
+    status::describe(status, th_status::message, c"Not a talkinghead status.")
 }
 
 /// Copies the calling thread's last error message (empty if none, and after any successful
@@ -82,12 +84,12 @@ pub extern "C" fn th_status_str(status: u32) -> *const c_char {
 /// change the last error.
 ///
 /// # Safety
-/// `buf` must be NULL or valid for `cap` bytes; `needed` NULL or writable.
+/// `buf` must be NULL or valid for `cap` bytes.
 #[no_mangle]
 pub unsafe extern "C" fn th_last_error_message(
     buf: *mut c_char,
     cap: usize,
-    needed: *mut usize,
+    needed: Option<&mut usize>,
 ) -> th_status {
     let message = status::last_error();
     let s = boundary!({
