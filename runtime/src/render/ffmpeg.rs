@@ -1,5 +1,7 @@
 //! Videos through an `ffmpeg` subprocess: the containers ([`Container`]) and their codecs,
-//! and the sink ([`Mp4Sink`]) that pipes raw RGBA frames into ffmpeg.
+//! and the sink ([`Mp4Sink`]) that pipes frames into ffmpeg: as YUV 4:2:0 (a Y4M stream,
+//! converted here) for the 4:2:0 codecs, which is 3/8 of the bytes of RGBA and spares ffmpeg
+//! its colour conversion, and as raw RGBA for GIF and for video with alpha.
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -58,10 +60,22 @@ impl Container {
         }
     }
 
-    /// Encoder arguments after the filter.
-    fn video_args(self) -> Vec<&'static str> {
+    /// Whether the container keeps an alpha channel (WebM: VP9 with `yuva420p`).
+    pub fn keeps_alpha(self) -> bool {
+        self == Container::Webm
+    }
+
+    /// Encoder arguments after the filter; `alpha`: keep the alpha channel (WebM only).
+    fn video_args(self, alpha: bool) -> Vec<&'static str> {
         let x264 = ["-c:v", "libx264", "-preset", "veryfast", "-crf", "18"];
-        let yuv = ["-pix_fmt", "yuv420p"];
+        let yuv = [
+            "-pix_fmt",
+            if alpha && self.keeps_alpha() {
+                "yuva420p"
+            } else {
+                "yuv420p"
+            },
+        ];
         match self {
             Container::Mp4 | Container::Mov => {
                 [&x264[..], &yuv, &["-movflags", "+faststart"]].concat()
@@ -109,12 +123,17 @@ impl Container {
     }
 }
 
+/// What an output with a transparent background must be, for error messages.
+pub const ALPHA_OUTPUTS: &str = "a transparent background (`--background transparent`) needs \
+     an output that keeps alpha: FILE.webm (VP9, yuva420p), FILE.png or a folder (PNG frames), \
+     or FILE.rgba/FILE.raw (raw RGBA); MP4, MOV, MKV, AVI, GIF and Y4M have no alpha";
+
 /// The outputs [`open_sink`] writes, for error messages.
 pub const SUPPORTED_OUTPUTS: &str = "a folder (PNG frames), FILE.png (one frame), FILE.y4m, \
      `-` (Y4M on standard output), FILE.rgba or FILE.raw (raw frames), and through ffmpeg \
      FILE.mp4, FILE.mov, FILE.mkv, FILE.webm, FILE.avi, FILE.gif";
 
-/// A video through an `ffmpeg` subprocess that reads raw RGBA on its standard input: MP4 by
+/// A video through an `ffmpeg` subprocess that reads the frames on its standard input: MP4 by
 /// default (H.264, yuv420p; AAC audio from a WAV file when given), or any [`Container`].
 /// Odd sizes are padded by one pixel.
 #[derive(Debug)]
@@ -125,6 +144,9 @@ pub struct Mp4Sink {
     format: VideoFormat,
     written: u64,
     row: Vec<u8>,
+    planes: Vec<u8>,
+    /// Whether frames go to ffmpeg as a Y4M stream (else raw RGBA).
+    yuv: bool,
 }
 
 impl Mp4Sink {
@@ -152,6 +174,25 @@ impl Mp4Sink {
         audio: Option<&Path>,
         container: Container,
     ) -> Result<Mp4Sink> {
+        Self::with_alpha(program, path, format, audio, container, false)
+    }
+
+    /// Like [`Mp4Sink::with_container`]; `alpha` keeps the frames' alpha channel, which only a
+    /// container that [keeps alpha](Container::keeps_alpha) may be asked for (else an error).
+    pub fn with_alpha(
+        program: &Path,
+        path: &Path,
+        format: VideoFormat,
+        audio: Option<&Path>,
+        container: Container,
+        alpha: bool,
+    ) -> Result<Mp4Sink> {
+        if alpha && !container.keeps_alpha() {
+            return Err(Error::Invalid(format!(
+                "{}: {ALPHA_OUTPUTS}",
+                path.display()
+            )));
+        }
         let audio = audio.filter(|_| container.audio_args().is_some());
         if let Some(a) = audio {
             if !a.is_file() {
@@ -162,18 +203,23 @@ impl Mp4Sink {
             }
         }
         let (n, d) = format.rate();
+        let yuv = !alpha && container != Container::Gif;
         let mut cmd = Command::new(program);
-        cmd.args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y"])
-            .args(["-f", "rawvideo", "-pix_fmt", "rgba"])
-            .args(["-s", &format!("{}x{}", format.width, format.height)])
-            .args(["-framerate", &format!("{n}/{d}"), "-i", "pipe:0"]);
+        cmd.args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y"]);
+        if yuv {
+            cmd.args(["-f", "yuv4mpegpipe", "-i", "pipe:0"]);
+        } else {
+            cmd.args(["-f", "rawvideo", "-pix_fmt", "rgba"])
+                .args(["-s", &format!("{}x{}", format.width, format.height)])
+                .args(["-framerate", &format!("{n}/{d}"), "-i", "pipe:0"]);
+        }
         if let Some(a) = audio {
             cmd.arg("-i")
                 .arg(a)
                 .args(["-map", "0:v:0", "-map", "1:a:0"]);
         }
         cmd.args(["-vf", container.filter()])
-            .args(container.video_args());
+            .args(container.video_args(alpha));
         if let (Some(_), Some(a)) = (audio, container.audio_args()) {
             cmd.args(a);
         }
@@ -217,6 +263,8 @@ impl Mp4Sink {
             format,
             written: 0,
             row: Vec::new(),
+            planes: Vec::new(),
+            yuv,
         })
     }
 
@@ -251,7 +299,18 @@ impl FrameSink for Mp4Sink {
             )));
         };
         let mut failed = false;
-        if stride == row {
+        if self.yuv {
+            // The stream header before the first frame, then FRAME and the planes.
+            self.row.clear();
+            if self.written == 0 {
+                self.row
+                    .extend_from_slice(super::sink::Y4mSink::header(self.format).as_bytes());
+            }
+            self.row.extend_from_slice(b"FRAME\n");
+            let (w, h) = (self.format.width, self.format.height);
+            super::sink::rgba_to_yuv420(w, h, rgba, stride, &mut self.planes);
+            failed = stdin.write_all(&self.row).is_err() || stdin.write_all(&self.planes).is_err();
+        } else if stride == row {
             failed = stdin
                 .write_all(&rgba[..row * self.format.height as usize])
                 .is_err();
