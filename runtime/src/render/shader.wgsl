@@ -52,6 +52,13 @@ struct VsOut {
     // The material's specular strength, shininess, rim strength and x-ray translucency,
     // passed flat so that the fragment stage does not index the material table.
     @location(5) @interpolate(flat) surface: vec4<f32>,
+    // Unit vectors towards the eye and halfway between it and the key light, per vertex.
+    // Over a triangle (a few millimetres, the eye some hundreds away) they turn by a
+    // fraction of a degree, so the interpolated vectors stay unit to 1e-5 and the fragment
+    // stage needs no square roots for them (a tenth of a frame's cost on lavapipe; the frame
+    // differs from normalising per fragment by at most 1 of 255 in a few pixels).
+    @location(6) view: vec3<f32>,
+    @location(7) half_dir: vec3<f32>,
 };
 
 fn wrap_diffuse(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {
@@ -76,11 +83,11 @@ fn diffuse_light(n: vec3<f32>, m: Material) -> vec3<f32> {
     return kd * key_c + fd * fill_c + bd * back_c * 0.5 + ambient + sss * key_c;
 }
 
-// Specular highlight and rim light of a surface of unit normal n seen along unit v;
-// s = (specular strength, shininess, rim strength, _).
-fn gloss(n: vec3<f32>, v: vec3<f32>, s: vec4<f32>) -> vec3<f32> {
+// Specular highlight and rim light of a surface of unit normal n seen along unit v, with h
+// the unit vector halfway between v and the key light; s = (specular strength, shininess,
+// rim strength, _).
+fn gloss(n: vec3<f32>, v: vec3<f32>, h: vec3<f32>, s: vec4<f32>) -> vec3<f32> {
     let key_c = vec3<f32>(1.0, 0.97, 0.92) * g.key_dir.w;
-    let h = normalize(g.key_dir.xyz + v);
     // Blinn-Phong, normalised so that shininess changes the size, not the energy. x^s is
     // taken as (1 - s (1 - x) / 16)^16 (≈ e^(-s (1 - x)), equal to it near the highlight):
     // four multiplications instead of a logarithm and an exponential per sample, which is a
@@ -95,8 +102,8 @@ fn gloss(n: vec3<f32>, v: vec3<f32>, s: vec4<f32>) -> vec3<f32> {
     return spec * key_c + (r * r * r * s.z) * vec3<f32>(0.9, 0.92, 1.0);
 }
 
-@vertex
-fn vs_main(v: VsIn) -> VsOut {
+// The vertex stage of every mesh pipeline (vs_main here, vs_tex for textured meshes).
+fn vertex(v: VsIn) -> VsOut {
     var o: VsOut;
     o.clip_position = g.view_proj * vec4<f32>(v.position, 1.0);
     o.world = v.position;
@@ -109,34 +116,46 @@ fn vs_main(v: VsIn) -> VsOut {
     }
     o.surface = vec4<f32>(m.shading.y, m.shading.z, m.shading.w, m.extra.z);
     o.material = v.material;
+    o.view = normalize(g.eye.xyz - v.position);
+    o.half_dir = normalize(g.key_dir.xyz + o.view);
     return o;
 }
 
-// Opaque and x-ray views (back faces are culled).
-@fragment
-fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
-    let n = normalize(in.normal);
-    let v = normalize(g.eye.xyz - in.world);
-    let c = in.lit + gloss(n, v, in.surface);
+@vertex
+fn vs_main(v: VsIn) -> VsOut {
+    return vertex(v);
+}
+
+// The colour of a surface in the opaque and x-ray views: `lit` (albedo times the diffuse
+// light) plus gloss, with the x-ray skin's alpha (clear where it faces the camera, denser at
+// grazing angles); 1 elsewhere.
+fn shade(lit: vec3<f32>, normal: vec3<f32>, v: vec3<f32>, h: vec3<f32>, s: vec4<f32>) -> vec4<f32> {
+    let n = normalize(normal);
+    let c = lit + gloss(n, v, h, s);
     var alpha = 1.0;
-    if g.params.x > 0.5 && in.surface.w > 0.5 {
-        // X-ray skin: clear where it faces the camera, denser at grazing angles.
+    if g.params.x > 0.5 && s.w > 0.5 {
         let facing = max(dot(n, v), 0.0);
         alpha = mix(g.params.z, g.params.y, facing * sqrt(facing));
     }
     return vec4<f32>(c, alpha);
 }
 
-// Cut-away view: the half between the camera and the plane is discarded; back faces seen
-// through the cut are the cut surface of a solid or shell (flat colour) or a lining (lit
-// two-sided). Solids are then capped on the plane (fs_stencil, vs_cap, fs_cap), so that their
-// section hides what lies behind it, as in a sectional drawing.
+// Opaque and x-ray views (back faces are culled).
 @fragment
-fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    let side = dot(g.clip.xyz, in.world) + g.clip.w;
-    if side > 0.0 {
-        discard;
-    }
+fn fs_main(in: VsOut) -> @location(0) vec4<f32> {
+    return shade(in.lit, in.normal, in.view, in.half_dir, in.surface);
+}
+
+// Which side of the cutting plane a point is on: positive where the cut-away view removes it.
+fn cut_side(world: vec3<f32>) -> f32 {
+    return dot(g.clip.xyz, world) + g.clip.w;
+}
+
+// The colour of a fragment the cut-away view keeps (`side` = cut_side, <= 0), of albedo
+// `albedo`: the flat cut colour of a solid or shell seen from behind, else lit (two-sided for
+// a lining) and darkened with the distance behind the plane, so that the section reads as the
+// nearest layer and the mouth cavity as a hollow.
+fn shade_cut(albedo: vec3<f32>, in: VsOut, front: bool, side: f32) -> vec4<f32> {
     let m = g.materials[in.material];
     if !front && m.cut.w > 0.5 {
         return vec4<f32>(m.cut.rgb, 1.0);
@@ -146,16 +165,28 @@ fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f3
         n = -n;
     }
     let v = normalize(g.eye.xyz - in.world);
-    // Depth cue: surfaces further behind the cut are darker, so the section reads as the
-    // nearest layer and the mouth cavity as a hollow.
     let cue = mix(1.0, 0.45, smoothstep(0.0, 35.0, -side));
-    return vec4<f32>((in.color * diffuse_light(n, m) + gloss(n, v, in.surface)) * cue, 1.0);
+    let h = normalize(g.key_dir.xyz + v);
+    return vec4<f32>((albedo * diffuse_light(n, m) + gloss(n, v, h, in.surface)) * cue, 1.0);
+}
+
+// Cut-away view: the half between the camera and the plane is discarded; back faces seen
+// through the cut are the cut surface of a solid or shell (flat colour) or a lining (lit
+// two-sided). Solids are then capped on the plane (fs_stencil, vs_cap, fs_cap), so that their
+// section hides what lies behind it, as in a sectional drawing.
+@fragment
+fn fs_cut(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let side = cut_side(in.world);
+    if side > 0.0 {
+        discard;
+    }
+    return shade_cut(in.color, in, front, side);
 }
 
 // Counts a solid's layers behind the plane in the stencil (colour writes are off).
 @fragment
 fn fs_stencil(in: VsOut) -> @location(0) vec4<f32> {
-    if dot(g.clip.xyz, in.world) + g.clip.w > 0.0 {
+    if cut_side(in.world) > 0.0 {
         discard;
     }
     return vec4<f32>(0.0);

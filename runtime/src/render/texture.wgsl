@@ -29,34 +29,37 @@ struct VsTexIn {
 };
 
 struct VsTexOut {
+    // As VsOut, plus the texture coordinates.
     @builtin(position) clip_position: vec4<f32>,
     @location(0) world: vec3<f32>,
     @location(1) normal: vec3<f32>,
     @location(2) color: vec3<f32>,
-    // Diffuse light arriving at the vertex times the vertex colour (as in vs_main).
     @location(3) lit: vec3<f32>,
     @location(4) @interpolate(flat) material: u32,
     @location(5) @interpolate(flat) surface: vec4<f32>,
-    @location(6) uv: vec2<f32>,
+    @location(6) view: vec3<f32>,
+    @location(7) half_dir: vec3<f32>,
+    @location(8) uv: vec2<f32>,
 };
 
 @vertex
 fn vs_tex(v: VsTexIn) -> VsTexOut {
-    var o: VsTexOut;
-    o.clip_position = g.view_proj * vec4<f32>(v.position, 1.0);
-    o.world = v.position;
-    o.normal = v.normal;
-    o.color = v.color;
-    let m = g.materials[v.material];
-    o.lit = v.color * diffuse_light(v.normal, m);
-    if g.params.x > 0.5 && g.params.x < 1.5 {
-        o.lit *= m.extra.w;
-    }
-    o.surface = vec4<f32>(m.shading.y, m.shading.z, m.shading.w, m.extra.z);
-    o.material = v.material;
+    let o = vertex(VsIn(v.position, v.normal, v.color, v.material));
     let t = vec3<f32>(v.uv, 1.0);
-    o.uv = vec2<f32>(dot(surf.uv0.xyz, t), dot(surf.uv1.xyz, t));
-    return o;
+    let uv = vec2<f32>(dot(surf.uv0.xyz, t), dot(surf.uv1.xyz, t));
+    return VsTexOut(o.clip_position, o.world, o.normal, o.color, o.lit, o.material, o.surface,
+                    o.view, o.half_dir, uv);
+}
+
+// The untextured part of a textured fragment, for the shared shading functions.
+fn untextured(in: VsTexOut) -> VsOut {
+    return VsOut(in.clip_position, in.world, in.normal, in.color, in.lit, in.material,
+                 in.surface, in.view, in.half_dir);
+}
+
+// Whether an alpha-masked texel is cut out.
+fn masked(base_alpha: f32) -> bool {
+    return surf.alpha.y > 0.5 && surf.alpha.y < 1.5 && base_alpha * surf.alpha.x < surf.alpha.z;
 }
 
 // Opaque, alpha-masked and alpha-blended textured meshes, and textured skin in the x-ray view.
@@ -64,44 +67,24 @@ fn vs_tex(v: VsTexIn) -> VsTexOut {
 fn fs_tex(in: VsTexOut) -> @location(0) vec4<f32> {
     let base = textureSample(base_tex, tex_sampler, in.uv);
     let emit = textureSample(emissive_tex, tex_sampler, in.uv).rgb * surf.emissive.rgb;
-    var alpha = base.a * surf.alpha.x;
-    if surf.alpha.y > 0.5 && surf.alpha.y < 1.5 && alpha < surf.alpha.z {
+    if masked(base.a) {
         discard;
     }
-    if surf.alpha.y < 1.5 {
-        alpha = 1.0;
+    var alpha = 1.0;
+    if surf.alpha.y > 1.5 {
+        alpha = base.a * surf.alpha.x;
     }
-    let n = normalize(in.normal);
-    let v = normalize(g.eye.xyz - in.world);
-    let c = in.lit * base.rgb + gloss(n, v, in.surface) + emit;
-    if g.params.x > 0.5 && in.surface.w > 0.5 {
-        let facing = max(dot(n, v), 0.0);
-        alpha *= mix(g.params.z, g.params.y, facing * sqrt(facing));
-    }
-    return vec4<f32>(c, alpha);
+    let c = shade(in.lit * base.rgb, in.normal, in.view, in.half_dir, in.surface);
+    return vec4<f32>(c.rgb + emit, alpha * c.a);
 }
 
 // The cut-away view of a textured mesh (as fs_cut, the base colour textured).
 @fragment
 fn fs_cut_tex(in: VsTexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     let base = textureSample(base_tex, tex_sampler, in.uv);
-    let side = dot(g.clip.xyz, in.world) + g.clip.w;
-    if side > 0.0 {
+    let side = cut_side(in.world);
+    if side > 0.0 || masked(base.a) {
         discard;
     }
-    if surf.alpha.y > 0.5 && surf.alpha.y < 1.5 && base.a * surf.alpha.x < surf.alpha.z {
-        discard;
-    }
-    let m = g.materials[in.material];
-    if !front && m.cut.w > 0.5 {
-        return vec4<f32>(m.cut.rgb, 1.0);
-    }
-    var n = normalize(in.normal);
-    if !front {
-        n = -n;
-    }
-    let v = normalize(g.eye.xyz - in.world);
-    let cue = mix(1.0, 0.45, smoothstep(0.0, 35.0, -side));
-    let c = in.color * base.rgb * diffuse_light(n, m) + gloss(n, v, in.surface);
-    return vec4<f32>(c * cue, 1.0);
+    return shade_cut(in.color * base.rgb, untextured(in), front, side);
 }
