@@ -111,11 +111,13 @@ where
     let mut pose: Pose = model.rest_pose();
     let stride = renderer.settings().width as usize * 4;
     let mut frame = vec![0u8; renderer.frame_len()];
-    let depth = renderer.settings().frames_in_flight;
     // Frames of an earlier use of the renderer are not ours.
     while renderer.in_flight() > 0 {
         renderer.receive(&mut frame, stride)?;
     }
+    let mut twin = twin_for(renderer, model, frames);
+    let lanes: u64 = if twin.is_some() { 2 } else { 1 };
+    let depth = renderer.settings().frames_in_flight;
     let mut done = 0u64;
     for i in 0..frames {
         let t = i as f64 / fps;
@@ -123,15 +125,26 @@ where
         params(t, &mut values);
         // Runs while the device renders the frames in flight.
         model.deform(&values, &mut pose);
-        if renderer.in_flight() >= depth {
-            renderer.receive(&mut frame, stride)?;
+        // Frame `i` is rendered by lane `i % lanes`; frames are received in order (frame
+        // `done` from lane `done % lanes`) until that lane has room.
+        let lane = (i % lanes) as usize;
+        while lane_of(renderer, twin.as_mut(), lane).in_flight() >= depth {
+            let oldest = (done % lanes) as usize;
+            if !lane_of(renderer, twin.as_mut(), oldest).receive(&mut frame, stride)? {
+                return Err(Error::Render(format!("frame {done} was never rendered")));
+            }
             sink.write_frame(&frame, stride)?;
             done += 1;
             progress(done);
         }
-        renderer.submit(&pose)?;
+        lane_of(renderer, twin.as_mut(), lane).submit(&pose)?;
     }
-    while renderer.receive(&mut frame, stride)? {
+    // The rest, oldest first: frame `done` is in lane `done % lanes`.
+    while done < frames {
+        let lane = lane_of(renderer, twin.as_mut(), (done % lanes) as usize);
+        if !lane.receive(&mut frame, stride)? {
+            break;
+        }
         sink.write_frame(&frame, stride)?;
         done += 1;
         progress(done);
@@ -141,6 +154,35 @@ where
         frames: done,
         seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Frames from which a dump on a software rasterizer renders on two devices.
+const TWIN_FRAMES: u64 = 120;
+
+/// A second renderer like `renderer` on a device of its own, for a dump of `frames` frames on
+/// a software rasterizer (lavapipe): its device works through one command buffer at a time
+/// (vertex work and binning on its queue thread, then rasterization on its worker threads,
+/// then the copy back), so that a second device rendering every other frame keeps the CPU's
+/// cores busy where one device leaves them idle half the time. `None` on a real GPU (which
+/// overlaps frames on its own), for short dumps (a second device's setup would cost more
+/// than it saves), or when the second device cannot be made (then one renders all).
+fn twin_for(renderer: &Renderer, model: &Model, frames: u64) -> Option<Renderer> {
+    if frames < TWIN_FRAMES || !renderer.gpu().is_software() {
+        return None;
+    }
+    let gpu = crate::render::Gpu::new().ok()?;
+    Renderer::new(&gpu, model, renderer.settings().clone()).ok()
+}
+
+fn lane_of<'a>(
+    renderer: &'a mut Renderer,
+    twin: Option<&'a mut Renderer>,
+    lane: usize,
+) -> &'a mut Renderer {
+    match (lane, twin) {
+        (1, Some(t)) => t,
+        _ => renderer,
+    }
 }
 
 #[cfg(test)]
@@ -173,5 +215,52 @@ mod tests {
         assert_eq!(frame_count(10.0, 25.0), 250);
         assert_eq!(frame_count(0.0, 25.0), 0);
         assert_eq!(frame_count(f64::NAN, 25.0), 0);
+    }
+
+    /// Keeps every frame it is given.
+    struct Frames(Vec<Vec<u8>>);
+
+    impl FrameSink for Frames {
+        fn write_frame(&mut self, rgba: &[u8], _stride: usize) -> Result<()> {
+            self.0.push(rgba.to_vec());
+            Ok(())
+        }
+        fn finish(&mut self) -> Result<()> {
+            Ok(())
+        }
+        fn frames_written(&self) -> u64 {
+            self.0.len() as u64
+        }
+    }
+
+    #[test]
+    fn a_dump_on_two_devices_gives_the_frames_in_order() {
+        let gpu = crate::render::Gpu::new().expect("a Vulkan adapter (lavapipe)");
+        let model = Model::default_head();
+        let settings = crate::render::RenderSettings {
+            width: 48,
+            height: 36,
+            samples: 1,
+            ..Default::default()
+        };
+        let mut r = Renderer::new(&gpu, &model, settings).unwrap();
+        let jaw = model.param_index("jaw_open").unwrap();
+        let frames = TWIN_FRAMES + 3;
+        let shape = |t: f64, v: &mut [f32]| v[jaw] = (t * 7.0).sin().abs() as f32;
+        let mut sink = Frames(Vec::new());
+        let stats = dump(&mut r, &model, frames, 60.0, shape, &mut sink, &mut |_| {}).unwrap();
+        assert_eq!(stats.frames, frames);
+        assert_eq!(sink.0.len() as u64, frames);
+        // Each frame is the one its time gives, rendered alone on the first device.
+        let mut pose = model.rest_pose();
+        let distinct = sink.0.windows(2).filter(|w| w[0] != w[1]).count();
+        assert!(distinct > frames as usize / 2, "{distinct}");
+        for i in [0, 1, 2, 61, 62, frames - 2, frames - 1] {
+            let mut values = model.neutral_values();
+            shape(i as f64 / 60.0, &mut values);
+            model.deform(&values, &mut pose);
+            let alone = r.render_image(&pose).unwrap();
+            assert!(alone.rgba == sink.0[i as usize], "frame {i}");
+        }
     }
 }
