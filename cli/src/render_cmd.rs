@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use talkinghead::coart::Evaluator;
 use talkinghead::pipeline::refuse_overwrite;
-use talkinghead::render::{open_sink, parse_color, Gpu, RenderSettings, VideoFormat};
+use talkinghead::render::sink::open_sink_with_alpha;
+use talkinghead::render::{parse_background, Gpu, RenderSettings, VideoFormat};
 use talkinghead::track::{Player, Track};
 use talkinghead::{Error, Head, Result, Source};
 
@@ -41,7 +42,8 @@ pub struct RenderArgs {
     /// Frames a second.
     #[arg(long, default_value_t = 60.0)]
     fps: f64,
-    /// Background colour, #rrggbb.
+    /// Background colour, #rrggbb, or `transparent` (alpha 0; for FILE.webm, PNG frames or
+    /// FILE.rgba, the outputs that keep alpha).
     #[arg(long, default_value = "#eceef2")]
     background: String,
     /// Which half the cut-away view keeps: right or left.
@@ -72,7 +74,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     a.weights.check(false)?;
     let view = a.video.view()?;
     let (width, height) = a.video.size()?;
-    let background = parse_color(&a.background)?;
+    let background = parse_background(&a.background)?;
     let cut = parse_cut(&a.cut)?;
     let inputs: Vec<&Path> = [&a.phonemes, &a.track, &a.audio, &a.mapping, &a.model]
         .into_iter()
@@ -165,7 +167,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
         view,
         camera: a.video.camera(view, cut)?,
         cut,
-        background,
+        background: background.rgb(),
+        transparent: background.is_transparent(),
         ..Default::default()
     };
     head.attach_renderer_on(&gpu, settings)?;
@@ -174,7 +177,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
         height,
         fps: a.fps,
     };
-    let mut sink = open_sink(&a.out, format, a.audio.as_deref())?;
+    let alpha = background.is_transparent();
+    let mut sink = open_sink_with_alpha(&a.out, format, a.audio.as_deref(), alpha)?;
     let bar = progress::bar(frames, "rendering");
     let stats = head.dump_to(frames, a.fps, sink.as_mut(), &mut |_| {
         if let Some(b) = &bar {

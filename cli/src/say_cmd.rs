@@ -7,8 +7,8 @@ use talkinghead::audio::WavFormat;
 use talkinghead::behaviour::Cues;
 use talkinghead::pipeline::output::commit_all;
 use talkinghead::pipeline::{refuse_overwrite, Staged};
-use talkinghead::render::sink::{is_frame_folder, open_staged_sink};
-use talkinghead::render::{Gpu, RenderSettings, VideoFormat};
+use talkinghead::render::sink::{is_frame_folder, open_staged_sink_with_alpha};
+use talkinghead::render::{parse_background, Gpu, RenderSettings, VideoFormat};
 use talkinghead::tts::{speak_markup, Espeak, EventTiming, Markup};
 use talkinghead::{Error, Head, Result};
 
@@ -32,6 +32,10 @@ pub struct SayArgs {
     /// Frames a second.
     #[arg(long, default_value_t = 60.0)]
     fps: f64,
+    /// Background colour, #rrggbb, or `transparent` (alpha 0; for FILE.webm (VP9 with
+    /// alpha) or PNG frames, the outputs that keep alpha).
+    #[arg(long, default_value = "#eceef2")]
+    background: String,
     /// Mapping file (JSON); the embedded default mapping when omitted.
     #[arg(long)]
     mapping: Option<PathBuf>,
@@ -111,6 +115,8 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     a.weights.check(a.track_out.is_some())?;
     let (width, height) = a.video.size()?;
     let view = a.video.view()?;
+    let background = parse_background(&a.background)?;
+    let alpha = background.is_transparent();
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
     if out == Path::new("-") {
         return Err(Error::Invalid(
@@ -196,7 +202,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     };
     let (mut sink, staged_video, wav_now) = if folder {
         // The folder is staged by the sink; the WAV goes inside it before the frames.
-        let (sink, staged) = open_staged_sink(&out, format, None)?;
+        let (sink, staged) = open_staged_sink_with_alpha(&out, format, None, alpha)?;
         let inside = staged.as_ref().map(|s| s.path().join("audio.wav"));
         (sink, staged, inside.unwrap_or_else(|| wav.clone()))
     } else {
@@ -204,7 +210,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
             .as_ref()
             .map_or(wav.clone(), |s| s.path().to_path_buf());
         utt.audio.write(&tmp_wav, WavFormat::Int16)?;
-        let (sink, staged) = open_staged_sink(&out, format, Some(&tmp_wav))?;
+        let (sink, staged) = open_staged_sink_with_alpha(&out, format, Some(&tmp_wav), alpha)?;
         (sink, staged, tmp_wav)
     };
     if folder {
@@ -222,6 +228,8 @@ pub fn run(mut a: SayArgs) -> Result<()> {
         samples: a.video.samples(&gpu),
         view,
         camera: a.video.camera(view, Default::default())?,
+        background: background.rgb(),
+        transparent: alpha,
         ..Default::default()
     };
     head.attach_renderer_on(&gpu, settings)?;

@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use talkinghead::pipeline::{refuse_overwrite, FnSource};
+use talkinghead::render::sink::open_sink_with_alpha;
 use talkinghead::render::{
-    open_sink, parse_color, parse_size, Camera, CutSide, Framing, Gpu, RenderSettings, VideoFormat,
-    View,
+    parse_background, parse_size, Camera, CutSide, Framing, Gpu, RenderSettings, VideoFormat, View,
 };
 use talkinghead::{Error, Head, Result};
 
@@ -29,7 +29,7 @@ pub struct StillArgs {
     /// Image size, WIDTHxHEIGHT (each up to 4096).
     #[arg(long, default_value = "640x480")]
     size: String,
-    /// Background colour, #rrggbb.
+    /// Background colour, #rrggbb, or `transparent` (alpha 0 in the PNG).
     #[arg(long, default_value = "#eceef2")]
     background: String,
     /// Samples per pixel (1 or 4).
@@ -91,7 +91,7 @@ pub fn run(a: StillArgs) -> Result<()> {
         vec![a.view.parse()?]
     };
     let (width, height) = parse_size(&a.size)?;
-    let background = parse_color(&a.background)?;
+    let background = parse_background(&a.background)?;
     let cut = parse_cut(&a.cut)?;
     let framing = a.framing.as_deref().map(parse_framing).transpose()?;
     let inputs: Vec<&Path> = a.model.iter().map(PathBuf::as_path).collect();
@@ -112,7 +112,8 @@ pub fn run(a: StillArgs) -> Result<()> {
         samples: a.samples,
         view: views[0],
         cut,
-        background,
+        background: background.rgb(),
+        transparent: background.is_transparent(),
         frames_in_flight: 1,
         ..Default::default()
     };
@@ -151,7 +152,7 @@ pub fn run(a: StillArgs) -> Result<()> {
                 path.display()
             )));
         }
-        let mut sink = open_sink(&path, format, None)?;
+        let mut sink = open_sink_with_alpha(&path, format, None, background.is_transparent())?;
         head.dump_to(1, 1.0, sink.as_mut(), &mut |_| {})?;
         progress::println(&bar, &format!("wrote {}", path.display()));
         if let Some(b) = &bar {

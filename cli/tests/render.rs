@@ -1874,3 +1874,86 @@ fn alpha_masks_and_emission_of_textured_meshes_show() {
         assert!(shown > 1000, "{view}: {shown} pixels show the head");
     }
 }
+
+/// Whether the ffmpeg on the PATH has the VP9 encoder (libvpx), which WebM needs.
+fn ffmpeg_has_libvpx() -> bool {
+    std::process::Command::new("ffmpeg")
+        .args(["-hide_banner", "-encoders"])
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).contains("libvpx-vp9"))
+}
+
+#[test]
+fn a_transparent_background_keeps_alpha_in_png_and_webm_and_is_refused_elsewhere() {
+    let dir = pipe_dir("transparent");
+    let alpha_at = |img: &Image, x: u32, y: u32| img.rgba[((y * img.width + x) * 4 + 3) as usize];
+    for samples in ["1", "4"] {
+        let png = dir.join(format!("still{samples}.png"));
+        let p = png.to_str().unwrap();
+        cli_ok(&[
+            "still",
+            "--background",
+            "transparent",
+            "--samples",
+            samples,
+            "--size",
+            "160x120",
+            "--out",
+            p,
+        ]);
+        let img = Image::load_png(&png).unwrap();
+        assert_eq!(alpha_at(&img, 0, 0), 0, "corner, {samples} samples");
+        assert_eq!(alpha_at(&img, 80, 60), 255, "face, {samples} samples");
+        // Straight alpha: a pixel on the edge has the head's colour, not a darkened one.
+        let edge = img.rgba.chunks_exact(4).find(|p| p[3] > 60 && p[3] < 200);
+        let edge = edge.expect("anti-aliased silhouette pixels");
+        assert!(edge[0] > 100, "edge colour {edge:?} is premultiplied");
+    }
+    let track = dir.join("ramp.tsv");
+    ramp_track(&track, 20, 30.0, 0.0);
+    let t = track.to_str().unwrap();
+    let common = [
+        "render",
+        "--track",
+        t,
+        "--fps",
+        "30",
+        "--size",
+        "64x48",
+        "--background",
+        "transparent",
+    ];
+    for out in ["a.mp4", "a.y4m", "a.gif"] {
+        let o = cli(&[&common[..], &["--out", dir.join(out).to_str().unwrap()]].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("--background"),
+            "{out}: {err}"
+        );
+        assert!(err.contains("webm"), "{err}");
+        assert!(!dir.join(out).exists());
+    }
+    if !ffmpeg_has_libvpx() {
+        eprintln!("skipped the WebM part: this ffmpeg has no libvpx-vp9 encoder");
+        return;
+    }
+    let webm = dir.join("a.webm");
+    cli_ok(&[&common[..], &["--out", webm.to_str().unwrap()]].concat());
+    let probe = std::process::Command::new("ffprobe")
+        .args(["-v", "error", "-show_streams"])
+        .arg(&webm)
+        .output()
+        .unwrap();
+    let probe = String::from_utf8_lossy(&probe.stdout);
+    assert!(probe.contains("alpha_mode=1"), "{probe}");
+    // Decoded with libvpx (which reads the alpha side channel), the first frame has alpha.
+    let decoded = std::process::Command::new("ffmpeg")
+        .args(["-v", "error", "-c:v", "libvpx-vp9", "-i"])
+        .arg(&webm)
+        .args(["-frames:v", "1", "-f", "rawvideo", "-pix_fmt", "rgba", "-"])
+        .output()
+        .unwrap();
+    assert_eq!(decoded.stdout.len(), 64 * 48 * 4, "{:?}", decoded.status);
+    let a = |x: usize, y: usize| decoded.stdout[(y * 64 + x) * 4 + 3];
+    assert!(a(0, 0) < 16 && a(32, 24) > 240, "{} {}", a(0, 0), a(32, 24));
+}

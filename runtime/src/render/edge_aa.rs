@@ -59,6 +59,25 @@ fn to_srgb_table() -> &'static [u8; 4096] {
     })
 }
 
+/// Turns RGBA pixels with premultiplied colour (sRGB-encoded, premultiplied in linear
+/// light, as a transparent frame is rendered) into straight alpha; opaque and fully
+/// transparent pixels are left as they are.
+pub fn straighten(rgba: &mut [u8]) {
+    let lin = to_linear_table();
+    let enc = to_srgb_table();
+    for p in rgba.chunks_exact_mut(4) {
+        let a = p[3];
+        if a == 255 || a == 0 {
+            continue;
+        }
+        let k = 255.0 / f32::from(a);
+        for c in &mut p[..3] {
+            let v = (lin[*c as usize] * k).min(1.0);
+            *c = enc[((v * 4095.0 + 0.5) as usize).min(4095)];
+        }
+    }
+}
+
 #[inline]
 fn luma_of(p: &[u8]) -> u8 {
     ((u32::from(p[0]) * 77 + u32::from(p[1]) * 150 + u32::from(p[2]) * 29) >> 8) as u8
@@ -121,6 +140,10 @@ pub fn smooth_copy(
                     lin[src[a + c] as usize] * (1.0 - offset) + lin[src[b + c] as usize] * offset;
                 out[o + c] = enc[((v * 4095.0 + 0.5) as usize).min(4095)];
             }
+            // Alpha is linear (255 everywhere on an opaque background; with a transparent
+            // one the colour is premultiplied, so colour and alpha blend alike).
+            let alpha = f32::from(src[a + 3]) * (1.0 - offset) + f32::from(src[b + 3]) * offset;
+            out[o + 3] = (alpha + 0.5) as u8;
             changed += 1;
         }
     }

@@ -38,7 +38,7 @@ pub mod view;
 pub use dump::{dump, frame_count, DumpStats};
 pub use gpu::Gpu;
 pub use image::Image;
-pub use options::{parse_color, parse_size};
+pub use options::{parse_background, parse_color, parse_size, Background};
 pub use renderer::{RenderSettings, Renderer, MAX_SIZE};
 pub use sink::{open_sink, FrameSink, VideoFormat};
 pub use view::{Bounds, Camera, CutSide, Framing, View};

@@ -32,6 +32,44 @@ pub fn parse_color(s: &str) -> Result<[u8; 3]> {
     Ok([byte(0)?, byte(2)?, byte(4)?])
 }
 
+/// A frame's background: an sRGB colour, or transparent (alpha 0, for the outputs that keep
+/// alpha: WebM, PNG, raw RGBA).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Background {
+    /// An opaque colour, sRGB bytes.
+    Color([u8; 3]),
+    /// Alpha 0 (see [`RenderSettings::transparent`](super::RenderSettings::transparent)).
+    Transparent,
+}
+
+impl Background {
+    /// Whether it is transparent.
+    pub fn is_transparent(self) -> bool {
+        self == Background::Transparent
+    }
+
+    /// The colour (the default background's when transparent: it shows nowhere then).
+    pub fn rgb(self) -> [u8; 3] {
+        match self {
+            Background::Color(c) => c,
+            Background::Transparent => super::RenderSettings::default().background,
+        }
+    }
+}
+
+/// Parses a background: `transparent` (or `none`), else a colour as [`parse_color`] reads it.
+pub fn parse_background(s: &str) -> Result<Background> {
+    let t = s.trim().to_ascii_lowercase();
+    if t == "transparent" || t == "none" {
+        return Ok(Background::Transparent);
+    }
+    parse_color(s).map(Background::Color).map_err(|_| {
+        Error::Invalid(format!(
+            "background `{s}`: expected #rrggbb (e.g. #eceef2) or `transparent`"
+        ))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -53,5 +91,19 @@ mod tests {
         for bad in ["#fff", "#gggggg", "", "#1234567"] {
             assert!(parse_color(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn backgrounds() {
+        assert_eq!(
+            parse_background("Transparent").unwrap(),
+            Background::Transparent
+        );
+        assert_eq!(
+            parse_background("#000000").unwrap(),
+            Background::Color([0, 0, 0])
+        );
+        let e = parse_background("clear").unwrap_err().to_string();
+        assert!(e.contains("transparent") && e.contains("#rrggbb"), "{e}");
     }
 }

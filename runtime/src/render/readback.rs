@@ -33,18 +33,21 @@ pub(crate) struct Readback {
     padded_row: u32,
     /// Whether frames are copied out through the edge-smoothing filter ([`super::edge_aa`]).
     smooth: bool,
+    /// Whether frames are premultiplied (a transparent background) and go out with straight
+    /// alpha.
+    straighten: bool,
     luma: Vec<u8>,
 }
 
 impl Readback {
     /// `count` buffers for frames of `width × height` pixels; `smooth` runs the edge filter
-    /// on each frame as it is copied out.
+    /// on each frame as it is copied out, `straighten` divides premultiplied colour by alpha.
     pub fn new(
         dev: &wgpu::Device,
-        width: u32,
-        height: u32,
+        [width, height]: [u32; 2],
         count: usize,
         smooth: bool,
+        straighten: bool,
     ) -> Readback {
         let padded_row = (width * 4).next_multiple_of(ROW_ALIGNMENT);
         let slots = (0..count)
@@ -67,6 +70,7 @@ impl Readback {
             height,
             padded_row,
             smooth,
+            straighten,
             luma: Vec::new(),
         }
     }
@@ -153,6 +157,11 @@ impl Readback {
             } else {
                 for (y, src) in view.chunks_exact(padded).enumerate() {
                     out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
+                }
+            }
+            if self.straighten {
+                for y in 0..self.height as usize {
+                    super::edge_aa::straighten(&mut out[y * stride..y * stride + row]);
                 }
             }
         }

@@ -31,8 +31,13 @@ pub struct RenderSettings {
     pub camera: Option<Camera>,
     /// Which half the cut-away view keeps.
     pub cut: CutSide,
-    /// Background colour, sRGB bytes.
+    /// Background colour, sRGB bytes (unused when `transparent`).
     pub background: [u8; 3],
+    /// Clear to alpha 0 instead of `background`: frames come back with straight
+    /// (non-premultiplied) alpha, 255 on the head and fractional at its anti-aliased edges
+    /// (which are blended as premultiplied colour, against nothing, and divided by their
+    /// alpha at readback), for the outputs that keep alpha (WebM, PNG, raw RGBA).
+    pub transparent: bool,
     /// Readback buffers, 1 ..= 8: how many frames may be submitted before one is received.
     pub frames_in_flight: usize,
     /// With 1 sample per pixel: smooth the edges of each frame as it is read back (an
@@ -63,6 +68,7 @@ impl Default for RenderSettings {
             camera: None,
             cut: CutSide::Right,
             background: [236, 238, 242],
+            transparent: false,
             frames_in_flight: 3,
             smooth_edges: true,
             cull_hidden: true,
@@ -462,7 +468,13 @@ impl Renderer {
                 let depth = texture("depth", DEPTH_FORMAT, settings.samples, attach)
                     .create_view(&Default::default());
                 let smooth = settings.samples == 1 && settings.smooth_edges;
-                let readback = Readback::new(dev, w, h, settings.frames_in_flight, smooth);
+                let readback = Readback::new(
+                    dev,
+                    [w, h],
+                    settings.frames_in_flight,
+                    smooth,
+                    settings.transparent,
+                );
                 let resolve_view = resolve.create_view(&Default::default());
                 (msaa, resolve, resolve_view, depth, readback)
             })?;
@@ -745,7 +757,6 @@ impl Renderer {
         else {
             return;
         };
-        let bg = self.settings.background.map(shading::srgb_to_linear);
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("mouth box"),
@@ -754,12 +765,7 @@ impl Renderer {
                     depth_slice: None,
                     resolve_target: Some(resolve_view),
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: bg[0],
-                            g: bg[1],
-                            b: bg[2],
-                            a: 1.0,
-                        }),
+                        load: wgpu::LoadOp::Clear(self.clear_color()),
                         store: wgpu::StoreOp::Discard,
                     },
                 })],
@@ -961,8 +967,22 @@ impl Renderer {
         self.readback.receive(&self.gpu, Some((out, stride)))
     }
 
-    fn encode_pass(&self, encoder: &mut wgpu::CommandEncoder) {
+    /// What a frame is cleared to: the background colour in linear light, or transparent
+    /// black (premultiplied: nothing).
+    fn clear_color(&self) -> wgpu::Color {
+        if self.settings.transparent {
+            return wgpu::Color::TRANSPARENT;
+        }
         let bg = self.settings.background.map(shading::srgb_to_linear);
+        wgpu::Color {
+            r: bg[0],
+            g: bg[1],
+            b: bg[2],
+            a: 1.0,
+        }
+    }
+
+    fn encode_pass(&self, encoder: &mut wgpu::CommandEncoder) {
         let (view, resolve_target, store) = match &self.msaa {
             Some(m) => (m, Some(&self.resolve_view), wgpu::StoreOp::Discard),
             None => (&self.resolve_view, None, wgpu::StoreOp::Store),
@@ -984,12 +1004,7 @@ impl Renderer {
                 depth_slice: None,
                 resolve_target,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: bg[0],
-                        g: bg[1],
-                        b: bg[2],
-                        a: 1.0,
-                    }),
+                    load: wgpu::LoadOp::Clear(self.clear_color()),
                     store,
                 },
             })],

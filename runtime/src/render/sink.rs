@@ -10,7 +10,7 @@ use super::image::write_png;
 use crate::error::{Error, Result};
 use crate::pipeline::Staged;
 
-pub use super::ffmpeg::{ffmpeg_program, Container, Mp4Sink, SUPPORTED_OUTPUTS};
+pub use super::ffmpeg::{ffmpeg_program, Container, Mp4Sink, ALPHA_OUTPUTS, SUPPORTED_OUTPUTS};
 
 /// The shape and rate of a frame stream.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -380,11 +380,21 @@ pub fn is_frame_folder(out: &Path) -> bool {
     kind_of(out).is_ok_and(|k| k == Kind::Sequence)
 }
 
+/// Whether an output of `kind` keeps alpha.
+fn keeps_alpha(kind: Kind) -> bool {
+    match kind {
+        Kind::Raw | Kind::Still | Kind::Sequence => true,
+        Kind::Video(c) => c.keeps_alpha(),
+        Kind::Stdout | Kind::Y4m => false,
+    }
+}
+
 fn sink_at(
     kind: Kind,
     path: &Path,
     format: VideoFormat,
     audio: Option<&Path>,
+    alpha: bool,
 ) -> Result<Box<dyn FrameSink>> {
     Ok(match kind {
         Kind::Stdout => Box::new(Y4mSink::create(Path::new("-"), format)?),
@@ -392,12 +402,13 @@ fn sink_at(
         Kind::Raw => Box::new(RawSink::create(path, format)?),
         Kind::Still => Box::new(PngStill::new(path, format)),
         Kind::Sequence => Box::new(PngSequence::new(path, format)?),
-        Kind::Video(c) => Box::new(Mp4Sink::with_container(
+        Kind::Video(c) => Box::new(Mp4Sink::with_alpha(
             &ffmpeg_program(),
             path,
             format,
             audio,
             c,
+            alpha,
         )?),
     })
 }
@@ -415,6 +426,19 @@ pub fn open_staged_sink(
     format: VideoFormat,
     audio: Option<&Path>,
 ) -> Result<(Box<dyn FrameSink>, Option<Staged>)> {
+    open_staged_sink_with_alpha(out, format, audio, false)
+}
+
+/// [`open_staged_sink`] for frames whose alpha matters (a transparent background,
+/// [`RenderSettings::transparent`](super::RenderSettings::transparent)) when `alpha`: the
+/// output must keep it (WebM as VP9 `yuva420p`, PNG, raw RGBA); any other is an error that
+/// names `--background` and the outputs that keep alpha.
+pub fn open_staged_sink_with_alpha(
+    out: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+    alpha: bool,
+) -> Result<(Box<dyn FrameSink>, Option<Staged>)> {
     if !(format.fps.is_finite() && format.fps > 0.0) {
         return Err(Error::Invalid(format!(
             "frame rate {} must be a positive number",
@@ -422,13 +446,19 @@ pub fn open_staged_sink(
         )));
     }
     let kind = kind_of(out)?;
+    if alpha && !keeps_alpha(kind) {
+        return Err(Error::Invalid(format!(
+            "{}: {ALPHA_OUTPUTS}",
+            out.display()
+        )));
+    }
     let staged = match kind {
         Kind::Stdout => None,
         Kind::Sequence => Some(Staged::folder(out)?),
         _ => Some(Staged::file(out)?),
     };
     let path = staged.as_ref().map_or(out, |s| s.path());
-    let sink = sink_at(kind, path, format, audio)?;
+    let sink = sink_at(kind, path, format, audio, alpha)?;
     Ok((sink, staged))
 }
 
@@ -462,7 +492,17 @@ pub fn open_sink(
     format: VideoFormat,
     audio: Option<&Path>,
 ) -> Result<Box<dyn FrameSink>> {
-    let (inner, staged) = open_staged_sink(out, format, audio)?;
+    open_sink_with_alpha(out, format, audio, false)
+}
+
+/// [`open_sink`] keeping alpha when `alpha` (see [`open_staged_sink_with_alpha`]).
+pub fn open_sink_with_alpha(
+    out: &Path,
+    format: VideoFormat,
+    audio: Option<&Path>,
+    alpha: bool,
+) -> Result<Box<dyn FrameSink>> {
+    let (inner, staged) = open_staged_sink_with_alpha(out, format, audio, alpha)?;
     Ok(Box::new(Committing { inner, staged }))
 }
 
@@ -580,6 +620,20 @@ mod tests {
             None,
         );
         assert!(e.is_err());
+    }
+
+    #[test]
+    fn transparent_frames_need_an_output_that_keeps_alpha() {
+        for out in ["x.mp4", "x.y4m", "-", "x.gif", "x.mov"] {
+            let e = open_staged_sink_with_alpha(Path::new(out), fmt(4, 4), None, true)
+                .err()
+                .unwrap_or_else(|| panic!("{out} accepted"))
+                .to_string();
+            assert!(
+                e.contains("--background") && e.contains("webm"),
+                "{out}: {e}"
+            );
+        }
     }
 
     #[test]
