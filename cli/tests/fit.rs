@@ -1065,3 +1065,49 @@ fn the_realistic_speaker_puts_coils_off_their_sites() {
             .all(|p| p.is_finite()));
     }
 }
+
+#[test]
+fn the_coil_search_recovers_realistic_attachments_within_2_mm() {
+    use talkinghead::fit::{report, Attach};
+    // A realistic speaker (tongue coils off their sites along the tongue, the jaw coil on the
+    // gum, its tongue and jaw pivot not the model's), EMA alone, a few utterances.
+    let model = Model::default_head();
+    let mut worst = Vec::new();
+    for seed in [2u64, 3] {
+        let sp = Speaker::realistic(model.clone(), seed).unwrap();
+        let (mut recs, mut truth) = (Vec::new(), Vec::new());
+        for (i, u) in vcv_words().into_iter().take(5).enumerate() {
+            let s = simulate(&sp, &u, 40 + seed * 10 + i as u64).unwrap();
+            recs.push(Recording {
+                name: u.name.clone(),
+                corpus: u.corpus.name().into(),
+                markers: None,
+                ema: Some(s.ema),
+                labels: s.labels,
+            });
+            truth.push(s.truth);
+        }
+        let opts = Options {
+            attach: Attach::Data,
+            ..Options::default()
+        };
+        let res = resynthesise(&model, &recs, None, &opts, |_, _| {}).unwrap();
+        let sites = sp.coil_rest_sites();
+        for a in report::attachments(&res) {
+            let Some((_, t)) = sites.iter().find(|(n, _)| *n == a.name) else {
+                continue;
+            };
+            if !(a.name.starts_with("tongue") || a.name == "lower_incisor") {
+                continue;
+            }
+            let d = ((a.rest_position.y - t.y).powi(2) + (a.rest_position.z - t.z).powi(2)).sqrt();
+            eprintln!("seed {seed}: {} {d:.2} mm from its true site", a.name);
+            worst.push((seed, a.name.clone(), d));
+        }
+        let acc = accuracy(&res, &recs, &truth, &vec![None; recs.len()]);
+        eprintln!("seed {seed}: tongue r {:.3}", acc.tongue);
+    }
+    for (seed, n, d) in &worst {
+        assert!(*d <= 2.0, "seed {seed}: {n} {d:.2} mm from its true site");
+    }
+}

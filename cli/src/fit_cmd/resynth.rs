@@ -84,6 +84,10 @@ pub struct ResynthArgs {
     /// pivot, the lip (EMA alone) and tongue motion gains and the tongue's scale.
     #[arg(long)]
     no_placement_search: bool,
+    /// With `--attach data`: refine the tongue coils from their nearest surface only, without
+    /// the multi-start search along the tongue.
+    #[arg(long)]
+    no_coil_search: bool,
     /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from
     /// the extension and content).
     #[arg(long)]
@@ -323,6 +327,7 @@ fn fit(
             },
             refine_coils: a.refine_coils,
             search_placement: !a.no_placement_search,
+            search_coil_sites: !a.no_coil_search,
         },
         |done, total| {
             let pct = done * 100 / total.max(1);
@@ -558,11 +563,28 @@ fn print_plausibility(res: &Resynthesis) {
         }
     }
     outln!("{line}");
-    if let Some((a, k, _)) = res.session.placement_search {
-        let (dy, dz) = res.session.jaw_pivot_move;
+    if let Some(e) = res.session.placement_search {
+        let v = e.values;
         outln!(
-            "EMA placement rotated {a:+.1} degrees about the upper incisor; tongue scale {k:.2}; jaw pivot moved {dy:+.0} mm up, {dz:+.0} mm forward; lip gain {:.1}, tongue gain {:.1}",
-            res.session.motion_gains.0, res.session.motion_gains.1
+            "EMA placement rotated {:+.1} degrees about the upper incisor; tongue scale {:.2}; jaw pivot moved {:+.0} mm up, {:+.0} mm forward; lip gain {:.2}, tongue gain {:.2}",
+            v[0], v[1], v[2], v[3], v[4], v[5]
+        );
+        let mut line = String::from("placement search, moved in prior standard deviations:");
+        for ((p, z), edge) in talkinghead::fit::PRIORS
+            .iter()
+            .zip(e.moved_sd())
+            .zip(e.at_edge())
+        {
+            line.push_str(&format!(
+                " {} {z:+.1}{};",
+                p.name,
+                if edge { " (at its range's edge)" } else { "" }
+            ));
+        }
+        outln!(
+            "{line} prior term {:.2} mm of the score {:.2} mm",
+            e.prior_cost,
+            e.score
         );
     }
     for (n, r) in report::coil_checks(res) {

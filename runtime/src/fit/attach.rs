@@ -112,12 +112,17 @@ pub fn virtual_markers(session: &Session, reference: &Prepared) -> Result<Vec<Vi
         })?;
         let mesh = point_mesh(model, name)
             .ok_or_else(|| Error::Model(format!("no mesh for point `{name}`")))?;
+        let region = lip_region(model, name, mesh);
+        // Coils attached from the data start on the nearest surface, but a lip coil is glued on
+        // its lip's vermilion at the midline (every EMA protocol's placement), so it starts at
+        // its landmark: eq. 7's coordinates take up where this speaker's lip sits.
         let landmark = model
             .landmark(point_landmark(name))
             .filter(|at| at.mesh == mesh)
-            .filter(|_| !(reference.planar[k] && session.attach == Attach::Data))
+            .filter(|_| {
+                !(reference.planar[k] && session.attach == Attach::Data) || region.is_some()
+            })
             .map(|at| at.vertex);
-        let region = lip_region(model, name, mesh);
         let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
         let pos = &pose.positions[mesh];
         let v1 = landmark.unwrap_or_else(|| {
@@ -274,9 +279,19 @@ pub const COIL_STRIP: f32 = 3.0;
 /// anywhere on it).
 pub const COIL_HEIGHT_WEIGHT: f64 = 0.2;
 
+/// Largest height of a coil on a deformable surface (the tongue) above or below it that
+/// [`refine_coils`] accepts, mm (model scale 1): a coil and its glue are about 2 mm thick.
+pub const COIL_MAX_HEIGHT: f64 = 2.0;
+
+/// Radius around its lip's landmark (the vermilion's most forward point) in which a lip coil is
+/// re-attached by [`refine_coils`], mm (model scale 1): a lip coil sits on the vermilion, and
+/// higher up on the skin the lip's fields move it less (the fit then wants larger lip motions).
+pub const LIP_COIL_RADIUS: f32 = 3.0;
+
 /// Re-attaches every EMA coil where the model's surface best follows it over the session: over
 /// the triangles of its articulator's midsagittal strip ([`COIL_STRIP`]; the whole tongue
-/// length for a tongue coil, the lower teeth for the jaw coil, its own lip for a lip coil), the
+/// length for a tongue coil, the lower teeth for the jaw coil, its own lip's vermilion
+/// ([`LIP_COIL_RADIUS`]) for a lip coil), the
 /// coordinates `(s, t, u)` of eq. 7 that minimise the midsagittal `Σ |q_i − p_i|²` over the
 /// fitted frames (every second speech frame), with a coil on a deformable surface kept near it
 /// and within its triangle, and the attachment with the least residual. Face markers are
@@ -287,13 +302,34 @@ pub fn refine_coils(
     fitted: &[Fitted],
     markers: &[VirtualMarker],
 ) -> Vec<VirtualMarker> {
+    let (cands, acc) = coil_systems(session, prepared, fitted, markers);
+    markers
+        .iter()
+        .enumerate()
+        .map(|(k, m)| {
+            let (systems, accept) = coil_least_squares(session, m, &cands[k], &acc[k]);
+            least_squares_attachment(m, systems, 1e-12, accept)
+        })
+        .collect()
+}
+
+/// Per coil: its candidate triangles (see [`refine_coils`]) and, per candidate, the normal
+/// equations of eq. 7's `(s, t, u)` over every second fitted speech frame (`Σ AᵀWA`, `Σ AᵀWd`,
+/// `Σ dᵀWd`, frames). Face markers get no candidates.
+type CoilAcc = (glam::DMat3, DVec3, f64, usize);
+
+fn coil_systems(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+) -> (Vec<Vec<[u32; 3]>>, Vec<Vec<CoilAcc>>) {
     let model = &session.model;
     let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
     let mut rest = model.rest_pose();
     model.deform(&yf, &mut rest);
     let planar = &prepared[session.reference.0].planar;
     let strip = COIL_STRIP * session.scale as f32;
-    let lower_teeth = model.mesh_index("lower_teeth");
     let mut cands: Vec<Vec<[u32; 3]>> = Vec::with_capacity(markers.len());
     for (k, m) in markers.iter().enumerate() {
         if !planar.get(k).copied().unwrap_or(false) {
@@ -301,8 +337,16 @@ pub fn refine_coils(
             continue;
         }
         let region = lip_region(model, &m.name, m.mesh);
-        let inside = |v: u32| region.is_none_or(|r| r.vertices.binary_search(&v).is_ok());
         let pos = &rest.positions[m.mesh];
+        let lip_site = region
+            .and(model.landmark(point_landmark(&m.name)))
+            .filter(|at| at.mesh == m.mesh)
+            .map(|at| pos[at.vertex as usize]);
+        let radius = LIP_COIL_RADIUS * session.scale as f32;
+        let inside = |v: u32| {
+            region.is_none_or(|r| r.vertices.binary_search(&v).is_ok())
+                && lip_site.is_none_or(|c| (pos[v as usize] - c).length() <= radius)
+        };
         let mut list = Vec::new();
         for t in &model.meshes[m.mesh].triangles {
             if t.iter()
@@ -316,8 +360,7 @@ pub fn refine_coils(
         }
         cands.push(list);
     }
-    type Acc = (glam::DMat3, DVec3, f64, usize);
-    let mut acc: Vec<Vec<Acc>> = cands
+    let mut acc: Vec<Vec<CoilAcc>> = cands
         .iter()
         .map(|c| vec![(glam::DMat3::ZERO, DVec3::ZERO, 0.0, 0); c.len()])
         .collect();
@@ -357,27 +400,106 @@ pub fn refine_coils(
             }
         }
     }
+    (cands, acc)
+}
+
+/// The least-squares systems of one coil's candidates (a coil on a deformable surface kept
+/// near it by [`COIL_HEIGHT_WEIGHT`]) and which coordinates it accepts (on a deformable
+/// surface: within its triangle; off it, another candidate covers it).
+#[allow(clippy::type_complexity)]
+fn coil_least_squares<'a>(
+    session: &Session,
+    m: &VirtualMarker,
+    cands: &'a [[u32; 3]],
+    acc: &'a [CoilAcc],
+) -> (
+    impl Iterator<Item = ([u32; 3], glam::DMat3, DVec3, f64)> + 'a,
+    impl Fn(DVec3) -> bool,
+) {
+    let model = &session.model;
+    // The jaw coil is on a rigid body; a lip coil's offset from the model's vermilion is
+    // where this speaker's lip sits, not a height to pull down.
+    let rigid = Some(m.mesh) == model.mesh_index("lower_teeth")
+        || lip_region(model, &m.name, m.mesh).is_some();
+    let systems =
+        cands
+            .iter()
+            .zip(acc)
+            .filter(|(_, e)| e.3 > 0)
+            .map(move |(v, &(mut ata, atd, dd, n))| {
+                if !rigid {
+                    ata.z_axis.z += COIL_HEIGHT_WEIGHT * n as f64;
+                }
+                // A little ridge keeps (s, t) defined where the frames do not.
+                for c in 0..3 {
+                    ata.col_mut(c)[c] += 1e-6 * n as f64;
+                }
+                (*v, ata, atd, dd)
+            });
+    let max_height = COIL_MAX_HEIGHT * session.scale;
+    let accept = move |c: DVec3| {
+        rigid || !(c.x < -0.25 || c.y < -0.25 || c.x + c.y > 1.25 || c.z.abs() > max_height)
+    };
+    (systems, accept)
+}
+
+/// Spacing of the candidate sites [`coil_site_candidates`] offers along a tongue coil's
+/// midsagittal strip, mm (model scale 1).
+pub const COIL_SITE_SPACING: f32 = 2.5;
+
+/// How far along the tongue from its current site [`coil_site_candidates`] looks, mm (model
+/// scale 1): tongue coils are glued within about 15 mm of their conventional sites.
+pub const COIL_SITE_REACH: f32 = 16.0;
+
+/// For every tongue coil, re-attachments spread along its midsagittal strip: per cell of
+/// [`COIL_SITE_SPACING`] within [`COIL_SITE_REACH`] of its current site, the candidate of
+/// [`refine_coils`] there with the least residual over the fitted frames. The multi-start of
+/// the coil search ([`search_coil_sites`](super::placement::search_coil_sites)) refits the
+/// session with each. Other points: none.
+pub fn coil_site_candidates(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+) -> Vec<Vec<VirtualMarker>> {
+    let model = &session.model;
+    let tongue = model.mesh_index("tongue");
+    let yf: Vec<f32> = session.y_ref.iter().map(|&v| v as f32).collect();
+    let mut rest = model.rest_pose();
+    model.deform(&yf, &mut rest);
+    let (cands, acc) = coil_systems(session, prepared, fitted, markers);
+    let cell = COIL_SITE_SPACING * session.scale as f32;
+    let reach = COIL_SITE_REACH * session.scale as f32;
     markers
         .iter()
         .enumerate()
         .map(|(k, m)| {
-            let rigid = Some(m.mesh) == lower_teeth;
-            let systems = cands[k].iter().zip(&acc[k]).filter(|(_, e)| e.3 > 0).map(
-                |(v, &(mut ata, atd, dd, n))| {
-                    if !rigid {
-                        ata.z_axis.z += COIL_HEIGHT_WEIGHT * n as f64;
-                    }
-                    // A little ridge keeps (s, t) defined where the frames do not.
-                    for c in 0..3 {
-                        ata.col_mut(c)[c] += 1e-6 * n as f64;
-                    }
-                    (*v, ata, atd, dd)
-                },
-            );
-            // Off its triangle: another candidate covers it.
-            least_squares_attachment(m, systems, 1e-12, |c| {
-                rigid || !(c.x < -0.25 || c.y < -0.25 || c.x + c.y > 1.25)
-            })
+            if Some(m.mesh) != tongue || cands[k].is_empty() {
+                return Vec::new();
+            }
+            let here = m.position(&rest);
+            let pos = &rest.positions[m.mesh];
+            // (cell, residual, marker)
+            let mut best: Vec<((i32, i32), f64, VirtualMarker)> = Vec::new();
+            for (ci, v) in cands[k].iter().enumerate() {
+                let p = pos[v[0] as usize];
+                if (p - here).length() > reach {
+                    continue;
+                }
+                let key = ((p.y / cell).floor() as i32, (p.z / cell).floor() as i32);
+                let one = [*v];
+                let (systems, accept) = coil_least_squares(session, m, &one, &acc[k][ci..=ci]);
+                let Some((r, vm)) = least_squares_attachment_scored(m, systems, 1e-12, accept)
+                else {
+                    continue;
+                };
+                match best.iter_mut().find(|b| b.0 == key) {
+                    Some(b) if r < b.1 => *b = (key, r, vm),
+                    Some(_) => {}
+                    None => best.push((key, r, vm)),
+                }
+            }
+            best.into_iter().map(|b| b.2).collect()
         })
         .collect()
 }
@@ -392,7 +514,17 @@ fn least_squares_attachment(
     min_det: f64,
     accept: impl Fn(DVec3) -> bool,
 ) -> VirtualMarker {
-    let mut best = (f64::INFINITY, m.clone());
+    least_squares_attachment_scored(m, systems, min_det, accept).map_or_else(|| m.clone(), |b| b.1)
+}
+
+/// [`least_squares_attachment`] with its residual; `None` when no candidate qualifies.
+fn least_squares_attachment_scored(
+    m: &VirtualMarker,
+    systems: impl Iterator<Item = ([u32; 3], glam::DMat3, DVec3, f64)>,
+    min_det: f64,
+    accept: impl Fn(DVec3) -> bool,
+) -> Option<(f64, VirtualMarker)> {
+    let mut best: Option<(f64, VirtualMarker)> = None;
     for (v, ata, atd, dd) in systems {
         if ata.determinant().abs() < min_det {
             continue;
@@ -402,8 +534,8 @@ fn least_squares_attachment(
             continue;
         }
         let r = c.dot(ata * c) - 2.0 * c.dot(atd) + dd;
-        if r < best.0 {
-            best = (
+        if best.as_ref().is_none_or(|b| r < b.0) {
+            best = Some((
                 r,
                 VirtualMarker {
                     name: m.name.clone(),
@@ -411,10 +543,10 @@ fn least_squares_attachment(
                     vertices: v,
                     coords: [c.x as f32, c.y as f32, c.z as f32],
                 },
-            );
+            ));
         }
     }
-    best.1
+    best
 }
 
 #[cfg(test)]

@@ -4,14 +4,17 @@
 
 use glam::DVec3;
 
-use super::attach::{point_landmark, point_mesh, refine_coils, virtual_markers};
-use super::frames::{fit_utterance, objective, observable, optimiser};
+use super::attach::{
+    coil_site_candidates, point_landmark, point_mesh, refine_coils, virtual_markers,
+};
+use super::frames::{fit_utterance, objective, observable, optimiser, Fitted};
 use super::objective::Weights;
 use super::preprocess::Midsagittal;
 use super::recording::EmaRecording;
-use super::session::{frame_index, scale_model, Recording, Session};
+use super::session::{frame_index, scale_model, Prepared, Recording, Session};
 use crate::error::Result;
 use crate::model::Model;
+use crate::model::VirtualMarker;
 
 /// The model with its tongue scaled by `k` about its root vertex (a per-session tongue
 /// length: the speaker's tongue is longer or shorter than the model's).
@@ -72,10 +75,10 @@ pub fn scale_group(model: &Model, group: crate::model::ParamGroup, k: f32) -> Mo
 }
 
 /// Gains of the lip and of the tongue displacement fields [`search_placement`] tries.
-pub const MOTION_GAINS: [f64; 6] = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5];
+pub const MOTION_GAINS: [f64; 7] = [0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0];
 
 /// Moves of the jaw pivot (mm, up and forward) [`search_placement`] tries.
-pub const JAW_PIVOT_MOVES: [f64; 7] = [-18.0, -12.0, -6.0, 0.0, 6.0, 12.0, 18.0];
+pub const JAW_PIVOT_MOVES: [f64; 7] = [-12.0, -8.0, -4.0, 0.0, 4.0, 8.0, 12.0];
 
 /// `place` rotated by `angle` radians about the model point `c` (midsagittal `y`, `z`).
 fn rotate_place(place: Midsagittal, angle: f64, c: DVec3) -> Midsagittal {
@@ -92,7 +95,153 @@ fn rotate_place(place: Midsagittal, angle: f64, c: DVec3) -> Midsagittal {
 pub const PLACEMENT_ANGLES: [f64; 9] = [-16.0, -12.0, -8.0, -4.0, 0.0, 4.0, 8.0, 12.0, 16.0];
 
 /// Tongue scales [`search_placement`] tries.
-pub const TONGUE_SCALES: [f64; 7] = [0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15];
+pub const TONGUE_SCALES: [f64; 9] = [0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2];
+
+/// Finer steps (degrees) about the best rotation [`search_placement`] tries after each sweep.
+const FINE_ANGLES: [f64; 6] = [-6.0, -3.0, -1.5, 1.5, 3.0, 6.0];
+
+/// One quantity [`search_placement`] estimates, with its Gaussian prior: the speaker differs
+/// from the model by about `sd` (one standard deviation) around `mean`.
+#[derive(Debug, Clone, Copy)]
+pub struct Prior {
+    /// Name (as in the report).
+    pub name: &'static str,
+    /// Unit of the value ("" for a ratio).
+    pub unit: &'static str,
+    /// Prior mean (the model's own value).
+    pub mean: f64,
+    /// Prior standard deviation.
+    pub sd: f64,
+    /// The search's range: its smallest and largest candidate.
+    pub range: (f64, f64),
+    /// Why this width.
+    pub why: &'static str,
+}
+
+/// The priors of [`search_placement`]'s quantities, in [`PlacementEstimate::values`] order.
+/// Widths are anatomical arguments, not fitted (docs/recordings.md):
+pub const PRIORS: [Prior; 6] = [
+    Prior {
+        name: "rotation",
+        unit: "deg",
+        mean: 0.0,
+        sd: 6.0,
+        range: (-16.0, 16.0),
+        why: "the head-fixed reference coils place the EMA; with one reference coil its axes are \
+              the occlusal plane's, whose angle to the Frankfort plane varies about ±5° among adults",
+    },
+    Prior {
+        name: "tongue_scale",
+        unit: "",
+        mean: 1.0,
+        sd: 0.1,
+        range: (0.8, 1.2),
+        why: "adult tongue (and oral cavity) length differs by about ±10 % between speakers, \
+              most of it between women and men",
+    },
+    Prior {
+        name: "jaw_pivot_up",
+        unit: "mm",
+        mean: 0.0,
+        sd: 5.0,
+        range: (-12.0, 12.0),
+        why: "the condyle's place relative to the incisors differs by a few mm between adults, and \
+              the condyle's forward glide in speech moves the effective pivot by a few mm more",
+    },
+    Prior {
+        name: "jaw_pivot_forward",
+        unit: "mm",
+        mean: 0.0,
+        sd: 5.0,
+        range: (-12.0, 12.0),
+        why: "as for jaw_pivot_up",
+    },
+    Prior {
+        name: "lip_gain",
+        unit: "",
+        mean: 1.0,
+        sd: 0.25,
+        range: (0.5, 2.0),
+        why: "the model's lips move 4-9 mm per unit of a lip parameter, the span of real lip coil \
+              excursions in speech (a few mm to about 10 mm): a speaker's lips should not need \
+              more than a quarter more or less",
+    },
+    Prior {
+        name: "tongue_gain",
+        unit: "",
+        mean: 1.0,
+        sd: 0.25,
+        range: (0.5, 2.0),
+        why: "the model's tongue points move 5-12 mm per unit, as real tongue coils do between \
+              vowels; the tongue's size is the tongue scale's business",
+    },
+];
+
+/// Millimetres of [`placement_score`] per squared prior standard deviation (the MAP estimate's
+/// prior term, `PRIOR_COST · Σ zᵢ²`): moving a quantity by 2 sd must buy 0.2 mm of mean coil
+/// residual. A design choice, not fitted.
+pub const PRIOR_COST: f64 = 0.05;
+
+/// What [`search_placement`] estimated, with how far each quantity moved from its prior.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlacementEstimate {
+    /// In [`PRIORS`] order: the EMA placement's rotation about the upper incisor (degrees), the
+    /// tongue scale, the jaw pivot's move up and forward (mm), the lip and the tongue gains.
+    pub values: [f64; 6],
+    /// The score (mm), the prior term included.
+    pub score: f64,
+    /// The prior term of the score, mm.
+    pub prior_cost: f64,
+}
+
+impl PlacementEstimate {
+    /// How far each value moved from its prior mean, in prior standard deviations.
+    pub fn moved_sd(&self) -> [f64; 6] {
+        std::array::from_fn(|i| (self.values[i] - PRIORS[i].mean) / PRIORS[i].sd)
+    }
+
+    /// Which values sit at an edge of the search's range (the data wanted more than the range
+    /// allows, or the prior could not hold it).
+    pub fn at_edge(&self) -> [bool; 6] {
+        std::array::from_fn(|i| {
+            let (lo, hi) = PRIORS[i].range;
+            let v = self.values[i];
+            v <= lo + 1e-9 || v >= hi - 1e-9
+        })
+    }
+
+    /// Warnings: a value at its range's edge, or more than 2 prior standard deviations out.
+    pub fn warnings(&self) -> Vec<String> {
+        let (z, edge) = (self.moved_sd(), self.at_edge());
+        let mut out = Vec::new();
+        for (i, p) in PRIORS.iter().enumerate() {
+            if edge[i] {
+                out.push(format!(
+                    "placement search: {} = {:.2}{} sits at the edge of its range [{}, {}]: \
+                     the data ask for more than the search allows (check the coil placement \
+                     and the channel mapping)",
+                    p.name, self.values[i], p.unit, p.range.0, p.range.1
+                ));
+            } else if z[i].abs() > 2.0 {
+                out.push(format!(
+                    "placement search: {} = {:.2}{} is {:+.1} prior standard deviations from {}",
+                    p.name, self.values[i], p.unit, z[i], p.mean
+                ));
+            }
+        }
+        out
+    }
+
+    /// The prior term for `values`, mm.
+    pub fn prior_cost_of(values: &[f64; 6]) -> f64 {
+        PRIOR_COST
+            * values
+                .iter()
+                .zip(&PRIORS)
+                .map(|(v, p)| ((v - p.mean) / p.sd).powi(2))
+                .sum::<f64>()
+    }
+}
 
 /// Millimetres of score per unit fraction of frames at a hard limit (not the neutral one), in
 /// [`search_placement`]'s score.
@@ -113,16 +262,7 @@ fn placement_score(
         .iter()
         .map(|r| session.prepare(r))
         .collect::<Result<Vec<_>>>()?;
-    let total: usize = prepared
-        .iter()
-        .map(|p| p.speech.iter().filter(|&&s| s).count())
-        .sum();
-    let step = total.div_ceil(max_frames.max(1)).max(1);
-    for p in &mut prepared {
-        for (n, s) in p.speech.iter_mut().filter(|s| **s).enumerate() {
-            *s = n % step == 0;
-        }
-    }
+    thin(&mut prepared, max_frames);
     let r = session.reference.0;
     let mut markers = virtual_markers(session, &prepared[r])?;
     let mut fitted = Vec::new();
@@ -130,26 +270,9 @@ fn placement_score(
         if pass > 0 {
             markers = refine_coils(session, &prepared, &fitted, &markers);
         }
-        let obj = objective(session, &markers, weights);
-        let free = observable(&obj, &session.y_ref, &prepared[r].planar);
-        let mut opt = optimiser();
-        fitted.clear();
-        for p in &prepared {
-            fitted.push(fit_utterance(session, &obj, &mut opt, p, &free, || {})?);
-        }
+        fitted = fit_all(session, &prepared, &markers, weights)?;
     }
-    let planar = &prepared[r].planar;
-    let (mut res, mut nc, mut over) = (0.0, 0usize, 0.0);
-    for (k, _) in planar.iter().enumerate().filter(|(_, &p)| p) {
-        let (s, c) = fitted.iter().fold((0.0, 0usize), |a, f| {
-            (a.0 + f.per_point[k].0, a.1 + f.per_point[k].1)
-        });
-        if c > 0 {
-            res += s / c as f64;
-            over += (s / c as f64 - 1.8).max(0.0);
-            nc += 1;
-        }
-    }
+    let coils = coil_score(&prepared[r].planar, &fitted);
     let model = &session.model;
     let (mut sat, mut frames) = (0.0, 0usize);
     for (p, f) in prepared.iter().zip(&fitted) {
@@ -171,15 +294,105 @@ fn placement_score(
             }
         }
     }
-    Ok(res / nc.max(1) as f64 + 2.0 * over + SATURATION_COST * sat / frames.max(1) as f64)
+    Ok(coils + SATURATION_COST * sat / frames.max(1) as f64)
+}
+
+/// Keeps about `max_frames` of the speech frames of `prepared` (every n-th).
+fn thin(prepared: &mut [Prepared], max_frames: usize) {
+    let total: usize = prepared
+        .iter()
+        .map(|p| p.speech.iter().filter(|&&s| s).count())
+        .sum();
+    let step = total.div_ceil(max_frames.max(1)).max(1);
+    for p in prepared {
+        for (n, s) in p.speech.iter_mut().filter(|s| **s).enumerate() {
+            *s = n % step == 0;
+        }
+    }
+}
+
+/// Every utterance fitted with `markers`.
+fn fit_all(
+    session: &Session,
+    prepared: &[Prepared],
+    markers: &[VirtualMarker],
+    weights: Weights,
+) -> Result<Vec<Fitted>> {
+    let obj = objective(session, markers, weights);
+    let free = observable(&obj, &session.y_ref, &prepared[session.reference.0].planar);
+    let mut opt = optimiser();
+    prepared
+        .iter()
+        .map(|p| fit_utterance(session, &obj, &mut opt, p, &free, || {}))
+        .collect()
+}
+
+/// The coils' part of a search score: the mean over the coils of their mean residual (mm),
+/// plus twice every coil's excess over 1.8 mm.
+fn coil_score(planar: &[bool], fitted: &[Fitted]) -> f64 {
+    let (mut res, mut nc, mut over) = (0.0, 0usize, 0.0);
+    for (k, _) in planar.iter().enumerate().filter(|(_, &p)| p) {
+        let (s, c) = fitted.iter().fold((0.0, 0usize), |a, f| {
+            (a.0 + f.per_point[k].0, a.1 + f.per_point[k].1)
+        });
+        if c > 0 {
+            res += s / c as f64;
+            over += (s / c as f64 - 1.8).max(0.0);
+            nc += 1;
+        }
+    }
+    res / nc.max(1) as f64 + 2.0 * over
+}
+
+/// Frames [`search_coil_sites`] fits each candidate on.
+pub const COIL_SEARCH_FRAMES: usize = 200;
+
+/// The multi-start search for the tongue coils' sites: for each tongue coil in turn, every
+/// re-attachment [`coil_site_candidates`] offers along its midsagittal strip (a 1-D search
+/// over the tongue's length, from the fitted motion), the session refitted with it (about
+/// [`COIL_SEARCH_FRAMES`] frames of every utterance), and the one whose coils fit best
+/// ([`coil_score`]) kept. Two sweeps over the coils. A coil refined from one start settles
+/// where the fit made for its wrong site agrees with it; refitting each candidate does not.
+pub fn search_coil_sites(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+    weights: Weights,
+) -> Result<Vec<VirtualMarker>> {
+    let mut sub = prepared.to_vec();
+    thin(&mut sub, COIL_SEARCH_FRAMES);
+    let planar = &prepared[session.reference.0].planar;
+    let mut best = markers.to_vec();
+    let mut cands = coil_site_candidates(session, prepared, fitted, &best);
+    let mut best_fit = fit_all(session, &sub, &best, weights)?;
+    let mut best_score = coil_score(planar, &best_fit);
+    for sweep in 0..2 {
+        if sweep > 0 {
+            cands = coil_site_candidates(session, &sub, &best_fit, &best);
+        }
+        for (k, list) in cands.iter().enumerate() {
+            for c in list {
+                let mut t = best.clone();
+                t[k] = c.clone();
+                let f = fit_all(session, &sub, &t, weights)?;
+                let sc = coil_score(planar, &f);
+                if sc < best_score {
+                    (best, best_fit, best_score) = (t, f, sc);
+                }
+            }
+        }
+    }
+    Ok(best)
 }
 
 /// Estimates, for a session with coils attached from the data, the rotation of the EMA
 /// placement about the upper incisor (EMA alone: the EMA's axes need not be the model's), the
 /// jaw pivot ([`JAW_PIVOT_MOVES`]), the lip (EMA alone) and tongue motion gains
-/// ([`MOTION_GAINS`]) and the tongue's scale ([`TONGUE_SCALES`]): the combination with the least
-/// [`placement_score`], by coordinate descent (the angles, then two sweeps over the others and
-/// finer angles). Returns the session with them applied.
+/// ([`MOTION_GAINS`]) and the tongue's scale ([`TONGUE_SCALES`]): the MAP estimate, the
+/// combination with the least [`placement_score`] plus the prior term
+/// ([`PlacementEstimate::prior_cost_of`], [`PRIORS`]), by coordinate descent (the angles, then
+/// two sweeps over the others and finer angles). Returns the session with them applied.
 pub fn search_placement(
     session: Session,
     recs: &[Recording],
@@ -202,88 +415,92 @@ pub fn search_placement(
         })
         .unwrap_or(DVec3::ZERO);
     // With markers every candidate fits the 25 face points too: fewer frames.
-    let frames = if recs.iter().any(|r| r.markers.is_some()) {
-        200
-    } else {
-        600
-    };
-    // (score, angle, tongue scale, pivot dy, pivot dz, lip gain, tongue gain)
-    type Best = (f64, f64, f64, f64, f64, f64, f64);
-    let with = |b: &Best| -> Session {
+    let markers = recs.iter().any(|r| r.markers.is_some());
+    let frames = if markers { 200 } else { 600 };
+    // [angle, tongue scale, pivot dy, pivot dz, lip gain, tongue gain]
+    let with = |v: &[f64; 6]| -> Session {
         let mut s = session.clone();
-        s.ema_place = Some(rotate_place(base, b.1.to_radians(), centre));
-        let mut m = if b.2 != 1.0 {
-            scale_tongue(&model0, b.2 as f32)
+        s.ema_place = Some(rotate_place(base, v[0].to_radians(), centre));
+        let mut m = if v[1] != 1.0 {
+            scale_tongue(&model0, v[1] as f32)
         } else {
             model0.clone()
         };
-        if b.3 != 0.0 || b.4 != 0.0 {
-            m = move_jaw_pivot(&m, b.3 as f32, b.4 as f32);
+        if v[2] != 0.0 || v[3] != 0.0 {
+            m = move_jaw_pivot(&m, v[2] as f32, v[3] as f32);
         }
-        if b.5 != 1.0 {
-            m = scale_group(&m, crate::model::ParamGroup::Lips, b.5 as f32);
+        if v[4] != 1.0 {
+            m = scale_group(&m, crate::model::ParamGroup::Lips, v[4] as f32);
         }
-        if b.6 != 1.0 {
-            m = scale_group(&m, crate::model::ParamGroup::Tongue, b.6 as f32);
+        if v[5] != 1.0 {
+            m = scale_group(&m, crate::model::ParamGroup::Tongue, v[5] as f32);
         }
         s.model = m;
-        s.tongue_scale = b.2;
-        s.jaw_pivot_move = (b.3, b.4);
-        s.motion_gains = (b.5, b.6);
+        s.tongue_scale = v[1];
+        s.jaw_pivot_move = (v[2], v[3]);
+        s.motion_gains = (v[4], v[5]);
         s
     };
-    let mut best: Best = (f64::INFINITY, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0);
-    let try_one = |c: Best, best: &mut Best| -> Result<()> {
-        let sc = placement_score(&with(&c), recs, weights, rounds, frames)?;
+    let neutral = PRIORS.map(|p| p.mean);
+    let mut best = (f64::INFINITY, neutral);
+    let try_one = |v: [f64; 6], best: &mut (f64, [f64; 6])| -> Result<()> {
+        let sc = placement_score(&with(&v), recs, weights, rounds, frames)?
+            + PlacementEstimate::prior_cost_of(&v);
         if sc < best.0 {
-            *best = (sc, c.1, c.2, c.3, c.4, c.5, c.6);
+            *best = (sc, v);
         }
         Ok(())
     };
-    let start = |b: &Best| (0.0, b.1, b.2, b.3, b.4, b.5, b.6);
+    let set = |b: [f64; 6], i: usize, x: f64| {
+        let mut v = b;
+        v[i] = x;
+        v
+    };
     // With markers the placement comes from the upper-lip coil's marker and the lips are seen
     // by the markers: only the jaw pivot, the tongue's gain and its scale are searched.
-    let markers = recs.iter().any(|r| r.markers.is_some());
     let angles: &[f64] = if markers { &[0.0] } else { &PLACEMENT_ANGLES };
     for &a in angles {
-        try_one((0.0, a, 1.0, 0.0, 0.0, 1.0, 1.0), &mut best)?;
+        try_one(set(neutral, 0, a), &mut best)?;
     }
     // Two sweeps of coordinate descent: pivot, gains, tongue scale, finer angles.
     for _ in 0..2 {
-        let b = start(&best);
+        let b = best.1;
         for dy in JAW_PIVOT_MOVES {
             for dz in JAW_PIVOT_MOVES {
-                try_one((0.0, b.1, b.2, dy, dz, b.5, b.6), &mut best)?;
+                try_one(set(set(b, 2, dy), 3, dz), &mut best)?;
             }
         }
-        let b = start(&best);
-        for g in MOTION_GAINS
-            .iter()
-            .copied()
-            .filter(|&g| !markers || g == 1.0)
-        {
-            try_one((0.0, b.1, b.2, b.3, b.4, g, b.6), &mut best)?;
+        if !markers {
+            let b = best.1;
+            for g in MOTION_GAINS {
+                try_one(set(b, 4, g), &mut best)?;
+            }
         }
-        let b = start(&best);
+        let b = best.1;
         for g in MOTION_GAINS {
-            try_one((0.0, b.1, b.2, b.3, b.4, b.5, g), &mut best)?;
+            try_one(set(b, 5, g), &mut best)?;
         }
-        let b = start(&best);
+        let b = best.1;
         for k in TONGUE_SCALES {
-            try_one((0.0, b.1, k, b.3, b.4, b.5, b.6), &mut best)?;
+            try_one(set(b, 1, k), &mut best)?;
         }
-        let b = start(&best);
-        let fine: &[f64] = if markers {
-            &[]
-        } else {
-            &[-6.0, -3.0, -1.5, 1.5, 3.0, 6.0]
-        };
-        for &d in fine {
-            try_one((0.0, b.1 + d, b.2, b.3, b.4, b.5, b.6), &mut best)?;
+        if !markers {
+            let b = best.1;
+            let (lo, hi) = PRIORS[0].range;
+            for d in FINE_ANGLES {
+                let a = b[0] + d;
+                if (lo..=hi).contains(&a) {
+                    try_one(set(b, 0, a), &mut best)?;
+                }
+            }
         }
     }
-    let mut s = with(&best);
-    s.placement_search = Some((best.1, best.2, best.0));
+    let mut s = with(&best.1);
+    s.placement_search = Some(PlacementEstimate {
+        values: best.1,
+        score: best.0,
+        prior_cost: PlacementEstimate::prior_cost_of(&best.1),
+    });
     Ok(s)
 }
 
@@ -494,6 +711,39 @@ mod tests {
                 "{} vs {want}",
                 r.apply(e)
             );
+        }
+    }
+
+    #[test]
+    fn the_estimate_reports_its_moves_in_prior_sds_and_its_edges() {
+        let mut v = PRIORS.map(|p| p.mean);
+        v[2] = PRIORS[2].mean + 2.2 * PRIORS[2].sd;
+        v[4] = PRIORS[4].range.1;
+        let e = PlacementEstimate {
+            values: v,
+            score: 1.0,
+            prior_cost: PlacementEstimate::prior_cost_of(&v),
+        };
+        let z = e.moved_sd();
+        assert!((z[2] - 2.2).abs() < 1e-12 && z[0] == 0.0 && z[1] == 0.0);
+        assert_eq!(e.at_edge(), [false, false, false, false, true, false]);
+        let w = e.warnings();
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(
+            w[0].contains("jaw_pivot_up") && w[0].contains("+2.2"),
+            "{w:?}"
+        );
+        assert!(w[1].contains("lip_gain") && w[1].contains("edge"), "{w:?}");
+        let want = PRIOR_COST * (2.2f64.powi(2) + ((v[4] - 1.0) / PRIORS[4].sd).powi(2));
+        assert!((e.prior_cost - want).abs() < 1e-12);
+        // Every grid lies inside its prior's stated range, and the range's ends are on it.
+        for (grid, p) in [
+            (&TONGUE_SCALES[..], PRIORS[1]),
+            (&JAW_PIVOT_MOVES[..], PRIORS[2]),
+            (&MOTION_GAINS[..], PRIORS[4]),
+            (&PLACEMENT_ANGLES[..], PRIORS[0]),
+        ] {
+            assert_eq!((grid[0], grid[grid.len() - 1]), p.range, "{}", p.name);
         }
     }
 

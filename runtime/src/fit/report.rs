@@ -57,6 +57,10 @@ pub struct Attachment {
     /// Distance (midsagittal for a coil) from its conventional landmark, mm, where there is
     /// one.
     pub from_landmark: Option<f64>,
+    /// Its position on the session's model at the model's rest pose (every parameter 0),
+    /// divided by the model's scale: where on the model it sits, comparable between sessions
+    /// and with a simulation's truth ([`Speaker::coil_rest_sites`](super::simulate::Speaker::coil_rest_sites)).
+    pub rest_position: DVec3,
 }
 
 /// The report of one utterance or of a session.
@@ -129,10 +133,12 @@ pub fn plausibility(res: &Resynthesis, u: Option<usize>) -> Plausibility {
             f64::NAN
         };
     }
+    // The expression channels are never fitted (they stay at neutral): not listed.
     let saturation: Vec<Saturation> = model
         .parameters
         .iter()
         .enumerate()
+        .filter(|(_, p)| p.group != crate::model::ParamGroup::Expression)
         .map(|(k, p)| Saturation {
             name: p.name.clone(),
             at_min: lo[k] as f64 / frames.max(1) as f64,
@@ -167,6 +173,11 @@ pub fn plausibility(res: &Resynthesis, u: Option<usize>) -> Plausibility {
             }
         }
     }
+    if u.is_none() {
+        if let Some(e) = res.session.placement_search {
+            warnings.extend(e.warnings());
+        }
+    }
     Plausibility {
         points,
         saturation,
@@ -198,11 +209,18 @@ pub fn attachments(res: &Resynthesis) -> Vec<Attachment> {
     let mut pose = model.rest_pose();
     model.deform(&yf, &mut pose);
     let planar = &res.prepared[res.session.reference.0].planar;
+    let rest = model.rest_pose();
+    let scale = if res.session.scale > 0.0 {
+        res.session.scale
+    } else {
+        1.0
+    };
     res.markers
         .iter()
         .enumerate()
         .map(|(k, m)| {
             let position = m.position(&pose).as_dvec3();
+            let rest_position = m.position(&rest).as_dvec3() / scale;
             let coil = planar.get(k).copied().unwrap_or(false);
             let from_landmark = model
                 .landmark(point_landmark(&m.name))
@@ -221,6 +239,7 @@ pub fn attachments(res: &Resynthesis) -> Vec<Attachment> {
                 coords: m.coords,
                 position,
                 from_landmark,
+                rest_position,
             }
         })
         .collect()
@@ -274,14 +293,28 @@ pub fn report_json(res: &Resynthesis, names: &[String]) -> serde_json::Value {
             "ty_mm": num(p.ty),
             "tz_mm": num(p.tz),
         })),
-        "placement_search": s.placement_search.map(|(a, k, sc)| serde_json::json!({
-            "rotation_deg": num(a),
-            "tongue_scale": num(k),
-            "jaw_pivot_move_up_forward_mm": [num(s.jaw_pivot_move.0), num(s.jaw_pivot_move.1)],
-            "lip_gain": num(s.motion_gains.0),
-            "tongue_gain": num(s.motion_gains.1),
-            "score_mm": num(sc),
-        })),
+        "placement_search": s.placement_search.map(|e| {
+            let (z, edge) = (e.moved_sd(), e.at_edge());
+            serde_json::json!({
+                "rotation_deg": num(e.values[0]),
+                "tongue_scale": num(e.values[1]),
+                "jaw_pivot_move_up_forward_mm": [num(e.values[2]), num(e.values[3])],
+                "lip_gain": num(e.values[4]),
+                "tongue_gain": num(e.values[5]),
+                "score_mm": num(e.score),
+                "prior_cost_mm": num(e.prior_cost),
+                "estimates": super::placement::PRIORS.iter().enumerate().map(|(i, p)| serde_json::json!({
+                    "name": p.name,
+                    "value": num(e.values[i]),
+                    "unit": p.unit,
+                    "prior_mean": num(p.mean),
+                    "prior_sd": num(p.sd),
+                    "moved_sd": num(z[i]),
+                    "range": [num(p.range.0), num(p.range.1)],
+                    "at_range_edge": edge[i],
+                })).collect::<Vec<_>>(),
+            })
+        }),
         "coil_checks": coil_checks(res).into_iter().map(|(n, r)| serde_json::json!({"check": n, "r": num(r)})).collect::<Vec<_>>(),
         "tongue_scale": num(s.tongue_scale),
         "frozen": frozen(res).into_iter().map(|(n, v)| serde_json::json!({"name": n, "value": num(v)})).collect::<Vec<_>>(),
@@ -292,6 +325,7 @@ pub fn report_json(res: &Resynthesis, names: &[String]) -> serde_json::Value {
             "coords": a.coords.map(|c| num(f64::from(c))),
             "position_mm": [num(a.position.x), num(a.position.y), num(a.position.z)],
             "from_landmark_mm": a.from_landmark.map(num),
+            "rest_position_mm": [num(a.rest_position.x), num(a.rest_position.y), num(a.rest_position.z)],
         })).collect::<Vec<_>>(),
         "session": to_json(&plausibility(res, None)),
         "utterances": (0..res.fitted.len()).map(|u| {

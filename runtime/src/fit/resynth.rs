@@ -6,7 +6,7 @@ use super::attach::{refine_coils, refine_markers, virtual_markers, Attach};
 use super::frames::{fit_utterance, objective, observable, optimiser, Fitted};
 use super::innerlip::{add_inner_lips, InnerLipEstimator};
 use super::objective::Weights;
-use super::placement::search_placement;
+use super::placement::{search_coil_sites, search_placement};
 use super::reference::{estimate_reference, ReferenceKind};
 use super::session::{Prepared, Recording, Session, MARKER_CUTOFF};
 use super::simulate::OUTER_LIP;
@@ -73,6 +73,9 @@ pub struct Options {
     /// With [`Attach::Data`]: estimate the EMA placement's rotation (EMA alone), the jaw pivot,
     /// the motion gains and the tongue's scale ([`search_placement`]).
     pub search_placement: bool,
+    /// With [`Attach::Data`]: the first coil refinement is the multi-start search along the
+    /// tongue ([`search_coil_sites`]).
+    pub search_coil_sites: bool,
 }
 
 impl Default for Options {
@@ -85,6 +88,7 @@ impl Default for Options {
             attach: Attach::Landmarks,
             refine_coils: 3,
             search_placement: true,
+            search_coil_sites: true,
         }
     }
 }
@@ -181,7 +185,9 @@ pub fn resynthesise(
             if pass <= options.refine_markers {
                 markers = refine_markers(&session, &prepared, &fitted, &markers);
             }
-            if pass <= coil_rounds {
+            if pass == 1 && coil_rounds > 0 && options.search_coil_sites {
+                markers = search_coil_sites(&session, &prepared, &fitted, &markers, weights)?;
+            } else if pass <= coil_rounds {
                 markers = refine_coils(&session, &prepared, &fitted, &markers);
             }
         }

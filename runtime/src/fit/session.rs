@@ -59,9 +59,8 @@ pub struct Session {
     pub scale: f64,
     /// The tongue's scale relative to the scaled model's (1: not estimated).
     pub tongue_scale: f64,
-    /// What [`search_placement`](super::search_placement) chose: the rotation of the EMA placement about the upper
-    /// incisor (degrees), the tongue scale, and their score (mm).
-    pub placement_search: Option<(f64, f64, f64)>,
+    /// What [`search_placement`](super::search_placement) chose, with its priors.
+    pub placement_search: Option<placement::PlacementEstimate>,
     /// How far [`search_placement`](super::search_placement) moved the jaw's pivot (up, forward), mm.
     pub jaw_pivot_move: (f64, f64),
     /// The gains [`search_placement`](super::search_placement) put on the lip and on the tongue displacement fields.

@@ -117,6 +117,17 @@ pub struct Speaker {
     pub realism: Option<Realism>,
 }
 
+/// Least distance (front to back, mm) between neighbouring tongue coils of a realistic speaker
+/// ([`Speaker::realistic`]): EMA protocols glue the tip, body and dorsum coils 1-2 cm apart
+/// in that order.
+pub const TONGUE_COIL_SPACING: f64 = 10.0;
+
+/// How far from its site (`tongue_blade`, 6 mm behind the model's tip) a realistic speaker's
+/// tip coil may sit, mm: protocols glue it 5-10 mm behind the apex (MOCHA-TIMIT, mngu0, the
+/// X-ray microbeam's T1), where the tip's own motion still reaches it. The body and dorsum coils
+/// may sit up to 10 mm from theirs.
+pub const TIP_COIL_REACH: f64 = 5.0;
+
 /// How a realistic speaker ([`Speaker::realistic`]) differs from the model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Realism {
@@ -235,7 +246,9 @@ impl Speaker {
     /// A speaker as real ones are: a tongue 0.9–1.1 times the model's length, the jaw's pivot
     /// up to 6 mm from the model's, the jaw coil 5–10 mm below the incisal edge (on the gum,
     /// moving with the jaw), the tongue coils on any vertex of the tongue's midline strip
-    /// (±3 mm, not facing down) within 10 mm of their conventional sites; the articulation is
+    /// (±3 mm, not facing down) within 10 mm of their conventional sites (the tip coil within
+    /// [`TIP_COIL_REACH`]), front to back at
+    /// least [`TONGUE_COIL_SPACING`] apart; the articulation is
     /// still the model's parameters (the truth).
     pub fn realistic(model: Model, seed: u64) -> Result<Speaker> {
         let mut rng = super::innerlip::Rng::new(seed.wrapping_mul(7919).wrapping_add(13));
@@ -252,14 +265,19 @@ impl Speaker {
         let rest = model.rest_pose();
         let mut sites = Vec::new();
         let mut offsets = Vec::new();
+        let mut front: Option<f64> = None;
         for (name, at) in &sp.coils {
             let site = model.position(&rest, *at).as_dvec3();
             let mesh = &model.meshes[at.mesh];
             let target = match name.as_str() {
                 "lower_incisor" => Some(site - DVec3::new(0.0, u(5.0, 10.0), u(0.0, 1.5))),
                 n if n.starts_with("tongue") => {
-                    // A midline vertex of the tongue's upper surface within 10 mm of the site.
-                    let cands: Vec<u32> = (0..mesh.positions.len() as u32)
+                    // A midline vertex of the tongue's upper surface within 10 mm of the site,
+                    // and (coils are glued front to back: tip, body, dorsum) at least
+                    // TONGUE_COIL_SPACING behind the coil in front of it.
+                    let behind =
+                        |p: DVec3| front.is_none_or(|z: f64| p.z <= z - TONGUE_COIL_SPACING);
+                    let near: Vec<u32> = (0..mesh.positions.len() as u32)
                         .filter(|&v| {
                             let p = rest.positions[at.mesh][v as usize].as_dvec3();
                             let nrm = rest.normals[at.mesh][v as usize];
@@ -267,9 +285,19 @@ impl Speaker {
                                 && nrm.y > -0.2
                                 && (DVec3::new(0.0, p.y, p.z) - DVec3::new(0.0, site.y, site.z))
                                     .length()
-                                    < 10.0
+                                    < if n == "tongue_tip" {
+                                        TIP_COIL_REACH
+                                    } else {
+                                        10.0
+                                    }
                         })
                         .collect();
+                    let ordered: Vec<u32> = near
+                        .iter()
+                        .copied()
+                        .filter(|&v| behind(rest.positions[at.mesh][v as usize].as_dvec3()))
+                        .collect();
+                    let cands = if ordered.is_empty() { near } else { ordered };
                     if cands.is_empty() {
                         None
                     } else {
@@ -303,6 +331,9 @@ impl Speaker {
                 .as_ref()
                 .map(|m| m.position(&rest).as_dvec3())
                 .unwrap_or(site);
+            if name.starts_with("tongue") {
+                front = Some(q.z);
+            }
             offsets.push((
                 name.clone(),
                 (DVec3::new(0.0, q.y, q.z) - DVec3::new(0.0, site.y, site.z)).length(),
@@ -316,6 +347,23 @@ impl Speaker {
             coil_offsets: offsets,
         });
         Ok(sp)
+    }
+
+    /// Where each coil truly sits on the speaker's model at its rest pose (every parameter 0),
+    /// model frame before the speaker's warp and scale, mm: its realistic site, else its vertex.
+    pub fn coil_rest_sites(&self) -> Vec<(String, DVec3)> {
+        let rest = self.model.rest_pose();
+        self.coils
+            .iter()
+            .enumerate()
+            .map(|(k, (name, at))| {
+                let p = match self.coil_sites.get(k).and_then(|s| s.as_ref()) {
+                    Some(m) => m.position(&rest),
+                    None => self.model.position(&rest, *at),
+                };
+                (name.clone(), p.as_dvec3())
+            })
+            .collect()
     }
 
     /// Where a point of the speaker is, given the model's point at rest `rest` and deformed
