@@ -12,7 +12,9 @@
 
 mod accessor;
 pub mod avatar;
+mod fields;
 pub mod image;
+mod landmarks;
 pub mod layout;
 pub mod mapping;
 pub mod mtl;
@@ -23,8 +25,6 @@ pub mod surfaces;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use glam::Vec3;
-
 pub use avatar::{
     find_mouth, import_gltf, import_gltf_file, is_gltf_name, is_talkinghead_file, load_model_file,
 };
@@ -33,11 +33,8 @@ pub use mapping::{BlendshapeMapping, ShapeTerm, Side};
 
 use crate::error::{Error, Result};
 use crate::model::obj::{read_obj, ObjMesh};
-use crate::model::{
-    expression_parameters, standard_parameters, DisplacementField, Landmark, Mesh, Model, Region,
-    TongueInfo, VertexRef,
-};
-use split::{split, NONE};
+use crate::model::{expression_parameters, standard_parameters, Mesh, Model, Parameter};
+use split::{split, Split, NONE};
 
 /// How to import.
 #[derive(Debug, Clone)]
@@ -370,9 +367,58 @@ pub fn import_head(
             options.scale
         )));
     }
+    let (parameters, expression_missing) = import_parameters(mapping, shapes)?;
+    check_topology(base, source, shapes)?;
+    let sp = split(base, source, options.layout.as_ref())?;
+    let mut report = ImportReport {
+        expression_missing: expression_missing.clone(),
+        ..ImportReport::default()
+    };
+    let meshes = build_meshes(base, &sp, options.scale, &mut report);
+    let displacements = fields::displacement_fields(
+        base,
+        &sp,
+        shapes,
+        mapping,
+        &parameters,
+        &expression_missing,
+        options,
+        &mut report,
+    )?;
+    report.undriven = parameters
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| !displacements.iter().any(|d| d.param == *i))
+        .map(|(_, p)| p.name.clone())
+        .collect();
+    let (landmarks, regions, tongue) = match &options.layout {
+        Some(layout) => landmarks::from_layout(layout, &sp)?,
+        None => (Vec::new(), Vec::new(), None),
+    };
+    report.tongue = tongue.is_some();
+    let model = Model {
+        name: options.name.clone(),
+        parameters,
+        meshes,
+        displacements,
+        joints: Vec::new(),
+        landmarks,
+        regions,
+        markers: Vec::new(),
+        tongue,
+    };
+    model.validate()?;
+    Ok((model, report))
+}
+
+/// The imported head's parameters: the standard ones, the expression channels the mapping
+/// names and the head has a blendshape for (in the default head's order; the names of the
+/// others are returned, to be reported), and the mapping's own.
+fn import_parameters(
+    mapping: &BlendshapeMapping,
+    shapes: &[Shape],
+) -> Result<(Vec<Parameter>, Vec<String>)> {
     let mut parameters = standard_parameters();
-    // The expression channels the mapping names and the head has a blendshape for (in the
-    // default head's order); the others are reported, not fatal.
     let has_shape = |terms: &[ShapeTerm]| {
         terms.iter().any(|t| {
             t.shapes
@@ -399,6 +445,12 @@ pub fn import_head(
         }
         parameters.push(p.clone());
     }
+    Ok((parameters, expression_missing))
+}
+
+/// Every blendshape has the neutral mesh's vertex count and (when it has faces) its
+/// triangles.
+fn check_topology(base: &ObjMesh, source: &str, shapes: &[Shape]) -> Result<()> {
     let n = base.positions.len();
     for s in shapes {
         if s.mesh.positions.len() != n {
@@ -435,11 +487,13 @@ pub fn import_head(
             ));
         }
     }
-    let sp = split(base, source, options.layout.as_ref())?;
-    let mut report = ImportReport {
-        expression_missing: expression_missing.clone(),
-        ..ImportReport::default()
-    };
+    Ok(())
+}
+
+/// The split's meshes in millimetres (`scale` per OBJ unit), with their counts, the shared
+/// and the dropped vertices in the report.
+fn build_meshes(base: &ObjMesh, sp: &Split, scale: f32, report: &mut ImportReport) -> Vec<Mesh> {
+    let n = base.positions.len();
     let users = |v: usize| sp.meshes.iter().filter(|m| m.3[v] != NONE).count();
     let kept = (0..n).filter(|&v| users(v) > 0).count();
     report.obj_vertices = n;
@@ -452,7 +506,7 @@ pub fn import_head(
         .map(|((name, material, verts, _), tris)| {
             let positions = verts
                 .iter()
-                .map(|&v| base.positions[v as usize] * options.scale)
+                .map(|&v| base.positions[v as usize] * scale)
                 .collect();
             Mesh::new(name, *material, positions, tris.clone())
         })
@@ -462,226 +516,7 @@ pub fn import_head(
             .meshes
             .push((m.name.clone(), m.positions.len(), m.triangles.len()));
     }
-
-    let mut displacements = Vec::new();
-    let mut used: Vec<String> = Vec::new();
-    let mut dense = vec![Vec3::ZERO; n];
-    let (mut pos_side, mut neg_side) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
-    for (pname, terms) in &mapping.terms {
-        if expression_missing.contains(pname) {
-            continue;
-        }
-        let pi = parameters
-            .iter()
-            .position(|p| p.name == *pname)
-            .ok_or_else(|| {
-                Error::parse(
-                    &mapping.source,
-                    format!(
-                        "map.{pname}: unknown parameter `{pname}`; valid parameters: {}",
-                        parameters
-                            .iter()
-                            .map(|p| p.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                )
-            })?;
-        let mut resolved: Vec<(&ShapeTerm, &Shape)> = Vec::new();
-        for (k, term) in terms.iter().enumerate() {
-            match term
-                .shapes
-                .iter()
-                .find_map(|name| shapes.iter().find(|s| s.name == *name))
-            {
-                Some(s) => resolved.push((term, s)),
-                None if term.optional => report
-                    .skipped_optional
-                    .push(format!("{pname} ← {}", term.shapes[0])),
-                None => {
-                    let given: Vec<&str> = shapes.iter().map(|s| s.name.as_str()).collect();
-                    return Err(Error::parse(
-                        &mapping.source,
-                        format!(
-                            "map.{pname}[{k}]: no blendshape `{}` among the {} given ({})",
-                            term.shapes.join("` or `"),
-                            given.len(),
-                            if given.is_empty() {
-                                "none".to_string()
-                            } else {
-                                given.join(", ")
-                            }
-                        ),
-                    ));
-                }
-            }
-            if term.side == Side::Negative && parameters[pi].min >= 0.0 {
-                return Err(Error::parse(
-                    &mapping.source,
-                    format!(
-                        "map.{pname}[{k}]: side `negative` on `{pname}`, which never goes below 0"
-                    ),
-                ));
-            }
-        }
-        if resolved.is_empty() {
-            continue;
-        }
-        let has_pos = resolved.iter().any(|(t, _)| t.side == Side::Positive);
-        let has_neg = resolved.iter().any(|(t, _)| t.side == Side::Negative);
-        let sides = (has_pos as u32 + has_neg as u32).max(1) as f32;
-        dense.fill(Vec3::ZERO);
-        pos_side.fill(Vec3::ZERO);
-        neg_side.fill(Vec3::ZERO);
-        for (term, shape) in &resolved {
-            if !used.contains(&shape.name) {
-                used.push(shape.name.clone());
-            }
-            let w = term.weight * options.scale;
-            for (v, (p, q)) in shape.mesh.positions.iter().zip(&base.positions).enumerate() {
-                let d = (*p - *q) * w;
-                match term.side {
-                    Side::Both => dense[v] += d,
-                    Side::Positive => {
-                        dense[v] += d / sides;
-                        pos_side[v] += d;
-                    }
-                    Side::Negative => {
-                        dense[v] -= d / sides;
-                        neg_side[v] += d;
-                    }
-                }
-            }
-        }
-        if has_pos && has_neg {
-            let r = pos_side
-                .iter()
-                .zip(&neg_side)
-                .map(|(p, q)| ((*p + *q) * 0.5).abs().max_element())
-                .fold(0.0, f32::max);
-            report.two_sided_residual.push((pname.clone(), r));
-        }
-        for (mi, (mname, _, verts, _)) in sp.meshes.iter().enumerate() {
-            let mut vertices = Vec::new();
-            let mut deltas = Vec::new();
-            for (local, &v) in verts.iter().enumerate() {
-                let d = dense[v as usize];
-                if d.abs().max_element() > options.threshold_mm {
-                    vertices.push(local as u32);
-                    deltas.push(d);
-                }
-            }
-            if vertices.is_empty() {
-                continue;
-            }
-            let max = deltas.iter().map(|d: &Vec3| d.length()).fold(0.0, f32::max);
-            report
-                .fields
-                .push((pname.clone(), mname.clone(), vertices.len(), max));
-            displacements.push(DisplacementField {
-                name: pname.clone(),
-                param: pi,
-                mesh: mi,
-                vertices,
-                deltas,
-            });
-        }
-    }
-    report.shapes_used = used;
-    report.undriven = parameters
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| !displacements.iter().any(|d| d.param == *i))
-        .map(|(_, p)| p.name.clone())
-        .collect();
-
-    // Landmarks, regions and the tongue, by OBJ vertex index.
-    let mut landmarks = Vec::new();
-    let mut regions = Vec::new();
-    let mut tongue = None;
-    if let Some(layout) = &options.layout {
-        let find = |v: u32| {
-            sp.meshes.iter().enumerate().find_map(|(mi, m)| {
-                m.3.get(v as usize)
-                    .filter(|&&l| l != NONE)
-                    .map(|&l| (mi, l))
-            })
-        };
-        for (name, v) in &layout.landmarks {
-            let (mesh, vertex) = find(*v).ok_or_else(|| {
-                Error::parse(
-                    &layout.source,
-                    format!("landmarks.{name}: vertex {v} is in no mesh"),
-                )
-            })?;
-            landmarks.push(Landmark {
-                name: name.clone(),
-                at: VertexRef { mesh, vertex },
-            });
-        }
-        for (name, ranges) in &layout.regions {
-            let mut mesh = None;
-            let mut vertices = Vec::new();
-            for r in ranges {
-                for v in r[0]..=r[1] {
-                    let (mi, l) = find(v).ok_or_else(|| {
-                        Error::parse(
-                            &layout.source,
-                            format!("regions.{name}: vertex {v} is in no mesh"),
-                        )
-                    })?;
-                    if *mesh.get_or_insert(mi) != mi {
-                        return Err(Error::parse(
-                            &layout.source,
-                            format!("regions.{name}: vertices lie in more than one mesh"),
-                        ));
-                    }
-                    vertices.push(l);
-                }
-            }
-            vertices.sort_unstable();
-            vertices.dedup();
-            if let Some(mesh) = mesh {
-                regions.push(Region {
-                    name: name.clone(),
-                    mesh,
-                    vertices,
-                });
-            }
-        }
-        if let Some((mname, v)) = &layout.tongue {
-            let (mesh, vertex) = find(*v).ok_or_else(|| {
-                Error::parse(&layout.source, format!("tongue: vertex {v} is in no mesh"))
-            })?;
-            if sp.meshes[mesh].0 != *mname {
-                return Err(Error::parse(
-                    &layout.source,
-                    format!(
-                        "tongue: vertex {v} is in mesh `{}`, not `{mname}`",
-                        sp.meshes[mesh].0
-                    ),
-                ));
-            }
-            tongue = Some(TongueInfo {
-                mesh,
-                root_vertex: vertex,
-            });
-        }
-    }
-    report.tongue = tongue.is_some();
-    let model = Model {
-        name: options.name.clone(),
-        parameters,
-        meshes,
-        displacements,
-        joints: Vec::new(),
-        landmarks,
-        regions,
-        markers: Vec::new(),
-        tongue,
-    };
-    model.validate()?;
-    Ok((model, report))
+    meshes
 }
 
 #[cfg(test)]

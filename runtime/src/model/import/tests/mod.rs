@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use glam::Vec3;
+
 use super::*;
 use crate::model::obj::parse_obj;
 use crate::model::surface::{AlphaMode, Surface};
