@@ -47,68 +47,18 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
         materials: vec![String::new()],
         ..ObjMesh::default()
     };
-    let mut material = 0u32;
-    let mut tex: Vec<u32> = Vec::with_capacity(8);
-    let mut group = 0u32;
-    let mut faces = 0u32;
-    let mut corners: Vec<u32> = Vec::with_capacity(8);
+    let mut face = FaceState::default();
     for (ln, line) in text.lines().enumerate() {
         let ln = ln + 1;
         let line = line.split('#').next().unwrap_or("").trim();
         let mut it = line.split_whitespace();
         let Some(tag) = it.next() else { continue };
         match tag {
-            "v" => {
-                let mut c = [0f32; 3];
-                for (k, slot) in c.iter_mut().enumerate() {
-                    let tok = it.next().ok_or_else(|| {
-                        Error::parse(
-                            name,
-                            format!("line {ln}: vertex has {k} coordinates, expected 3"),
-                        )
-                    })?;
-                    let v: f32 = tok.parse().map_err(|_| {
-                        Error::parse(name, format!("line {ln}: `{tok}` is not a number"))
-                    })?;
-                    if !v.is_finite() {
-                        return Err(Error::parse(
-                            name,
-                            format!("line {ln}: non-finite coordinate `{tok}`"),
-                        ));
-                    }
-                    *slot = v;
-                }
-                out.positions.push(Vec3::from(c));
-            }
-            "vt" => {
-                let mut c = [0f32; 2];
-                for (k, slot) in c.iter_mut().enumerate() {
-                    let tok = it.next().ok_or_else(|| {
-                        Error::parse(
-                            name,
-                            format!("line {ln}: texture coordinate has {k} values, expected 2"),
-                        )
-                    })?;
-                    let v: f32 = tok
-                        .parse()
-                        .ok()
-                        .filter(|v: &f32| v.is_finite())
-                        .ok_or_else(|| {
-                            Error::parse(name, format!("line {ln}: `{tok}` is not a finite number"))
-                        })?;
-                    *slot = v;
-                }
-                out.tex_coords.push(c);
-            }
+            "v" => out.positions.push(parse_vertex(&mut it, name, ln)?),
+            "vt" => out.tex_coords.push(parse_tex_coord(&mut it, name, ln)?),
             "usemtl" => {
                 let m = it.collect::<Vec<_>>().join(" ");
-                material = match out.materials.iter().position(|x| *x == m) {
-                    Some(i) => i as u32,
-                    None => {
-                        out.materials.push(m);
-                        (out.materials.len() - 1) as u32
-                    }
-                };
+                face.material = index_of(&mut out.materials, m);
             }
             "mtllib" => {
                 let m = it.collect::<Vec<_>>().join(" ");
@@ -116,69 +66,7 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
                     out.mtllibs.push(m);
                 }
             }
-            "f" => {
-                corners.clear();
-                tex.clear();
-                for tok in it {
-                    let mut parts = tok.split('/');
-                    let idx = parts.next().unwrap_or("");
-                    let t = match parts.next().filter(|t| !t.is_empty()) {
-                        None => NO_TEX,
-                        Some(t) => {
-                            let i: i64 = t.parse().map_err(|_| {
-                                Error::parse(name, format!("line {ln}: bad texture index `{tok}`"))
-                            })?;
-                            let n = out.tex_coords.len() as i64;
-                            let r = if i > 0 { i - 1 } else { n + i };
-                            if i == 0 || r < 0 || r >= n {
-                                return Err(Error::parse(
-                                    name,
-                                    format!(
-                                        "line {ln}: texture index {i} out of range ({n} so far)"
-                                    ),
-                                ));
-                            }
-                            r as u32
-                        }
-                    };
-                    tex.push(t);
-                    let i: i64 = idx.parse().map_err(|_| {
-                        Error::parse(name, format!("line {ln}: bad face index `{tok}`"))
-                    })?;
-                    let n = out.positions.len() as i64;
-                    let resolved = if i > 0 { i - 1 } else { n + i };
-                    if i == 0 || resolved < 0 || resolved >= n {
-                        return Err(Error::parse(
-                            name,
-                            format!("line {ln}: face index {i} out of range ({n} vertices so far)"),
-                        ));
-                    }
-                    corners.push(resolved as u32);
-                }
-                if corners.len() < 3 {
-                    return Err(Error::parse(
-                        name,
-                        format!("line {ln}: a face needs at least 3 vertices"),
-                    ));
-                }
-                let face = faces;
-                faces += 1;
-                for k in 1..corners.len() - 1 {
-                    let t = [corners[0], corners[k], corners[k + 1]];
-                    if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
-                        out.triangles.push(t);
-                        out.triangle_group.push(group);
-                        out.triangle_face.push(face);
-                        out.triangle_material.push(material);
-                        if !out.tex_coords.is_empty() || !out.triangle_tex.is_empty() {
-                            // Triangles before the first `vt` had none.
-                            out.triangle_tex
-                                .resize(out.triangles.len() - 1, [NO_TEX; 3]);
-                            out.triangle_tex.push([tex[0], tex[k], tex[k + 1]]);
-                        }
-                    }
-                }
-            }
+            "f" => face.add(&mut out, it, name, ln)?,
             "g" | "o" => {
                 let gname = it.collect::<Vec<_>>().join(" ");
                 let gname = if gname.is_empty() {
@@ -186,18 +74,162 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
                 } else {
                     gname
                 };
-                group = match out.groups.iter().position(|g| *g == gname) {
-                    Some(i) => i as u32,
-                    None => {
-                        out.groups.push(gname);
-                        (out.groups.len() - 1) as u32
-                    }
-                };
+                face.group = index_of(&mut out.groups, gname);
             }
             _ => {}
         }
     }
     Ok(out)
+}
+
+/// The index of `name` in `names`, appended when it is new.
+fn index_of(names: &mut Vec<String>, name: String) -> u32 {
+    match names.iter().position(|x| *x == name) {
+        Some(i) => i as u32,
+        None => {
+            names.push(name);
+            (names.len() - 1) as u32
+        }
+    }
+}
+
+/// The three coordinates of a `v` line.
+fn parse_vertex<'a>(it: &mut impl Iterator<Item = &'a str>, name: &str, ln: usize) -> Result<Vec3> {
+    let mut c = [0f32; 3];
+    for (k, slot) in c.iter_mut().enumerate() {
+        let tok = it.next().ok_or_else(|| {
+            Error::parse(
+                name,
+                format!("line {ln}: vertex has {k} coordinates, expected 3"),
+            )
+        })?;
+        let v: f32 = tok
+            .parse()
+            .map_err(|_| Error::parse(name, format!("line {ln}: `{tok}` is not a number")))?;
+        if !v.is_finite() {
+            return Err(Error::parse(
+                name,
+                format!("line {ln}: non-finite coordinate `{tok}`"),
+            ));
+        }
+        *slot = v;
+    }
+    Ok(Vec3::from(c))
+}
+
+/// The two values of a `vt` line.
+fn parse_tex_coord<'a>(
+    it: &mut impl Iterator<Item = &'a str>,
+    name: &str,
+    ln: usize,
+) -> Result<[f32; 2]> {
+    let mut c = [0f32; 2];
+    for (k, slot) in c.iter_mut().enumerate() {
+        let tok = it.next().ok_or_else(|| {
+            Error::parse(
+                name,
+                format!("line {ln}: texture coordinate has {k} values, expected 2"),
+            )
+        })?;
+        *slot = tok
+            .parse()
+            .ok()
+            .filter(|v: &f32| v.is_finite())
+            .ok_or_else(|| {
+                Error::parse(name, format!("line {ln}: `{tok}` is not a finite number"))
+            })?;
+    }
+    Ok(c)
+}
+
+/// A 1-based (or negative, from the end) OBJ index among the `n` so far, 0-based; `None`
+/// when it is 0 or out of range.
+fn resolve_index(i: i64, n: usize) -> Option<u32> {
+    let n = n as i64;
+    let r = if i > 0 { i - 1 } else { n + i };
+    (i != 0 && r >= 0 && r < n).then_some(r as u32)
+}
+
+/// The state `f` lines are read in: the current group and material, the faces so far, and
+/// the corners of the face being read.
+#[derive(Default)]
+struct FaceState {
+    group: u32,
+    material: u32,
+    faces: u32,
+    corners: Vec<u32>,
+    tex: Vec<u32>,
+}
+
+impl FaceState {
+    /// Reads the corners of an `f` line and adds its fan of triangles (degenerate ones
+    /// dropped) with their group, face, material and texture corners.
+    fn add<'a>(
+        &mut self,
+        out: &mut ObjMesh,
+        it: impl Iterator<Item = &'a str>,
+        name: &str,
+        ln: usize,
+    ) -> Result<()> {
+        self.corners.clear();
+        self.tex.clear();
+        for tok in it {
+            let mut parts = tok.split('/');
+            let idx = parts.next().unwrap_or("");
+            let t = match parts.next().filter(|t| !t.is_empty()) {
+                None => NO_TEX,
+                Some(t) => {
+                    let i: i64 = t.parse().map_err(|_| {
+                        Error::parse(name, format!("line {ln}: bad texture index `{tok}`"))
+                    })?;
+                    let n = out.tex_coords.len();
+                    resolve_index(i, n).ok_or_else(|| {
+                        Error::parse(
+                            name,
+                            format!("line {ln}: texture index {i} out of range ({n} so far)"),
+                        )
+                    })?
+                }
+            };
+            self.tex.push(t);
+            let i: i64 = idx
+                .parse()
+                .map_err(|_| Error::parse(name, format!("line {ln}: bad face index `{tok}`")))?;
+            let n = out.positions.len();
+            let resolved = resolve_index(i, n).ok_or_else(|| {
+                Error::parse(
+                    name,
+                    format!("line {ln}: face index {i} out of range ({n} vertices so far)"),
+                )
+            })?;
+            self.corners.push(resolved);
+        }
+        let (corners, tex) = (&self.corners, &self.tex);
+        if corners.len() < 3 {
+            return Err(Error::parse(
+                name,
+                format!("line {ln}: a face needs at least 3 vertices"),
+            ));
+        }
+        let face = self.faces;
+        self.faces += 1;
+        for k in 1..corners.len() - 1 {
+            let t = [corners[0], corners[k], corners[k + 1]];
+            if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
+                out.triangles.push(t);
+                out.triangle_group.push(self.group);
+                out.triangle_face.push(face);
+                out.triangle_material.push(self.material);
+                if !out.tex_coords.is_empty() || !out.triangle_tex.is_empty() {
+                    // Triangles before the first `vt` had none.
+                    out.triangle_tex
+                        .resize(out.triangles.len() - 1, [NO_TEX; 3]);
+                    out.triangle_tex.push([tex[0], tex[k], tex[k + 1]]);
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Reads an OBJ file; a `.xz` suffix is decompressed first.
