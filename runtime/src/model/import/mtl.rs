@@ -142,84 +142,15 @@ fn split_mesh(
     report: &mut ImportReport,
 ) {
     let old = model.meshes[mi].clone();
-    let class_of = |t: u32| {
-        let m = base.triangle_material[t as usize];
-        classes.iter().position(|&c| c == m).unwrap_or(0)
-    };
-    // New vertices per class: (old vertex, vt) → index; and, per old vertex, its copies.
+    let seams = Seams::new(&old, base, srcs, classes);
     let k = classes.len();
-    let mut keys: Vec<HashMap<(u32, u32), u32>> = vec![HashMap::new(); k];
-    let mut verts: Vec<Vec<(u32, [f32; 2])>> = vec![Vec::new(); k];
-    let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); k];
-    let mut copies: Vec<Vec<(usize, u32)>> = vec![Vec::new(); old.positions.len()];
-    for (tri, &t) in old.triangles.iter().zip(srcs) {
-        let c = class_of(t);
-        let vt = base.triangle_tex[t as usize];
-        let mut out = [0u32; 3];
-        for corner in 0..3 {
-            let v = tri[corner];
-            let tc = vt[corner];
-            let next = verts[c].len() as u32;
-            let idx = *keys[c].entry((v, tc)).or_insert_with(|| {
-                let uv = base
-                    .tex_coords
-                    .get(tc as usize)
-                    .filter(|_| tc != NO_TEX)
-                    .map_or([0.0, 0.0], |t| [t[0], 1.0 - t[1]]);
-                verts[c].push((v, uv));
-                copies[v as usize].push((c, next));
-                next
-            });
-            out[corner] = idx;
-        }
-        tris[c].push(out);
-    }
-    // Vertices in no triangle stay, in the first class.
-    for v in 0..old.positions.len() as u32 {
-        if copies[v as usize].is_empty() {
-            let next = verts[0].len() as u32;
-            verts[0].push((v, [0.0, 0.0]));
-            copies[v as usize].push((0, next));
-        }
-    }
     // Mesh index of each class: the first keeps `mi`, the others are appended.
     let mut index = vec![mi];
     for _ in 1..k {
         index.push(model.meshes.len() + index.len() - 1);
     }
-    let mut new_meshes = Vec::new();
-    for c in 0..k {
-        let positions: Vec<Vec3> = verts[c]
-            .iter()
-            .map(|(v, _)| old.positions[*v as usize])
-            .collect();
-        let name = if c == 0 {
-            old.name.clone()
-        } else {
-            format!("{}.{}", old.name, base.materials[classes[c] as usize])
-        };
-        let mut m = Mesh::new(&name, old.material, positions, tris[c].clone());
-        m.uvs = verts[c].iter().map(|(_, uv)| *uv).collect();
-        m.colors = if old.colors.is_empty() {
-            vec![[1.0; 3]; m.positions.len()]
-        } else {
-            verts[c]
-                .iter()
-                .map(|(v, _)| old.colors[*v as usize])
-                .collect()
-        };
-        let t = &textures[&classes[c]];
-        report.textures.push(format!(
-            "{name}: base colour {} ({} × {}), material `{}`",
-            t.source, t.width, t.height, base.materials[classes[c] as usize]
-        ));
-        m.surface = Some(Surface {
-            base_color: Some(t.clone()),
-            ..Surface::default()
-        });
-        new_meshes.push(m);
-    }
-    let dups: usize = copies.iter().map(|c| c.len().saturating_sub(1)).sum();
+    let new_meshes = seams.meshes(&old, base, classes, textures, report);
+    let dups: usize = seams.copies.iter().map(|c| c.len().saturating_sub(1)).sum();
     if dups > 0 {
         report.notes.push(format!(
             "mesh `{}`: {dups} vertices copied at texture seams{}",
@@ -231,87 +162,204 @@ fn split_mesh(
             }
         ));
     }
-    // Displacement fields: one per class mesh, every copy moving like its vertex.
-    let mut fields = Vec::new();
-    for f in model.displacements.drain(..) {
-        if f.mesh != mi {
-            fields.push(f);
-            continue;
-        }
-        let delta: HashMap<u32, Vec3> = f
-            .vertices
-            .iter()
-            .copied()
-            .zip(f.deltas.iter().copied())
-            .collect();
-        for c in 0..k {
-            let mut moved: Vec<(u32, Vec3)> = verts[c]
-                .iter()
-                .enumerate()
-                .filter_map(|(i, (v, _))| delta.get(v).map(|d| (i as u32, *d)))
-                .collect();
-            if moved.is_empty() {
-                continue;
-            }
-            moved.sort_by_key(|m| m.0);
-            fields.push(DisplacementField {
-                name: f.name.clone(),
-                param: f.param,
-                mesh: index[c],
-                vertices: moved.iter().map(|m| m.0).collect(),
-                deltas: moved.iter().map(|m| m.1).collect(),
-            });
-        }
-    }
-    model.displacements = fields;
-    let remap = |r: VertexRef| -> VertexRef {
-        if r.mesh != mi {
-            return r;
-        }
-        let (c, v) = copies[r.vertex as usize][0];
-        VertexRef {
-            mesh: index[c],
-            vertex: v,
-        }
-    };
-    for l in &mut model.landmarks {
-        l.at = remap(l.at);
-    }
-    for r in model.regions.iter_mut().filter(|r| r.mesh == mi) {
-        // The class holding most of the region's vertices keeps it.
-        let mut count = vec![0usize; k];
-        for &v in &r.vertices {
-            count[copies[v as usize][0].0] += 1;
-        }
-        let best = (0..k).max_by_key(|&c| count[c]).unwrap_or(0);
-        let mut vs: Vec<u32> = r
-            .vertices
-            .iter()
-            .flat_map(|&v| {
-                copies[v as usize]
-                    .iter()
-                    .filter(|x| x.0 == best)
-                    .map(|x| x.1)
-            })
-            .collect();
-        vs.sort_unstable();
-        vs.dedup();
-        r.mesh = index[best];
-        r.vertices = vs;
-    }
-    if let Some(t) = &mut model.tongue {
-        if t.mesh == mi {
-            let r = remap(VertexRef {
-                mesh: mi,
-                vertex: t.root_vertex,
-            });
-            t.mesh = r.mesh;
-            t.root_vertex = r.vertex;
-        }
-    }
+    seams.split_fields(model, mi, &index);
+    seams.remap_places(model, mi, &index);
     let mut it = new_meshes.into_iter();
     if let Some(first) = it.next() {
         model.meshes[mi] = first;
     }
     model.meshes.extend(it);
+}
+
+/// A mesh's vertices split by material class and texture coordinate: per class its new
+/// vertices (old vertex, UV) and triangles, and per old vertex its copies (class, new index;
+/// the first is where its landmarks go).
+struct Seams {
+    verts: Vec<Vec<(u32, [f32; 2])>>,
+    tris: Vec<Vec<[u32; 3]>>,
+    copies: Vec<Vec<(usize, u32)>>,
+}
+
+impl Seams {
+    /// Splits `old` (whose triangle `i` is OBJ triangle `srcs[i]` of `base`) by the material
+    /// classes of its triangles; a vertex in no triangle stays, in the first class.
+    fn new(old: &Mesh, base: &ObjMesh, srcs: &[u32], classes: &[u32]) -> Seams {
+        let class_of = |t: u32| {
+            let m = base.triangle_material[t as usize];
+            classes.iter().position(|&c| c == m).unwrap_or(0)
+        };
+        // New vertices per class: (old vertex, vt) → index; and, per old vertex, its copies.
+        let k = classes.len();
+        let mut keys: Vec<HashMap<(u32, u32), u32>> = vec![HashMap::new(); k];
+        let mut verts: Vec<Vec<(u32, [f32; 2])>> = vec![Vec::new(); k];
+        let mut tris: Vec<Vec<[u32; 3]>> = vec![Vec::new(); k];
+        let mut copies: Vec<Vec<(usize, u32)>> = vec![Vec::new(); old.positions.len()];
+        for (tri, &t) in old.triangles.iter().zip(srcs) {
+            let c = class_of(t);
+            let vt = base.triangle_tex[t as usize];
+            let mut out = [0u32; 3];
+            for corner in 0..3 {
+                let v = tri[corner];
+                let tc = vt[corner];
+                let next = verts[c].len() as u32;
+                let idx = *keys[c].entry((v, tc)).or_insert_with(|| {
+                    let uv = base
+                        .tex_coords
+                        .get(tc as usize)
+                        .filter(|_| tc != NO_TEX)
+                        .map_or([0.0, 0.0], |t| [t[0], 1.0 - t[1]]);
+                    verts[c].push((v, uv));
+                    copies[v as usize].push((c, next));
+                    next
+                });
+                out[corner] = idx;
+            }
+            tris[c].push(out);
+        }
+        // Vertices in no triangle stay, in the first class.
+        for v in 0..old.positions.len() as u32 {
+            if copies[v as usize].is_empty() {
+                let next = verts[0].len() as u32;
+                verts[0].push((v, [0.0, 0.0]));
+                copies[v as usize].push((0, next));
+            }
+        }
+        Seams {
+            verts,
+            tris,
+            copies,
+        }
+    }
+
+    /// One textured mesh per class (the first keeps the name), each with a line in the
+    /// report.
+    fn meshes(
+        &self,
+        old: &Mesh,
+        base: &ObjMesh,
+        classes: &[u32],
+        textures: &HashMap<u32, Arc<Texture>>,
+        report: &mut ImportReport,
+    ) -> Vec<Mesh> {
+        let mut new_meshes = Vec::new();
+        for c in 0..classes.len() {
+            let verts = &self.verts[c];
+            let positions: Vec<Vec3> = verts
+                .iter()
+                .map(|(v, _)| old.positions[*v as usize])
+                .collect();
+            let name = if c == 0 {
+                old.name.clone()
+            } else {
+                format!("{}.{}", old.name, base.materials[classes[c] as usize])
+            };
+            let mut m = Mesh::new(&name, old.material, positions, self.tris[c].clone());
+            m.uvs = verts.iter().map(|(_, uv)| *uv).collect();
+            m.colors = if old.colors.is_empty() {
+                vec![[1.0; 3]; m.positions.len()]
+            } else {
+                verts.iter().map(|(v, _)| old.colors[*v as usize]).collect()
+            };
+            let t = &textures[&classes[c]];
+            report.textures.push(format!(
+                "{name}: base colour {} ({} × {}), material `{}`",
+                t.source, t.width, t.height, base.materials[classes[c] as usize]
+            ));
+            m.surface = Some(Surface {
+                base_color: Some(t.clone()),
+                ..Surface::default()
+            });
+            new_meshes.push(m);
+        }
+        new_meshes
+    }
+
+    /// The displacement fields of mesh `mi`: one per class mesh (`index`), every copy moving
+    /// like its vertex.
+    fn split_fields(&self, model: &mut Model, mi: usize, index: &[usize]) {
+        let mut fields = Vec::new();
+        for f in model.displacements.drain(..) {
+            if f.mesh != mi {
+                fields.push(f);
+                continue;
+            }
+            let delta: HashMap<u32, Vec3> = f
+                .vertices
+                .iter()
+                .copied()
+                .zip(f.deltas.iter().copied())
+                .collect();
+            for (c, verts) in self.verts.iter().enumerate() {
+                let mut moved: Vec<(u32, Vec3)> = verts
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, (v, _))| delta.get(v).map(|d| (i as u32, *d)))
+                    .collect();
+                if moved.is_empty() {
+                    continue;
+                }
+                moved.sort_by_key(|m| m.0);
+                fields.push(DisplacementField {
+                    name: f.name.clone(),
+                    param: f.param,
+                    mesh: index[c],
+                    vertices: moved.iter().map(|m| m.0).collect(),
+                    deltas: moved.iter().map(|m| m.1).collect(),
+                });
+            }
+        }
+        model.displacements = fields;
+    }
+
+    /// The landmarks and the tongue root of mesh `mi` onto their vertices' first copies; each
+    /// region onto the class mesh holding most of its vertices.
+    fn remap_places(&self, model: &mut Model, mi: usize, index: &[usize]) {
+        let k = self.verts.len();
+        let copies = &self.copies;
+        let remap = |r: VertexRef| -> VertexRef {
+            if r.mesh != mi {
+                return r;
+            }
+            let (c, v) = copies[r.vertex as usize][0];
+            VertexRef {
+                mesh: index[c],
+                vertex: v,
+            }
+        };
+        for l in &mut model.landmarks {
+            l.at = remap(l.at);
+        }
+        for r in model.regions.iter_mut().filter(|r| r.mesh == mi) {
+            // The class holding most of the region's vertices keeps it.
+            let mut count = vec![0usize; k];
+            for &v in &r.vertices {
+                count[copies[v as usize][0].0] += 1;
+            }
+            let best = (0..k).max_by_key(|&c| count[c]).unwrap_or(0);
+            let mut vs: Vec<u32> = r
+                .vertices
+                .iter()
+                .flat_map(|&v| {
+                    copies[v as usize]
+                        .iter()
+                        .filter(|x| x.0 == best)
+                        .map(|x| x.1)
+                })
+                .collect();
+            vs.sort_unstable();
+            vs.dedup();
+            r.mesh = index[best];
+            r.vertices = vs;
+        }
+        if let Some(t) = &mut model.tongue {
+            if t.mesh == mi {
+                let r = remap(VertexRef {
+                    mesh: mi,
+                    vertex: t.root_vertex,
+                });
+                t.mesh = r.mesh;
+                t.root_vertex = r.vertex;
+            }
+        }
+    }
 }
