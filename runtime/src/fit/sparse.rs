@@ -346,6 +346,27 @@ impl SparseModel {
             st.disp.resize(nv, DVec3::ZERO);
             st.lin.resize(nv, DMat3::IDENTITY);
         }
+        self.eval_joints(y, jacobian, st);
+        self.eval_vertices(y, jacobian, st);
+        self.eval_markers(jacobian, st);
+        // Volume (eq. 9).
+        st.dvolume.clear();
+        st.dvolume.resize(np, 0.0);
+        st.volume = 0.0;
+        match &self.volume {
+            None => {}
+            Some(Volume::Full { tris, root }) => self.full_volume(tris, *root, jacobian, st),
+            Some(Volume::Poly {
+                params,
+                coef,
+                weights,
+            }) => self.poly_volume(params, coef, weights, y, jacobian, st),
+        }
+    }
+
+    /// The joints' global transforms and (with `jacobian`) their derivatives by each
+    /// parameter that moves them.
+    fn eval_joints(&self, y: &[f64], jacobian: bool, st: &mut SparseState) {
         // Joint transforms and their derivatives (product rule over the motions).
         let mut elems = std::mem::take(&mut st.elems);
         for (ji, j) in self.joints.iter().enumerate() {
@@ -405,6 +426,14 @@ impl SparseModel {
             }
         }
         st.elems = elems;
+    }
+
+    /// Every vertex's position (displacement fields, then the joints' blend) and, for the
+    /// first `jac_vertices`, its Jacobian row; the displacement and blended linear part kept
+    /// for the volume's gradient.
+    fn eval_vertices(&self, y: &[f64], jacobian: bool, st: &mut SparseState) {
+        let np = self.np;
+        let nv = self.rest.len();
         for vi in 0..nv {
             let fr = self.field_start[vi]..self.field_start[vi + 1];
             let mut d = self.rest[vi];
@@ -438,6 +467,11 @@ impl SparseModel {
                 }
             }
         }
+    }
+
+    /// The virtual markers (eq. 7) and their Jacobians.
+    fn eval_markers(&self, jacobian: bool, st: &mut SparseState) {
+        let np = self.np;
         // Markers (eq. 7).
         let nm = self.markers.len();
         st.q.resize(nm, DVec3::ZERO);
@@ -474,108 +508,111 @@ impl SparseModel {
                 }
             }
         }
-        // Volume (eq. 9).
-        st.dvolume.clear();
-        st.dvolume.resize(np, 0.0);
-        st.volume = 0.0;
-        match &self.volume {
-            None => {}
-            Some(Volume::Full { tris, root }) => {
-                // V = 1/6 Σ (a − o) × (b − o) · (c − o); its gradient by the adjoint form:
-                // g_v = ∂V/∂v per vertex, then ∂V/∂y = Σ_v g_v · ∂v/∂y without per-vertex
-                // Jacobians (fields: (L_vᵀ g_v) · δ; joints: tr(dAᵀ Σ w g dᵀ) + db · Σ w g).
-                let o = st.pos[*root];
-                if jacobian {
-                    st.grad.clear();
-                    st.grad.resize(nv, DVec3::ZERO);
+    }
+
+    /// The volume of a closed surface about its root vertex and (adjoint form) its gradient.
+    fn full_volume(&self, tris: &[[usize; 3]], root: usize, jacobian: bool, st: &mut SparseState) {
+        let nv = self.rest.len();
+        // V = 1/6 Σ (a − o) × (b − o) · (c − o); its gradient by the adjoint form:
+        // g_v = ∂V/∂v per vertex, then ∂V/∂y = Σ_v g_v · ∂v/∂y without per-vertex
+        // Jacobians (fields: (L_vᵀ g_v) · δ; joints: tr(dAᵀ Σ w g dᵀ) + db · Σ w g).
+        let o = st.pos[root];
+        if jacobian {
+            st.grad.clear();
+            st.grad.resize(nv, DVec3::ZERO);
+        }
+        for tr in tris {
+            let (pa, pb, pc) = (st.pos[tr[0]] - o, st.pos[tr[1]] - o, st.pos[tr[2]] - o);
+            st.volume += pa.cross(pb).dot(pc) / 6.0;
+            if jacobian {
+                let g = [pb.cross(pc), pc.cross(pa), pa.cross(pb)];
+                st.grad[tr[0]] += g[0] / 6.0;
+                st.grad[tr[1]] += g[1] / 6.0;
+                st.grad[tr[2]] += g[2] / 6.0;
+                st.grad[root] -= (g[0] + g[1] + g[2]) / 6.0;
+            }
+        }
+        if jacobian {
+            let nj = self.joints.len();
+            st.acc.clear();
+            st.acc.resize(nj, (DMat3::ZERO, DVec3::ZERO));
+            for vi in 0..nv {
+                let g = st.grad[vi];
+                if g == DVec3::ZERO {
+                    continue;
                 }
-                for tr in tris {
-                    let (pa, pb, pc) = (st.pos[tr[0]] - o, st.pos[tr[1]] - o, st.pos[tr[2]] - o);
-                    st.volume += pa.cross(pb).dot(pc) / 6.0;
-                    if jacobian {
-                        let g = [pb.cross(pc), pc.cross(pa), pa.cross(pb)];
-                        st.grad[tr[0]] += g[0] / 6.0;
-                        st.grad[tr[1]] += g[1] / 6.0;
-                        st.grad[tr[2]] += g[2] / 6.0;
-                        st.grad[*root] -= (g[0] + g[1] + g[2]) / 6.0;
-                    }
+                let fr = self.field_start[vi]..self.field_start[vi + 1];
+                let jr = self.joint_start[vi]..self.joint_start[vi + 1];
+                let d = st.disp[vi];
+                for j in jr {
+                    let (ji, w) = (self.joint_index[j], self.joint_weight[j]);
+                    let (m, v) = &mut st.acc[ji];
+                    *m += outer(g * w, d);
+                    *v += g * w;
                 }
-                if jacobian {
-                    let nj = self.joints.len();
-                    st.acc.clear();
-                    st.acc.resize(nj, (DMat3::ZERO, DVec3::ZERO));
-                    for vi in 0..nv {
-                        let g = st.grad[vi];
-                        if g == DVec3::ZERO {
-                            continue;
-                        }
-                        let fr = self.field_start[vi]..self.field_start[vi + 1];
-                        let jr = self.joint_start[vi]..self.joint_start[vi + 1];
-                        let d = st.disp[vi];
-                        for j in jr {
-                            let (ji, w) = (self.joint_index[j], self.joint_weight[j]);
-                            let (m, v) = &mut st.acc[ji];
-                            *m += outer(g * w, d);
-                            *v += g * w;
-                        }
-                        let lg = st.lin[vi].transpose() * g;
-                        for f in fr {
-                            st.dvolume[self.field_param[f]] += lg.dot(self.field_delta[f]);
-                        }
-                    }
-                    for ji in 0..nj {
-                        let (m, v) = st.acc[ji];
-                        for &(k, dm) in &st.djt[ji] {
-                            let a = dm.a.to_cols_array();
-                            let b = m.to_cols_array();
-                            let tr: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
-                            st.dvolume[k] += tr + dm.b.dot(v);
-                        }
-                    }
+                let lg = st.lin[vi].transpose() * g;
+                for f in fr {
+                    st.dvolume[self.field_param[f]] += lg.dot(self.field_delta[f]);
                 }
             }
-            Some(Volume::Poly {
-                params,
-                coef,
-                weights,
-            }) => {
-                let n = params.len() + 1;
-                let mut yt = [0.0f64; 16];
-                yt[0] = 1.0;
-                for (i, &p) in params.iter().enumerate() {
-                    yt[i + 1] = y[p];
+            for ji in 0..nj {
+                let (m, v) = st.acc[ji];
+                for &(k, dm) in &st.djt[ji] {
+                    let a = dm.a.to_cols_array();
+                    let b = m.to_cols_array();
+                    let tr: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+                    st.dvolume[k] += tr + dm.b.dot(v);
                 }
-                let mut vd = 0.0;
-                let mut gd = [0.0f64; 16];
-                for i in 0..n {
-                    for j in 0..n {
-                        for k in 0..n {
-                            let c = coef[(i * n + j) * n + k];
-                            vd += c * yt[i] * yt[j] * yt[k];
-                            gd[i] += c * yt[j] * yt[k];
-                            gd[j] += c * yt[i] * yt[k];
-                            gd[k] += c * yt[i] * yt[j];
-                        }
-                    }
+            }
+        }
+    }
+
+    /// The polynomial volume model: a cubic in the parameters times the joints' linear
+    /// determinant, and its gradient.
+    fn poly_volume(
+        &self,
+        params: &[usize],
+        coef: &[f64],
+        weights: &[(usize, f64)],
+        y: &[f64],
+        jacobian: bool,
+        st: &mut SparseState,
+    ) {
+        let n = params.len() + 1;
+        let mut yt = [0.0f64; 16];
+        yt[0] = 1.0;
+        for (i, &p) in params.iter().enumerate() {
+            yt[i + 1] = y[p];
+        }
+        let mut vd = 0.0;
+        let mut gd = [0.0f64; 16];
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let c = coef[(i * n + j) * n + k];
+                    vd += c * yt[i] * yt[j] * yt[k];
+                    gd[i] += c * yt[j] * yt[k];
+                    gd[j] += c * yt[i] * yt[k];
+                    gd[k] += c * yt[i] * yt[j];
                 }
-                let mut l = DMat3::IDENTITY;
-                for &(ji, w) in weights {
-                    l += (st.jt[ji].a - DMat3::IDENTITY) * w;
-                }
-                let det = l.determinant();
-                st.volume = det * vd;
-                if jacobian {
-                    for (i, &p) in params.iter().enumerate() {
-                        st.dvolume[p] += det * gd[i + 1];
-                    }
-                    let linv = l.inverse();
-                    for &(ji, w) in weights {
-                        for &(k, dm) in &st.djt[ji] {
-                            let dl = dm.a * w;
-                            let tr = (linv * dl).to_cols_array();
-                            st.dvolume[k] += vd * det * (tr[0] + tr[4] + tr[8]);
-                        }
-                    }
+            }
+        }
+        let mut l = DMat3::IDENTITY;
+        for &(ji, w) in weights {
+            l += (st.jt[ji].a - DMat3::IDENTITY) * w;
+        }
+        let det = l.determinant();
+        st.volume = det * vd;
+        if jacobian {
+            for (i, &p) in params.iter().enumerate() {
+                st.dvolume[p] += det * gd[i + 1];
+            }
+            let linv = l.inverse();
+            for &(ji, w) in weights {
+                for &(k, dm) in &st.djt[ji] {
+                    let dl = dm.a * w;
+                    let tr = (linv * dl).to_cols_array();
+                    st.dvolume[k] += vd * det * (tr[0] + tr[4] + tr[8]);
                 }
             }
         }
