@@ -41,36 +41,7 @@ fn sphere(c: Vec3, r: Vec3, rings: u32, segs: u32) -> (Vec<Vec3>, Vec<[u32; 3]>)
 /// some vertices, so two JOINTS/WEIGHTS sets), landmarks, a region, a marker and a tongue.
 pub(crate) fn synthetic_model() -> Model {
     let parameters = standard_parameters();
-    let pi = |n: &str| parameters.iter().position(|p| p.name == n).unwrap();
-    let (skin_p, skin_t) = sphere(
-        Vec3::new(0.0, 0.0, 0.0),
-        Vec3::new(75.0, 110.0, 90.0),
-        14,
-        20,
-    );
-    let mut skin = Mesh::new("skin", Material::Skin, skin_p, skin_t);
-    skin.colors = (0..skin.positions.len())
-        .map(|i| [0.8, 0.5 + (i % 7) as f32 * 0.05, 0.4])
-        .collect();
-    let (teeth_p, teeth_t) = sphere(
-        Vec3::new(0.0, -35.0, 60.0),
-        Vec3::new(20.0, 5.0, 10.0),
-        4,
-        8,
-    );
-    let (tongue_p, tongue_t) = sphere(
-        Vec3::new(0.0, -30.0, 35.0),
-        Vec3::new(20.0, 12.0, 30.0),
-        8,
-        12,
-    );
-    let (eye_p, eye_t) = sphere(Vec3::new(32.0, 35.0, 70.0), Vec3::splat(12.0), 6, 8);
-    let meshes = vec![
-        skin,
-        Mesh::new("lower_teeth", Material::Teeth, teeth_p, teeth_t),
-        Mesh::new("tongue", Material::Tongue, tongue_p, tongue_t),
-        Mesh::new("eye_left", Material::Eye, eye_p, eye_t),
-    ];
+    let meshes = synthetic_meshes();
     let lower: Vec<u32> = (0..meshes[0].positions.len() as u32)
         .filter(|&v| meshes[0].positions[v as usize].y < -20.0)
         .collect();
@@ -79,105 +50,8 @@ pub(crate) fn synthetic_model() -> Model {
         .copied()
         .filter(|&v| meshes[0].positions[v as usize].z > 40.0)
         .collect();
-    let all = |m: usize| (0..meshes[m].positions.len() as u32).collect::<Vec<_>>();
-    let displacements = vec![
-        DisplacementField {
-            name: "lip_rounding".into(),
-            param: pi("lip_rounding"),
-            mesh: 0,
-            deltas: front
-                .iter()
-                .map(|&v| Vec3::new(0.0, 0.5, 4.0 + v as f32 * 0.01))
-                .collect(),
-            vertices: front.clone(),
-        },
-        DisplacementField {
-            name: "tongue_tip_raise".into(),
-            param: pi("tongue_tip_raise"),
-            mesh: 2,
-            vertices: all(2).into_iter().filter(|v| v % 3 == 0).collect(),
-            deltas: all(2)
-                .into_iter()
-                .filter(|v| v % 3 == 0)
-                .map(|v| Vec3::new(0.0, 3.0, -(v as f32) * 0.02))
-                .collect(),
-        },
-        DisplacementField {
-            name: "empty".into(),
-            param: pi("upper_lip_raise"),
-            mesh: 0,
-            vertices: vec![],
-            deltas: vec![],
-        },
-    ];
-    let w = |verts: &[u32], f: f32| {
-        verts
-            .iter()
-            .map(|&v| f * (0.5 + (v % 5) as f32 * 0.1))
-            .collect()
-    };
-    let jaw = Joint {
-        name: "jaw".into(),
-        parent: None,
-        motions: vec![
-            Motion::Rotation {
-                param: pi("jaw_open"),
-                pivot: Vec3::new(0.0, 10.0, -10.0),
-                axis: Vec3::X,
-                radians_per_unit: 0.25,
-            },
-            Motion::Translation {
-                param: pi("jaw_thrust"),
-                mm_per_unit: Vec3::new(0.0, 0.0, 4.0),
-            },
-            Motion::Rotation {
-                param: pi("jaw_shift"),
-                pivot: Vec3::new(0.0, 10.0, -60.0),
-                axis: Vec3::Y,
-                radians_per_unit: 0.05,
-            },
-        ],
-        weights: vec![
-            JointWeights {
-                mesh: 0,
-                vertices: lower.clone(),
-                weights: w(&lower, 0.5),
-            },
-            JointWeights {
-                mesh: 1,
-                vertices: all(1),
-                weights: vec![1.0; meshes[1].positions.len()],
-            },
-            JointWeights {
-                mesh: 2,
-                vertices: all(2),
-                weights: vec![1.0; meshes[2].positions.len()],
-            },
-        ],
-    };
-    let extra = |name: &str, p: &str, t: Vec3| Joint {
-        name: name.into(),
-        parent: None,
-        motions: vec![Motion::Translation {
-            param: pi(p),
-            mm_per_unit: t,
-        }],
-        weights: vec![JointWeights {
-            mesh: 0,
-            vertices: front.clone(),
-            weights: w(&front, 0.1),
-        }],
-    };
-    let joints = vec![
-        jaw,
-        extra("lip_a", "upper_lip_retract", Vec3::new(0.0, 0.0, -3.0)),
-        extra("lip_b", "lower_lip_depress", Vec3::new(0.0, -3.0, 0.0)),
-        // A child of the jaw: the node hierarchy (G = G_jaw · M) goes through the file too.
-        Joint {
-            parent: Some(0),
-            ..extra("lip_c", "lower_lip_retract", Vec3::new(1.0, 0.0, -2.0))
-        },
-    ];
+    let displacements = synthetic_fields(&parameters, &meshes, &front);
+    let joints = synthetic_joints(&parameters, &meshes, &lower, &front);
     let mut model = Model {
         name: "synthetic".into(),
         parameters,
@@ -209,6 +83,160 @@ pub(crate) fn synthetic_model() -> Model {
     model.markers.push(mk);
     model.validate().unwrap();
     model
+}
+
+/// The synthetic head's meshes: skin with colours, lower teeth, a tongue, an eye.
+fn synthetic_meshes() -> Vec<Mesh> {
+    let (skin_p, skin_t) = sphere(
+        Vec3::new(0.0, 0.0, 0.0),
+        Vec3::new(75.0, 110.0, 90.0),
+        14,
+        20,
+    );
+    let mut skin = Mesh::new("skin", Material::Skin, skin_p, skin_t);
+    skin.colors = (0..skin.positions.len())
+        .map(|i| [0.8, 0.5 + (i % 7) as f32 * 0.05, 0.4])
+        .collect();
+    let (teeth_p, teeth_t) = sphere(
+        Vec3::new(0.0, -35.0, 60.0),
+        Vec3::new(20.0, 5.0, 10.0),
+        4,
+        8,
+    );
+    let (tongue_p, tongue_t) = sphere(
+        Vec3::new(0.0, -30.0, 35.0),
+        Vec3::new(20.0, 12.0, 30.0),
+        8,
+        12,
+    );
+    let (eye_p, eye_t) = sphere(Vec3::new(32.0, 35.0, 70.0), Vec3::splat(12.0), 6, 8);
+    vec![
+        skin,
+        Mesh::new("lower_teeth", Material::Teeth, teeth_p, teeth_t),
+        Mesh::new("tongue", Material::Tongue, tongue_p, tongue_t),
+        Mesh::new("eye_left", Material::Eye, eye_p, eye_t),
+    ]
+}
+
+/// Two displacement fields (the lips' `front` vertices of the skin, every third tongue
+/// vertex) and an empty one.
+fn synthetic_fields(
+    parameters: &[Parameter],
+    meshes: &[Mesh],
+    front: &[u32],
+) -> Vec<DisplacementField> {
+    let pi = |n: &str| parameters.iter().position(|p| p.name == n).unwrap();
+    let all = |m: usize| (0..meshes[m].positions.len() as u32).collect::<Vec<_>>();
+    vec![
+        DisplacementField {
+            name: "lip_rounding".into(),
+            param: pi("lip_rounding"),
+            mesh: 0,
+            deltas: front
+                .iter()
+                .map(|&v| Vec3::new(0.0, 0.5, 4.0 + v as f32 * 0.01))
+                .collect(),
+            vertices: front.to_vec(),
+        },
+        DisplacementField {
+            name: "tongue_tip_raise".into(),
+            param: pi("tongue_tip_raise"),
+            mesh: 2,
+            vertices: all(2).into_iter().filter(|v| v % 3 == 0).collect(),
+            deltas: all(2)
+                .into_iter()
+                .filter(|v| v % 3 == 0)
+                .map(|v| Vec3::new(0.0, 3.0, -(v as f32) * 0.02))
+                .collect(),
+        },
+        DisplacementField {
+            name: "empty".into(),
+            param: pi("upper_lip_raise"),
+            mesh: 0,
+            vertices: vec![],
+            deltas: vec![],
+        },
+    ]
+}
+
+/// The jaw (a rotation, a translation, a second rotation) over the `lower` skin, the teeth
+/// and the tongue, and three lip joints over the `front` skin (one a child of the jaw).
+fn synthetic_joints(
+    parameters: &[Parameter],
+    meshes: &[Mesh],
+    lower: &[u32],
+    front: &[u32],
+) -> Vec<Joint> {
+    let pi = |n: &str| parameters.iter().position(|p| p.name == n).unwrap();
+    let all = |m: usize| (0..meshes[m].positions.len() as u32).collect::<Vec<_>>();
+    let w = |verts: &[u32], f: f32| {
+        verts
+            .iter()
+            .map(|&v| f * (0.5 + (v % 5) as f32 * 0.1))
+            .collect()
+    };
+    let jaw = Joint {
+        name: "jaw".into(),
+        parent: None,
+        motions: vec![
+            Motion::Rotation {
+                param: pi("jaw_open"),
+                pivot: Vec3::new(0.0, 10.0, -10.0),
+                axis: Vec3::X,
+                radians_per_unit: 0.25,
+            },
+            Motion::Translation {
+                param: pi("jaw_thrust"),
+                mm_per_unit: Vec3::new(0.0, 0.0, 4.0),
+            },
+            Motion::Rotation {
+                param: pi("jaw_shift"),
+                pivot: Vec3::new(0.0, 10.0, -60.0),
+                axis: Vec3::Y,
+                radians_per_unit: 0.05,
+            },
+        ],
+        weights: vec![
+            JointWeights {
+                mesh: 0,
+                vertices: lower.to_vec(),
+                weights: w(lower, 0.5),
+            },
+            JointWeights {
+                mesh: 1,
+                vertices: all(1),
+                weights: vec![1.0; meshes[1].positions.len()],
+            },
+            JointWeights {
+                mesh: 2,
+                vertices: all(2),
+                weights: vec![1.0; meshes[2].positions.len()],
+            },
+        ],
+    };
+    let extra = |name: &str, p: &str, t: Vec3| Joint {
+        name: name.into(),
+        parent: None,
+        motions: vec![Motion::Translation {
+            param: pi(p),
+            mm_per_unit: t,
+        }],
+        weights: vec![JointWeights {
+            mesh: 0,
+            vertices: front.to_vec(),
+            weights: w(front, 0.1),
+        }],
+    };
+    vec![
+        jaw,
+        extra("lip_a", "upper_lip_retract", Vec3::new(0.0, 0.0, -3.0)),
+        extra("lip_b", "lower_lip_depress", Vec3::new(0.0, -3.0, 0.0)),
+        // A child of the jaw: the node hierarchy (G = G_jaw · M) goes through the file too.
+        Joint {
+            parent: Some(0),
+            ..extra("lip_c", "lower_lip_retract", Vec3::new(1.0, 0.0, -2.0))
+        },
+    ]
 }
 
 /// Deterministic pseudo-random parameter vectors over the hard limits.
