@@ -17,6 +17,19 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
     crate::phoneme::read::decode_text(&path.display().to_string(), &bytes)
 }
 
+/// The text of a small file at `path` (`what` names its kind in the error, as in "an event
+/// file"): at most `max` bytes, UTF-8.
+pub(crate) fn read_small(path: &Path, max: u64, what: &str) -> Result<String> {
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if meta.len() > max {
+        return Err(Error::parse(
+            path,
+            format!("{} bytes: {what} holds at most {max}", meta.len()),
+        ));
+    }
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
 /// Parses `text` as `T`; an error names `name`, the line and the column.
 pub(crate) fn parse<T: DeserializeOwned>(name: &Path, text: &str) -> Result<T> {
     serde_json::from_str(text).map_err(|e| {

@@ -63,17 +63,7 @@ struct Event {
 /// Reads an event file and puts its changes on `behaviour` for `model`; returns notes on
 /// mood parameters the model lacks.
 pub fn read_events(path: &Path, model: &Model, behaviour: &mut Behaviour) -> Result<Vec<String>> {
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if meta.len() > MAX_BYTES {
-        return Err(Error::parse(
-            path,
-            format!(
-                "{} bytes: an event file holds at most {MAX_BYTES}",
-                meta.len()
-            ),
-        ));
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::json_file::read_small(path, MAX_BYTES, "an event file")?;
     let dir = path.parent().unwrap_or(Path::new("."));
     events_from_json(path, &text, dir, model, behaviour)
 }

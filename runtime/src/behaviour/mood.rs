@@ -100,17 +100,7 @@ impl Mood {
 
     /// Reads a mood file.
     pub fn read(path: &Path) -> Result<Mood> {
-        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-        if meta.len() > MAX_BYTES {
-            return Err(Error::parse(
-                path,
-                format!(
-                    "{} bytes: a mood file holds at most {MAX_BYTES}",
-                    meta.len()
-                ),
-            ));
-        }
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::json_file::read_small(path, MAX_BYTES, "a mood file")?;
         Mood::from_json(path, &text)
     }
 

@@ -56,17 +56,7 @@ struct Event {
 
 /// Reads the layers of a layer file for `model` (in file order).
 pub fn read_layers(path: &Path, model: &Model) -> Result<Vec<Box<dyn Layer>>> {
-    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
-    if meta.len() > MAX_BYTES {
-        return Err(Error::parse(
-            path,
-            format!(
-                "{} bytes: a layer file holds at most {MAX_BYTES}",
-                meta.len()
-            ),
-        ));
-    }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::json_file::read_small(path, MAX_BYTES, "a layer file")?;
     layers_from_json(path, &text, model)
 }
 
