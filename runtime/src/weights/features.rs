@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use crate::measures::MeasureSet;
+use crate::measures::{MeasureSet, MEASURE_NAMES};
 use crate::model::{Model, Pose, VertexRef, ARTICULATORY_PARAMETERS};
 
 /// Names of the features, in the order of [`Features::values`]: the twelve articulatory
@@ -11,14 +11,7 @@ use crate::model::{Model, Pose, VertexRef, ARTICULATORY_PARAMETERS};
 /// clamped to 0..15 mm), the tongue tip's position relative to the upper incisor tip (mm, +z
 /// forward, +y up), and four soft contacts in 0..1 (`exp(-distance / 1.5 mm)`, the lips'
 /// `exp(-aperture / 1 mm)`).
-pub const FEATURE_NAMES: [&str; 25] = with_articulatory([
-    "lip_aperture_mm",
-    "lip_width_mm",
-    "lip_protrusion_mm",
-    "incisor_gap_mm",
-    "tongue_tip_palate_mm",
-    "tongue_dorsum_palate_mm",
-    "lower_lip_teeth_mm",
+pub const FEATURE_NAMES: [&str; 25] = feature_names([
     "tongue_tip_front_mm",
     "tongue_tip_height_mm",
     "lips_closed",
@@ -27,16 +20,21 @@ pub const FEATURE_NAMES: [&str; 25] = with_articulatory([
     "labiodental",
 ]);
 
-/// The twelve articulatory parameter names ([`ARTICULATORY_PARAMETERS`]) followed by `rest`.
-const fn with_articulatory(rest: [&'static str; 13]) -> [&'static str; 25] {
+/// The twelve articulatory parameter names ([`ARTICULATORY_PARAMETERS`]), the seven measure
+/// names ([`MEASURE_NAMES`]), then `rest`.
+const fn feature_names(rest: [&'static str; 6]) -> [&'static str; 25] {
     let mut out = [""; 25];
     let mut i = 0;
     while i < 12 {
         out[i] = ARTICULATORY_PARAMETERS[i];
         i += 1;
     }
+    while i < 19 {
+        out[i] = MEASURE_NAMES[i - 12];
+        i += 1;
+    }
     while i < 25 {
-        out[i] = rest[i - 12];
+        out[i] = rest[i - 19];
         i += 1;
     }
     out
