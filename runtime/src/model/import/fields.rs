@@ -118,19 +118,7 @@ fn resolve_terms<'a>(
                 .push(format!("{pname} ← {}", term.shapes[0])),
             None => {
                 let given: Vec<&str> = shapes.iter().map(|s| s.name.as_str()).collect();
-                return Err(Error::parse(
-                    &mapping.source,
-                    format!(
-                        "map.{pname}[{k}]: no blendshape `{}` among the {} given ({})",
-                        term.shapes.join("` or `"),
-                        given.len(),
-                        if given.is_empty() {
-                            "none".to_string()
-                        } else {
-                            given.join(", ")
-                        }
-                    ),
-                ));
+                return Err(no_blendshape(mapping, pname, k, term, &given, "given"));
             }
         }
         if term.side == Side::Negative && parameter.min >= 0.0 {
@@ -192,4 +180,30 @@ impl Sides {
                 .fold(0.0, f32::max)
         })
     }
+}
+
+/// The error for term `k` of parameter `pname`, none of whose shapes is among `names` (the
+/// blendshapes `what`: "given", "files given").
+pub(super) fn no_blendshape(
+    mapping: &BlendshapeMapping,
+    pname: &str,
+    k: usize,
+    term: &ShapeTerm,
+    names: &[impl AsRef<str>],
+    what: &str,
+) -> Error {
+    let names: Vec<&str> = names.iter().map(AsRef::as_ref).collect();
+    Error::parse(
+        &mapping.source,
+        format!(
+            "map.{pname}[{k}]: no blendshape `{}` among the {} {what} ({})",
+            term.shapes.join("` or `"),
+            names.len(),
+            if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            }
+        ),
+    )
 }

@@ -263,18 +263,13 @@ pub fn import_files(
     for (pname, terms) in &mapping.terms {
         for (k, term) in terms.iter().enumerate() {
             if !term.optional && !term.shapes.iter().any(|s| names.contains(s)) {
-                return Err(Error::parse(
-                    &mapping.source,
-                    format!(
-                        "map.{pname}[{k}]: no blendshape `{}` among the {} files given ({})",
-                        term.shapes.join("` or `"),
-                        names.len(),
-                        if names.is_empty() {
-                            "none".to_string()
-                        } else {
-                            names.join(", ")
-                        }
-                    ),
+                return Err(fields::no_blendshape(
+                    mapping,
+                    pname,
+                    k,
+                    term,
+                    &names,
+                    "files given",
                 ));
             }
         }
