@@ -368,5 +368,5 @@ impl Head {
 
 mod frames;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 mod timeline;

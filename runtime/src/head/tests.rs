@@ -7,6 +7,26 @@ fn head() -> Head {
     Head::new(Model::default_head()).unwrap()
 }
 
+/// Attaches a `width` × `height` renderer without multisampling, keeping `frames_in_flight`
+/// frames (the software Vulkan adapter in CI).
+pub(crate) fn attach_small_renderer(
+    h: &mut Head,
+    width: u32,
+    height: u32,
+    frames_in_flight: usize,
+) {
+    let settings = RenderSettings {
+        width,
+        height,
+        samples: 1,
+        frames_in_flight,
+        ..Default::default()
+    };
+    if let Err(e) = h.attach_renderer(settings) {
+        panic!("no renderer (install mesa-vulkan-drivers): {e}");
+    }
+}
+
 #[test]
 fn pushed_bilabial_closes_the_lips() {
     let mut h = head();
@@ -41,16 +61,7 @@ fn submitted_frames_come_back_in_order_and_equal_rendered_ones() {
     let mut h = head();
     h.push_phoneme("a", 0.0, 0.2).unwrap();
     h.push_phoneme("m", 0.2, 0.2).unwrap();
-    let settings = RenderSettings {
-        width: 48,
-        height: 32,
-        samples: 1,
-        frames_in_flight: 2,
-        ..Default::default()
-    };
-    if let Err(e) = h.attach_renderer(settings) {
-        panic!("no renderer (install mesa-vulkan-drivers): {e}");
-    }
+    attach_small_renderer(&mut h, 48, 32, 2);
     let stride = 48 * 4;
     let mut direct = vec![0u8; stride * 32];
     h.render_at(0.3, &mut direct, stride).unwrap();

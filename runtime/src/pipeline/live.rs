@@ -508,21 +508,11 @@ pub fn play(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::RenderSettings;
     use crate::Model;
 
     fn head() -> Head {
         let mut h = Head::new(Model::default_head()).unwrap();
-        let settings = RenderSettings {
-            width: 32,
-            height: 24,
-            samples: 1,
-            frames_in_flight: 1,
-            ..Default::default()
-        };
-        if let Err(e) = h.attach_renderer(settings) {
-            panic!("no renderer (install mesa-vulkan-drivers): {e}");
-        }
+        crate::head::tests::attach_small_renderer(&mut h, 32, 24, 1);
         h
     }
 
