@@ -99,7 +99,7 @@ pub fn run(a: PlayArgs) -> Result<()> {
         )));
     }
     let (width, height) = a.video.size()?;
-    let view = a.video.view()?;
+    a.video.view()?; // checked before any work
     let inputs: Vec<&std::path::Path> = [&a.phonemes, &a.audio, &a.mapping, &a.model]
         .into_iter()
         .flatten()
@@ -143,13 +143,8 @@ pub fn run(a: PlayArgs) -> Result<()> {
 
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
-        width,
-        height,
-        samples: a.video.samples(&gpu),
-        view,
-        camera: a.video.camera(view, Default::default())?,
         frames_in_flight: 1,
-        ..Default::default()
+        ..a.video.render_settings(&gpu, Default::default())?
     };
     head.attach_renderer_on(&gpu, settings)?;
     let mut sink = open_sink(

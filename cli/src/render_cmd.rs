@@ -70,7 +70,7 @@ pub fn wav_duration(path: &Path) -> Result<f64> {
 pub fn run(a: RenderArgs) -> Result<()> {
     check_fps(a.fps)?;
     a.weights.check(false)?;
-    let view = a.video.view()?;
+    a.video.view()?; // checked before any work
     let (width, height) = a.video.size()?;
     let background = parse_color(&a.background)?;
     let cut = parse_cut(&a.cut)?;
@@ -159,14 +159,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
     }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
-        width,
-        height,
-        samples: a.video.samples(&gpu),
-        view,
-        camera: a.video.camera(view, cut)?,
-        cut,
         background,
-        ..Default::default()
+        ..a.video.render_settings(&gpu, cut)?
     };
     head.attach_renderer_on(&gpu, settings)?;
     let format = VideoFormat {

@@ -3,7 +3,7 @@
 
 use clap::Args;
 use talkinghead::pipeline::{parse_layer_arg, Offset};
-use talkinghead::render::{parse_size, Camera, CutSide, Framing, Gpu, View};
+use talkinghead::render::{parse_size, Camera, CutSide, Framing, Gpu, RenderSettings, View};
 use talkinghead::{Error, Head, Result};
 
 /// View, image size, samples per pixel and layers of a video command.
@@ -61,6 +61,22 @@ impl VideoArgs {
             None => Framing::Face,
         };
         Ok(Some(Camera { framing, ..d }))
+    }
+
+    /// The render settings these options give on `gpu` (size, samples, view, camera, the
+    /// cut-away's `cut` side); the rest default.
+    pub fn render_settings(&self, gpu: &Gpu, cut: CutSide) -> Result<RenderSettings> {
+        let (width, height) = self.size()?;
+        let view = self.view()?;
+        Ok(RenderSettings {
+            width,
+            height,
+            samples: self.samples(gpu),
+            view,
+            camera: self.camera(view, cut)?,
+            cut,
+            ..Default::default()
+        })
     }
 
     /// Samples per pixel: the user's, or the adapter's default for video.
