@@ -50,6 +50,20 @@ fn centres(tl: &Timeline) -> (f64, f64) {
     (s[2].centre(), s[3].centre())
 }
 
+/// Runs `cmd`, which must succeed (its stderr shown if not), and returns its stdout.
+fn stdout_of(cmd: &mut std::process::Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// Reads one measure (mm).
+type Reading = fn(&Measures) -> f32;
+
 #[test]
 fn vcv_targets_are_reached_from_every_label_format() {
     let rig = Rig::new();
@@ -57,15 +71,24 @@ fn vcv_targets_are_reached_from_every_label_format() {
         let read = |w: &str| {
             read_file(&data(&format!("{w}.{ext}")), None, &ReadOptions::default()).unwrap()
         };
-        for w in ["apa", "ama", "api", "apu"] {
+        // The measures at the consonant's centre: its constriction is reached.
+        let consonant = |w: &str| {
             let tl = read(w);
-            let (c, _) = centres(&tl);
-            let (_, m) = rig.measure(&tl, c);
-            assert!(
-                m.lip_aperture_mm <= 0.5,
-                "{w}.{ext}: lips {} mm",
-                m.lip_aperture_mm
-            );
+            rig.measure(&tl, centres(&tl).0).1
+        };
+        let lips = |m: &Measures| m.lip_aperture_mm;
+        let checks: [(&str, &str, Reading, f32); 7] = [
+            ("apa", "lips", lips, 0.5),
+            ("ama", "lips", lips, 0.5),
+            ("api", "lips", lips, 0.5),
+            ("apu", "lips", lips, 0.5),
+            ("afa", "lower lip to teeth", |m| m.lower_lip_teeth_mm, 1.0),
+            ("asa", "tip", |m| m.tongue_tip_palate_mm, 2.0),
+            ("aka", "dorsum", |m| m.tongue_dorsum_palate_mm, 3.0),
+        ];
+        for (w, what, get, most) in checks {
+            let got = get(&consonant(w));
+            assert!(got <= most, "{w}.{ext}: {what} {got} mm");
         }
         // In the open vowel the same measures are far from contact.
         let tl = read("apa");
@@ -78,30 +101,6 @@ fn vcv_targets_are_reached_from_every_label_format() {
         assert!(open.lower_lip_teeth_mm > 3.0, "/a/: {open:?}");
         assert!(open.tongue_tip_palate_mm > 4.0, "/a/: {open:?}");
         assert!(open.tongue_dorsum_palate_mm > 3.5, "/a/: {open:?}");
-        let tl = read("afa");
-        let (c, _) = centres(&tl);
-        let (_, m) = rig.measure(&tl, c);
-        assert!(
-            m.lower_lip_teeth_mm <= 1.0,
-            "afa.{ext}: lower lip to teeth {} mm",
-            m.lower_lip_teeth_mm
-        );
-        let tl = read("asa");
-        let (c, _) = centres(&tl);
-        let (_, m) = rig.measure(&tl, c);
-        assert!(
-            m.tongue_tip_palate_mm <= 2.0,
-            "asa.{ext}: tip {} mm",
-            m.tongue_tip_palate_mm
-        );
-        let tl = read("aka");
-        let (c, _) = centres(&tl);
-        let (_, m) = rig.measure(&tl, c);
-        assert!(
-            m.tongue_dorsum_palate_mm <= 3.0,
-            "aka.{ext}: dorsum {} mm",
-            m.tongue_dorsum_palate_mm
-        );
         let (_, vi) = centres(&read("api"));
         let (_, mi) = rig.measure(&read("api"), vi);
         let (_, vu) = centres(&read("apu"));
@@ -187,20 +186,14 @@ fn cli_params_and_train() {
     assert_eq!(t.names().len(), 12 + 15 + 7);
     assert_eq!(t.len(), 71);
     // The tracks came from the default mapping: training from it keeps the error near zero.
-    let out = std::process::Command::new(exe)
-        .args(["train", "--holdout-every", "3", "--tracks"])
-        .arg(&tracks)
-        .arg("--labels")
-        .arg(&labels)
-        .arg("--out")
-        .arg(dir.join("m.json"))
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let text = stdout_of(
+        std::process::Command::new(exe)
+            .args(["train", "--holdout-every", "3", "--tracks"])
+            .arg(&tracks)
+            .arg("--labels")
+            .arg(&labels)
+            .arg("--out")
+            .arg(dir.join("m.json")),
     );
     assert!(
         text.contains("held out 2") && text.contains("jaw_open"),
@@ -466,22 +459,16 @@ fn evaluate_recovers_a_known_relation() {
             .collect::<String>(),
     )
     .unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_talkinghead"))
-        .args(["evaluate", "--symbols", "ipa", "--ema"])
-        .arg(dir.join("u.ema.tsv"))
-        .arg("--labels")
-        .arg(dir.join("u.lab"))
-        .arg("--json")
-        .arg(dir.join("s.json"))
-        .arg("--plot")
-        .arg(dir.join("s.png"))
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let text = stdout_of(
+        std::process::Command::new(env!("CARGO_BIN_EXE_talkinghead"))
+            .args(["evaluate", "--symbols", "ipa", "--ema"])
+            .arg(dir.join("u.ema.tsv"))
+            .arg("--labels")
+            .arg(dir.join("u.lab"))
+            .arg("--json")
+            .arg(dir.join("s.json"))
+            .arg("--plot")
+            .arg(dir.join("s.png")),
     );
     assert!(
         text.contains("tongue_tip_height_mm") && text.contains("-30."),
