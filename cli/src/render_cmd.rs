@@ -72,7 +72,7 @@ pub fn wav_duration(path: &Path) -> Result<f64> {
 pub fn run(a: RenderArgs) -> Result<()> {
     check_fps(a.fps)?;
     a.weights.check(false)?;
-    let view = a.video.view()?;
+    a.video.view()?; // checked before any work
     let (width, height) = a.video.size()?;
     let background = parse_background(&a.background)?;
     let cut = parse_cut(&a.cut)?;
@@ -161,15 +161,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
     }
     let gpu = Gpu::new()?;
     let settings = RenderSettings {
-        width,
-        height,
-        samples: a.video.samples(&gpu),
-        view,
-        camera: a.video.camera(view, cut)?,
-        cut,
         background: background.rgb(),
         transparent: background.is_transparent(),
-        ..Default::default()
+        ..a.video.render_settings(&gpu, cut)?
     };
     head.attach_renderer_on(&gpu, settings)?;
     let format = VideoFormat {
