@@ -249,8 +249,8 @@ fn rounding_and_the_labiodental_bring_the_outer_lips_together() {
         |p: &Pose| (lm(m, p, "upper_lip_outer_mid") - lm(m, p, "lower_lip_outer_mid")).length();
     // (gesture, jaw, by how much at least UL–LL shrinks, mm)
     for (gesture, jaw, less) in [
-        ("lip_rounding=1", "jaw_open=0", 1.5),
-        ("lip_rounding=1", "jaw_open=0.3", 1.5),
+        ("lip_rounding=1", "jaw_open=0", 0.8),
+        ("lip_rounding=1", "jaw_open=0.3", 0.3),
         ("lower_lip_retract=1", "jaw_open=0", 0.5),
         ("lower_lip_retract=1", "jaw_open=0.02", 0.5),
     ] {

@@ -69,9 +69,9 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
             let toward_slit = if side == 0.0 {
                 0.0
             } else {
-                // Linear in the height from the slit (slope 0.27 < 1: rows keep their order),
-                // 1.2 mm at the vermilion's most forward point, none above the lip.
-                1.2 * (h / 4.5).min(1.0) * (1.0 - smoothstep(4.5, 14.0, h)) * region * across
+                // Linear in the height from the slit (slope 0.13 < 1: rows keep their order),
+                // 0.6 mm at the vermilion's most forward point, none above the lip.
+                0.6 * (h / 4.5).min(1.0) * (1.0 - smoothstep(4.5, 14.0, h)) * region * across
             };
             Vec3::new(narrow, -side.signum() * toward_slit, protrude)
         }
