@@ -1189,28 +1189,3 @@ fn the_expression_rig_is_an_exact_no_op_at_zero() {
         assert!(a.positions == b.positions, "{params:?}: positions differ");
     }
 }
-
-#[test]
-#[ignore]
-fn zz_probe_lips() {
-    let m = head();
-    for s in [
-        &[][..],
-        &["lip_rounding=1"],
-        &["lower_lip_retract=1"],
-        &["lower_lip_retract=1", "jaw_open=0.08"],
-        &["jaw_open=0.3"],
-        &["lip_rounding=1", "jaw_open=0.3"],
-        &["lip_rounding=1", "jaw_open=0.1"],
-    ] {
-        let p = pose_with(m, s);
-        let g = |n| lm(m, &p, n);
-        let (ul, ll) = (g("upper_lip_outer_mid"), g("lower_lip_outer_mid"));
-        println!(
-            "{s:?}: UL {ul:.2} LL {ll:.2} |UL-LL| {:.2} inner U {:.2} L {:.2}",
-            (ul - ll).length(),
-            g("upper_lip_inner_mid"),
-            g("lower_lip_inner_mid"),
-        );
-    }
-}
