@@ -100,6 +100,15 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// The triangles' vertex indices as little-endian `u32` bytes (a glTF index buffer).
+    pub(crate) fn index_bytes(&self) -> Vec<u8> {
+        self.triangles
+            .iter()
+            .flatten()
+            .flat_map(|i| i.to_le_bytes())
+            .collect()
+    }
+
     /// A mesh without vertex colours.
     pub fn new(
         name: &str,

@@ -86,6 +86,18 @@ pub(crate) struct Primitive {
     pub targets: Vec<BTreeMap<String, usize>>,
 }
 
+impl Primitive {
+    /// The primitive's skin attribute sets, in order: (n, `JOINTS_n` accessor, `WEIGHTS_n`
+    /// accessor), up to the first set that lacks either.
+    pub fn skin_sets(&self) -> impl Iterator<Item = (usize, usize, usize)> + '_ {
+        (0..).map_while(|set| {
+            let ja = self.attributes.get(&format!("JOINTS_{set}"))?;
+            let wa = self.attributes.get(&format!("WEIGHTS_{set}"))?;
+            Some((set, *ja, *wa))
+        })
+    }
+}
+
 #[derive(Deserialize)]
 pub(crate) struct Accessor {
     #[serde(default, rename = "bufferView")]

@@ -25,6 +25,8 @@ mod read;
 pub mod schema;
 mod write;
 
+pub(crate) use write::gltf_mesh;
+
 use std::path::Path;
 
 pub use read::from_glb;

@@ -319,16 +319,10 @@ impl<'a> Reader<'a, '_> {
             }
         }
         let mut per_joint: Vec<BTreeMap<u32, f32>> = vec![BTreeMap::new(); joints.len()];
-        for set in 0.. {
-            let (Some(ja), Some(wa)) = (
-                prim.attributes.get(&format!("JOINTS_{set}")),
-                prim.attributes.get(&format!("WEIGHTS_{set}")),
-            ) else {
-                break;
-            };
+        for (set, ja, wa) in prim.skin_sets() {
             let place = format!("mesh `{}` JOINTS_{set}/WEIGHTS_{set}", meshes[mi].name);
-            let js = self.g.read_uint(*ja, "VEC4", &place)?;
-            let ws = self.g.read_f32(*wa, "VEC4", &place)?;
+            let js = self.g.read_uint(ja, "VEC4", &place)?;
+            let ws = self.g.read_f32(wa, "VEC4", &place)?;
             if js.len() != 4 * n || ws.len() != 4 * n {
                 return Err(self.g.err(format!(
                     "{place}: {} and {} values for {n} vertices",

@@ -359,15 +359,9 @@ fn gltf_semantics_pose(bytes: &[u8], model: &Model, params: &[f32]) -> Vec<Vec<D
                     .collect();
                 let mut acc = vec![DVec3::ZERO; v.len()];
                 let mut sums = vec![0.0f64; v.len()];
-                for set in 0.. {
-                    let (Some(ja), Some(wa)) = (
-                        prim.attributes.get(&format!("JOINTS_{set}")),
-                        prim.attributes.get(&format!("WEIGHTS_{set}")),
-                    ) else {
-                        break;
-                    };
-                    let js = g.read_uint(*ja, "VEC4", "j").unwrap();
-                    let ws = g.read_f32(*wa, "VEC4", "w").unwrap();
+                for (_, ja, wa) in prim.skin_sets() {
+                    let js = g.read_uint(ja, "VEC4", "j").unwrap();
+                    let ws = g.read_f32(wa, "VEC4", "w").unwrap();
                     for i in 0..js.len() {
                         let vi = i / 4;
                         acc[vi] += mats[js[i] as usize].transform_point3(v[vi]) * ws[i] as f64;

@@ -286,12 +286,7 @@ pub(super) fn document(model: &Model) -> Result<(Value, Builder)> {
         if mesh.triangles.is_empty() {
             primitive["mode"] = json!(0); // points: a mesh without triangles
         } else {
-            let idx: Vec<u8> = mesh
-                .triangles
-                .iter()
-                .flatten()
-                .flat_map(|i| i.to_le_bytes())
-                .collect();
+            let idx = mesh.index_bytes();
             let view = b.view(&idx, Some(ELEMENT_ARRAY_BUFFER));
             let a = b.accessor(json!({
                 "bufferView": view, "componentType": UNSIGNED_INT,
@@ -308,14 +303,7 @@ pub(super) fn document(model: &Model) -> Result<(Value, Builder)> {
             );
             target_names.push(field.name.clone());
         }
-        let mut gmesh = json!({ "name": mesh.name, "primitives": [] });
-        if !targets.is_empty() {
-            primitive["targets"] = json!(targets);
-            gmesh["weights"] = json!(vec![0.0; target_names.len()]);
-            gmesh["extras"] = json!({ "targetNames": target_names });
-        }
-        gmesh["primitives"] = json!([primitive]);
-        meshes.push(gmesh);
+        meshes.push(gltf_mesh(&mesh.name, primitive, targets, &target_names));
         let base = if mesh.colors.is_empty() {
             mesh.material.default_albedo()
         } else {
@@ -456,4 +444,22 @@ fn sparse_target(b: &mut Builder, n: usize, vertices: &[u32], deltas: &[Vec3]) -
         });
     }
     b.accessor(a)
+}
+
+/// A glTF mesh of one `primitive` with morph `targets` named `names` (weights 0; the names in
+/// `extras.targetNames`, as glTF tools read them).
+pub(crate) fn gltf_mesh<N: serde::Serialize>(
+    name: &str,
+    mut primitive: serde_json::Value,
+    targets: Vec<serde_json::Value>,
+    names: &[N],
+) -> serde_json::Value {
+    let mut gmesh = json!({ "name": name, "primitives": [] });
+    if !targets.is_empty() {
+        primitive["targets"] = json!(targets);
+        gmesh["weights"] = json!(vec![0.0; names.len()]);
+        gmesh["extras"] = json!({ "targetNames": names });
+    }
+    gmesh["primitives"] = json!([primitive]);
+    gmesh
 }

@@ -183,12 +183,7 @@ pub fn sample_avatar_glb() -> Result<Vec<u8>> {
         let n = mesh.positions.len();
         let flat: Vec<f32> = mesh.positions.iter().flat_map(|p| p.to_array()).collect();
         let pos = bin.floats(&flat, "VEC3", n, true);
-        let idx: Vec<u8> = mesh
-            .triangles
-            .iter()
-            .flatten()
-            .flat_map(|i| i.to_le_bytes())
-            .collect();
+        let idx = mesh.index_bytes();
         let iv = bin.view(&idx);
         let indices = bin.accessor(json!({
             "bufferView": iv, "componentType": 5125, "count": mesh.triangles.len() * 3, "type": "SCALAR"
@@ -262,17 +257,12 @@ pub fn sample_avatar_glb() -> Result<Vec<u8>> {
             pbr["baseColorTexture"] = json!({ "index": 0 });
         }
         materials.push(json!({ "name": mesh.material.name(), "pbrMetallicRoughness": pbr }));
-        let mut primitive = json!({
+        let primitive = json!({
             "attributes": attributes, "indices": indices, "material": mi, "mode": 4
         });
-        let mut gm = json!({ "name": mesh.name });
-        if !targets.is_empty() {
-            primitive["targets"] = json!(targets);
-            gm["weights"] = json!(vec![0.0; names.len()]);
-            gm["extras"] = json!({ "targetNames": names });
-        }
-        gm["primitives"] = json!([primitive]);
-        meshes.push(gm);
+        meshes.push(crate::model::file::gltf_mesh(
+            &mesh.name, primitive, targets, &names,
+        ));
         nodes.push(json!({ "name": mesh.name, "mesh": mi }));
         nodes[0]["children"]
             .as_array_mut()
