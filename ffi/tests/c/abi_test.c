@@ -483,18 +483,30 @@ static void audio_and_tts(th_head *h, const char *wav, const char *labels) {
     if (m[0] > hi) hi = m[0];
   }
   CHECK(lo < 1.0f && hi > 4.0f); /* the lips close for [p] and open for [a] */
-  th_audio_free(a);
-  /* The same text again: eSpeak NG's waveform state carries over between utterances, so
-   * the length varies by a few pitch periods (docs/c-api.md), never more than 1 %. */
+  /* The same text again, also after another voice: the same samples, to the bit. */
   {
     size_t first = frames, k;
-    for (k = 0; k < 2; k++) {
+    int16_t *want = (int16_t *)malloc(first * sizeof *want), *got = NULL;
+    OK(th_audio_samples_i16(a, want, first));
+    th_audio_free(a);
+    for (k = 0; k < 3; k++) {
       a = NULL;
+      if (k == 1) {
+        OK(th_head_speak(h, S("hej"), S("sv"), &a));
+        th_audio_free(a);
+      }
       OK(th_head_speak(h, S("a papa"), S("en"), &a));
       OK(th_audio_info(a, &rate, &ch, &frames));
-      CHECK(frames * 100 > first * 99 && frames * 99 < first * 100);
+      CHECK(frames == first);
+      if (frames == first) {
+        got = (int16_t *)malloc(frames * sizeof *got);
+        OK(th_audio_samples_i16(a, got, frames));
+        CHECK(memcmp(got, want, frames * sizeof *got) == 0);
+        free(got);
+      }
       th_audio_free(a);
     }
+    free(want);
   }
 }
 

@@ -94,7 +94,11 @@ struct Api {
     rate: u32,
     version: String,
     set_synth_callback: unsafe extern "C" fn(Option<SynthCallback>),
+    /// eSpeak NG's data folder (`espeak-ng-data`), from `espeak_Info`.
+    data: PathBuf,
     set_voice_by_name: unsafe extern "C" fn(*const c_char) -> c_int,
+    set_voice_by_file: unsafe extern "C" fn(*const c_char) -> c_int,
+    get_current_voice: unsafe extern "C" fn() -> *const EspeakVoice,
     set_voice_by_properties: unsafe extern "C" fn(*mut EspeakVoice) -> c_int,
     list_voices: unsafe extern "C" fn(*mut EspeakVoice) -> *const *const EspeakVoice,
     synth: unsafe extern "C" fn(
@@ -177,6 +181,16 @@ impl Espeak {
                 .or_else(|| std::env::var_os("TALKINGHEAD_ESPEAK_LIB").map(PathBuf::from))
                 .unwrap_or_else(|| PathBuf::from(LIBRARY_NAME));
             *guard = Some(load(&path)?);
+            let mut engine = Espeak { guard };
+            // The voice a synthesis without `set_voice` uses, steady too (English, as eSpeak's
+            // own default; where that fails, eSpeak's default stays). Then one utterance to
+            // throw away: the first synthesis after eSpeak NG is initialised comes out
+            // differently (a quarter of a second shorter for "a papa, the cat sat") from every
+            // later one, whatever came before; after any utterance the engine is in the state
+            // every later synthesis starts from (see `steady_voice`).
+            let _ = engine.set_voice("en");
+            let _ = engine.synthesize_with("a", &mut |_, _| true);
+            return Ok(engine);
         }
         Ok(Espeak { guard })
     }
@@ -246,6 +260,7 @@ impl Espeak {
         let api = self.api();
         // SAFETY: `c` is a valid NUL-terminated string for the duration of the call.
         if by_name && unsafe { (api.set_voice_by_name)(c.as_ptr()) } == EE_OK {
+            self.steady_voice();
             return Ok(());
         }
         let mut spec = EspeakVoice {
@@ -262,6 +277,7 @@ impl Espeak {
         // SAFETY: `spec` is a valid espeak_VOICE whose strings outlive the call; eSpeak only
         // reads it.
         if by_language && unsafe { (api.set_voice_by_properties)(&mut spec) } == EE_OK {
+            self.steady_voice();
             return Ok(());
         }
         let mut langs: Vec<String> = voices
@@ -274,6 +290,61 @@ impl Espeak {
             "no eSpeak NG voice `{voice}`; installed languages: {}",
             langs.join(", ")
         )))
+    }
+
+    /// Reloads the current voice with its pitch flutter and its roughness off (`flutter 0`,
+    /// `roughness 8`), so that one text gives one waveform however many utterances the
+    /// process synthesised before.
+    ///
+    /// eSpeak NG 1.51 adds a slow pitch "flutter" to voiced sounds from a table whose read
+    /// position (`Flutter_ix`, a static inside its wave generator's `AdvanceParameters`) moves
+    /// on by one step every 64 voiced samples and is never reset: not by a new voice, nor by
+    /// `espeak_Initialize`. The pitch decides where each glottal cycle ends, so the same text
+    /// came out a few cycles longer or shorter from call to call (11,507, 11,530, 11,515
+    /// samples for "a papa"). Without flutter that position has no effect. The "roughness"
+    /// (every second glottal cycle 1/16 quieter, counted by `cycle_count`, another static
+    /// never reset) made the samples of an utterance with an odd number of cycles alternate
+    /// from call to call; roughness 8 is past eSpeak's table (`N_ROUGHNESS`), which turns it
+    /// off. With both, and the first utterance after initialisation thrown away (see
+    /// [`Espeak::lock`]), the output is the same to the bit on every call (a test). What is
+    /// lost: the flutter's ±2 Hz pitch wobble and the 6 % roughness. What is left: the pause
+    /// between two clauses of one utterance (at a comma) can still be longer or shorter by
+    /// history (4,915 or 3,571 zero samples in "hello, the dog ran" after different earlier
+    /// utterances; every other sample the same); its state was not found.
+    ///
+    /// The voice is read from its file in eSpeak's data folder (`lang/` or `voices/`, and a
+    /// `+variant` from `voices/!v/`), the two lines are appended, and the result is loaded
+    /// with `espeak_SetVoiceByFile` from a temporary file that is removed at once. Where any
+    /// of that fails (a voice file not found, no writable temporary folder) the voice stays as
+    /// eSpeak set it, flutter and all.
+    fn steady_voice(&mut self) {
+        let api = self.api();
+        // SAFETY: espeak_GetCurrentVoice returns NULL or eSpeak's current voice record, whose
+        // strings stay valid until the voice changes; the identifier is copied at once.
+        let id = unsafe {
+            let v = (api.get_current_voice)();
+            if v.is_null() {
+                return;
+            }
+            c_string((*v).identifier)
+        };
+        let Some(text) = steady_voice_file(&api.data, &id) else {
+            return;
+        };
+        static N: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let path = std::env::temp_dir().join(format!(
+            "talkinghead-espeak-voice-{}-{n}",
+            std::process::id()
+        ));
+        if std::fs::write(&path, text).is_err() {
+            return;
+        }
+        if let Ok(c) = CString::new(path.to_string_lossy().into_owned()) {
+            // SAFETY: `c` is a NUL-terminated path; eSpeak reads the file during the call.
+            unsafe { (api.set_voice_by_file)(c.as_ptr()) };
+        }
+        let _ = std::fs::remove_file(&path);
     }
 
     /// Synthesises `text` (UTF-8), calling `sink(samples, events)` for every buffer eSpeak
@@ -308,8 +379,11 @@ impl Espeak {
         let c = CString::new(text)
             .map_err(|_| Error::Invalid("the text contains a NUL byte".into()))?;
         let rate = self.api().rate;
+        let mut tail = SilentTail::new(rate);
+        let mut trimmed =
+            |samples: &[i16], events: &[PhonemeEvent]| tail.pass(samples, events, sink);
         let mut ctx = Context {
-            sink,
+            sink: &mut trimmed,
             rate,
             events: Vec::new(),
             words: Vec::new(),
@@ -337,15 +411,17 @@ impl Espeak {
             )
         };
         CURRENT.with(|cur| cur.set(std::ptr::null_mut()));
-        if ctx.panicked {
+        let (panicked, words) = (ctx.panicked, std::mem::take(&mut ctx.words));
+        drop(ctx);
+        tail.finish(sink);
+        if panicked {
             return Err(Error::Tts("the synthesis callback panicked".into()));
         }
         if status != EE_OK {
             return Err(Error::Tts(format!("espeak_Synth failed (status {status})")));
         }
         let chars: Vec<char> = text.chars().collect();
-        Ok(ctx
-            .words
+        Ok(words
             .iter()
             .map(|&(pos, len, sample)| {
                 let a = (pos.max(1) as usize - 1).min(chars.len());
@@ -390,6 +466,9 @@ fn load(path: &Path) -> Result<Api> {
     let api = Api {
         set_synth_callback: sym!(b"espeak_SetSynthCallback\0"),
         set_voice_by_name: sym!(b"espeak_SetVoiceByName\0"),
+        set_voice_by_file: sym!(b"espeak_SetVoiceByFile\0"),
+        get_current_voice: sym!(b"espeak_GetCurrentVoice\0"),
+        data: PathBuf::new(),
         set_voice_by_properties: sym!(b"espeak_SetVoiceByProperties\0"),
         list_voices: sym!(b"espeak_ListVoices\0"),
         synth: sym!(b"espeak_Synth\0"),
@@ -414,13 +493,104 @@ fn load(path: &Path) -> Result<Api> {
             path.display()
         )));
     }
-    // SAFETY: espeak_Info returns a static version string; a NULL path pointer is allowed.
-    let version = unsafe { c_string(info(std::ptr::null_mut())) };
+    let mut data: *const c_char = std::ptr::null();
+    // SAFETY: espeak_Info returns a static version string and points `data` at its static
+    // data path.
+    let (version, data) = unsafe { (c_string(info(&mut data)), c_string(data)) };
     Ok(Api {
         rate: rate as u32,
         version,
+        data: PathBuf::from(data),
         ..api
     })
+}
+
+/// Holds back the silence (samples exactly 0) at the end of what eSpeak produces, and the
+/// events inside it, passing them on only when sound follows. At the end of an utterance
+/// eSpeak NG 1.51 pads with a run of zeros whose length depends on what the process
+/// synthesised before (155 or 1,014 samples after "a papa", by history; the samples before it
+/// are the same): [`SilentTail::finish`] drops that run and gives the events that fell in it
+/// the time of the utterance's last sound, so that it ends there, the same on every call.
+struct SilentTail {
+    rate: u32,
+    /// Zeros held back.
+    held: usize,
+    /// Events at or after the first zero held back.
+    events: Vec<PhonemeEvent>,
+    /// Samples passed on.
+    passed: u64,
+}
+
+impl SilentTail {
+    fn new(rate: u32) -> SilentTail {
+        SilentTail {
+            rate,
+            held: 0,
+            events: Vec::new(),
+            passed: 0,
+        }
+    }
+
+    fn pass(
+        &mut self,
+        samples: &[i16],
+        events: &[PhonemeEvent],
+        sink: &mut dyn FnMut(&[i16], &[PhonemeEvent]) -> bool,
+    ) -> bool {
+        self.events.extend_from_slice(events);
+        let Some(k) = samples.iter().rposition(|&v| v != 0) else {
+            self.held += samples.len();
+            return true;
+        };
+        let mut out = vec![0; self.held];
+        out.extend_from_slice(&samples[..=k]);
+        self.passed += out.len() as u64;
+        self.held = samples.len() - k - 1;
+        let end = self.passed;
+        let (now, later): (Vec<_>, Vec<_>) = std::mem::take(&mut self.events)
+            .into_iter()
+            .partition(|e| e.sample < end);
+        self.events = later;
+        sink(&out, &now)
+    }
+
+    fn finish(&mut self, sink: &mut dyn FnMut(&[i16], &[PhonemeEvent]) -> bool) {
+        if self.events.is_empty() {
+            return;
+        }
+        let end = self.passed;
+        let time = end as f64 / f64::from(self.rate.max(1));
+        for e in &mut self.events {
+            (e.sample, e.time) = (end, time);
+        }
+        sink(&[], &self.events);
+    }
+}
+
+/// The voice file of eSpeak's voice `identifier` (`gmw/en`, `gmw/en+f3`, `mb/mb-en1`) under
+/// its data folder `data`, with its variant's file after it and `flutter 0`, `roughness 8` last (see
+/// [`Espeak::steady_voice`]); `None` where a file is not found.
+fn steady_voice_file(data: &Path, identifier: &str) -> Option<String> {
+    let (base, variant) = match identifier.split_once('+') {
+        Some((b, v)) => (b, Some(v)),
+        None => (identifier, None),
+    };
+    if base.is_empty() || base.contains("..") || variant.is_some_and(|v| v.contains("..")) {
+        return None;
+    }
+    let read = |p: PathBuf| {
+        std::fs::read(p)
+            .ok()
+            .map(|b| String::from_utf8_lossy(&b).into_owned())
+    };
+    let mut text =
+        read(data.join("lang").join(base)).or_else(|| read(data.join("voices").join(base)))?;
+    if let Some(v) = variant {
+        text.push('\n');
+        text.push_str(&read(data.join("voices").join("!v").join(v))?);
+    }
+    text.push_str("\nflutter 0\nroughness 8\n");
+    Some(text)
 }
 
 /// # Safety
@@ -536,6 +706,47 @@ mod tests {
         let m = e.to_string();
         assert!(m.contains("apt-get install libespeak-ng1"), "{m}");
         assert!(m.contains("/nonexistent/libespeak-ng.so.1"), "{m}");
+    }
+
+    /// One clause gives one waveform, however many utterances came before it (issue 16), in
+    /// other voices and after changes of voice too. (Between the clauses of one
+    /// utterance the pause can still differ by history: see `steady_voice`.)
+    #[test]
+    fn the_same_text_gives_the_same_samples_on_every_call() {
+        let Ok(mut engine) = Espeak::lock(None) else {
+            eprintln!("eSpeak NG is not installed: skipped");
+            return;
+        };
+        for voice in ["en", "sv", "en-us", "en"] {
+            engine.set_voice(voice).unwrap();
+            for text in ["a papa", "the cat sat"] {
+                let first = engine.synthesize(text).unwrap();
+                for between in ["cat sat", "a papa, the cat sat.", "x"] {
+                    engine.synthesize(between).unwrap();
+                    let again = engine.synthesize(text).unwrap();
+                    let (a, b) = (&first.audio.samples, &again.audio.samples);
+                    assert_eq!(a.len(), b.len(), "{voice} `{text}` after `{between}`");
+                    assert!(a == b, "{voice} `{text}` after `{between}`: samples differ");
+                    assert_eq!(first.events, again.events, "{voice} `{text}`");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn steady_voice_files_append_the_variant_and_no_flutter_or_roughness() {
+        let dir = std::env::temp_dir().join(format!("th-steady-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("lang/gmw")).unwrap();
+        std::fs::create_dir_all(dir.join("voices/!v")).unwrap();
+        std::fs::write(dir.join("lang/gmw/en"), "name English\nlanguage en\n").unwrap();
+        std::fs::write(dir.join("voices/!v/f3"), "name f3\npitch 100 200\n").unwrap();
+        let t = steady_voice_file(&dir, "gmw/en+f3").unwrap();
+        assert!(t.starts_with("name English"), "{t}");
+        assert!(t.contains("pitch 100 200"), "{t}");
+        assert!(t.trim_end().ends_with("flutter 0\nroughness 8"), "{t}");
+        assert!(steady_voice_file(&dir, "gmw/xx").is_none());
+        assert!(steady_voice_file(&dir, "../gmw/en").is_none());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
