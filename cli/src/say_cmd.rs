@@ -187,14 +187,40 @@ pub fn run(mut a: SayArgs) -> Result<()> {
             Some((&utt.audio, &wav)),
         );
     }
-    let format = VideoFormat {
+    let settings = RenderSettings {
         width,
         height,
+        view,
+        camera: a.video.camera(view, Default::default())?,
+        background: background.rgb(),
+        transparent: alpha,
+        ..Default::default()
+    };
+    write_video(&a, &mut head, &utt, frames, &out, settings)
+}
+
+/// Writes the video of `head` (`frames` frames with `settings`, the samples per pixel the
+/// GPU's default unless given) to `out` and the utterance's WAV beside it (or inside a
+/// folder of frames), the pair renamed into place together, then the tracks and TextGrid.
+fn write_video(
+    a: &SayArgs,
+    head: &mut Head,
+    utt: &talkinghead::tts::Utterance,
+    frames: u64,
+    out: &Path,
+    mut settings: RenderSettings,
+) -> Result<()> {
+    let duration = utt.audio.duration();
+    let wav = wav_path(out);
+    let alpha = settings.transparent;
+    let format = VideoFormat {
+        width: settings.width,
+        height: settings.height,
         fps: a.fps,
     };
     // The video and its WAV are written under temporary names and renamed into place as a
     // pair when both are complete; a folder of frames holds its WAV.
-    let folder = is_frame_folder(&out);
+    let folder = is_frame_folder(out);
     let staged_wav = if folder {
         None
     } else {
@@ -202,7 +228,7 @@ pub fn run(mut a: SayArgs) -> Result<()> {
     };
     let (mut sink, staged_video, wav_now) = if folder {
         // The folder is staged by the sink; the WAV goes inside it before the frames.
-        let (sink, staged) = open_staged_sink_with_alpha(&out, format, None, alpha)?;
+        let (sink, staged) = open_staged_sink_with_alpha(out, format, None, alpha)?;
         let inside = staged.as_ref().map(|s| s.path().join("audio.wav"));
         (sink, staged, inside.unwrap_or_else(|| wav.clone()))
     } else {
@@ -210,28 +236,19 @@ pub fn run(mut a: SayArgs) -> Result<()> {
             .as_ref()
             .map_or(wav.clone(), |s| s.path().to_path_buf());
         utt.audio.write(&tmp_wav, WavFormat::Int16)?;
-        let (sink, staged) = open_staged_sink_with_alpha(&out, format, Some(&tmp_wav), alpha)?;
+        let (sink, staged) = open_staged_sink_with_alpha(out, format, Some(&tmp_wav), alpha)?;
         (sink, staged, tmp_wav)
     };
     if folder {
         utt.audio.write(&wav_now, WavFormat::Int16)?;
     }
-    write_tracks(&a, &head, frames)?;
+    write_tracks(a, head, frames)?;
     if let Some(t) = &a.textgrid_out {
         let words = utt.word_intervals();
         talkinghead::phoneme::textgrid::write_file(t, &words, &utt.timeline(), duration)?;
     }
     let gpu = Gpu::new()?;
-    let settings = RenderSettings {
-        width,
-        height,
-        samples: a.video.samples(&gpu),
-        view,
-        camera: a.video.camera(view, Default::default())?,
-        background: background.rgb(),
-        transparent: alpha,
-        ..Default::default()
-    };
+    settings.samples = a.video.samples(&gpu);
     head.attach_renderer_on(&gpu, settings)?;
     let bar = progress::bar(frames, "rendering");
     let stats = head.dump_to(frames, a.fps, sink.as_mut(), &mut |done| {

@@ -59,6 +59,8 @@ struct VsOut {
     // differs from normalising per fragment by at most 1 of 255 in a few pixels).
     @location(6) view: vec3<f32>,
     @location(7) half_dir: vec3<f32>,
+    // Texture coordinates (textured meshes, texture.wgsl; unused elsewhere).
+    @location(8) uv: vec2<f32>,
 };
 
 fn wrap_diffuse(n: vec3<f32>, l: vec3<f32>, w: f32) -> f32 {

@@ -28,33 +28,12 @@ struct VsTexIn {
     @location(4) uv: vec2<f32>,
 };
 
-struct VsTexOut {
-    // As VsOut, plus the texture coordinates.
-    @builtin(position) clip_position: vec4<f32>,
-    @location(0) world: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) color: vec3<f32>,
-    @location(3) lit: vec3<f32>,
-    @location(4) @interpolate(flat) material: u32,
-    @location(5) @interpolate(flat) surface: vec4<f32>,
-    @location(6) view: vec3<f32>,
-    @location(7) half_dir: vec3<f32>,
-    @location(8) uv: vec2<f32>,
-};
-
 @vertex
-fn vs_tex(v: VsTexIn) -> VsTexOut {
-    let o = vertex(VsIn(v.position, v.normal, v.color, v.material));
+fn vs_tex(v: VsTexIn) -> VsOut {
+    var o = vertex(VsIn(v.position, v.normal, v.color, v.material));
     let t = vec3<f32>(v.uv, 1.0);
-    let uv = vec2<f32>(dot(surf.uv0.xyz, t), dot(surf.uv1.xyz, t));
-    return VsTexOut(o.clip_position, o.world, o.normal, o.color, o.lit, o.material, o.surface,
-                    o.view, o.half_dir, uv);
-}
-
-// The untextured part of a textured fragment, for the shared shading functions.
-fn untextured(in: VsTexOut) -> VsOut {
-    return VsOut(in.clip_position, in.world, in.normal, in.color, in.lit, in.material,
-                 in.surface, in.view, in.half_dir);
+    o.uv = vec2<f32>(dot(surf.uv0.xyz, t), dot(surf.uv1.xyz, t));
+    return o;
 }
 
 // Whether an alpha-masked texel is cut out.
@@ -64,7 +43,7 @@ fn masked(base_alpha: f32) -> bool {
 
 // Opaque, alpha-masked and alpha-blended textured meshes, and textured skin in the x-ray view.
 @fragment
-fn fs_tex(in: VsTexOut) -> @location(0) vec4<f32> {
+fn fs_tex(in: VsOut) -> @location(0) vec4<f32> {
     let base = textureSample(base_tex, tex_sampler, in.uv);
     let emit = textureSample(emissive_tex, tex_sampler, in.uv).rgb * surf.emissive.rgb;
     if masked(base.a) {
@@ -80,11 +59,11 @@ fn fs_tex(in: VsTexOut) -> @location(0) vec4<f32> {
 
 // The cut-away view of a textured mesh (as fs_cut, the base colour textured).
 @fragment
-fn fs_cut_tex(in: VsTexOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+fn fs_cut_tex(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
     let base = textureSample(base_tex, tex_sampler, in.uv);
     let side = cut_side(in.world);
     if side > 0.0 || masked(base.a) {
         discard;
     }
-    return shade_cut(in.color * base.rgb, untextured(in), front, side);
+    return shade_cut(in.color * base.rgb, in, front, side);
 }
