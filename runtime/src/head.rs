@@ -31,7 +31,7 @@ use crate::measures::{MeasureSet, Measures};
 use crate::model::{Model, Pose};
 use crate::phoneme::{read_file, ReadOptions, Timeline};
 use crate::pipeline::{self, DumpStats, Layer, ParamSource, Stack};
-use crate::render::{open_sink, FrameSink, Gpu, RenderSettings, Renderer, VideoFormat};
+use crate::render::{FrameSink, Gpu, RenderSettings, Renderer, VideoFormat};
 use crate::track::{Player, Track};
 use crate::tts::{Espeak, EventTiming, Feeder, Markup};
 
@@ -717,7 +717,8 @@ impl Head {
             height: settings.height,
             fps,
         };
-        let mut sink = open_sink(out, format, audio)?;
+        let mut sink =
+            crate::render::sink::open_sink_with_alpha(out, format, audio, settings.transparent)?;
         let kept = self.renderer.take();
         let kept_flight = std::mem::take(&mut self.in_flight);
         let result = self
