@@ -7,7 +7,7 @@ use super::Head;
 use crate::audio::Audio;
 use crate::error::{Error, Result};
 use crate::pipeline::{self, DumpStats};
-use crate::render::{open_sink, FrameSink, Gpu, RenderSettings, Renderer, VideoFormat};
+use crate::render::{FrameSink, Gpu, RenderSettings, Renderer, VideoFormat};
 
 impl Head {
     /// Opens the GPU (or software Vulkan) and attaches a renderer with `settings`, replacing
@@ -170,7 +170,8 @@ impl Head {
             height: settings.height,
             fps,
         };
-        let mut sink = open_sink(out, format, audio)?;
+        let mut sink =
+            crate::render::sink::open_sink_with_alpha(out, format, audio, settings.transparent)?;
         let kept = self.renderer.take();
         let kept_flight = std::mem::take(&mut self.in_flight);
         let result = self
