@@ -220,43 +220,14 @@ pub fn refine_markers(
         }
         cands.push(list);
     }
-    // Normal equations per candidate: Σ AᵀA and Σ Aᵀ(p − v1), Σ |p − v1|².
-    type Acc = (glam::DMat3, DVec3, f64);
-    let mut acc: Vec<Vec<Acc>> = cands
-        .iter()
-        .map(|c| vec![(glam::DMat3::ZERO, DVec3::ZERO, 0.0); c.len()])
-        .collect();
-    let mut pose = model.rest_pose();
-    let mut y = vec![0.0f32; model.parameters.len()];
-    for (p, f) in prepared.iter().zip(fitted) {
-        for i in (0..p.points.len()).filter(|&i| p.speech[i]).step_by(2) {
-            if i >= f.track.len() {
-                break;
-            }
-            y.copy_from_slice(f.track.frame(i));
-            model.deform(&y, &mut pose);
-            for (k, m) in markers.iter().enumerate() {
-                let Some(target) = p.points[i].get(k).copied().flatten() else {
-                    continue;
-                };
-                let pos = &pose.positions[m.mesh];
-                let nrm = &pose.normals[m.mesh];
-                for (ci, v) in cands[k].iter().enumerate() {
-                    let v1 = pos[v[0] as usize].as_dvec3();
-                    let a = glam::DMat3::from_cols(
-                        pos[v[1] as usize].as_dvec3() - v1,
-                        pos[v[2] as usize].as_dvec3() - v1,
-                        nrm[v[0] as usize].as_dvec3().normalize_or_zero(),
-                    );
-                    let d = target - v1;
-                    let e = &mut acc[k][ci];
-                    e.0 += a.transpose() * a;
-                    e.1 += a.transpose() * d;
-                    e.2 += d.length_squared();
-                }
-            }
-        }
-    }
+    let acc = normal_equations(
+        session,
+        prepared,
+        fitted,
+        markers,
+        &cands,
+        glam::DMat3::IDENTITY,
+    );
     markers
         .iter()
         .enumerate()
@@ -264,7 +235,7 @@ pub fn refine_markers(
             let systems = cands[k]
                 .iter()
                 .zip(&acc[k])
-                .map(|(v, &(ata, atd, dd))| (*v, ata, atd, dd));
+                .map(|(v, &(ata, atd, dd, _))| (*v, ata, atd, dd));
             least_squares_attachment(m, systems, 1e-9, |_| true)
         })
         .collect()
@@ -307,17 +278,27 @@ pub fn refine_coils(
         .iter()
         .enumerate()
         .map(|(k, m)| {
-            let (systems, accept) = coil_least_squares(session, m, &cands[k], &acc[k]);
-            least_squares_attachment(m, systems, 1e-12, accept)
+            let (systems, accept) = coil_least_squares(session, m, &cands[k], &acc[k], true);
+            least_squares_attachment_scored(m, systems, 1e-12, accept).map_or_else(
+                || {
+                    // No candidate within COIL_MAX_HEIGHT (the model's surface is that far
+                    // from this speaker's): the least-squares height, kept near by its weight.
+                    let (systems, accept) =
+                        coil_least_squares(session, m, &cands[k], &acc[k], false);
+                    least_squares_attachment(m, systems, 1e-12, accept)
+                },
+                |b| b.1,
+            )
         })
         .collect()
 }
 
-/// Per coil: its candidate triangles (see [`refine_coils`]) and, per candidate, the normal
-/// equations of eq. 7's `(s, t, u)` over every second fitted speech frame (`Σ AᵀWA`, `Σ AᵀWd`,
-/// `Σ dᵀWd`, frames). Face markers get no candidates.
+/// Normal equations of one candidate attachment: `Σ AᵀWA`, `Σ AᵀWd`, `Σ dᵀWd`, frames.
 type CoilAcc = (glam::DMat3, DVec3, f64, usize);
 
+/// Per coil: its candidate triangles (see [`refine_coils`]) and, per candidate, the normal
+/// equations of eq. 7's `(s, t, u)` over every second fitted speech frame
+/// ([`normal_equations`]). Face markers get no candidates.
 fn coil_systems(
     session: &Session,
     prepared: &[Prepared],
@@ -360,11 +341,28 @@ fn coil_systems(
         }
         cands.push(list);
     }
+    // Midsagittal: the out-of-plane coordinate hardly counts.
+    let w = glam::DMat3::from_diagonal(DVec3::new(0.05, 1.0, 1.0));
+    let acc = normal_equations(session, prepared, fitted, markers, &cands, w);
+    (cands, acc)
+}
+
+/// Per point and candidate triangle `v1 v2 v3`, the normal equations of eq. 7's `(s, t, u)`
+/// (`A = [v2 − v1, v3 − v1, n1]`, `d = p − v1`) weighted by `w` over every second fitted speech
+/// frame (the model posed at the fit): `Σ AᵀWA`, `Σ AᵀWd`, `Σ dᵀWd` and the frame count.
+fn normal_equations(
+    session: &Session,
+    prepared: &[Prepared],
+    fitted: &[Fitted],
+    markers: &[VirtualMarker],
+    cands: &[Vec<[u32; 3]>],
+    w: glam::DMat3,
+) -> Vec<Vec<CoilAcc>> {
+    let model = &session.model;
     let mut acc: Vec<Vec<CoilAcc>> = cands
         .iter()
         .map(|c| vec![(glam::DMat3::ZERO, DVec3::ZERO, 0.0, 0); c.len()])
         .collect();
-    let w = glam::DMat3::from_diagonal(DVec3::new(0.05, 1.0, 1.0));
     let mut pose = model.rest_pose();
     let mut y = vec![0.0f32; model.parameters.len()];
     for (p, f) in prepared.iter().zip(fitted) {
@@ -400,18 +398,20 @@ fn coil_systems(
             }
         }
     }
-    (cands, acc)
+    acc
 }
 
 /// The least-squares systems of one coil's candidates (a coil on a deformable surface kept
 /// near it by [`COIL_HEIGHT_WEIGHT`]) and which coordinates it accepts (on a deformable
-/// surface: within its triangle; off it, another candidate covers it).
+/// surface: within its triangle, and with `bound_height` within [`COIL_MAX_HEIGHT`] of it; off
+/// it, another candidate covers it).
 #[allow(clippy::type_complexity)]
 fn coil_least_squares<'a>(
     session: &Session,
     m: &VirtualMarker,
     cands: &'a [[u32; 3]],
     acc: &'a [CoilAcc],
+    bound_height: bool,
 ) -> (
     impl Iterator<Item = ([u32; 3], glam::DMat3, DVec3, f64)> + 'a,
     impl Fn(DVec3) -> bool,
@@ -436,7 +436,11 @@ fn coil_least_squares<'a>(
                 }
                 (*v, ata, atd, dd)
             });
-    let max_height = COIL_MAX_HEIGHT * session.scale;
+    let max_height = if bound_height {
+        COIL_MAX_HEIGHT * session.scale
+    } else {
+        f64::INFINITY
+    };
     let accept = move |c: DVec3| {
         rigid || !(c.x < -0.25 || c.y < -0.25 || c.x + c.y > 1.25 || c.z.abs() > max_height)
     };
@@ -488,7 +492,8 @@ pub fn coil_site_candidates(
                 }
                 let key = ((p.y / cell).floor() as i32, (p.z / cell).floor() as i32);
                 let one = [*v];
-                let (systems, accept) = coil_least_squares(session, m, &one, &acc[k][ci..=ci]);
+                let (systems, accept) =
+                    coil_least_squares(session, m, &one, &acc[k][ci..=ci], true);
                 let Some((r, vm)) = least_squares_attachment_scored(m, systems, 1e-12, accept)
                 else {
                     continue;

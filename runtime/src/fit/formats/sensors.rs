@@ -58,91 +58,84 @@ pub(super) fn map_sensors(
     mm: f64,
     head_correction: bool,
 ) -> Result<EmaRecording> {
-    map_sensors_inner(name, s, spec, axes, mm, head_correction).map_err(|e| match e {
+    // Errors of the mapping name the file as a whole.
+    let map = || -> Result<EmaRecording> {
+        let mut names = Vec::new();
+        let mut coils: Vec<Vec<Option<DVec3>>> = Vec::new();
+        for (item, coil, sensor) in channel_items(spec, "COIL=SENSOR")? {
+            let sensor = sensor.trim();
+            let si = match sensor.parse::<usize>() {
+                Ok(i) if i >= 1 && i <= s.names.len() => i - 1,
+                Ok(i) => {
+                    return Err(Error::Invalid(format!(
+                        "channel map `{item}`: sensor {i} is not in 1..={}",
+                        s.names.len()
+                    )))
+                }
+                Err(_) => s
+                    .names
+                    .iter()
+                    .position(|n| n.eq_ignore_ascii_case(sensor))
+                    .ok_or_else(|| {
+                        Error::Invalid(format!("channel map `{item}`: no sensor `{sensor}`"))
+                    })?,
+            };
+            names.push(coil);
+            coils.push(s.pos[si].iter().map(|p| p.map(|v| v * mm)).collect());
+        }
+        if names.is_empty() {
+            return Err(whole_err(name, "the channel map names no coil"));
+        }
+        let idx = |n: &str| names.iter().position(|m| m == n);
+        let refs = (
+            idx("nose_bridge"),
+            idx("mastoid_left"),
+            idx("mastoid_right"),
+        );
+        let n = s.times.len();
+        let mut out = vec![vec![None; n]; names.len()];
+        if let (true, (Some(b), Some(l), Some(r))) = (head_correction, refs) {
+            for i in 0..n {
+                let (Some(pb), Some(pl), Some(pr)) = (coils[b][i], coils[l][i], coils[r][i]) else {
+                    continue;
+                };
+                let left = (pl - pr).normalize_or_zero();
+                let f = pb - (pl + pr) / 2.0;
+                let fwd = (f - left * f.dot(left)).normalize_or_zero();
+                let up = fwd.cross(left);
+                if left == DVec3::ZERO || fwd == DVec3::ZERO {
+                    continue;
+                }
+                for (c, series) in coils.iter().enumerate() {
+                    out[c][i] = series[i].map(|p| {
+                        let d = p - pb;
+                        DVec3::new(d.dot(fwd), d.dot(up), d.dot(left))
+                    });
+                }
+            }
+        } else {
+            let ax = parse_axes(axes)?;
+            for (c, series) in coils.iter().enumerate() {
+                for (i, p) in series.iter().enumerate() {
+                    out[c][i] = p.map(|p| {
+                        DVec3::new(
+                            p[ax[0].0] * ax[0].1,
+                            p[ax[1].0] * ax[1].1,
+                            p[ax[2].0] * ax[2].1,
+                        )
+                    });
+                }
+            }
+        }
+        Ok(EmaRecording {
+            names,
+            times: s.times.clone(),
+            coils: out,
+            has_z: true,
+        })
+    };
+    map().map_err(|e| match e {
         Error::Invalid(m) => whole_err(name, m),
         e => e,
-    })
-}
-
-fn map_sensors_inner(
-    name: &str,
-    s: &Sensors,
-    spec: &str,
-    axes: &str,
-    mm: f64,
-    head_correction: bool,
-) -> Result<EmaRecording> {
-    let mut names = Vec::new();
-    let mut coils: Vec<Vec<Option<DVec3>>> = Vec::new();
-    for (item, coil, sensor) in channel_items(spec, "COIL=SENSOR")? {
-        let sensor = sensor.trim();
-        let si = match sensor.parse::<usize>() {
-            Ok(i) if i >= 1 && i <= s.names.len() => i - 1,
-            Ok(i) => {
-                return Err(Error::Invalid(format!(
-                    "channel map `{item}`: sensor {i} is not in 1..={}",
-                    s.names.len()
-                )))
-            }
-            Err(_) => s
-                .names
-                .iter()
-                .position(|n| n.eq_ignore_ascii_case(sensor))
-                .ok_or_else(|| {
-                    Error::Invalid(format!("channel map `{item}`: no sensor `{sensor}`"))
-                })?,
-        };
-        names.push(coil);
-        coils.push(s.pos[si].iter().map(|p| p.map(|v| v * mm)).collect());
-    }
-    if names.is_empty() {
-        return Err(whole_err(name, "the channel map names no coil"));
-    }
-    let idx = |n: &str| names.iter().position(|m| m == n);
-    let refs = (
-        idx("nose_bridge"),
-        idx("mastoid_left"),
-        idx("mastoid_right"),
-    );
-    let n = s.times.len();
-    let mut out = vec![vec![None; n]; names.len()];
-    if let (true, (Some(b), Some(l), Some(r))) = (head_correction, refs) {
-        for i in 0..n {
-            let (Some(pb), Some(pl), Some(pr)) = (coils[b][i], coils[l][i], coils[r][i]) else {
-                continue;
-            };
-            let left = (pl - pr).normalize_or_zero();
-            let f = pb - (pl + pr) / 2.0;
-            let fwd = (f - left * f.dot(left)).normalize_or_zero();
-            let up = fwd.cross(left);
-            if left == DVec3::ZERO || fwd == DVec3::ZERO {
-                continue;
-            }
-            for (c, series) in coils.iter().enumerate() {
-                out[c][i] = series[i].map(|p| {
-                    let d = p - pb;
-                    DVec3::new(d.dot(fwd), d.dot(up), d.dot(left))
-                });
-            }
-        }
-    } else {
-        let ax = parse_axes(axes)?;
-        for (c, series) in coils.iter().enumerate() {
-            for (i, p) in series.iter().enumerate() {
-                out[c][i] = p.map(|p| {
-                    DVec3::new(
-                        p[ax[0].0] * ax[0].1,
-                        p[ax[1].0] * ax[1].1,
-                        p[ax[2].0] * ax[2].1,
-                    )
-                });
-            }
-        }
-    }
-    Ok(EmaRecording {
-        names,
-        times: s.times.clone(),
-        coils: out,
-        has_z: true,
     })
 }
