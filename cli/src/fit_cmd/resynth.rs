@@ -84,10 +84,10 @@ pub struct ResynthArgs {
     /// pivot, the lip (EMA alone) and tongue motion gains and the tongue's scale.
     #[arg(long)]
     no_placement_search: bool,
-    /// With `--attach data`: refine the tongue coils from their nearest surface only, without
-    /// the multi-start search along the tongue.
+    /// With `--attach data`: start the coil refinement with a multi-start search of the tongue
+    /// coils' sites along the tongue (slower; not yet shown to do better than the default).
     #[arg(long)]
-    no_coil_search: bool,
+    coil_search: bool,
     /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from
     /// the extension and content).
     #[arg(long)]
@@ -327,7 +327,7 @@ fn fit(
             },
             refine_coils: a.refine_coils,
             search_placement: !a.no_placement_search,
-            search_coil_sites: !a.no_coil_search,
+            search_coil_sites: a.coil_search,
         },
         |done, total| {
             let pct = done * 100 / total.max(1);

@@ -74,7 +74,8 @@ pub struct Options {
     /// the motion gains and the tongue's scale ([`search_placement`]).
     pub search_placement: bool,
     /// With [`Attach::Data`]: the first coil refinement is the multi-start search along the
-    /// tongue ([`search_coil_sites`]).
+    /// tongue ([`search_coil_sites`]). Off by default: on the realistic simulator it has not
+    /// yet been shown to recover the sites better than refining from the nearest surface.
     pub search_coil_sites: bool,
 }
 
@@ -88,7 +89,7 @@ impl Default for Options {
             attach: Attach::Landmarks,
             refine_coils: 3,
             search_placement: true,
-            search_coil_sites: true,
+            search_coil_sites: false,
         }
     }
 }
