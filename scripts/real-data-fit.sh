@@ -35,6 +35,9 @@ if r.get("placement_search"):
     p = r["placement_search"]
     print("placement: rotated %+.1f deg, tongue scale %.2f, jaw pivot moved %s mm, lip gain %.1f, tongue gain %.1f"
           % (p["rotation_deg"], p["tongue_scale"], p["jaw_pivot_move_up_forward_mm"], p["lip_gain"], p["tongue_gain"]))
+    for e in p.get("estimates", []):
+        print("  %-18s %7.2f %-3s moved %+.1f prior sd%s" % (e["name"], e["value"], e["unit"], e["moved_sd"],
+              "  <-- at its range's edge" if e["at_range_edge"] else ""))
 print("frames fitted: %d" % s["frames"])
 ok = True
 print("per-coil mean residual (mm; target <= 2.0):")
