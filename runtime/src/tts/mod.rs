@@ -6,6 +6,7 @@
 
 pub mod espeak;
 pub mod ssml;
+mod steady;
 pub mod timing;
 pub mod utterance;
 pub mod words;
