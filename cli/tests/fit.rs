@@ -970,6 +970,27 @@ mod formats {
 /// EMA alone, no [apa] (a rest reference from the pauses), coils attached from the data: the fit
 /// runs, follows the truth, leaves unseen parameters at neutral, and finds the simulator's coil
 /// sites (its coils sit on the landmarks) without being told them.
+/// EMA-only recordings (and their truths) of `utts` spoken by `speaker`, seeds from `seed`.
+fn ema_recordings(
+    speaker: &Speaker,
+    utts: &[talkinghead::fit::corpus::Utterance],
+    seed: u64,
+) -> (Vec<Recording>, Vec<talkinghead::Track>) {
+    let (mut recs, mut truth) = (Vec::new(), Vec::new());
+    for (i, u) in utts.iter().enumerate() {
+        let s = simulate(speaker, u, seed + i as u64).unwrap();
+        recs.push(Recording {
+            name: u.name.clone(),
+            corpus: u.corpus.name().into(),
+            markers: None,
+            ema: Some(s.ema),
+            labels: s.labels,
+        });
+        truth.push(s.truth);
+    }
+    (recs, truth)
+}
+
 #[test]
 fn ema_alone_without_apa_attaches_coils_from_the_data() {
     use talkinghead::fit::report;
@@ -981,18 +1002,7 @@ fn ema_alone_without_apa_attaches_coils_from_the_data() {
         .filter(|u| u.name != "vcv_apa")
         .take(4)
         .collect();
-    let (mut recs, mut truth) = (Vec::new(), Vec::new());
-    for (i, u) in utts.iter().enumerate() {
-        let s = simulate(&speaker, u, 300 + i as u64).unwrap();
-        recs.push(Recording {
-            name: u.name.clone(),
-            corpus: u.corpus.name().into(),
-            markers: None,
-            ema: Some(s.ema),
-            labels: s.labels,
-        });
-        truth.push(s.truth);
-    }
+    let (recs, truth) = ema_recordings(&speaker, &utts, 300);
     let (_, a, b, kind) = choose_reference(&recs, None).unwrap();
     assert_eq!(kind, ReferenceKind::Rest);
     assert!(b > a);
@@ -1074,17 +1084,8 @@ fn realistic_coil_attachments_are_recovered_within_a_few_mm() {
     // search is off to keep the test fast (it is measured in docs/recordings.md).
     let model = Model::default_head();
     let sp = Speaker::realistic(model.clone(), 2).unwrap();
-    let mut recs = Vec::new();
-    for (i, u) in vcv_words().into_iter().take(5).enumerate() {
-        let s = simulate(&sp, &u, 60 + i as u64).unwrap();
-        recs.push(Recording {
-            name: u.name.clone(),
-            corpus: u.corpus.name().into(),
-            markers: None,
-            ema: Some(s.ema),
-            labels: s.labels,
-        });
-    }
+    let utts: Vec<_> = vcv_words().into_iter().take(5).collect();
+    let (recs, _) = ema_recordings(&sp, &utts, 60);
     let sites = sp.coil_rest_sites();
     let errors = |search: bool| -> Vec<(String, f64)> {
         // `search`: the multi-start search along the tongue (else refined from the nearest
