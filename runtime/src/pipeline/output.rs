@@ -52,10 +52,26 @@ pub fn abandon_pending() {
 }
 
 fn remove(p: &Path) {
-    if p.is_dir() {
-        let _ = std::fs::remove_dir_all(p);
-    } else {
+    if !p.is_dir() {
         let _ = std::fs::remove_file(p);
+        return;
+    }
+    // A render thread may still be writing frames into the folder: moved aside first, later
+    // frames (opened by path) fail instead of landing in it, and the removal is retried for
+    // one that was opened before the move.
+    let mut doomed = p.as_os_str().to_owned();
+    doomed.push(format!(".removing-{}", std::process::id()));
+    let doomed = PathBuf::from(doomed);
+    let target = if std::fs::rename(p, &doomed).is_ok() {
+        doomed.as_path()
+    } else {
+        p
+    };
+    for _ in 0..100 {
+        if std::fs::remove_dir_all(target).is_ok() || !target.exists() {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
     }
 }
 
