@@ -9,10 +9,12 @@
 //! the source's end ([`super::ParamSource::end`]: a track of `n` frames at rate `r` from
 //! `start` ends at `start + n / r`, a timeline at its last segment's end) and the audio's end.
 
+use std::sync::mpsc;
 use std::time::Instant;
 
 use crate::error::{Error, Result};
 use crate::model::{Model, Pose};
+use crate::render::readback::RawFrame;
 use crate::render::{FrameSink, Renderer};
 
 /// What a dump did.
@@ -106,16 +108,127 @@ where
         )));
     }
     let start = Instant::now();
+    let stride = renderer.settings().width as usize * 4;
+    let frame_len = renderer.frame_len();
+    // Frames of an earlier use of the renderer are not ours.
+    let mut stale = RawFrame::default();
+    while renderer.in_flight() > 0 {
+        renderer.receive_raw(&mut stale)?;
+    }
+    let twin = twin_for(renderer, model, frames);
+    // Both devices' frames are finished alike (same settings).
+    let post = renderer.post();
+    let (to_sink, queued) = mpsc::sync_channel::<RawFrame>(QUEUED);
+    let (give_back, returned) = mpsc::channel::<RawFrame>();
+    let worker_sink = &mut *sink;
+    let (rendered, wrote) = std::thread::scope(|scope| {
+        // The CPU's last steps (edge smoothing, YUV conversion, writing) on a thread of
+        // their own, in frame order, while this one deforms and the device renders.
+        let writer = scope.spawn(move || -> Result<()> {
+            let mut frame = vec![0u8; frame_len];
+            let mut luma = Vec::new();
+            for raw in queued {
+                post.finish(&raw, &mut frame, stride, &mut luma);
+                worker_sink.write_frame(&frame, stride)?;
+                if give_back.send(raw).is_err() {
+                    break;
+                }
+            }
+            Ok(())
+        });
+        let mut out = Written {
+            to_sink,
+            returned: &returned,
+            made: 0,
+            written: 0,
+            progress: &mut *progress,
+        };
+        let rendered = render_all(renderer, twin, model, frames, fps, &mut params, &mut out);
+        let written = out.written;
+        drop(out);
+        let wrote = writer
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        (rendered.map(|()| written), wrote)
+    });
+    // The writer's error first: the renderer only saw the queue close.
+    wrote?;
+    let mut done = rendered?;
+    for _ in returned.try_iter() {
+        done += 1;
+        progress(done);
+    }
+    sink.finish()?;
+    Ok(DumpStats {
+        frames: done,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Frames waiting for the writer thread.
+const QUEUED: usize = 2;
+/// Frame buffers in the loop: the queue, the writer's and the one being read back.
+const BUFFERS: usize = QUEUED + 2;
+
+/// The render loop's end of the queue to the writer thread.
+struct Written<'a> {
+    to_sink: mpsc::SyncSender<RawFrame>,
+    returned: &'a mpsc::Receiver<RawFrame>,
+    /// Buffers made so far (at most [`BUFFERS`]).
+    made: usize,
+    /// Frames the writer has written (its buffers returned).
+    written: u64,
+    progress: &'a mut dyn FnMut(u64),
+}
+
+impl Written<'_> {
+    /// A buffer to read a frame into: one the writer is done with, else a new one while
+    /// fewer than [`BUFFERS`] exist, else the next the writer returns.
+    fn buffer(&mut self) -> Result<RawFrame> {
+        if let Ok(b) = self.returned.try_recv() {
+            return Ok(self.took(b));
+        }
+        if self.made < BUFFERS {
+            self.made += 1;
+            return Ok(RawFrame::default());
+        }
+        match self.returned.recv() {
+            Ok(b) => Ok(self.took(b)),
+            Err(_) => Err(writer_gone()),
+        }
+    }
+
+    fn took(&mut self, b: RawFrame) -> RawFrame {
+        self.written += 1;
+        (self.progress)(self.written);
+        b
+    }
+
+    fn send(&mut self, raw: RawFrame) -> Result<()> {
+        self.to_sink.send(raw).map_err(|_| writer_gone())
+    }
+}
+
+fn writer_gone() -> Error {
+    Error::Render("the frame writer stopped".into())
+}
+
+/// Deforms, submits and reads back `frames` frames, queueing each for the writer.
+fn render_all<F>(
+    renderer: &mut Renderer,
+    mut twin: Option<Renderer>,
+    model: &Model,
+    frames: u64,
+    fps: f64,
+    params: &mut F,
+    out: &mut Written<'_>,
+) -> Result<()>
+where
+    F: FnMut(f64, &mut [f32]),
+{
     let neutral = model.neutral_values();
     let mut values = neutral.clone();
     let mut pose: Pose = model.rest_pose();
-    let stride = renderer.settings().width as usize * 4;
-    let mut frame = vec![0u8; renderer.frame_len()];
-    // Frames of an earlier use of the renderer are not ours.
-    while renderer.in_flight() > 0 {
-        renderer.receive(&mut frame, stride)?;
-    }
-    let mut twin = twin_for(renderer, model, frames);
     let lanes: u64 = if twin.is_some() { 2 } else { 1 };
     let depth = renderer.settings().frames_in_flight;
     let mut done = 0u64;
@@ -130,30 +243,26 @@ where
         let lane = (i % lanes) as usize;
         while lane_of(renderer, twin.as_mut(), lane).in_flight() >= depth {
             let oldest = (done % lanes) as usize;
-            if !lane_of(renderer, twin.as_mut(), oldest).receive(&mut frame, stride)? {
+            let mut raw = out.buffer()?;
+            if !lane_of(renderer, twin.as_mut(), oldest).receive_raw(&mut raw)? {
                 return Err(Error::Render(format!("frame {done} was never rendered")));
             }
-            sink.write_frame(&frame, stride)?;
+            out.send(raw)?;
             done += 1;
-            progress(done);
         }
         lane_of(renderer, twin.as_mut(), lane).submit(&pose)?;
     }
     // The rest, oldest first: frame `done` is in lane `done % lanes`.
     while done < frames {
         let lane = lane_of(renderer, twin.as_mut(), (done % lanes) as usize);
-        if !lane.receive(&mut frame, stride)? {
+        let mut raw = out.buffer()?;
+        if !lane.receive_raw(&mut raw)? {
             break;
         }
-        sink.write_frame(&frame, stride)?;
+        out.send(raw)?;
         done += 1;
-        progress(done);
     }
-    sink.finish()?;
-    Ok(DumpStats {
-        frames: done,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+    Ok(())
 }
 
 /// Frames from which a dump on a software rasterizer renders on two devices.

@@ -28,7 +28,7 @@ pub mod gpu;
 pub mod image;
 pub mod options;
 mod pipelines;
-mod readback;
+pub(crate) mod readback;
 pub mod renderer;
 pub mod shading;
 pub mod sink;

@@ -118,14 +118,60 @@ impl Readback {
         self.in_flight.push_back(slot);
     }
 
+    /// How frames are finished on the CPU after they are read back (edge smoothing, straight
+    /// alpha): a copy that can run on another thread ([`RawFrame`]s from
+    /// [`Readback::receive_raw`]).
+    pub fn post(&self) -> Post {
+        Post {
+            width: self.width as usize,
+            height: self.height as usize,
+            padded_row: self.padded_row as usize,
+            smooth: self.smooth,
+            straighten: self.straighten,
+        }
+    }
+
     /// Waits for the oldest frame in flight and copies it into `out` (rows `stride` bytes
     /// apart; the caller has checked the size) or drops it. `false` when none was in flight.
     pub fn receive(&mut self, gpu: &Gpu, out: Option<(&mut [u8], usize)>) -> Result<bool> {
-        let Some(&slot) = self.in_flight.front() else {
+        let Some(slot) = self.wait_oldest(gpu)? else {
             return Ok(false);
         };
         let s = &self.slots[slot];
-        let (smooth, luma) = (self.smooth, &mut self.luma);
+        if let Some((out, stride)) = out {
+            let view = mapped(&s.buffer)?;
+            let post = self.post();
+            post.apply(&view, s.keep, out, stride, &mut self.luma);
+        }
+        s.buffer.unmap();
+        Ok(true)
+    }
+
+    /// Waits for the oldest frame in flight and copies the device's bytes as they are (rows
+    /// [`Readback::padded_row`] apart, not yet smoothed) into `raw`, for [`Post::apply`]
+    /// elsewhere. `false` when none was in flight.
+    pub fn receive_raw(&mut self, gpu: &Gpu, raw: &mut RawFrame) -> Result<bool> {
+        let Some(slot) = self.wait_oldest(gpu)? else {
+            return Ok(false);
+        };
+        let s = &self.slots[slot];
+        {
+            let view = mapped(&s.buffer)?;
+            raw.bytes.clear();
+            raw.bytes.extend_from_slice(&view);
+        }
+        raw.keep = s.keep;
+        s.buffer.unmap();
+        Ok(true)
+    }
+
+    /// Waits until the oldest frame in flight is mapped and takes it off the queue: its
+    /// slot, or `None` when none was in flight.
+    fn wait_oldest(&mut self, gpu: &Gpu) -> Result<Option<usize>> {
+        let Some(&slot) = self.in_flight.front() else {
+            return Ok(None);
+        };
+        let s = &self.slots[slot];
         if s.state.load(Ordering::SeqCst) == PENDING {
             gpu.wait(s.submission.clone())?;
         }
@@ -139,33 +185,67 @@ impl Readback {
         self.in_flight.pop_front();
         gpu.check("reading a frame back")?;
         match s.state.load(Ordering::SeqCst) {
-            MAPPED => {}
-            FAILED => return Err(Error::Render("mapping the readback buffer failed".into())),
-            _ => return Err(Error::Render("the device never finished the frame".into())),
+            MAPPED => Ok(Some(slot)),
+            FAILED => Err(Error::Render("mapping the readback buffer failed".into())),
+            _ => Err(Error::Render("the device never finished the frame".into())),
         }
-        if let Some((out, stride)) = out {
-            let row = self.width as usize * 4;
-            let padded = self.padded_row as usize;
-            let view = s
-                .buffer
-                .slice(..)
-                .get_mapped_range()
-                .map_err(|e| Error::Render(format!("reading the frame: {e}")))?;
-            if smooth {
-                let (w, h) = (self.width as usize, self.height as usize);
-                super::edge_aa::smooth_copy(&view, padded, w, h, out, stride, luma, s.keep);
-            } else {
-                for (y, src) in view.chunks_exact(padded).enumerate() {
-                    out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
-                }
-            }
-            if self.straighten {
-                for y in 0..self.height as usize {
-                    super::edge_aa::straighten(&mut out[y * stride..y * stride + row]);
-                }
+    }
+}
+
+fn mapped(buffer: &wgpu::Buffer) -> Result<wgpu::BufferView> {
+    buffer
+        .slice(..)
+        .get_mapped_range()
+        .map_err(|e| Error::Render(format!("reading the frame: {e}")))
+}
+
+/// A frame as the device wrote it (rows padded to [`ROW_ALIGNMENT`]), before [`Post::apply`].
+#[derive(Debug, Default, Clone)]
+pub struct RawFrame {
+    bytes: Vec<u8>,
+    keep: Option<[u32; 4]>,
+}
+
+/// The CPU's last steps on a read-back frame: the copy out of the padded rows, through the
+/// edge smoothing where the frame has one sample, and straight alpha for a transparent one.
+#[derive(Debug, Clone, Copy)]
+pub struct Post {
+    width: usize,
+    height: usize,
+    padded_row: usize,
+    smooth: bool,
+    straighten: bool,
+}
+
+impl Post {
+    /// Finishes `raw` (from [`Readback::receive_raw`]) into `out`, rows `stride` bytes apart
+    /// (`out` holds at least a frame at that stride); `luma` is scratch space, reused.
+    pub fn finish(&self, raw: &RawFrame, out: &mut [u8], stride: usize, luma: &mut Vec<u8>) {
+        self.apply(&raw.bytes, raw.keep, out, stride, luma);
+    }
+
+    fn apply(
+        &self,
+        src: &[u8],
+        keep: Option<[u32; 4]>,
+        out: &mut [u8],
+        stride: usize,
+        luma: &mut Vec<u8>,
+    ) {
+        let row = self.width * 4;
+        let padded = self.padded_row;
+        if self.smooth {
+            let (w, h) = (self.width, self.height);
+            super::edge_aa::smooth_copy(src, padded, w, h, out, stride, luma, keep);
+        } else {
+            for (y, src) in src.chunks_exact(padded).enumerate() {
+                out[y * stride..y * stride + row].copy_from_slice(&src[..row]);
             }
         }
-        s.buffer.unmap();
-        Ok(true)
+        if self.straighten {
+            for y in 0..self.height {
+                super::edge_aa::straighten(&mut out[y * stride..y * stride + row]);
+            }
+        }
     }
 }

@@ -4,7 +4,7 @@
 use super::gpu::Gpu;
 use super::image::Image;
 use super::pipelines::{Pipelines, CUT_DEPTH_FORMAT, DYNAMIC_STRIDE};
-use super::readback::Readback;
+use super::readback::{Post, RawFrame, Readback};
 use super::shading::{self, globals, material_index, MaterialShading};
 use super::texture::{TexPass, Textured};
 use super::view::{Bounds, Camera, CutSide, Framing, View};
@@ -356,6 +356,18 @@ impl Renderer {
     pub fn receive(&mut self, out: &mut [u8], stride: usize) -> Result<bool> {
         check_out(&self.settings, out.len(), stride)?;
         self.readback.receive(&self.gpu, Some((out, stride)))
+    }
+
+    /// Like [`Renderer::receive`], but leaves the CPU's last steps ([`Post::finish`]: edge
+    /// smoothing, straight alpha) to the caller, which may run them on another thread while
+    /// this one goes on rendering: the frames are the same.
+    pub(crate) fn receive_raw(&mut self, raw: &mut RawFrame) -> Result<bool> {
+        self.readback.receive_raw(&self.gpu, raw)
+    }
+
+    /// What turns a [`RawFrame`] of this renderer into the frame [`Renderer::receive`] gives.
+    pub(crate) fn post(&self) -> Post {
+        self.readback.post()
     }
 
     /// What a frame is cleared to: the background colour in linear light, or transparent

@@ -54,8 +54,9 @@ impl VideoFormat {
     }
 }
 
-/// Something that takes a stream of frames.
-pub trait FrameSink {
+/// Something that takes a stream of frames. Sinks are `Send`: the frame driver writes them
+/// on a thread of its own, beside the one that renders.
+pub trait FrameSink: Send {
     /// Takes one frame: RGBA rows of the sink's [`VideoFormat`], `stride` bytes apart.
     fn write_frame(&mut self, rgba: &[u8], stride: usize) -> Result<()>;
     /// Flushes and closes the output (for MP4, waits for ffmpeg). Call once, at the end.
@@ -155,7 +156,7 @@ impl FrameSink for PngSequence {
 /// YUV4MPEG2 (`C420jpeg`, BT.601 limited range, chroma averaged over 2×2 pixels) to a file
 /// or standard output, for piping into ffmpeg or any encoder.
 pub struct Y4mSink {
-    out: Box<dyn Write>,
+    out: Box<dyn Write + Send>,
     name: PathBuf,
     format: VideoFormat,
     written: u64,
@@ -175,7 +176,7 @@ impl std::fmt::Debug for Y4mSink {
 impl Y4mSink {
     /// A sink writing to `path`, or to standard output when `path` is `-`.
     pub fn create(path: &Path, format: VideoFormat) -> Result<Y4mSink> {
-        let (out, name): (Box<dyn Write>, PathBuf) = if path == Path::new("-") {
+        let (out, name): (Box<dyn Write + Send>, PathBuf) = if path == Path::new("-") {
             (
                 Box::new(BufWriter::new(std::io::stdout())),
                 PathBuf::from("<stdout>"),
@@ -188,7 +189,7 @@ impl Y4mSink {
     }
 
     /// A sink writing to `out`; `name` names it in errors.
-    pub fn to_writer(out: Box<dyn Write>, name: PathBuf, format: VideoFormat) -> Y4mSink {
+    pub fn to_writer(out: Box<dyn Write + Send>, name: PathBuf, format: VideoFormat) -> Y4mSink {
         Y4mSink {
             out,
             name,
@@ -290,7 +291,7 @@ impl FrameSink for Y4mSink {
 
 /// Raw RGBA frames, tightly packed, one after another, no header.
 pub struct RawSink {
-    out: Box<dyn Write>,
+    out: Box<dyn Write + Send>,
     name: PathBuf,
     format: VideoFormat,
     written: u64,
