@@ -26,13 +26,16 @@ fn obj_textures_from_the_mtl_split_meshes_by_material_and_copy_seam_vertices() {
     std::fs::write(dir.join("skin.png"), png([200, 150, 120, 255])).unwrap();
     std::fs::write(dir.join("iris.png"), png([40, 90, 200, 255])).unwrap();
     let m = mapping(r#"{"jaw_open":[{"shape":"jawOpen"}]}"#);
-    let (model, report) = import_files(
-        &dir.join("n.obj"),
-        &[dir.join("jawOpen.obj")],
-        &m,
-        &ImportOptions::default(),
-    )
-    .unwrap();
+    // The same files imported again after each change to the textures.
+    let import = || {
+        import_files(
+            &dir.join("n.obj"),
+            &[dir.join("jawOpen.obj")],
+            &m,
+            &ImportOptions::default(),
+        )
+    };
+    let (model, report) = import().unwrap();
     assert_eq!(model.meshes.len(), 2, "{report}");
     let (a, b) = (&model.meshes[0], &model.meshes[1]);
     assert_eq!((a.name.as_str(), b.name.as_str()), ("face", "face.iris"));
@@ -64,13 +67,7 @@ fn obj_textures_from_the_mtl_split_meshes_by_material_and_copy_seam_vertices() {
     );
     // A missing texture is reported, not fatal; a corrupt one is an error naming it.
     std::fs::remove_file(dir.join("iris.png")).unwrap();
-    let (model, report) = import_files(
-        &dir.join("n.obj"),
-        &[dir.join("jawOpen.obj")],
-        &m,
-        &ImportOptions::default(),
-    )
-    .unwrap();
+    let (model, report) = import().unwrap();
     assert_eq!(model.meshes.len(), 1);
     assert!(
         report
@@ -80,14 +77,7 @@ fn obj_textures_from_the_mtl_split_meshes_by_material_and_copy_seam_vertices() {
         "{report}"
     );
     std::fs::write(dir.join("iris.png"), b"\x89PNG\r\n\x1a\nbroken").unwrap();
-    let e = import_files(
-        &dir.join("n.obj"),
-        &[dir.join("jawOpen.obj")],
-        &m,
-        &ImportOptions::default(),
-    )
-    .unwrap_err()
-    .to_string();
+    let e = import().unwrap_err().to_string();
     assert!(
         e.contains("head.mtl") && e.contains("material `iris`") && e.contains("PNG"),
         "{e}"
