@@ -160,21 +160,18 @@ impl Mesh {
                 ));
             }
         }
-        if !self.colors.is_empty() && self.colors.len() != self.positions.len() {
-            return Err(format!(
-                "mesh `{}`: {} colours for {} vertices",
-                self.name,
-                self.colors.len(),
-                self.positions.len()
-            ));
-        }
-        if !self.uvs.is_empty() && self.uvs.len() != self.positions.len() {
-            return Err(format!(
-                "mesh `{}`: {} texture coordinates for {} vertices",
-                self.name,
-                self.uvs.len(),
-                self.positions.len()
-            ));
+        // Optional per-vertex attributes: absent, or one per vertex.
+        for (len, what) in [
+            (self.colors.len(), "colours"),
+            (self.uvs.len(), "texture coordinates"),
+        ] {
+            if len != 0 && len != self.positions.len() {
+                return Err(format!(
+                    "mesh `{}`: {len} {what} for {} vertices",
+                    self.name,
+                    self.positions.len()
+                ));
+            }
         }
         if let Some(i) = self
             .uvs
