@@ -37,13 +37,17 @@ use est::{est_default, parse_est, parse_mocha_ascii};
 pub use est::{MNGU0_MAP, MOCHA_CHANNELS, MOCHA_MAP};
 use pos::parse_pos;
 pub use pos::{AG500_RATE, AG500_SENSORS};
-use sensors::map_sensors;
+use sensors::{map_sensors, Sensors};
 use wave::parse_wave;
 use xrmb::parse_txy;
 pub use xrmb::{XRMB_MAP, XRMB_MISSING, XRMB_PELLETS};
 
 /// The most samples (frames) a file may hold.
 pub const MAX_SAMPLES: usize = 10_000_000;
+
+/// The default coil map of the sensor formats (Carstens POS, NDI Wave): sensor 1 the tongue
+/// tip, 2 its blade, and so on.
+const SENSOR_MAP: &str = "TT=1,TB=2,TD=3,LI=4,UL=5,LL=6,UI=7,BN=8,ML=9,MR=10";
 
 /// The most channels (coils, markers) a file may hold.
 pub const MAX_CHANNELS: usize = 1024;
@@ -234,6 +238,22 @@ pub fn parse_ema(
     };
     // `default`: the map is the format's own (absent channels skipped), not the user's.
     let default_map = options.channels.trim().is_empty();
+    // Sensor formats: `spec` on `s`, with the user's axes or the format's `axes`.
+    let sensors = |s: &Sensors, spec: &str, axes: &str| {
+        let axes = if options.axes.is_empty() {
+            axes
+        } else {
+            &options.axes
+        };
+        map_sensors(
+            name,
+            s,
+            spec,
+            axes,
+            options.mm_per_unit.unwrap_or(1.0),
+            !options.no_head_correction,
+        )
+    };
     let rec = match format {
         EmaFormat::Tsv => {
             let t = crate::phoneme::read::decode_text(name, bytes)?;
@@ -278,24 +298,11 @@ pub fn parse_ema(
         }
         EmaFormat::CarstensPos => {
             let s = parse_pos(name, bytes)?;
-            let default = "TT=1,TB=2,TD=3,LI=4,UL=5,LL=6,UI=7,BN=8,ML=9,MR=10";
-            map_sensors(
-                name,
-                &s,
-                &map(default),
-                if options.axes.is_empty() {
-                    "x,z,-y"
-                } else {
-                    &options.axes
-                },
-                options.mm_per_unit.unwrap_or(1.0),
-                !options.no_head_correction,
-            )?
+            sensors(&s, &map(SENSOR_MAP), "x,z,-y")?
         }
         EmaFormat::NdiWave => {
             let s = parse_wave(name, text()?)?;
-            let default = "TT=1,TB=2,TD=3,LI=4,UL=5,LL=6,UI=7,BN=8,ML=9,MR=10";
-            let spec = map(default);
+            let spec = map(SENSOR_MAP);
             // The default map names sensors the file may lack: keep those it has.
             let spec = if options.channels.trim().is_empty() {
                 spec.split(',')
@@ -308,18 +315,7 @@ pub fn parse_ema(
             } else {
                 spec
             };
-            map_sensors(
-                name,
-                &s,
-                &spec,
-                if options.axes.is_empty() {
-                    "-y,z,x"
-                } else {
-                    &options.axes
-                },
-                options.mm_per_unit.unwrap_or(1.0),
-                !options.no_head_correction,
-            )?
+            sensors(&s, &spec, "-y,z,x")?
         }
     };
     if rec.times.len() < 2 {
