@@ -50,35 +50,29 @@ fn lid_radius(dx: f32) -> f32 {
 /// The fissure's upper edge height above the eye centre at `dx` (mm, positive towards the
 /// outer corner), from [`fissure`]: the largest dy with fissure(dx, dy) ≤ 0.
 fn upper_edge(dx: f32) -> f32 {
-    let mut lo = -6.0f32;
-    let mut hi = 8.0f32;
     if fissure(dx, 0.0) > 0.0 && fissure(dx, -0.5) > 0.0 {
         return -0.5 + 0.08 * dx;
     }
-    for _ in 0..40 {
-        let mid = 0.5 * (lo + hi);
-        if fissure(dx, mid) <= 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    lo
+    bisect(-6.0, 8.0, |dy| fissure(dx, dy) <= 0.0).0
 }
 
 /// The fissure's lower edge at `dx`.
 fn lower_edge(dx: f32) -> f32 {
-    let mut lo = -8.0f32;
-    let mut hi = upper_edge(dx);
+    bisect(-8.0, upper_edge(dx), |dy| fissure(dx, dy) > 0.0).1
+}
+
+/// Forty bisection steps on `[lo, hi]` where `below(lo)` holds and `below(hi)` does not:
+/// the final bracket `(lo, hi)`.
+fn bisect(mut lo: f32, mut hi: f32, below: impl Fn(f32) -> bool) -> (f32, f32) {
     for _ in 0..40 {
         let mid = 0.5 * (lo + hi);
-        if fissure(dx, mid) <= 0.0 {
-            hi = mid;
-        } else {
+        if below(mid) {
             lo = mid;
+        } else {
+            hi = mid;
         }
     }
-    hi
+    (lo, hi)
 }
 
 /// Angle of a point (dy, radius ρ of its circle about the eye's x axis) on that circle,
