@@ -1125,3 +1125,46 @@ fn realistic_coil_attachments_are_recovered_within_a_few_mm() {
         );
     }
 }
+
+#[test]
+fn realistic_face_markers_all_move_with_the_articulation_but_the_head_reference() {
+    use talkinghead::fit::simulate::HEAD_REFERENCE;
+    // Noise and head motion off: what is left is each marker's articulatory motion (the lab
+    // placement is a fixed rigid transform, so the spread is the head frame's).
+    let model = Model::default_head();
+    for seed in 1..3 {
+        let mut sp = Speaker::realistic(model.clone(), seed).unwrap();
+        let noise = sp.marker_noise;
+        sp.marker_noise = 0.0;
+        sp.head_motion = 0.0;
+        let mut pts: Vec<Vec<DVec3>> = vec![Vec::new(); sp.face.len()];
+        for (k, u) in vcv_words().into_iter().take(3).enumerate() {
+            let s = simulate(&sp, &u, seed * 10 + k as u64).unwrap();
+            for row in &s.markers.frames {
+                for (m, p) in row[3..].iter().enumerate() {
+                    if let Some(p) = p {
+                        pts[m].push(*p);
+                    }
+                }
+            }
+        }
+        for ((name, _), p) in sp.face.iter().zip(&pts) {
+            let mean = p.iter().sum::<DVec3>() / p.len() as f64;
+            let sd = (p.iter().map(|q| (*q - mean).length_squared()).sum::<f64>() / p.len() as f64)
+                .sqrt();
+            eprintln!("seed {seed}: {name} {sd:.2} mm");
+            if HEAD_REFERENCE.contains(&name.as_str()) {
+                assert!(
+                    sd < 1e-6,
+                    "seed {seed}: reference {name} moves ({sd:.4} mm)"
+                );
+            } else {
+                // Above the marker noise's RMS (0.5 mm in 3D, 0.29 mm per coordinate).
+                assert!(
+                    sd > noise,
+                    "seed {seed}: {name} moves {sd:.2} mm, not above the noise ({noise} mm)"
+                );
+            }
+        }
+    }
+}

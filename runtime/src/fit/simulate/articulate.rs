@@ -4,7 +4,9 @@
 
 use glam::DVec3;
 
-use super::{HeadMotion, Simulated, Speaker, EMA_RATE, MARKER_RATE, MOUNT, TARGET_SPREAD};
+use super::{
+    face_point, HeadMotion, Simulated, Speaker, EMA_RATE, MARKER_RATE, MOUNT, TARGET_SPREAD,
+};
 use crate::coart::{Evaluator, Mapping};
 use crate::error::Result;
 use crate::fit::innerlip::Rng;
@@ -163,12 +165,21 @@ impl<F: FnMut(f64, &mut Vec<f32>)> Motion<'_, F> {
                     self.head.apply(t, *p) + noise(rng, speaker.marker_noise),
                 ));
             }
-            for (mi, (_, at)) in speaker.face.iter().enumerate() {
-                let v = model.position(&self.pose, *at).as_dvec3();
-                let n = self.pose.normals[at.mesh][at.vertex as usize].as_dvec3();
-                let p = self
-                    .head
-                    .apply(t, speaker.place(self.at_rest(at, 2.0), v + n * 2.0));
+            let rest: Vec<DVec3> = speaker
+                .face
+                .iter()
+                .map(|(_, at)| self.at_rest(at, 2.0))
+                .collect();
+            let mut moved: Vec<DVec3> = speaker
+                .face
+                .iter()
+                .map(|(_, at)| face_point(model, &self.pose, *at))
+                .collect();
+            if let Some(skin) = &speaker.skin {
+                skin.apply(&rest, &mut moved);
+            }
+            for (mi, (r, v)) in rest.iter().zip(&moved).enumerate() {
+                let p = self.head.apply(t, speaker.place(*r, *v));
                 let gap = gaps.iter().any(|&(m, a, b)| m == mi + 3 && i >= a && i < b);
                 row.push((!gap).then(|| p + noise(rng, speaker.marker_noise)));
             }

@@ -6,11 +6,16 @@
 //! smooth random variation of every parameter, under the mapping's constraints), with smooth
 //! head motion, 28 markers (3 on a head mount) at 60 Hz and 6 EMA coils at 200 Hz, noise (RMS
 //! position error 0.5 mm for the markers in 3D, 0.3 mm for the coils in the midsagittal plane:
-//! how measurement systems state their accuracy) and gaps.
+//! how measurement systems state their accuracy) and gaps. The realistic speaker
+//! ([`Speaker::realistic`]) also stretches its skin ([`SkinStretch`]): every face marker but the
+//! head reference ([`HEAD_REFERENCE`]) moves with the articulation.
 
 use glam::{DMat3, DVec3};
 
 mod articulate;
+mod skin;
+
+pub use skin::{SkinStretch, HEAD_REFERENCE};
 
 use super::corpus::{Corpus, Utterance};
 use super::innerlip::Rng;
@@ -115,6 +120,9 @@ pub struct Speaker {
     /// How the realistic speaker differs from the model (for the record): tongue scale, jaw
     /// pivot move (up, forward, mm), and each coil's offset from its conventional site (mm).
     pub realism: Option<Realism>,
+    /// The realistic speaker's skin stretch ([`SkinStretch`]): the face markers off the lips
+    /// and chin move with the articulation; `None`: only as the model's skin rig moves them.
+    pub skin: Option<SkinStretch>,
 }
 
 /// Least distance (front to back, mm) between neighbouring tongue coils of a realistic speaker
@@ -137,6 +145,12 @@ pub struct Realism {
     pub jaw_pivot_move: (f64, f64),
     /// Per coil: its distance from its conventional site (midsagittal), mm.
     pub coil_offsets: Vec<(String, f64)>,
+}
+
+/// Where a face marker sits on the model in `pose`: 2 mm out along its vertex's normal (the
+/// marker's radius on the skin), model frame, mm.
+pub(crate) fn face_point(model: &Model, pose: &crate::model::Pose, at: VertexRef) -> DVec3 {
+    model.position(pose, at).as_dvec3() + pose.normals[at.mesh][at.vertex as usize].as_dvec3() * 2.0
 }
 
 fn skin_vertex(model: &Model, skin: usize, region: Option<&[u32]>, x: f32, y: f32) -> u32 {
@@ -240,6 +254,7 @@ impl Speaker {
             head_motion: 1.0,
             coil_sites: Vec::new(),
             realism: None,
+            skin: None,
         })
     }
 
@@ -341,6 +356,17 @@ impl Speaker {
             sites.push(vm);
         }
         sp.coil_sites = sites;
+        // The skin: every face marker but the head reference moves with the articulation.
+        let names: Vec<String> = sp.face.iter().map(|(n, _)| n.clone()).collect();
+        let face_rest: Vec<DVec3> = sp
+            .face
+            .iter()
+            .map(|(_, at)| face_point(&sp.model, &rest, *at))
+            .collect();
+        let amplitude = u(0.8, 1.2);
+        sp.skin = Some(SkinStretch::new(&names, &face_rest, amplitude, |_| {
+            u(0.8, 1.25)
+        }));
         sp.realism = Some(Realism {
             tongue_scale,
             jaw_pivot_move: pivot,
