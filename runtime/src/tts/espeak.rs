@@ -338,7 +338,13 @@ impl Espeak {
             "talkinghead-espeak-voice-{}-{n}",
             std::process::id()
         ));
-        if std::fs::write(&path, text).is_err() {
+        // create_new: never follows a link or reuses a file someone else put at that name.
+        let written = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .and_then(|mut f| std::io::Write::write_all(&mut f, text.as_bytes()));
+        if written.is_err() {
             return;
         }
         if let Ok(c) = CString::new(path.to_string_lossy().into_owned()) {
