@@ -34,24 +34,33 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// `talkinghead say TEXT --voice sv` at 640×480 with `samples` per pixel and `fps`, to `out`,
+/// its standard error discarded.
+fn say_command(exe: &str, samples: u32, fps: u32, out: &std::path::Path) -> Command {
+    let mut c = Command::new(exe);
+    c.args([
+        "say",
+        TEXT,
+        "--voice",
+        "sv",
+        "--size",
+        "640x480",
+        "--samples",
+    ])
+    .arg(samples.to_string())
+    .arg("--fps")
+    .arg(fps.to_string())
+    .arg("--out")
+    .arg(out)
+    .stderr(std::process::Stdio::null());
+    c
+}
+
 /// Wall seconds of one `say` at 640×480, 1 sample, 60 fps, to Y4M, with `extra` arguments.
 fn say_wall(exe: &str, out: &std::path::Path, extra: &[&str]) -> f64 {
     let t0 = Instant::now();
-    let st = Command::new(exe)
-        .args([
-            "say",
-            TEXT,
-            "--voice",
-            "sv",
-            "--size",
-            "640x480",
-            "--samples",
-            "1",
-        ])
-        .args(["--fps", "60", "--out"])
-        .arg(out)
+    let st = say_command(exe, 1, 60, out)
         .args(extra)
-        .stderr(std::process::Stdio::null())
         .status()
         .expect("run talkinghead");
     assert!(st.success(), "talkinghead say failed");
@@ -149,22 +158,7 @@ fn main() {
             for _ in 0..RUNS {
                 let cpu0 = children_cpu_seconds();
                 let t0 = Instant::now();
-                let st = Command::new(exe)
-                    .args([
-                        "say",
-                        TEXT,
-                        "--voice",
-                        "sv",
-                        "--size",
-                        "640x480",
-                        "--samples",
-                    ])
-                    .arg(msaa.to_string())
-                    .arg("--fps")
-                    .arg(fps.to_string())
-                    .arg("--out")
-                    .arg(&out)
-                    .stderr(std::process::Stdio::null())
+                let st = say_command(exe, msaa, fps, &out)
                     .status()
                     .expect("run talkinghead");
                 walls.push(t0.elapsed().as_secs_f64());
