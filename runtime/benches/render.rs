@@ -234,27 +234,14 @@ fn landmark_box(
     ]
 }
 
-/// The box of the lips (mouth corners and outer lip midpoints, padded by 12 pixels).
-fn lip_box(model: &Model, pose: &Pose, r: &Renderer) -> [u32; 4] {
-    let marks = [
-        "mouth_corner_left",
-        "mouth_corner_right",
-        "upper_lip_outer_mid",
-        "lower_lip_outer_mid",
-    ];
-    landmark_box(model, pose, r, &marks, 12.0)
-}
-
-/// The mouth opening, where the teeth show: the corners and inner lip midpoints, padded by
-/// 2 pixels.
-fn opening_box(model: &Model, pose: &Pose, r: &Renderer) -> [u32; 4] {
-    let marks = [
-        "mouth_corner_left",
-        "mouth_corner_right",
-        "upper_lip_inner_mid",
-        "lower_lip_inner_mid",
-    ];
-    landmark_box(model, pose, r, &marks, 2.0)
+/// The box of the mouth corners and the lip midpoints of one `side` (`"outer"`: the lips,
+/// padded by 12 pixels; `"inner"`: the opening where the teeth show, padded by 2).
+fn mouth_box(model: &Model, pose: &Pose, r: &Renderer, side: &str) -> [u32; 4] {
+    let upper = format!("upper_lip_{side}_mid");
+    let lower = format!("lower_lip_{side}_mid");
+    let marks = ["mouth_corner_left", "mouth_corner_right", &upper, &lower];
+    let pad = if side == "outer" { 12.0 } else { 2.0 };
+    landmark_box(model, pose, r, &marks, pad)
 }
 
 /// The pixels on the head's outline: where a `SS × SS` block of the supersampled frame
@@ -406,11 +393,11 @@ fn quality(gpu: &Gpu, model: &Model) {
     for (shape, set) in shapes {
         let pose = posed(model, set);
         let reference = downsample(&frame(&mut big, &pose));
-        let lips = lip_box(model, &pose, &renderers[0]);
+        let lips = mouth_box(model, &pose, &renderers[0], "outer");
         let regions = [
             pixels_of([0, 0, W, H]),
             pixels_of(lips),
-            pixels_of(opening_box(model, &pose, &renderers[0])),
+            pixels_of(mouth_box(model, &pose, &renderers[0], "inner")),
             silhouette(&frame(&mut outline, &pose)),
         ];
         if shape == "open" {

@@ -12,6 +12,20 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![warn(missing_docs)]
 
+/// `Debug` for a struct some of whose fields have none (or are too large to print): the
+/// struct's name and the fields listed.
+macro_rules! debug_fields {
+    ($ty:ident { $($field:ident),+ $(,)? }) => {
+        impl std::fmt::Debug for $ty {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.debug_struct(stringify!($ty))
+                    $(.field(stringify!($field), &self.$field))+
+                    .finish()
+            }
+        }
+    };
+}
+
 pub mod analysis;
 pub mod audio;
 pub mod behaviour;

@@ -43,15 +43,11 @@ pub struct Playback {
     device_rate: u32,
 }
 
-impl std::fmt::Debug for Playback {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Playback")
-            .field("device", &self.device)
-            .field("device_rate", &self.device_rate)
-            .field("source_rate", &self.source_rate)
-            .finish()
-    }
-}
+debug_fields!(Playback {
+    device,
+    device_rate,
+    source_rate
+});
 
 impl Playback {
     /// Opens the default output device for mono audio at `source_rate` Hz, with the clock

@@ -138,15 +138,11 @@ mod tests {
     #[test]
     fn event_files_change_mood_and_gaze_and_bad_ones_say_where() {
         let model = Model::default_head();
-        let mut b = Behaviour::new(
-            &model,
-            Settings {
-                blink: false,
-                head_motion: false,
-                brows: false,
-                ..Settings::default()
-            },
-        );
+        let gaze_only = Settings {
+            gaze: true,
+            ..Settings::NONE
+        };
+        let mut b = Behaviour::new(&model, gaze_only);
         let text = r#"{"format":"talkinghead-events","version":1,"events":[
             {"t":0.5,"mood":"happy","intensity":0.5,"fade":0.0},
             {"t":1.0,"gaze":[600,0,600]}]}"#;

@@ -26,7 +26,7 @@ pub mod stats;
 pub use cues::{Cue, CueKind, Cues};
 pub use events::read_events;
 pub use gaze::GazeTarget;
-pub use mood::{Mood, Moods, PRESETS};
+pub use mood::{Mood, MoodTarget, Moods, PRESETS};
 
 use crate::error::{Error, Result};
 use crate::model::Model;
@@ -158,7 +158,10 @@ impl Behaviour {
         t: f64,
         fade: f64,
     ) -> Result<Vec<String>> {
-        self.moods.set(model, mood, intensity, t, fade)
+        let target = mood.target(model, intensity)?;
+        let missing = target.missing.clone();
+        self.moods.set(target, t, fade)?;
+        Ok(missing)
     }
 
     /// The eyes go to `target` from `t` seconds (changes in time order).

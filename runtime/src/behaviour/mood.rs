@@ -151,60 +151,85 @@ pub struct Moods {
     pub(super) touched: Vec<usize>,
 }
 
-impl Moods {
-    /// Sets `mood` at `intensity` (in [0, 1]) from `t` seconds over `fade` seconds, on
-    /// `model`. Returns the parameters the model lacks (skipped). Changes come in time order.
-    pub fn set(
-        &mut self,
-        model: &Model,
-        mood: &Mood,
-        intensity: f32,
-        t: f64,
-        fade: f64,
-    ) -> Result<Vec<String>> {
+/// A mood made dense over a model's parameters (see [`Mood::target`]).
+#[derive(Debug, Clone)]
+pub struct MoodTarget {
+    /// The mood's name, for messages.
+    name: String,
+    /// Values over the model's parameters, times the intensity (0 where the mood is silent).
+    values: Vec<f32>,
+    /// The indices of the expression parameters the mood sets.
+    touched: Vec<usize>,
+    /// The mood's parameters the model lacks (skipped).
+    pub missing: Vec<String>,
+}
+
+impl Mood {
+    /// This mood at `intensity` (in [0, 1]) over `model`'s parameters. Parameters the model
+    /// lacks are skipped (listed in [`MoodTarget::missing`]); one that is not an expression
+    /// parameter is an error (moods leave the articulation to the speech).
+    pub fn target(&self, model: &Model, intensity: f32) -> Result<MoodTarget> {
         if !(0.0..=1.0).contains(&intensity) {
             return Err(Error::Invalid(format!(
                 "mood `{}` intensity {intensity} must lie in [0, 1]",
-                mood.name
+                self.name
             )));
         }
+        let mut values = vec![0.0f32; model.parameters.len()];
+        let mut touched = Vec::new();
+        let mut missing = Vec::new();
+        for (name, v) in &self.params {
+            match model.parameters.iter().position(|p| &p.name == name) {
+                Some(i) if model.parameters[i].group == ParamGroup::Expression => {
+                    values[i] = v * intensity;
+                    touched.push(i);
+                }
+                Some(_) => {
+                    return Err(Error::Invalid(format!(
+                        "mood `{}`: `{name}` is not an expression parameter (moods leave the \
+                         articulation to the speech)",
+                        self.name
+                    )))
+                }
+                None => missing.push(name.clone()),
+            }
+        }
+        Ok(MoodTarget {
+            name: self.name.clone(),
+            values,
+            touched,
+            missing,
+        })
+    }
+}
+
+impl Moods {
+    /// Crossfades to `target` from `t` seconds over `fade` seconds. Changes come in time
+    /// order.
+    pub fn set(&mut self, target: MoodTarget, t: f64, fade: f64) -> Result<()> {
         if !(t.is_finite() && fade.is_finite() && fade >= 0.0) {
             return Err(Error::Invalid(format!(
                 "mood `{}` at {t} s with fade {fade} s: the time must be finite and the fade >= 0",
-                mood.name
+                target.name
             )));
         }
         if let Some(last) = self.changes.last() {
             if t < last.t {
                 return Err(Error::Invalid(format!(
                     "mood `{}` at {t} s is before the previous change at {} s",
-                    mood.name, last.t
+                    target.name, last.t
                 )));
             }
         }
-        let n = model.parameters.len();
+        let n = target.values.len();
         self.current.resize(n, 0.0);
-        let mut target = vec![0.0f32; n];
-        let mut missing = Vec::new();
-        for (name, v) in &mood.params {
-            match model.parameters.iter().position(|p| &p.name == name) {
-                Some(i) if model.parameters[i].group == ParamGroup::Expression => {
-                    target[i] = v * intensity;
-                    if !self.touched.contains(&i) {
-                        self.touched.push(i);
-                    }
-                }
-                Some(_) => {
-                    return Err(Error::Invalid(format!(
-                        "mood `{}`: `{name}` is not an expression parameter (moods leave the \
-                         articulation to the speech)",
-                        mood.name
-                    )))
-                }
-                None => missing.push(name.clone()),
+        for i in target.touched {
+            if !self.touched.contains(&i) {
+                self.touched.push(i);
             }
         }
         let delta = target
+            .values
             .iter()
             .zip(&self.current)
             .map(|(a, b)| a - b)
@@ -219,8 +244,8 @@ impl Moods {
             }
         }
         self.changes.push(Change { t, fade, delta });
-        self.current = target;
-        Ok(missing)
+        self.current = target.values;
+        Ok(())
     }
 
     /// Adds the moods' values at `t` to `out`.

@@ -234,14 +234,12 @@ fn gaze_targets_parse_and_point_the_eyes() {
         assert!(GazeTarget::parse(bad).is_err(), "{bad}");
     }
     let model = Model::default_head();
-    let mut b = Behaviour::new(
-        &model,
-        Settings {
-            blink: false,
-            head_motion: false,
-            ..Settings::default()
-        },
-    );
+    let gaze_and_brows = Settings {
+        gaze: true,
+        brows: true,
+        ..Settings::NONE
+    };
+    let mut b = Behaviour::new(&model, gaze_and_brows);
     // To the subject's left at 45°: eye_yaw about 45/30, clamped to 1.
     b.set_gaze(GazeTarget::Point([300.0, 0.0, 300.0]), 1.0)
         .unwrap();
@@ -308,10 +306,7 @@ fn every_mood_keeps_the_closures_and_its_expression() {
             &model,
             Settings {
                 seed: 1,
-                blink: false,
-                gaze: false,
-                head_motion: false,
-                brows: false,
+                ..Settings::NONE
             },
         );
         let mood = Mood::preset(name).unwrap();

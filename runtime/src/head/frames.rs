@@ -145,7 +145,7 @@ impl Head {
     }
 
     /// Renders the source from 0 at `fps` into `out` (any output of
-    /// [`crate::render::sink::open_staged_sink`], written under a temporary name and
+    /// [`crate::render::sink::open_staged_sink_with_alpha`], written under a temporary name and
     /// renamed into place when complete), with a renderer of its own made from `settings`
     /// (an attached one is kept and not used). The frames are [`Head::frame_count`]'s: over
     /// `duration`, else to the later of [`Head::end`] and the WAV's end; `audio` is muxed into

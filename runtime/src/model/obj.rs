@@ -54,8 +54,13 @@ pub fn parse_obj(text: &str, name: &str) -> Result<ObjMesh> {
         let mut it = line.split_whitespace();
         let Some(tag) = it.next() else { continue };
         match tag {
-            "v" => out.positions.push(parse_vertex(&mut it, name, ln)?),
-            "vt" => out.tex_coords.push(parse_tex_coord(&mut it, name, ln)?),
+            "v" => out
+                .positions
+                .push(Vec3::from(parse_floats(&mut it, name, ln, "vertex")?)),
+            "vt" => {
+                let vt = parse_floats(&mut it, name, ln, "texture coordinate")?;
+                out.tex_coords.push(vt);
+            }
             "usemtl" => {
                 let m = it.collect::<Vec<_>>().join(" ");
                 face.material = index_of(&mut out.materials, m);
@@ -93,42 +98,20 @@ fn index_of(names: &mut Vec<String>, name: String) -> u32 {
     }
 }
 
-/// The three coordinates of a `v` line.
-fn parse_vertex<'a>(it: &mut impl Iterator<Item = &'a str>, name: &str, ln: usize) -> Result<Vec3> {
-    let mut c = [0f32; 3];
-    for (k, slot) in c.iter_mut().enumerate() {
-        let tok = it.next().ok_or_else(|| {
-            Error::parse(
-                name,
-                format!("line {ln}: vertex has {k} coordinates, expected 3"),
-            )
-        })?;
-        let v: f32 = tok
-            .parse()
-            .map_err(|_| Error::parse(name, format!("line {ln}: `{tok}` is not a number")))?;
-        if !v.is_finite() {
-            return Err(Error::parse(
-                name,
-                format!("line {ln}: non-finite coordinate `{tok}`"),
-            ));
-        }
-        *slot = v;
-    }
-    Ok(Vec3::from(c))
-}
-
-/// The two values of a `vt` line.
-fn parse_tex_coord<'a>(
+/// The first `N` numbers of a line after its keyword (`v`: 3 coordinates, `vt`: 2); `what`
+/// names the line's kind in errors.
+fn parse_floats<'a, const N: usize>(
     it: &mut impl Iterator<Item = &'a str>,
     name: &str,
     ln: usize,
-) -> Result<[f32; 2]> {
-    let mut c = [0f32; 2];
+    what: &str,
+) -> Result<[f32; N]> {
+    let mut c = [0f32; N];
     for (k, slot) in c.iter_mut().enumerate() {
         let tok = it.next().ok_or_else(|| {
             Error::parse(
                 name,
-                format!("line {ln}: texture coordinate has {k} values, expected 2"),
+                format!("line {ln}: {what} has {k} values, expected {N}"),
             )
         })?;
         *slot = tok

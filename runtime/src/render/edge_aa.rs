@@ -98,7 +98,21 @@ pub fn smooth_copy(
     luma: &mut Vec<u8>,
     keep: Option<[u32; 4]>,
 ) -> usize {
-    copy_and_luma(src, src_stride, width, height, out, out_stride, luma);
+    // Copy the frame into `out` and fill `luma` (`width × height`, then `width` bytes of
+    // flags) with its luma.
+    let row = width * 4;
+    luma.clear();
+    luma.resize(width * height + width, 0);
+    for y in 0..height {
+        let s = &src[y * src_stride..y * src_stride + row];
+        out[y * out_stride..y * out_stride + row].copy_from_slice(s);
+        for (l, p) in luma[y * width..(y + 1) * width]
+            .iter_mut()
+            .zip(s.chunks_exact(4))
+        {
+            *l = luma_of(p);
+        }
+    }
     if width < 3 || height < 3 {
         return 0;
     }
@@ -148,33 +162,6 @@ pub fn smooth_copy(
         }
     }
     changed
-}
-
-/// Copies the frame into `out` and fills `luma` (`width × height`, then `width` bytes of
-/// flags) with its luma.
-#[inline(always)]
-fn copy_and_luma(
-    src: &[u8],
-    src_stride: usize,
-    width: usize,
-    height: usize,
-    out: &mut [u8],
-    out_stride: usize,
-    luma: &mut Vec<u8>,
-) {
-    let row = width * 4;
-    luma.clear();
-    luma.resize(width * height + width, 0);
-    for y in 0..height {
-        let s = &src[y * src_stride..y * src_stride + row];
-        out[y * out_stride..y * out_stride + row].copy_from_slice(s);
-        for (l, p) in luma[y * width..(y + 1) * width]
-            .iter_mut()
-            .zip(s.chunks_exact(4))
-        {
-            *l = luma_of(p);
-        }
-    }
 }
 
 /// The contrast test for the inner pixels of row `y` (starting at `base` in `luma`) into `fl`,

@@ -58,6 +58,20 @@ impl MaterialShading {
             translucent: true,
             xray_brightness: 1.0,
         };
+        // The opaque inner parts (teeth, tongue, eyes): no rim light or subsurface tint, a
+        // solid section; `Other` is this base with full ambient.
+        let solid = MaterialShading {
+            wrap: 0.3,
+            specular: 0.1,
+            shininess: 20.0,
+            rim: 0.0,
+            subsurface: 0.0,
+            ambient: 0.9,
+            cut_color: [0.5, 0.5, 0.5],
+            cut: CutStyle::Solid,
+            translucent: false,
+            xray_brightness: 1.0,
+        };
         match material {
             Material::Skin => skin,
             Material::Lips => MaterialShading {
@@ -70,13 +84,9 @@ impl MaterialShading {
                 wrap: 0.25,
                 specular: 0.35,
                 shininess: 60.0,
-                rim: 0.0,
-                subsurface: 0.0,
-                ambient: 0.9,
                 cut_color: [0.95, 0.93, 0.86],
-                cut: CutStyle::Solid,
-                translucent: false,
                 xray_brightness: 1.1,
+                ..solid
             },
             Material::Gums => MaterialShading {
                 specular: 0.25,
@@ -94,23 +104,16 @@ impl MaterialShading {
                 shininess: 36.0,
                 rim: 0.04,
                 subsurface: 0.35,
-                ambient: 0.9,
                 cut_color: [0.55, 0.07, 0.10],
-                cut: CutStyle::Solid,
-                translucent: false,
                 xray_brightness: 1.25,
+                ..solid
             },
             Material::Eye => MaterialShading {
                 wrap: 0.2,
                 specular: 0.6,
                 shininess: 120.0,
-                rim: 0.0,
-                subsurface: 0.0,
-                ambient: 0.9,
                 cut_color: [0.9, 0.9, 0.88],
-                cut: CutStyle::Solid,
-                translucent: false,
-                xray_brightness: 1.0,
+                ..solid
             },
             Material::Cavity => MaterialShading {
                 wrap: 0.5,
@@ -125,16 +128,8 @@ impl MaterialShading {
                 xray_brightness: 0.45,
             },
             Material::Other => MaterialShading {
-                wrap: 0.3,
-                specular: 0.1,
-                shininess: 20.0,
-                rim: 0.0,
-                subsurface: 0.0,
                 ambient: 1.0,
-                cut_color: [0.5, 0.5, 0.5],
-                cut: CutStyle::Solid,
-                translucent: false,
-                xray_brightness: 1.0,
+                ..solid
             },
         }
     }

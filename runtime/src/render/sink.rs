@@ -164,15 +164,11 @@ pub struct Y4mSink {
     planes: Vec<u8>,
 }
 
-impl std::fmt::Debug for Y4mSink {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Y4mSink")
-            .field("name", &self.name)
-            .field("format", &self.format)
-            .field("written", &self.written)
-            .finish()
-    }
-}
+debug_fields!(Y4mSink {
+    name,
+    format,
+    written
+});
 
 impl Y4mSink {
     /// A sink writing to `path`, or to standard output when `path` is `-`.
@@ -247,11 +243,7 @@ pub struct RawSink {
     written: u64,
 }
 
-impl std::fmt::Debug for RawSink {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RawSink").field("name", &self.name).finish()
-    }
-}
+debug_fields!(RawSink { name });
 
 impl RawSink {
     /// A sink writing to `path`.
@@ -372,18 +364,11 @@ fn sink_at(
 /// muxed in where the container takes audio); `.rgba`/`.raw` raw frames; `.png` one still; an
 /// existing folder or a name without an extension a PNG sequence; any other extension is
 /// refused with the list of supported outputs.
-pub fn open_staged_sink(
-    out: &Path,
-    format: VideoFormat,
-    audio: Option<&Path>,
-) -> Result<(Box<dyn FrameSink>, Option<Staged>)> {
-    open_staged_sink_with_alpha(out, format, audio, false)
-}
-
-/// [`open_staged_sink`] for frames whose alpha matters (a transparent background,
-/// [`RenderSettings::transparent`](super::RenderSettings::transparent)) when `alpha`: the
-/// output must keep it (WebM as VP9 `yuva420p`, PNG, raw RGBA); any other is an error that
-/// names `--background` and the outputs that keep alpha.
+///
+/// When `alpha` (frames with a transparent background,
+/// [`RenderSettings::transparent`](super::RenderSettings::transparent)) the output must keep
+/// it (WebM as VP9 `yuva420p`, PNG, raw RGBA); any other is an error that names
+/// `--background` and the outputs that keep alpha.
 pub fn open_staged_sink_with_alpha(
     out: &Path,
     format: VideoFormat,
@@ -435,7 +420,7 @@ impl FrameSink for Committing {
     }
 }
 
-/// Opens the sink an output name asks for (the names of [`open_staged_sink`]); the output
+/// Opens the sink an output name asks for (the names of [`open_staged_sink_with_alpha`]); the output
 /// appears under its name only when [`FrameSink::finish`] succeeds (a failed or dropped sink
 /// leaves the previous file as it was).
 pub fn open_sink(

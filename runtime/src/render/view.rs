@@ -12,6 +12,50 @@ use glam::{Mat4, Vec3};
 use crate::error::{Error, Result};
 use crate::model::Model;
 
+/// `Display` by `name()` and `FromStr` by name or alias (ignoring case, surrounding space, and
+/// `_` for `-`) for an enum with `ALL` and `name()`; `$what` names it in errors.
+macro_rules! named_enum {
+    ($ty:ident, $what:literal, [$($alias:literal => $name:literal),* $(,)?]) => {
+        impl fmt::Display for $ty {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl FromStr for $ty {
+            type Err = Error;
+            fn from_str(s: &str) -> Result<$ty> {
+                parse_named(s, &$ty::ALL, $ty::name, &[$(($alias, $name)),*], $what)
+            }
+        }
+    };
+}
+
+/// The value of `all` whose `name` is `s` or the name an alias of `s` stands for.
+fn parse_named<T: Copy>(
+    s: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+    aliases: &[(&str, &str)],
+    what: &str,
+) -> Result<T> {
+    let key = s.trim().to_ascii_lowercase().replace('_', "-");
+    let key = aliases
+        .iter()
+        .find(|(alias, _)| *alias == key)
+        .map_or(key.as_str(), |&(_, n)| n);
+    all.iter()
+        .copied()
+        .find(|&v| name(v) == key)
+        .ok_or_else(|| {
+            let names: Vec<&str> = all.iter().map(|&v| name(v)).collect();
+            Error::Invalid(format!(
+                "unknown {what} `{s}`; valid {what}s: {}",
+                names.join(", ")
+            ))
+        })
+}
+
 /// What to show: a camera direction and a way of drawing the skin.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum View {
@@ -51,35 +95,18 @@ impl View {
     }
 }
 
-impl fmt::Display for View {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for View {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<View> {
-        let key = s.trim().to_ascii_lowercase().replace('_', "-");
-        let alias = match key.as_str() {
-            "three-quarters" | "3/4" | "threequarter" => "three-quarter",
-            "x-ray" | "translucent" => "xray",
-            "cut" | "cut-away" | "midsagittal" | "sagittal" => "cutaway",
-            "side" => "profile",
-            k => k,
-        };
-        View::ALL
-            .into_iter()
-            .find(|v| v.name() == alias)
-            .ok_or_else(|| {
-                let names: Vec<&str> = View::ALL.iter().map(|v| v.name()).collect();
-                Error::Invalid(format!(
-                    "unknown view `{s}`; valid views: {}",
-                    names.join(", ")
-                ))
-            })
-    }
-}
+named_enum!(View, "view", [
+    "three-quarters" => "three-quarter",
+    "3/4" => "three-quarter",
+    "threequarter" => "three-quarter",
+    "x-ray" => "xray",
+    "translucent" => "xray",
+    "cut" => "cutaway",
+    "cut-away" => "cutaway",
+    "midsagittal" => "cutaway",
+    "sagittal" => "cutaway",
+    "side" => "profile",
+]);
 
 /// Which half of the head the cut-away view keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -253,33 +280,13 @@ impl Framing {
     }
 }
 
-impl fmt::Display for Framing {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Framing {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Framing> {
-        let key = s.trim().to_ascii_lowercase().replace('_', "-");
-        let alias = match key.as_str() {
-            "tract" | "mouth" | "vocaltract" => "vocal-tract",
-            "head-and-shoulders" | "bust" => "shoulders",
-            k => k,
-        };
-        Framing::ALL
-            .into_iter()
-            .find(|f| f.name() == alias)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Framing::ALL.iter().map(|f| f.name()).collect();
-                Error::Invalid(format!(
-                    "unknown framing `{s}`; valid framings: {}",
-                    names.join(", ")
-                ))
-            })
-    }
-}
+named_enum!(Framing, "framing", [
+    "tract" => "vocal-tract",
+    "mouth" => "vocal-tract",
+    "vocaltract" => "vocal-tract",
+    "head-and-shoulders" => "shoulders",
+    "bust" => "shoulders",
+]);
 
 /// A camera that frames a bounding box: direction by azimuth and elevation, a perspective
 /// field of view, and a margin. The distance is chosen so that the whole box fits.

@@ -36,18 +36,28 @@ pub const LIBRARY_NAME: &str = "libespeak-ng.dll";
 #[cfg(not(any(target_os = "macos", target_os = "windows")))]
 pub const LIBRARY_NAME: &str = "libespeak-ng.so.1";
 
+// The values of `speak_lib.h` (API revision 12), each under its C name.
+/// `AUDIO_OUTPUT_SYNCHRONOUS`: synthesis runs in `espeak_Synth`, buffers go to the callback.
 const AUDIO_OUTPUT_SYNCHRONOUS: c_int = 2;
+/// `espeakINITIALIZE_PHONEME_EVENTS`: phoneme events are sent to the callback.
 const INITIALIZE_PHONEME_EVENTS: c_int = 0x0001;
+/// `espeakINITIALIZE_PHONEME_IPA`: those events name the phoneme in IPA.
 const INITIALIZE_PHONEME_IPA: c_int = 0x0002;
+/// `espeakCHARS_UTF8`: the text is UTF-8.
 const CHARS_UTF8: c_uint = 1;
 /// `espeakPHONEMES`: text in `[[ ]]` is eSpeak phoneme mnemonics (as the command line reads it).
 const PHONEMES: c_uint = 0x100;
 /// `espeakSSML`: the text is SSML (elements are interpreted, never spoken).
 const SSML: c_uint = 0x10;
+/// `POS_CHARACTER`: a synthesis position counts characters.
 const POS_CHARACTER: c_int = 1;
+/// `espeakEVENT_LIST_TERMINATED`: the end of a callback's event list.
 const EVENT_LIST_TERMINATED: c_int = 0;
+/// `espeakEVENT_WORD`: the start of a word.
 const EVENT_WORD: c_int = 1;
+/// `espeakEVENT_PHONEME`: the start of a phoneme.
 const EVENT_PHONEME: c_int = 7;
+/// `EE_OK`: a call succeeded.
 const EE_OK: c_int = 0;
 
 // Every member is part of the C layout, read or not.

@@ -49,33 +49,31 @@ struct ToothSpec {
     kind: u8, // 0 incisor, 1 canine, 2 premolar, 3 molar
 }
 
+/// The seven teeth of a quadrant from the midline: kind (0 incisor, 1 canine, 2 premolar,
+/// 3 molar), then the upper and the lower tooth's width, thickness and crown height in mm.
+const QUADRANT: [(u8, [f32; 3], [f32; 3]); 7] = [
+    (0, [8.2, 6.8, 10.0], [5.2, 5.8, 8.8]),
+    (0, [6.4, 6.0, 9.0], [5.8, 6.0, 9.0]),
+    (1, [7.4, 7.8, 9.5], [6.8, 7.4, 9.5]),
+    (2, [6.8, 8.8, 8.0], [7.0, 7.6, 8.0]),
+    (2, [6.4, 8.8, 7.5], [7.0, 8.0, 7.5]),
+    (3, [9.8, 10.6, 7.0], [10.8, 10.2, 7.0]),
+    (3, [9.0, 10.2, 6.5], [10.2, 9.8, 6.5]),
+];
+
 fn specs(arch: Arch) -> [ToothSpec; 7] {
-    let t = |width, thickness, crown, kind| ToothSpec {
-        width,
-        thickness,
-        crown,
-        kind,
-    };
-    match arch {
-        Arch::Upper => [
-            t(8.2, 6.8, 10.0, 0),
-            t(6.4, 6.0, 9.0, 0),
-            t(7.4, 7.8, 9.5, 1),
-            t(6.8, 8.8, 8.0, 2),
-            t(6.4, 8.8, 7.5, 2),
-            t(9.8, 10.6, 7.0, 3),
-            t(9.0, 10.2, 6.5, 3),
-        ],
-        Arch::Lower => [
-            t(5.2, 5.8, 8.8, 0),
-            t(5.8, 6.0, 9.0, 0),
-            t(6.8, 7.4, 9.5, 1),
-            t(7.0, 7.6, 8.0, 2),
-            t(7.0, 8.0, 7.5, 2),
-            t(10.8, 10.2, 7.0, 3),
-            t(10.2, 9.8, 6.5, 3),
-        ],
-    }
+    QUADRANT.map(|(kind, upper, lower)| {
+        let [width, thickness, crown] = match arch {
+            Arch::Upper => upper,
+            Arch::Lower => lower,
+        };
+        ToothSpec {
+            width,
+            thickness,
+            crown,
+            kind,
+        }
+    })
 }
 
 /// A built arch: teeth and gum meshes, and the incisal-edge midpoint vertex of the left central

@@ -78,19 +78,21 @@ pub fn to_glb_animated(model: &Model, keys: &Keyframes, name: &str) -> Result<Ve
             .collect()
     };
     let clamped: Vec<Vec<f32>> = keys.params.iter().map(|p| clamp(p)).collect();
-    let scalar =
-        |b: &mut super::write::Builder, data: Vec<f32>, kind: &str, count: usize, bounds: bool| {
-            let view = b.view(&f32_bytes(data.iter().copied()), None);
-            let mut a =
-                json!({ "bufferView": view, "componentType": 5126, "count": count, "type": kind });
-            if bounds {
-                let lo = data.iter().copied().fold(f32::MAX, f32::min);
-                let hi = data.iter().copied().fold(f32::MIN, f32::max);
-                a["min"] = json!([num(lo)]);
-                a["max"] = json!([num(hi)]);
-            }
-            b.accessor(a)
-        };
+    let scalar = |b: &mut super::write::Builder,
+                  data: Vec<f32>,
+                  kind: &str,
+                  count: usize,
+                  bounds: bool| {
+        let view = b.view(&f32_bytes(data.iter().copied()), None);
+        let mut a = json!({ "bufferView": view, "componentType": super::gl::FLOAT, "count": count, "type": kind });
+        if bounds {
+            let lo = data.iter().copied().fold(f32::MAX, f32::min);
+            let hi = data.iter().copied().fold(f32::MIN, f32::max);
+            a["min"] = json!([num(lo)]);
+            a["max"] = json!([num(hi)]);
+        }
+        b.accessor(a)
+    };
     let input = scalar(&mut b, keys.times.clone(), "SCALAR", n, true);
     let mut samplers: Vec<Value> = Vec::new();
     let mut channels: Vec<Value> = Vec::new();

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use glam::{Mat4, Vec3};
 use serde::Deserialize;
 
+use super::gl::{BYTE, FLOAT, SHORT, UNSIGNED_BYTE, UNSIGNED_INT, UNSIGNED_SHORT};
 use super::glb;
 use super::schema::{self, Extras};
 use crate::error::{Error, Result};
@@ -191,9 +192,9 @@ fn components(kind: &str) -> Option<usize> {
 
 fn component_size(ct: u32) -> Option<usize> {
     Some(match ct {
-        5120 | 5121 => 1,
-        5122 | 5123 => 2,
-        5125 | 5126 => 4,
+        BYTE | UNSIGNED_BYTE => 1,
+        SHORT | UNSIGNED_SHORT => 2,
+        UNSIGNED_INT | FLOAT => 4,
         _ => return None,
     })
 }
@@ -278,14 +279,14 @@ impl<'a> Glb<'a> {
             .ok_or_else(|| self.err(format!("{what}: count {} is too large", acc.count)))?;
         let convert = |bytes: &[u8], ct: u32| -> f32 {
             match ct {
-                5126 => f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
-                5121 => bytes[0] as f32 / 255.0,
-                5123 => u16::from_le_bytes([bytes[0], bytes[1]]) as f32 / 65535.0,
+                FLOAT => f32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]),
+                UNSIGNED_BYTE => bytes[0] as f32 / 255.0,
+                UNSIGNED_SHORT => u16::from_le_bytes([bytes[0], bytes[1]]) as f32 / 65535.0,
                 _ => f32::NAN,
             }
         };
         let ct = acc.component_type;
-        if !(ct == 5126 || (acc.normalized && (ct == 5121 || ct == 5123))) {
+        if !(ct == FLOAT || (acc.normalized && (ct == UNSIGNED_BYTE || ct == UNSIGNED_SHORT))) {
             return Err(self.err(format!(
                 "{what}: componentType {ct}{}, expected FLOAT (5126) or normalized unsigned byte/short",
                 if acc.normalized { " (normalized)" } else { "" }
@@ -330,7 +331,7 @@ impl<'a> Glb<'a> {
     /// The sparse indices of an accessor (validated ascending and in range).
     pub fn sparse_indices(&self, sp: &Sparse, count: usize, what: &str) -> Result<Vec<u32>> {
         let ct = sp.indices.component_type;
-        if !matches!(ct, 5121 | 5123 | 5125) {
+        if !matches!(ct, UNSIGNED_BYTE | UNSIGNED_SHORT | UNSIGNED_INT) {
             return Err(self.err(format!(
                 "{what}: sparse indices componentType {ct} is not an unsigned integer type"
             )));
@@ -368,7 +369,7 @@ impl<'a> Glb<'a> {
         let what = format!("{what} (accessor {a})");
         let n = components(kind).unwrap_or(1);
         let ct = acc.component_type;
-        if !matches!(ct, 5121 | 5123 | 5125) || acc.normalized {
+        if !matches!(ct, UNSIGNED_BYTE | UNSIGNED_SHORT | UNSIGNED_INT) || acc.normalized {
             return Err(self.err(format!(
                 "{what}: componentType {ct}, expected an unsigned integer type"
             )));
@@ -486,8 +487,8 @@ impl<'a> Glb<'a> {
 
 fn read_uint(e: &[u8], ct: u32) -> u32 {
     match ct {
-        5121 => e[0] as u32,
-        5123 => u16::from_le_bytes([e[0], e[1]]) as u32,
+        UNSIGNED_BYTE => e[0] as u32,
+        UNSIGNED_SHORT => u16::from_le_bytes([e[0], e[1]]) as u32,
         _ => u32::from_le_bytes([e[0], e[1], e[2], e[3]]),
     }
 }

@@ -20,6 +20,7 @@
 
 pub mod anim;
 mod document;
+mod gl;
 mod glb;
 mod read;
 pub mod schema;

@@ -241,19 +241,11 @@ fn synthetic_joints(
 
 /// Deterministic pseudo-random parameter vectors over the hard limits.
 fn random_params(model: &Model, seed: u64) -> Vec<f32> {
-    let mut s = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
+    let mut rng = crate::behaviour::rng::Rng::new(seed, 0, 0);
     model
         .parameters
         .iter()
-        .map(|p| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (s >> 40) as f32 / (1u64 << 24) as f32;
-            p.hard_min + u * (p.hard_max - p.hard_min)
-        })
+        .map(|p| rng.range(f64::from(p.hard_min), f64::from(p.hard_max)) as f32)
         .collect()
 }
 

@@ -3,6 +3,9 @@
 use glam::{Mat4, Vec3};
 use serde_json::{json, Value};
 
+use super::gl::{
+    ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, FLOAT, UNSIGNED_BYTE, UNSIGNED_INT, UNSIGNED_SHORT,
+};
 use super::glb;
 use super::schema::{self, Extras, JointInfo, MeshInfo, MorphBinding, MotionInfo};
 use crate::error::{Error, Result};
@@ -10,13 +13,6 @@ use crate::model::{compute_normals, Joint, Mesh, Model, Motion};
 
 /// Millimetres to metres, the scale on the root node.
 pub(crate) const MM_TO_M: f32 = 0.001;
-
-const FLOAT: u32 = 5126;
-const UNSIGNED_BYTE: u32 = 5121;
-const UNSIGNED_SHORT: u32 = 5123;
-const UNSIGNED_INT: u32 = 5125;
-const ARRAY_BUFFER: u32 = 34962;
-const ELEMENT_ARRAY_BUFFER: u32 = 34963;
 
 /// The binary buffer being assembled, with its buffer views and accessors.
 #[derive(Default)]

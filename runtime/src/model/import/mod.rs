@@ -115,6 +115,14 @@ pub struct ImportReport {
     pub expression_missing: Vec<String>,
 }
 
+/// Writes `label: a, b, c` on a line of its own, or nothing when `items` is empty.
+fn list(f: &mut fmt::Formatter<'_>, label: &str, items: &[String]) -> fmt::Result {
+    if items.is_empty() {
+        return Ok(());
+    }
+    writeln!(f, "{label}: {}", items.join(", "))
+}
+
 impl fmt::Display for ImportReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (v, t): (usize, usize) = self
@@ -138,27 +146,17 @@ impl fmt::Display for ImportReport {
                 self.dropped.0, self.dropped.1
             )?;
         }
+        let n_used = self.shapes_used.len();
         writeln!(
             f,
-            "blendshapes used ({}): {}",
-            self.shapes_used.len(),
+            "blendshapes used ({n_used}): {}",
             self.shapes_used.join(", ")
         )?;
-        if !self.shapes_unused.is_empty() {
-            writeln!(
-                f,
-                "blendshapes not in the mapping ({}): {}",
-                self.shapes_unused.len(),
-                self.shapes_unused.join(", ")
-            )?;
-        }
-        if !self.skipped_optional.is_empty() {
-            writeln!(
-                f,
-                "optional terms skipped (no such blendshape): {}",
-                self.skipped_optional.join(", ")
-            )?;
-        }
+        let n_unused = self.shapes_unused.len();
+        let unused = format!("blendshapes not in the mapping ({n_unused})");
+        list(f, &unused, &self.shapes_unused)?;
+        let optional = "optional terms skipped (no such blendshape)";
+        list(f, optional, &self.skipped_optional)?;
         writeln!(f, "displacement fields ({}):", self.fields.len())?;
         for (p, m, n, max) in &self.fields {
             writeln!(f, "  {p:<20} on {m:<14} {n:>6} vertices, up to {max:.2} mm")?;
@@ -169,13 +167,8 @@ impl fmt::Display for ImportReport {
                 "two-sided `{p}`: linear field is off by up to {r:.2} mm at ±1"
             )?;
         }
-        if !self.expression_missing.is_empty() {
-            writeln!(
-                f,
-                "expression channels left out (no blendshapes for them): {}",
-                self.expression_missing.join(", ")
-            )?;
-        }
+        let left_out = "expression channels left out (no blendshapes for them)";
+        list(f, left_out, &self.expression_missing)?;
         writeln!(
             f,
             "parameters that move nothing: {}",
