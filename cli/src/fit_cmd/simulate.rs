@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use super::{io, non_negative};
 use clap::{Args, ValueEnum};
-use talkinghead::fit::corpus::{cvc_words, sentences, vcv_words, Utterance};
+use talkinghead::fit::corpus::{cvc_words, english_sentences, sentences, vcv_words, Utterance};
 use talkinghead::fit::session_dir;
 use talkinghead::fit::simulate::{simulate_labels, speak, Speaker, COILS};
 use talkinghead::tts::Espeak;
@@ -17,9 +17,11 @@ pub enum CorpusArg {
     Vcv,
     /// CVC words.
     Cvc,
-    /// Everyday sentences.
+    /// Everyday Swedish sentences.
     Sentences,
-    /// All three.
+    /// Everyday English sentences (spoken by eSpeak NG's English voice).
+    English,
+    /// All four.
     All,
 }
 
@@ -69,7 +71,8 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
         ("--head-motion", a.head_motion),
     ])?;
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
-    // eSpeak NG speaks every utterance (its audio and timing) and phonemises the sentences.
+    // eSpeak NG speaks every utterance (its audio and timing, in its corpus's voice) and
+    // phonemises the sentences.
     let mut engine = Espeak::lock(a.espeak_lib.as_deref())?;
     engine.set_voice("sv")?;
     let mut utts: Vec<Utterance> = Vec::new();
@@ -89,6 +92,10 @@ pub fn simulate_cmd(a: SimulateArgs) -> Result<()> {
     }
     if matches!(a.corpus, CorpusArg::Sentences | CorpusArg::All) {
         utts.extend(limit(sentences(&mut engine)?));
+    }
+    if matches!(a.corpus, CorpusArg::English | CorpusArg::All) {
+        engine.set_voice("en")?;
+        utts.extend(limit(english_sentences(&mut engine)?));
     }
     if let Some(apa) = apa {
         if !utts.iter().any(|u| u.name == apa.name) {

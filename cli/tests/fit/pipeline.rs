@@ -216,6 +216,42 @@ fn espeak_speaks_the_corpora_with_their_phones_and_timing() {
     assert!(s.len() >= 50);
     assert_eq!(s[0].text, "Katten sover på mattan");
     assert_eq!(s[0].phones[..3], ["k", "a", "t"]);
+    // The English sentences: phonemised and spoken by the English voice (`speak` sets each
+    // corpus's voice), every phone one the inventory knows, a third without a bilabial.
+    engine.set_voice("en").unwrap();
+    let english = talkinghead::fit::corpus::english_sentences(&mut engine).unwrap();
+    assert_eq!(english.len(), 24);
+    assert_eq!(
+        english[0].phones[..2],
+        ["ð", "ə"],
+        "{:?}",
+        english[0].phones
+    );
+    let bilabial = |u: &talkinghead::fit::corpus::Utterance| {
+        u.phones
+            .iter()
+            .any(|p| ["p", "b", "m", "w"].contains(&p.as_str()))
+    };
+    assert!(english.iter().filter(|u| !bilabial(u)).count() >= 8);
+    // Every English phone reaches a target of the default mapping (none falls back to rest).
+    let mapping = talkinghead::coart::Mapping::default_mapping();
+    for u in &english {
+        let (_, labels) = speak(&mut engine, u).unwrap();
+        let ev = talkinghead::coart::Evaluator::for_mapping(&mapping)
+            .unwrap()
+            .with_timeline(&labels);
+        let rest: Vec<_> = ev.fallbacks().iter().filter(|f| f.used == "_").collect();
+        assert!(rest.is_empty(), "{}: {rest:?}", u.text);
+    }
+    engine.set_voice("sv").unwrap();
+    let (_, labels) = speak(&mut engine, &english[3]).unwrap();
+    let spoken: Vec<&str> = labels
+        .segments()
+        .iter()
+        .filter(|s| !s.is_pause())
+        .map(|s| s.phone.as_str())
+        .collect();
+    assert_eq!(spoken, english[3].phones, "{}", english[3].text);
 }
 
 #[test]

@@ -1,10 +1,13 @@
 //! The paper's corpora (section 3.3): VCV/VCCV words with its consonants and clusters in
 //! [a ɪ u] context, the CVC words, and short everyday Swedish sentences written for this
-//! project, phonemised by eSpeak NG (the library, through [`crate::tts::Espeak`]).
+//! project, phonemised by eSpeak NG (the library, through [`crate::tts::Espeak`]); and,
+//! beyond the paper, everyday English sentences written for this project, so that a simulated
+//! session also holds connected English speech (its /ɹ/, its diphthongs, its reduced vowels)
+//! as the real English corpora do.
 //!
-//! Every utterance can be spoken by eSpeak NG's Swedish voice ([`Utterance::speech_input`]):
-//! sentences as text, the nonsense words as eSpeak phoneme mnemonics (`[['apa]]`), so that
-//! eSpeak says exactly the corpus's phones.
+//! Every utterance can be spoken by eSpeak NG in its corpus's voice ([`Corpus::voice`],
+//! [`Utterance::speech_input`]): sentences as text, the nonsense words as eSpeak phoneme
+//! mnemonics (`[['apa]]`), so that eSpeak says exactly the corpus's phones.
 
 use crate::error::{Error, Result};
 use crate::phoneme::split_ipa;
@@ -19,16 +22,32 @@ pub enum Corpus {
     Cvc,
     /// Everyday sentences.
     Sentences,
+    /// Everyday English sentences.
+    English,
 }
 
 impl Corpus {
-    /// The corpus's name (`vcv`, `cvc`, `sentences`).
+    /// The corpus's name (`vcv`, `cvc`, `sentences`, `english`).
     pub fn name(self) -> &'static str {
         match self {
             Corpus::Vcv => "vcv",
             Corpus::Cvc => "cvc",
             Corpus::Sentences => "sentences",
+            Corpus::English => "english",
         }
+    }
+
+    /// The eSpeak NG voice that speaks it (`sv`, or `en` for the English sentences).
+    pub fn voice(self) -> &'static str {
+        match self {
+            Corpus::English => "en",
+            _ => "sv",
+        }
+    }
+
+    /// Whether its utterances are sentences spoken from text (not words from phones).
+    pub fn is_text(self) -> bool {
+        matches!(self, Corpus::Sentences | Corpus::English)
     }
 }
 
@@ -111,6 +130,35 @@ pub const SENTENCES: [&str; 52] = [
     "Klockan ringer vid sju",
     "Fåglarna sjunger i gryningen",
     "Hon öppnar dörren försiktigt",
+];
+
+/// Everyday English sentences written for this project (4–7 words). A third have no
+/// bilabial (/p b m w/), so that a session's reference cannot always come from a closure.
+pub const ENGLISH_SENTENCES: [&str; 24] = [
+    "The kettle is on the stove",
+    "We walked along the river",
+    "She reads the news at night",
+    "Could you close the door",
+    "The children are late for school",
+    "It rained all day on Sunday",
+    "Her sister lives in the city",
+    "The cat sat near the fire",
+    "I forgot to call my mother",
+    "They played cards after dinner",
+    "The shop sells fresh bread",
+    "He likes his tea with sugar",
+    "Turn left at the traffic lights",
+    "Our garden needs a lot of rain",
+    "The dog chased a red ball",
+    "I think the train is late",
+    "Nobody knew the answer",
+    "Pour the juice into the glass",
+    "Her flight lands at seven",
+    "The teacher wrote on the board",
+    "Lunch is ready in the kitchen",
+    "A light was left on all night",
+    "Tell Sarah the car is ready",
+    "His jacket hangs in the hall",
 ];
 
 fn vowel_name(v: &str) -> &'static str {
@@ -245,7 +293,7 @@ impl Utterance {
     /// mnemonics with the stress on the first vowel (`[['apa]]`). `None` when a phone has no
     /// mnemonic.
     pub fn speech_input(&self) -> Option<String> {
-        if self.corpus == Corpus::Sentences {
+        if self.corpus.is_text() {
             return Some(self.text.clone());
         }
         let mut s = String::from("[[");
@@ -271,13 +319,29 @@ impl Utterance {
 
 /// The sentence corpus, phonemised by `engine` (which should have a Swedish voice set).
 pub fn sentences(engine: &mut Espeak) -> Result<Vec<Utterance>> {
-    SENTENCES
+    text_corpus(engine, Corpus::Sentences, &SENTENCES, "sent")
+}
+
+/// The English sentence corpus, phonemised by `engine` (which should have an English voice
+/// set, [`Corpus::voice`]).
+pub fn english_sentences(engine: &mut Espeak) -> Result<Vec<Utterance>> {
+    text_corpus(engine, Corpus::English, &ENGLISH_SENTENCES, "eng")
+}
+
+/// The utterances of `texts`, named `{prefix}_00`, … and phonemised by `engine`.
+fn text_corpus(
+    engine: &mut Espeak,
+    corpus: Corpus,
+    texts: &[&str],
+    prefix: &str,
+) -> Result<Vec<Utterance>> {
+    texts
         .iter()
         .enumerate()
         .map(|(i, s)| {
             Ok(Utterance {
-                name: format!("sent_{i:02}"),
-                corpus: Corpus::Sentences,
+                name: format!("{prefix}_{i:02}"),
+                corpus,
                 phones: phonemise(engine, s)?,
                 text: s.to_string(),
             })

@@ -17,7 +17,7 @@ mod skin;
 
 pub use skin::{SkinStretch, HEAD_REFERENCE};
 
-use super::corpus::{Corpus, Utterance};
+use super::corpus::Utterance;
 use super::innerlip::Rng;
 use super::preprocess::Midsagittal;
 use super::recording::{EmaRecording, MarkerRecording};
@@ -518,11 +518,13 @@ pub fn simulate_labels(speaker: &Speaker, labels: Timeline, seed: u64) -> Result
     articulate(speaker, labels, &mut Rng::new(seed))
 }
 
-/// The audio of `utt` spoken by `engine` (its current voice) and its phone labels, both with
+/// The audio of `utt` spoken by `engine` in its corpus's voice (which this sets,
+/// [`Corpus::voice`](super::corpus::Corpus::voice)) and its phone labels, both with
 /// [`LEAD_S`] of silence before and after. The labels are the engine's phoneme events, timed
 /// as the `say` command times them ([`EventTiming::ESPEAK_NG`]); for the word corpora,
 /// spoken from their phones, the events carry the corpus's symbols when they match one to one.
 pub fn speak(engine: &mut Espeak, utt: &Utterance) -> Result<(Audio, Timeline)> {
+    engine.set_voice(utt.corpus.voice())?;
     let input = utt.speech_input().ok_or_else(|| {
         Error::Invalid(format!(
             "{}: eSpeak NG has no mnemonic for one of the phones {:?}",
@@ -533,7 +535,7 @@ pub fn speak(engine: &mut Espeak, utt: &Utterance) -> Result<(Audio, Timeline)> 
     let duration = synth.audio.duration();
     let mut segs = segments(&synth.events, duration, EventTiming::ESPEAK_NG);
     let spoken: Vec<usize> = (0..segs.len()).filter(|&i| !segs[i].is_pause()).collect();
-    if utt.corpus != Corpus::Sentences && spoken.len() == utt.phones.len() {
+    if !utt.corpus.is_text() && spoken.len() == utt.phones.len() {
         for (&i, p) in spoken.iter().zip(&utt.phones) {
             segs[i].phone = p.clone();
         }
