@@ -261,6 +261,14 @@ typedef struct th_render_options {
   // 4 samples. Added after the first release (ABI 1 still): a `struct_size` of the first
   // version's 28 bytes reads as the default.
   uint32_t antialias;
+  // 1: frames are cleared to alpha 0 instead of `background_rgb` and come back with
+  // straight (not premultiplied) alpha: 0 where nothing is drawn, 255 on the head,
+  // fractional at anti-aliased edges. A dump of such frames needs an output that keeps
+  // alpha (`*.webm`, as VP9 with alpha; `*.png`; a directory of PNG frames; `*.rgba`), any
+  // other is `TH_STATUS_INVALID_ARGUMENT`. 0 (the default): opaque over `background_rgb`.
+  // Added after the first release (ABI 1 still): a `struct_size` of 28 or 32 bytes reads as
+  // 0.
+  uint32_t transparent;
 } th_render_options;
 
 // Options of `th_head_dump`. Initialise with `TH_DUMP_OPTIONS_INIT` or
@@ -268,7 +276,8 @@ typedef struct th_render_options {
 typedef struct th_dump_options {
   // `sizeof(th_dump_options)`.
   uint32_t struct_size;
-  // Size, view and multisampling of the frames (its own `struct_size` is checked too).
+  // Size, view and multisampling of the frames (its own `struct_size` is checked too:
+  // with 32, as the header before `transparent` had it, the 4 bytes after it are not read).
   struct th_render_options render;
   // Frames per second, in [1, 1000] (default 60). Frame `i` shows `t = i / fps`.
   double fps;
@@ -448,9 +457,6 @@ th_status th_head_set_gaze(struct th_head *head,
                            double y,
                            double z,
                            double t);
-
-// The default head options: the built-in head and mapping.
-struct th_head_options th_head_options_default(void);
 
 // Creates a head. `abi_version` must be `TH_ABI_VERSION` (the header's); `options` may be
 // NULL for the defaults. On success `*out` gets the handle (free it with `th_head_free`).
@@ -714,9 +720,6 @@ th_status th_head_mesh_positions(struct th_head *head,
 TH_MUST_USE
 th_status th_head_mesh_normals(struct th_head *head, size_t mesh, double t, float *out, size_t len);
 
-// The default render options: 640×480, 4 samples, front view.
-struct th_render_options th_render_options_default(void);
-
 // Attaches a renderer (replacing any earlier one): opens the GPU, or Mesa's software Vulkan
 // where there is none (`TH_STATUS_RENDER` with a message saying what to install when neither
 // works). `options` may be NULL for the defaults.
@@ -778,9 +781,6 @@ th_status th_head_render_receive(struct th_head *head,
 // `head` a live handle; `width` and `height` writable.
 TH_MUST_USE
 th_status th_head_render_size(const struct th_head *head, uint32_t *width, uint32_t *height);
-
-// The default dump options (60 fps, the whole source, no output set).
-struct th_dump_options th_dump_options_default(void);
 
 // Renders the head's source (phonemes or track) from t = 0 to a video or frames, with a
 // renderer of its own (the attached one is not used). `*frames` (may be NULL) gets the number
@@ -860,5 +860,25 @@ void th_sender_free(struct th_sender *sender);
 
 /* Initialisers for the option structs (the same values as th_..._default()). */
 #define TH_HEAD_OPTIONS_INIT { (uint32_t)sizeof(th_head_options), NULL, 0, NULL, 0 }
-#define TH_RENDER_OPTIONS_INIT { (uint32_t)sizeof(th_render_options), 640, 480, 4, TH_VIEW_FRONT, 0xECEEF2u, 3, TH_ANTIALIAS_EDGES }
+#define TH_RENDER_OPTIONS_INIT { (uint32_t)sizeof(th_render_options), 640, 480, 4, TH_VIEW_FRONT, 0xECEEF2u, 3, TH_ANTIALIAS_EDGES, 0 }
 #define TH_DUMP_OPTIONS_INIT { (uint32_t)sizeof(th_dump_options), TH_RENDER_OPTIONS_INIT, 60.0, 0.0, NULL, 0, NULL, 0 }
+
+#ifndef TALKINGHEAD_H_DEFAULTS
+#define TALKINGHEAD_H_DEFAULTS
+/* The defaults as this header's structs. They are defined here, not in the library: a struct
+ * returned by value fills room the caller made, as big as the struct in the caller's header,
+ * so a library call could not grow with the struct. (The library's symbols of these names
+ * return the first release's layouts, for the programs built against that header.) */
+static inline th_head_options th_head_options_default(void) {
+  th_head_options o = TH_HEAD_OPTIONS_INIT;
+  return o;
+}
+static inline th_render_options th_render_options_default(void) {
+  th_render_options o = TH_RENDER_OPTIONS_INIT;
+  return o;
+}
+static inline th_dump_options th_dump_options_default(void) {
+  th_dump_options o = TH_DUMP_OPTIONS_INIT;
+  return o;
+}
+#endif

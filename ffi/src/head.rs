@@ -55,12 +55,6 @@ impl Options for th_head_options {
     }
 }
 
-/// The default head options: the built-in head and mapping.
-#[no_mangle]
-pub extern "C" fn th_head_options_default() -> th_head_options {
-    th_head_options::defaults()
-}
-
 /// Creates a head. `abi_version` must be `TH_ABI_VERSION` (the header's); `options` may be
 /// NULL for the defaults. On success `*out` gets the handle (free it with `th_head_free`).
 ///

@@ -20,6 +20,7 @@
 pub mod args;
 pub mod audio;
 pub mod behaviour;
+pub mod compat;
 pub mod handle;
 pub mod head;
 pub mod layer;

@@ -6,6 +6,7 @@ use std::ffi::c_char;
 use talkinghead::render::{RenderSettings, View, MAX_SIZE};
 
 use crate::args::{self, finite, out_slice, Options};
+use crate::compat::DumpOptionsV1;
 use crate::handle::{need, put, read, write};
 use crate::head::th_head;
 use crate::log::{log, TH_LOG_INFO};
@@ -56,10 +57,18 @@ pub struct th_render_options {
     /// 4 samples. Added after the first release (ABI 1 still): a `struct_size` of the first
     /// version's 28 bytes reads as the default.
     pub antialias: u32,
+    /// 1: frames are cleared to alpha 0 instead of `background_rgb` and come back with
+    /// straight (not premultiplied) alpha: 0 where nothing is drawn, 255 on the head,
+    /// fractional at anti-aliased edges. A dump of such frames needs an output that keeps
+    /// alpha (`*.webm`, as VP9 with alpha; `*.png`; a directory of PNG frames; `*.rgba`), any
+    /// other is `TH_STATUS_INVALID_ARGUMENT`. 0 (the default): opaque over `background_rgb`.
+    /// Added after the first release (ABI 1 still): a `struct_size` of 28 or 32 bytes reads as
+    /// 0.
+    pub transparent: u32,
 }
 
 impl Options for th_render_options {
-    const SIZES: &'static [usize] = &[28, std::mem::size_of::<th_render_options>()];
+    const SIZES: &'static [usize] = &[28, 32, std::mem::size_of::<th_render_options>()];
     fn defaults() -> Self {
         th_render_options {
             struct_size: std::mem::size_of::<th_render_options>() as u32,
@@ -70,14 +79,9 @@ impl Options for th_render_options {
             background_rgb: 0xECEEF2,
             frames_in_flight: 3,
             antialias: TH_ANTIALIAS_EDGES,
+            transparent: 0,
         }
     }
-}
-
-/// The default render options: 640×480, 4 samples, front view.
-#[no_mangle]
-pub extern "C" fn th_render_options_default() -> th_render_options {
-    th_render_options::defaults()
 }
 
 fn view(v: u32) -> FfiResult<View> {
@@ -107,9 +111,15 @@ fn settings(o: &th_render_options) -> FfiResult<RenderSettings> {
     ];
     let (smooth_edges, supersample_mouth) =
         args::choice(o.antialias, &modes, "antialias", "TH_ANTIALIAS_")?;
+    let transparent = match o.transparent {
+        0 => false,
+        1 => true,
+        v => return Err(Failure::invalid(format!("`transparent` {v} is not 0 or 1"))),
+    };
     let s = RenderSettings {
         smooth_edges,
         supersample_mouth,
+        transparent,
         width: o.width,
         height: o.height,
         samples: o.samples,
@@ -299,7 +309,8 @@ pub extern "C" fn th_head_render_size(
 pub struct th_dump_options {
     /// `sizeof(th_dump_options)`.
     pub struct_size: u32,
-    /// Size, view and multisampling of the frames (its own `struct_size` is checked too).
+    /// Size, view and multisampling of the frames (its own `struct_size` is checked too:
+    /// with 32, as the header before `transparent` had it, the 4 bytes after it are not read).
     pub render: th_render_options,
     /// Frames per second, in [1, 1000] (default 60). Frame `i` shows `t = i / fps`.
     pub fps: f64,
@@ -318,21 +329,6 @@ pub struct th_dump_options {
     pub audio: *const c_char,
     /// Length of `audio`.
     pub audio_len: usize,
-}
-
-/// `th_dump_options` as the first version of the header had it: its `render` the 28 bytes of
-/// the first `th_render_options`, so every later field sat 8 bytes earlier.
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct DumpOptionsV1 {
-    struct_size: u32,
-    render: [u32; 7],
-    fps: f64,
-    duration: f64,
-    output: *const c_char,
-    output_len: usize,
-    audio: *const c_char,
-    audio_len: usize,
 }
 
 impl Options for th_dump_options {
@@ -359,18 +355,9 @@ impl Options for th_dump_options {
         }
         // SAFETY: the first version's bytes (the caller's contract), aligned as this one.
         let v1 = unsafe { ptr.cast::<DumpOptionsV1>().read() };
-        let mut render = th_render_options::defaults();
-        // SAFETY: the first version's render options are a prefix of the current ones.
-        unsafe {
-            std::ptr::copy_nonoverlapping(
-                v1.render.as_ptr(),
-                std::ptr::addr_of_mut!(render).cast::<u32>(),
-                7,
-            )
-        };
         th_dump_options {
             struct_size: v1.struct_size,
-            render,
+            render: v1.render.current(),
             fps: v1.fps,
             duration: v1.duration,
             output: v1.output,
@@ -379,12 +366,6 @@ impl Options for th_dump_options {
             audio_len: v1.audio_len,
         }
     }
-}
-
-/// The default dump options (60 fps, the whole source, no output set).
-#[no_mangle]
-pub extern "C" fn th_dump_options_default() -> th_dump_options {
-    th_dump_options::defaults()
 }
 
 /// Renders the head's source (phonemes or track) from t = 0 to a video or frames, with a
@@ -425,7 +406,9 @@ pub unsafe extern "C" fn th_head_dump(
     })
 }
 
-const _: () = assert!(std::mem::size_of::<DumpOptionsV1>() == 80);
+// `transparent` took the 4 bytes of padding before `fps`: the dump options kept their size.
+const _: () = assert!(std::mem::size_of::<th_render_options>() == 36);
+const _: () = assert!(std::mem::size_of::<th_dump_options>() == 88);
 
 const _: () = assert!(MAX_SIZE == 4096, "the option docs say 4096");
 
@@ -466,18 +449,51 @@ mod tests {
     }
 
     #[test]
+    fn transparent_is_read_from_the_current_size_only_and_must_be_0_or_1() {
+        let mut o = th_render_options::defaults();
+        o.transparent = 1;
+        for (size, transparent) in [(28, false), (32, false), (36, true)] {
+            let read = read_sized(o, size).unwrap();
+            assert_eq!(settings(&read).unwrap().transparent, transparent, "{size}");
+        }
+        o.transparent = 2;
+        let e = settings(&read_sized(o, 36).unwrap()).unwrap_err();
+        assert_eq!(e.status, th_status::InvalidArgument);
+        assert!(e.message.contains("`transparent` 2"), "{}", e.message);
+    }
+
+    /// A program built against the header before `transparent` passes 88-byte dump options
+    /// (the same size as now) whose `render.struct_size` is 32: the 4 bytes after it are
+    /// padding there, whatever they hold, and `transparent` takes its default.
+    #[test]
+    fn dump_options_with_32_byte_render_options_leave_the_padding_unread() {
+        let mut o = th_dump_options::defaults();
+        o.render.struct_size = 32;
+        o.render.transparent = 0xDEAD_BEEF;
+        o.fps = 30.0;
+        // SAFETY: a whole struct.
+        let d = unsafe { args::options(&o, "options") }.unwrap();
+        assert_eq!(d.fps, 30.0);
+        // SAFETY: a whole struct.
+        let r = unsafe { args::options(&d.render, "options->render") }.unwrap();
+        assert_eq!(r.transparent, 0);
+        assert!(!settings(&r).unwrap().transparent);
+    }
+
+    #[test]
     fn sizes_outside_the_versions_are_refused_with_the_sizes_read() {
         let o = th_render_options::defaults();
         for (size, says) in [
             (0, "smaller than the first version's 28"),
             (24, "smaller than the first version's 28"),
             (30, "between the sizes of two versions"),
-            (36, "larger than this library's 32"),
+            (34, "between the sizes of two versions"),
+            (40, "larger than this library's 36"),
         ] {
             let e = read_sized(o, size).unwrap_err();
             assert_eq!(e.status, th_status::StructSize);
             assert!(e.message.contains(says), "{size}: {}", e.message);
-            assert!(e.message.contains("[28, 32]"), "{}", e.message);
+            assert!(e.message.contains("[28, 32, 36]"), "{}", e.message);
         }
     }
 
@@ -486,7 +502,7 @@ mod tests {
         let path = c"out.y4m";
         let mut v1 = DumpOptionsV1 {
             struct_size: 80,
-            render: [28, 48, 32, 1, TH_VIEW_PROFILE, 0x102030, 2],
+            render: crate::compat::RenderOptionsV1([28, 48, 32, 1, TH_VIEW_PROFILE, 0x102030, 2]),
             fps: 25.0,
             duration: 1.5,
             output: path.as_ptr(),
@@ -512,5 +528,6 @@ mod tests {
             (1, 0x102030, 2)
         );
         assert_eq!(r.antialias, TH_ANTIALIAS_EDGES);
+        assert_eq!(r.transparent, 0);
     }
 }

@@ -10,6 +10,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 mod abi;
+mod alpha;
 mod examples;
 mod header;
 mod layers;
