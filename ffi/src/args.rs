@@ -243,6 +243,26 @@ pub unsafe fn copy_string(
     Ok(())
 }
 
+/// An item's info as the `_info` calls give it: its name by [`copy_string`]'s rule into
+/// `buf[0..cap]`, then, when that succeeds, each of `numbers` into its output (which may be
+/// NULL).
+///
+/// # Safety
+/// As [`copy_string`].
+pub unsafe fn copy_info<T>(
+    name: &str,
+    (buf, cap): (*mut c_char, usize),
+    needed: Option<&mut usize>,
+    numbers: [(Option<&mut T>, T); 2],
+) -> FfiResult {
+    // SAFETY: forwarded contract.
+    unsafe { copy_string(name, buf, cap, needed, "buf")? };
+    for (out, value) in numbers {
+        crate::handle::put(out, value);
+    }
+    Ok(())
+}
+
 /// What the header's constant `v` stands for in `table` (constant, meaning); another value is
 /// an invalid-argument failure naming the argument `what` and the constants' `prefix`.
 pub fn choice<T: Copy>(v: u32, table: &[(u32, T)], what: &str, prefix: &str) -> FfiResult<T> {

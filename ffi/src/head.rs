@@ -10,7 +10,7 @@ use talkinghead::measures::MEASURE_NAMES;
 use talkinghead::phoneme::{read_bytes, Format, ReadOptions};
 use talkinghead::{Head, Model, Source};
 
-use crate::args::{self, copy_string, finite, out_slice, str_arg, Options};
+use crate::args::{self, finite, out_slice, str_arg, Options};
 use crate::boundary;
 use crate::handle::{self, impl_handle, need, put, read, set, write, Guarded};
 use crate::log::{log, TH_LOG_WARN};
@@ -367,10 +367,7 @@ pub unsafe extern "C" fn th_head_parameter_info(
     read(head, |h| {
         let p = &h.model().parameters[args::index(index, h.parameter_count(), "index")?];
         // SAFETY: the caller's contract.
-        unsafe { copy_string(&p.name, buf, cap, needed, "buf")? };
-        put(min, p.min);
-        put(max, p.max);
-        Ok(())
+        unsafe { args::copy_info(&p.name, (buf, cap), needed, [(min, p.min), (max, p.max)]) }
     })
 }
 

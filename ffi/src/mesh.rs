@@ -3,8 +3,8 @@
 
 use std::ffi::c_char;
 
-use crate::args::{copy_string, finite, index, out_slice};
-use crate::handle::{put, read, set, write};
+use crate::args::{copy_info, finite, index, out_slice};
+use crate::handle::{read, set, write};
 use crate::head::th_head;
 use crate::status::th_status;
 
@@ -38,11 +38,12 @@ pub unsafe extern "C" fn th_head_mesh_info(
 ) -> th_status {
     read(head, |h| {
         let m = &h.model().meshes[index(mesh, h.model().meshes.len(), "mesh")?];
+        let counts = [
+            (vertices, m.positions.len()),
+            (triangles, m.triangles.len()),
+        ];
         // SAFETY: the caller's contract.
-        unsafe { copy_string(&m.name, buf, cap, needed, "buf")? };
-        put(vertices, m.positions.len());
-        put(triangles, m.triangles.len());
-        Ok(())
+        unsafe { copy_info(&m.name, (buf, cap), needed, counts) }
     })
 }
 
