@@ -173,13 +173,7 @@ fn espeak_speaks_the_corpora_with_their_phones_and_timing() {
     assert_eq!(words.len(), 6);
     for u in &words {
         let (audio, labels) = speak(&mut engine, u).unwrap();
-        let phones: Vec<&str> = labels
-            .segments()
-            .iter()
-            .filter(|s| !s.is_pause())
-            .map(|s| s.phone.as_str())
-            .collect();
-        assert_eq!(phones, u.phones, "{}", u.name);
+        assert_eq!(spoken_phones(&labels), u.phones, "{}", u.name);
         assert!((audio.duration() - labels.end()).abs() < 0.01, "{}", u.name);
         let rms = |a: f64, b: f64| {
             let m = audio.mono();
@@ -233,25 +227,45 @@ fn espeak_speaks_the_corpora_with_their_phones_and_timing() {
             .any(|p| ["p", "b", "m", "w"].contains(&p.as_str()))
     };
     assert!(english.iter().filter(|u| !bilabial(u)).count() >= 8);
-    // Every English phone reaches a target of the default mapping (none falls back to rest).
+    // Every English phone reaches a target of the default mapping (none falls back to rest),
+    // and `speak` says each in its corpus's voice whatever the engine's was.
     let mapping = talkinghead::coart::Mapping::default_mapping();
+    engine.set_voice("sv").unwrap();
     for u in &english {
         let (_, labels) = speak(&mut engine, u).unwrap();
+        // The labels hold the phonemised phones, except that eSpeak NG's English voice times
+        // a coda /l/ ("sells", "school") at the onset of what follows it (or after the last
+        // sound), so its segment is empty and left out: a known gap, not mended here.
+        let spoken = spoken_phones(&labels);
+        let mut rest = spoken.iter().peekable();
+        let lost: Vec<&str> = u
+            .phones
+            .iter()
+            .filter(|p| rest.next_if(|s| **s == p.as_str()).is_none())
+            .map(String::as_str)
+            .collect();
+        assert!(
+            rest.peek().is_none() && lost.iter().all(|p| *p == "l"),
+            "{}: {spoken:?} vs {:?}",
+            u.text,
+            u.phones
+        );
         let ev = talkinghead::coart::Evaluator::for_mapping(&mapping)
             .unwrap()
             .with_timeline(&labels);
         let rest: Vec<_> = ev.fallbacks().iter().filter(|f| f.used == "_").collect();
         assert!(rest.is_empty(), "{}: {rest:?}", u.text);
     }
-    engine.set_voice("sv").unwrap();
-    let (_, labels) = speak(&mut engine, &english[3]).unwrap();
-    let spoken: Vec<&str> = labels
+}
+
+/// The phones of `labels` without its pauses.
+fn spoken_phones(labels: &talkinghead::Timeline) -> Vec<&str> {
+    labels
         .segments()
         .iter()
         .filter(|s| !s.is_pause())
         .map(|s| s.phone.as_str())
-        .collect();
-    assert_eq!(spoken, english[3].phones, "{}", english[3].text);
+        .collect()
 }
 
 #[test]
