@@ -233,23 +233,9 @@ fn espeak_speaks_the_corpora_with_their_phones_and_timing() {
     engine.set_voice("sv").unwrap();
     for u in &english {
         let (_, labels) = speak(&mut engine, u).unwrap();
-        // The labels hold the phonemised phones, except that eSpeak NG's English voice times
-        // a coda /l/ ("sells", "school") at the onset of what follows it (or after the last
-        // sound), so its segment is empty and left out: a known gap, not mended here.
-        let spoken = spoken_phones(&labels);
-        let mut rest = spoken.iter().peekable();
-        let lost: Vec<&str> = u
-            .phones
-            .iter()
-            .filter(|p| rest.next_if(|s| **s == p.as_str()).is_none())
-            .map(String::as_str)
-            .collect();
-        assert!(
-            rest.peek().is_none() && lost.iter().all(|p| *p == "l"),
-            "{}: {spoken:?} vs {:?}",
-            u.text,
-            u.phones
-        );
+        // Every phonemised phone has its segment, a coda /l/ too (eSpeak NG's English times
+        // it at the end of the vowel: `tts::timing::CODA_LATERAL_S`).
+        assert_eq!(spoken_phones(&labels), u.phones, "{}", u.text);
         let ev = talkinghead::coart::Evaluator::for_mapping(&mapping)
             .unwrap()
             .with_timeline(&labels);

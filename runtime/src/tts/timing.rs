@@ -77,6 +77,49 @@ pub fn is_stop(ipa: &str) -> bool {
     )
 }
 
+/// The shortest a lateral after a vowel is made, seconds. eSpeak NG's English voice renders a
+/// coda /l/ (the dark /l/ of "sells", "school", "told") in the tail of the vowel before it and
+/// times its event at the end of that tail: measured on eSpeak NG 1.51 `en` (the simulator's
+/// English sentences), such an /l/ lasts 12–32 ms before a consonant and nothing before /z/ or
+/// at the end of an utterance (so it had no segment at all), where an /l/ before a vowel lasts
+/// 67–132 ms. A lateral after a vowel whose segment would be shorter than this starts this
+/// long before its end instead, the vowel keeping at least half of what the two had; a
+/// properly timed one is left as it is. 50 ms is a short coda /l/ (English coda laterals last
+/// about 50–100 ms in connected speech; Lehiste 1964, *Acoustical characteristics of selected
+/// English consonants*).
+pub const CODA_LATERAL_S: f64 = 0.05;
+
+/// Whether `ipa` names a lateral approximant.
+fn is_lateral(ipa: &str) -> bool {
+    matches!(
+        lookup(ipa).map(|l| l.phone.features),
+        Some(Features::Consonant {
+            manner: Manner::Lateral,
+            ..
+        })
+    )
+}
+
+/// Whether `ipa` names a vowel or diphthong.
+fn is_vowel(ipa: &str) -> bool {
+    matches!(
+        lookup(ipa).map(|l| l.phone.features),
+        Some(Features::Vowel { .. } | Features::Diphthong { .. })
+    )
+}
+
+/// The onset of a lateral right after a vowel (whose onset is `vowel`), given its own `onset`
+/// and the end of its segment `next`: moved into the vowel's tail when the segment would be
+/// shorter than [`CODA_LATERAL_S`], never later than `onset`.
+fn coda_lateral_onset(vowel: f64, onset: f64, next: f64) -> f64 {
+    if next - onset >= CODA_LATERAL_S {
+        return onset;
+    }
+    (next - CODA_LATERAL_S)
+        .max(vowel + 0.5 * (next - vowel))
+        .min(onset)
+}
+
 /// Audio kept before an event for finding its closure, seconds.
 const AUDIO_WINDOW_S: f64 = 0.3;
 
@@ -139,6 +182,13 @@ pub struct Feeder {
     rate: u32,
     /// Whether the last phone pushed was a pause (or none was).
     last_phone_pause: bool,
+    /// The onset of the last phone pushed when it was a vowel.
+    last_vowel_onset: Option<f64>,
+    /// A lateral after a vowel, held back until the next event says how long its segment is
+    /// ([`CODA_LATERAL_S`]): its phone, the vowel's onset and its own.
+    held: Option<(String, f64, f64)>,
+    /// Held laterals the stream refused when they were pushed (late, on a live clock).
+    held_rejected: usize,
 }
 
 impl Feeder {
@@ -153,6 +203,9 @@ impl Feeder {
             audio_t0: 0.0,
             rate: 0,
             last_phone_pause: true,
+            last_vowel_onset: None,
+            held: None,
+            held_rejected: 0,
         }
     }
 
@@ -185,7 +238,9 @@ impl Feeder {
     }
 
     /// Pushes the event of `ipa` (empty for a pause) at `time` seconds; returns the onset the
-    /// segment got.
+    /// segment got. A lateral right after a vowel reaches the stream with the next event (or
+    /// [`Feeder::finish`]), which says whether its onset moves into the vowel
+    /// ([`CODA_LATERAL_S`]); the onset returned for it is the one before that move.
     pub fn push(&mut self, stream: &mut Stream, ipa: &str, time: f64) -> Result<f64, Rejected> {
         let phone = if ipa.trim().is_empty() { PAUSE } else { ipa };
         let audio = (!self.audio.is_empty()).then(|| {
@@ -193,38 +248,60 @@ impl Feeder {
             (w, t0, self.rate)
         });
         let after_pause = self.last_phone_pause;
-        let onset = if let Some(onset) = stop_onset(
+        let stop = stop_onset(
             self.timing,
             phone,
             time,
             self.last_onset,
             after_pause,
             audio,
-        ) {
-            if time > onset {
-                stream.push(phone, onset, time - onset)?;
-            } else {
-                stream.push_onset(phone, onset)?;
-            }
-            self.release = Some(time);
-            onset
-        } else {
-            let onset = self
+        );
+        let onset = match stop {
+            Some(onset) => onset,
+            None => self
                 .release
                 .take()
                 .map_or(time, |r| r.min(time))
-                .max(self.last_onset);
-            stream.push_onset(phone, onset)?;
-            onset
+                .max(self.last_onset),
         };
+        self.flush_held(stream, onset);
+        let hold = is_lateral(phone) && self.last_vowel_onset.is_some();
+        if let Some(vowel) = self.last_vowel_onset.filter(|_| hold) {
+            self.held = Some((phone.to_string(), vowel, onset));
+        } else if stop.is_some() && time > onset {
+            stream.push(phone, onset, time - onset)?;
+        } else {
+            stream.push_onset(phone, onset)?;
+        }
+        if stop.is_some() {
+            self.release = Some(time);
+        }
         self.last_onset = onset;
         self.last_phone_pause = phone == PAUSE;
+        self.last_vowel_onset = is_vowel(phone).then_some(onset);
         self.pushed += 1;
         Ok(onset)
     }
 
+    /// Pushes the held lateral, if any, whose segment ends at `next`.
+    fn flush_held(&mut self, stream: &mut Stream, next: f64) {
+        if let Some((phone, vowel, onset)) = self.held.take() {
+            let onset = coda_lateral_onset(vowel, onset, next);
+            if stream.push_onset(&phone, onset).is_err() {
+                self.held_rejected += 1;
+            }
+        }
+    }
+
+    /// Laterals held back after a vowel that the stream refused when they reached it (late
+    /// on a live clock); 0 in a batch.
+    pub fn held_rejected(&self) -> usize {
+        self.held_rejected
+    }
+
     /// Ends the stream at `end` seconds (the audio's end).
     pub fn finish(&mut self, stream: &mut Stream, end: f64) {
+        self.flush_held(stream, end);
         if let Some(r) = self.release.take() {
             if r < end {
                 let _ = stream.push_onset(PAUSE, r.max(self.last_onset));
@@ -289,6 +366,13 @@ fn segments_impl(
         last = onset;
         onsets.push((phone.to_string(), onset));
     }
+    // Laterals after vowels, as the feeder places them when the next event comes.
+    for i in 1..onsets.len() {
+        if is_lateral(&onsets[i].0) && is_vowel(&onsets[i - 1].0) {
+            let next = onsets.get(i + 1).map_or(end, |n| n.1);
+            onsets[i].1 = coda_lateral_onset(onsets[i - 1].1, onsets[i].1, next);
+        }
+    }
     let mut out: Vec<Segment> = Vec::with_capacity(onsets.len());
     for (i, (phone, onset)) in onsets.iter().enumerate() {
         let stop = onsets.get(i + 1).map_or(end, |n| n.1).min(end.max(*onset));
@@ -350,6 +434,72 @@ mod tests {
         // Without a correction every phone starts at its event.
         let s = segments(&events, 0.5, EventTiming::NONE);
         assert!((s[2].start - 0.2).abs() < 1e-9 && (s[2].end - 0.26).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_short_lateral_after_a_vowel_takes_the_vowels_tail_in_batch_and_stream_alike() {
+        let ev = |ipa: &str, time: f64| PhonemeEvent {
+            ipa: ipa.into(),
+            sample: (time * 22050.0) as u64,
+            time,
+        };
+        // "sells" (an empty /l/ before /z/), an /l/ before a vowel, "school" (at the end).
+        let events = [
+            ev("_", 0.0),
+            ev("s", 0.1),
+            ev("ɛ", 0.2),
+            ev("l", 0.4),
+            ev("z", 0.4),
+            ev("ɪ", 0.5),
+            ev("l", 0.6),
+            ev("a", 0.7),
+            ev("uː", 0.9),
+            ev("l", 1.1),
+        ];
+        let end = 1.1;
+        let segs = segments(&events, end, EventTiming::NONE);
+        let l: Vec<(f64, f64)> = segs
+            .iter()
+            .filter(|s| s.phone == "l")
+            .map(|s| (s.start, s.end))
+            .collect();
+        let near =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9;
+        assert_eq!(l.len(), 3, "{segs:?}");
+        assert!(near(l[0], (0.35, 0.4)), "{l:?}");
+        assert!(
+            near(l[1], (0.6, 0.7)),
+            "an onset /l/ is left as it is: {l:?}"
+        );
+        assert!(near(l[2], (1.05, 1.1)), "{l:?}");
+        // The vowel keeps at least half of what the two had.
+        let short = segments(
+            &[ev("ɛ", 0.0), ev("l", 0.06), ev("z", 0.06)],
+            0.2,
+            EventTiming::NONE,
+        );
+        assert!((short[1].start - 0.03).abs() < 1e-9, "{short:?}");
+        // The feeder gives the same timeline: its stream evaluates as the batch segments do.
+        let m = Mapping::default_mapping();
+        let names: Vec<&str> = m.parameters.iter().map(String::as_str).collect();
+        let mut stream = Stream::for_parameters(&m, &names, vec![0.0; names.len()]).unwrap();
+        let mut f = Feeder::new(EventTiming::NONE);
+        for e in &events {
+            f.push(&mut stream, &e.ipa, e.time).unwrap();
+        }
+        f.finish(&mut stream, end);
+        assert_eq!(f.held_rejected(), 0);
+        let timeline = crate::phoneme::Timeline::from_segments(segs).unwrap();
+        let batch = crate::coart::Evaluator::for_parameters(&m, &names, vec![0.0; names.len()])
+            .unwrap()
+            .with_timeline(&timeline);
+        let (mut a, mut b) = (vec![0.0; names.len()], vec![0.0; names.len()]);
+        for k in 0..=220 {
+            let t = k as f64 * 0.005;
+            stream.eval(t, &mut a);
+            batch.eval(t, &mut b);
+            assert_eq!(a, b, "t = {t}");
+        }
     }
 
     #[test]
