@@ -112,7 +112,21 @@ fn evaluate_recovers_a_known_relation() {
         assert!(c.r > 0.999 && (c.gain - 0.5).abs() < 5e-3, "{c:?}");
         assert!(c.rmse_mm < 0.05 && c.lag_s.abs() < 1e-3, "{c:?}");
     }
-    // The command: table, JSON and plot.
+    the_command_writes_a_table_a_json_and_a_plot(&dir, &tl);
+    // A recording that does not overlap the labels is a clear error.
+    let mut late = back.clone();
+    late.times.iter_mut().for_each(|t| *t += 100.0);
+    let e = evaluate("late", &rig.model, &ev, &tl, &late, &Options::default()).unwrap_err();
+    assert!(
+        e.to_string().contains("late") && e.to_string().contains("overlap"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `talkinghead evaluate` on the recording `dir/u.ema.tsv` of [`evaluate_recovers_a_known_relation`]
+/// and the labels `tl` (written to `dir/u.lab`): its table, JSON and plot.
+fn the_command_writes_a_table_a_json_and_a_plot(dir: &std::path::Path, tl: &Timeline) {
     std::fs::write(
         dir.join("u.lab"),
         tl.segments()
@@ -150,15 +164,6 @@ fn evaluate_recovers_a_known_relation() {
         4
     );
     assert_eq!(&std::fs::read(dir.join("s.png")).unwrap()[1..4], b"PNG");
-    // A recording that does not overlap the labels is a clear error.
-    let mut late = back.clone();
-    late.times.iter_mut().for_each(|t| *t += 100.0);
-    let e = evaluate("late", &rig.model, &ev, &tl, &late, &Options::default()).unwrap_err();
-    assert!(
-        e.to_string().contains("late") && e.to_string().contains("overlap"),
-        "{e}"
-    );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The loop of docs/evaluate.md on a small simulated session: `simulate` (a realistic
