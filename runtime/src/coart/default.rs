@@ -9,7 +9,8 @@
 //! vowel ([`VOWEL_JAW_MM`], see `docs/coarticulation.md` for the sources), shrunk by a
 //! duration-dependent undershoot towards the jaw of /ə/ (Lindblom 1963); articulators lead the
 //! acoustic segment (the jaw most). Consonants dominate strongly only the parameters their place
-//! of articulation defines; over the others they are weak, so vowels coarticulate through them.
+//! of articulation defines; over the others they are weak, so vowels coarticulate through them,
+//! and there their targets are the neutral /ə/'s, not the closed rest.
 
 use std::collections::BTreeMap;
 
@@ -108,13 +109,20 @@ struct Entry {
 }
 
 impl Entry {
-    fn new(weak_jaw: f32) -> Entry {
-        let mut target = [0.0; N];
-        target[JAW] = weak_jaw;
+    /// An entry with these targets, every parameter weakly dominated.
+    fn new(target: [f32; N]) -> Entry {
         Entry {
             target,
             dom: [WEAK; N],
         }
+    }
+    /// A consonant's start: the neutral vocal tract (/ə/'s targets, [`neutral`]) with the jaw
+    /// at `weak_jaw`, every parameter weakly dominated. What the consonant does not specify
+    /// stays at the neutral position, not at the closed rest.
+    fn unspecified(weak_jaw: f32) -> Entry {
+        let mut target = neutral();
+        target[JAW] = weak_jaw;
+        Entry::new(target)
     }
     fn set(&mut self, p: usize, value: f32, dom: (f32, f32)) {
         self.target[p] = value;
@@ -144,8 +152,21 @@ fn lip_spread(height: f32, backness: f32, rounded: bool) -> f32 {
 /// more than the 1.0–1.2 mm that the raise and depression fields bring the lips forward.
 const SPREAD_RETRACT: f32 = 0.4;
 
+/// The neutral position of the vocal tract in speech, the targets of /ə/ (Chomsky & Halle
+/// 1968's "neutral position"): what a consonant leaves to its context (underspecification:
+/// Keating 1988), instead of the closed mouth of the rest.
+fn neutral() -> [f32; N] {
+    vowel("ə", 0.5, 0.5, false, false).target
+}
+
+/// `tongue_tip_raise` of every vowel but the r-coloured ones: the tip rests low behind the
+/// lower incisors in vowels (Ladefoged 1975), and the tongue's fields act in the jaw's frame, so
+/// the jaw already lowers it in open vowels; a vowel adds no tip height of its own (/ə/'s value,
+/// where the rule `−0.1 − 0.3·(1 − height)` used to give /i/ −0.1 and /ɑ/ −0.4).
+const VOWEL_TIP_RAISE: f32 = -0.25;
+
 fn vowel(ipa: &str, height: f32, backness: f32, rounded: bool, rhotic: bool) -> Entry {
-    let mut e = Entry::new(0.0);
+    let mut e = Entry::new([0.0; N]);
     e.dom = [VOWEL; N];
     e.dom[JAW] = VOWEL_JAW;
     e.dom[TIP] = VOWEL_TIP;
@@ -173,7 +194,7 @@ fn vowel(ipa: &str, height: f32, backness: f32, rounded: bool, rhotic: bool) -> 
     e.target[BODY] = front * (1.4 * height - 0.6) - 0.3 * backness;
     // Front vowels raise the whole tongue towards the hard palate, the dorsum with the body.
     e.target[DORSUM] = backness * (1.3 * height - 0.4) + front * (0.8 * height - 0.2);
-    e.target[TIP] = -0.1 - 0.3 * (1.0 - height);
+    e.target[TIP] = VOWEL_TIP_RAISE;
     // Front vowels bring the whole tongue forward, back vowels draw it back, the open back
     // ones furthest (their constriction is in the pharynx); the tip rides with it.
     e.target[TADV] = 0.7 * (front - backness) - 0.3 * backness * (1.0 - height);
@@ -197,7 +218,7 @@ fn vowel(ipa: &str, height: f32, backness: f32, rounded: bool, rhotic: bool) -> 
 fn consonant(place: Place, manner: Manner) -> Entry {
     use Manner::*;
     use Place::*;
-    let mut e = Entry::new(0.15);
+    let mut e = Entry::unspecified(0.15);
     e.dom[JAW] = CONSONANT_JAW;
     let s = match manner {
         Approximant | Lateral | Tap | Trill => MEDIUM,
@@ -233,15 +254,18 @@ fn consonant(place: Place, manner: Manner) -> Entry {
             e.set(JAW, jaw, s);
             match manner {
                 Approximant => {
-                    // English /ɹ/ is labialised: rounded, narrowed lips.
+                    // English /ɹ/ is labialised: rounded lips, narrowed to /w/'s opening
+                    // (the minimum) with medium dominance; in British English the labial
+                    // gesture is strong enough that many speakers' /ɹ/ has become labiodental
+                    // [ʋ] (Foulkes & Docherty 2000).
                     e.set(JAW, 0.1, s);
                     e.set(TIP, 0.6, s);
                     e.set(ADV, -0.3, s);
                     // Bunched: the tongue body drawn back (Delattre & Freeman 1968).
                     e.set(TADV, -0.3, MEDIUM);
                     e.set(ROUND, 0.6, (0.7, 30.0));
-                    e.set(ULR, 0.05, MEDIUM);
-                    e.set(LLD, 0.05, MEDIUM);
+                    e.set(ULR, 0.0, MEDIUM);
+                    e.set(LLD, 0.0, MEDIUM);
                 }
                 Lateral => {
                     e.set(JAW, 0.15, s);

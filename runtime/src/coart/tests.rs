@@ -385,3 +385,36 @@ fn diphthongs_glide_from_their_first_vowel_to_their_second() {
         .with_timeline(&timeline(&[("aɪ", 0.2), ("eɪ", 0.2), ("əʊ", 0.2)]));
     assert!(ev.fallbacks().is_empty(), "{:?}", ev.fallbacks());
 }
+
+/// What a consonant does not specify stays at the neutral position (/ə/'s targets), not at the
+/// closed rest: the lips keep /ə/'s opening through a long /s/ and the tongue tip its vowel
+/// height through a long /p/. The tongue tip of a vowel does not depend on its openness (the
+/// jaw lowers it), and English /ɹ/ narrows the lips as far as /w/.
+#[test]
+fn consonants_leave_what_they_do_not_specify_neutral() {
+    let m = Mapping::default_mapping();
+    let centre = |c: &str, p: usize| {
+        let ev = Evaluator::for_mapping(&m)
+            .unwrap()
+            .with_timeline(&timeline(&[("ə", 0.15), (c, 0.3), ("ə", 0.15)]));
+        let mut y = vec![0.0; N];
+        ev.eval(0.3, &mut y);
+        y[p]
+    };
+    let schwa = &m.phones["ə"].target;
+    for p in [4, 5] {
+        let (s, n) = (centre("s", p), schwa[p]);
+        assert!(
+            n > 0.1 && (s - n).abs() < 0.01,
+            "lips {p} at /s/ {s}, /ə/ {n}"
+        );
+    }
+    let (tip, n) = (centre("p", 10), schwa[10]);
+    assert!((tip - n).abs() < 0.01, "tip at /p/ {tip}, /ə/ {n}");
+    for v in ["i", "ɑ", "u", "ʌ"] {
+        assert_eq!(m.phones[v].target[10], n, "tip target of /{v}/");
+    }
+    for p in [4, 5] {
+        assert_eq!(m.phones["ɹ"].target[p], m.phones["w"].target[p]);
+    }
+}
