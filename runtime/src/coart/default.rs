@@ -283,7 +283,12 @@ fn consonant(place: Place, manner: Manner) -> Entry {
             e.set(TIP, 0.9, s);
             e.set(ADV, 0.0, s);
             e.set(BODY, 0.5, MEDIUM);
+            // Protruded lips with a large opening, not /w/'s narrow rounding: two separate lip
+            // gestures (Toda, Maeda, Carlen & Meftahi 2003, French and English). The opening,
+            // half of the lips' range, is our estimate.
             e.set(ROUND, 0.5, MEDIUM);
+            e.set(ULR, 0.5, MEDIUM);
+            e.set(LLD, 0.5, MEDIUM);
         }
         Retroflex => {
             e.set(JAW, 0.08, s);

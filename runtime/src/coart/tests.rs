@@ -389,7 +389,8 @@ fn diphthongs_glide_from_their_first_vowel_to_their_second() {
 /// What a consonant does not specify stays at the neutral position (/ə/'s targets), not at the
 /// closed rest: the lips keep /ə/'s opening through a long /s/ and the tongue tip its vowel
 /// height through a long /p/. The tongue tip of a vowel does not depend on its openness (the
-/// jaw lowers it), and English /ɹ/ narrows the lips as far as /w/.
+/// jaw lowers it), and English /ɹ/ narrows the lips as far as /w/, while /ʃ/ opens them wider
+/// than the neutral position.
 #[test]
 fn consonants_leave_what_they_do_not_specify_neutral() {
     let m = Mapping::default_mapping();
@@ -416,5 +417,7 @@ fn consonants_leave_what_they_do_not_specify_neutral() {
     }
     for p in [4, 5] {
         assert_eq!(m.phones["ɹ"].target[p], m.phones["w"].target[p]);
+        let (sh, s) = (centre("ʃ", p), centre("s", p));
+        assert!(sh > s + 0.2, "lips {p} at /ʃ/ {sh}, /s/ {s}");
     }
 }
