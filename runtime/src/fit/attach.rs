@@ -5,6 +5,7 @@
 use glam::DVec3;
 
 use super::frames::Fitted;
+use super::gauge::gauge_shift;
 use super::reference::reference_row;
 use super::session::{Prepared, Session};
 use crate::error::{Error, Result};
@@ -259,9 +260,17 @@ pub const COIL_MAX_HEIGHT: f64 = 2.0;
 /// higher up on the skin the lip's fields move it less (the fit then wants larger lip motions).
 pub const LIP_COIL_RADIUS: f32 = 3.0;
 
+/// Least upward component of the (unit) surface normal where a tongue coil may be attached by
+/// [`refine_coils`]: EMA protocols glue the tongue coils on the tongue's upper surface at the
+/// midline, the tip coil 5–10 mm behind the apex (MOCHA-TIMIT, mngu0, the X-ray microbeam's
+/// T1; see the simulator's `TIP_COIL_REACH`), never under the apex or on the tongue's underside,
+/// which face down. The apex's front and the root's back (facing forward or back) stay
+/// candidates.
+pub const TONGUE_COIL_MIN_UP: f32 = -0.2;
+
 /// Re-attaches every EMA coil where the model's surface best follows it over the session: over
-/// the triangles of its articulator's midsagittal strip ([`COIL_STRIP`]; the whole tongue
-/// length for a tongue coil, the lower teeth for the jaw coil, its own lip's vermilion
+/// the triangles of its articulator's midsagittal strip ([`COIL_STRIP`]; the whole upper
+/// surface of the tongue ([`TONGUE_COIL_MIN_UP`]) for a tongue coil, the lower teeth for the jaw coil, its own lip's vermilion
 /// ([`LIP_COIL_RADIUS`]) for a lip coil), the
 /// coordinates `(s, t, u)` of eq. 7 that minimise the midsagittal `Σ |q_i − p_i|²` over the
 /// fitted frames (every second speech frame), with a coil on a deformable surface kept near it
@@ -324,9 +333,12 @@ fn coil_systems(
             .filter(|at| at.mesh == m.mesh)
             .map(|at| pos[at.vertex as usize]);
         let radius = LIP_COIL_RADIUS * session.scale as f32;
+        let on_tongue = Some(m.mesh) == model.mesh_index("tongue");
+        let nrm = &rest.normals[m.mesh];
         let inside = |v: u32| {
             region.is_none_or(|r| r.vertices.binary_search(&v).is_ok())
                 && lip_site.is_none_or(|c| (pos[v as usize] - c).length() <= radius)
+                && (!on_tongue || nrm[v as usize].normalize_or_zero().y > TONGUE_COIL_MIN_UP)
         };
         let mut list = Vec::new();
         for t in &model.meshes[m.mesh].triangles {
@@ -365,12 +377,17 @@ fn normal_equations(
         .collect();
     let mut pose = model.rest_pose();
     let mut y = vec![0.0f32; model.parameters.len()];
+    // The fitted motion in the session's gauge (see `gauge`).
+    let shift = gauge_shift(session, prepared, fitted);
     for (p, f) in prepared.iter().zip(fitted) {
         for i in (0..p.points.len()).filter(|&i| p.speech[i]).step_by(2) {
             if i >= f.track.len() {
                 break;
             }
             y.copy_from_slice(f.track.frame(i));
+            for &(k, d) in &shift {
+                y[k] -= d as f32;
+            }
             model.deform(&y, &mut pose);
             for (k, m) in markers.iter().enumerate() {
                 if cands[k].is_empty() {
@@ -584,6 +601,7 @@ pub(crate) mod tests {
             ema_place: None,
             icp_rms: 0.0,
             marker_cutoff: 0.0,
+            phonetic_mean: Vec::new(),
         }
     }
 
@@ -612,17 +630,7 @@ pub(crate) mod tests {
             points.push(vec![Some(truth.position(&pose).as_dvec3())]);
             track.push_frame(&y).unwrap();
         }
-        let fitted = Fitted {
-            track,
-            residual: Vec::new(),
-            marker_residual: Vec::new(),
-            frames_fitted: 20,
-            iterations: 0,
-            evaluations: 0,
-            per_point: Vec::new(),
-            per_point_offset: Vec::new(),
-            point_residual: Vec::new(),
-        };
+        let fitted = crate::fit::frames::tests::fitted(track);
         let prepared = Prepared {
             names: vec!["a".into()],
             planar: vec![false],

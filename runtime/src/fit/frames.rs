@@ -192,12 +192,27 @@ pub fn optimiser() -> Optimiser {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use glam::Vec3;
 
     use super::*;
     use crate::fit::optimiser::tests::{linear_markers, linear_model};
     use crate::model::DisplacementField;
+
+    /// A fit that is only its track (no residuals).
+    pub(crate) fn fitted(track: Track) -> Fitted {
+        Fitted {
+            frames_fitted: track.len(),
+            track,
+            residual: Vec::new(),
+            marker_residual: Vec::new(),
+            iterations: 0,
+            evaluations: 0,
+            per_point: Vec::new(),
+            per_point_offset: Vec::new(),
+            point_residual: Vec::new(),
+        }
+    }
 
     #[test]
     fn observable_sees_what_moves_the_points_and_a_coil_sees_no_lateral_motion() {

@@ -15,6 +15,7 @@ pub mod corpus;
 pub mod correlation;
 pub mod formats;
 pub mod frames;
+pub mod gauge;
 pub mod innerlip;
 pub mod labels;
 pub mod objective;
@@ -38,6 +39,7 @@ pub use attach::{
 pub use correlation::{correlation_rows, CORRELATION_COILS};
 pub use formats::{read_ema, read_markers, EmaFormat, EmaOptions};
 pub use frames::{fit_utterance, objective, observable, optimiser, Fitted, OBSERVABLE};
+pub use gauge::{gauge_shift, phonetic_means, GAUGED, GAUGED_FROM_EMA_ALONE};
 pub use innerlip::{add_inner_lips, outer_lips};
 pub use objective::{Distance, Objective, Target, Weights};
 pub use optimiser::{FrameFit, Optimiser, Settings};

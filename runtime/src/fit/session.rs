@@ -87,6 +87,11 @@ pub struct Session {
     /// Cut-off of the zero-phase low-pass filter on the face markers (after head-motion
     /// normalisation), Hz; 0 or at least the Nyquist frequency: none.
     pub marker_cutoff: f64,
+    /// Per parameter, the default coarticulation mapping's mean over the session's speech
+    /// frames ([`phonetic_means`](super::gauge::phonetic_means)), which fixes the tongue's
+    /// gauge when the coils are attached from the data ([`gauge_shift`](super::gauge::gauge_shift));
+    /// empty with the coils at their landmarks.
+    pub phonetic_mean: Vec<f64>,
 }
 
 /// Default cut-off of the low-pass filter on the face markers, Hz: well above lip and jaw
@@ -206,13 +211,17 @@ impl Session {
             ema_place: None,
             icp_rms: 0.0,
             marker_cutoff: MARKER_CUTOFF,
+            phonetic_mean: match attach {
+                Attach::Data => super::gauge::phonetic_means(model, recs)?,
+                Attach::Landmarks => Vec::new(),
+            },
         };
         if let Some(mk) = &recs[ri].markers {
             session.align_markers(model, &recs[ri].name, mk, t_ref, &pose)?;
         }
         // EMA placement.
         if let (Some(ema), Attach::Data) = (&recs[ri].ema, attach) {
-            placement::place_from_references(&mut session, ema, &yf, t_ref);
+            placement::place_from_references(&mut session, &recs[ri], ema, &yf, t_ref)?;
         } else if let Some(ema) = &recs[ri].ema {
             placement::place_at_landmarks(&mut session, model, &recs[ri], ema, &yf, t_ref)?;
         }
@@ -319,19 +328,7 @@ impl Session {
     /// Brings one utterance into the model frame at the marker rate: head motion removed,
     /// the similarity applied, EMA low-passed (25 Hz), resampled and placed.
     pub fn prepare(&self, rec: &Recording) -> Result<Prepared> {
-        let (nf, rate) = match (&rec.markers, &rec.ema) {
-            (Some(m), _) => (m.frames.len(), m.rate),
-            (None, Some(e)) => (
-                ((e.times.last().copied().unwrap_or(0.0) - e.times[0]) * MARKER_RATE) as usize + 1,
-                MARKER_RATE,
-            ),
-            (None, None) => {
-                return Err(Error::Invalid(format!(
-                    "{}: neither markers nor EMA",
-                    rec.name
-                )))
-            }
-        };
+        let (nf, rate) = frame_grid(rec)?;
         let mut names = Vec::new();
         let mut planar = Vec::new();
         let mut points = vec![Vec::new(); nf];
@@ -403,6 +400,22 @@ impl Session {
             speech,
             bilabial,
         })
+    }
+}
+
+/// The frames an utterance is fitted at: their number and rate (the markers' frames, else the
+/// EMA's span at [`MARKER_RATE`]); frame `i` is at `i / rate` seconds.
+pub(super) fn frame_grid(rec: &Recording) -> Result<(usize, f64)> {
+    match (&rec.markers, &rec.ema) {
+        (Some(m), _) => Ok((m.frames.len(), m.rate)),
+        (None, Some(e)) => Ok((
+            ((e.times.last().copied().unwrap_or(0.0) - e.times[0]) * MARKER_RATE) as usize + 1,
+            MARKER_RATE,
+        )),
+        (None, None) => Err(Error::Invalid(format!(
+            "{}: neither markers nor EMA",
+            rec.name
+        ))),
     }
 }
 

@@ -15,14 +15,15 @@ use crate::model::Model;
 /// comment inside); sets `session.ema_place`.
 pub(in crate::fit) fn place_from_references(
     session: &mut Session,
+    rec: &Recording,
     ema: &EmaRecording,
     yf: &[f32],
     t_ref: f64,
-) {
+) -> Result<()> {
     // The coils' sites are unknown: only the head-fixed reference coils place the EMA
     // (the upper incisor on the incisal edge, the nose bridge on the nasion), and with
-    // markers the upper-lip coil on its marker. One reference coil: the EMA's axes are
-    // kept (a head-corrected recording's x is about the occlusal plane's).
+    // markers the upper-lip coil on its marker. One reference coil and no markers: the EMA's
+    // axes are kept (a head-corrected recording's x is about the occlusal plane's).
     let mut pose = session.model.rest_pose();
     session.model.deform(yf, &mut pose);
     let mid = |n: &str| {
@@ -47,6 +48,20 @@ pub(in crate::fit) fn place_from_references(
             from.push(e);
             to.push(m);
         }
+    }
+    // With markers, the upper-lip coil on its marker in every frame (the only link between
+    // the EMA and the markers): it sets the EMA's rotation, each reference coil weighted as
+    // much as all those frames.
+    let (lip_from, lip_to) = lip_marker_pairs(session, rec, ema)?;
+    if !from.is_empty() && !lip_from.is_empty() {
+        let n = lip_from.len();
+        let refs: Vec<(DVec3, DVec3)> = from.iter().copied().zip(to.iter().copied()).collect();
+        for (e, m) in refs {
+            from.extend(std::iter::repeat_n(e, n - 1));
+            to.extend(std::iter::repeat_n(m, n - 1));
+        }
+        from.extend(lip_from);
+        to.extend(lip_to);
     }
     session.ema_place = match from.len() {
         0 => None,
@@ -86,6 +101,7 @@ pub(in crate::fit) fn place_from_references(
             tz: cm.z - ce.x,
         });
     }
+    Ok(())
 }
 
 /// Places the EMA for coils at their landmarks: the upper-incisor coil on its site over every
@@ -166,6 +182,22 @@ pub(in crate::fit) fn place_at_landmarks(
             }
         }
     }
+    let (lip_from, lip_to) = lip_marker_pairs(session, rec, ema)?;
+    from.extend(lip_from);
+    to.extend(lip_to);
+    session.ema_place = Midsagittal::fit(&from, &to);
+    Ok(())
+}
+
+/// The upper-lip coil paired with its marker (the coil's reflector: `upper_lip`, else
+/// `upper_lip_outer_mid`) in every marker frame, the marker in the model's midsagittal plane
+/// (head motion removed, the ICP's map applied); none without markers or either of them.
+fn lip_marker_pairs(
+    session: &Session,
+    rec: &Recording,
+    ema: &EmaRecording,
+) -> Result<(Vec<DVec3>, Vec<DVec3>)> {
+    let (mut from, mut to) = (Vec::new(), Vec::new());
     if let (Some(mk), Some(c)) = (&rec.markers, ema.index("upper_lip")) {
         let mi = mk
             .index("upper_lip")
@@ -183,6 +215,5 @@ pub(in crate::fit) fn place_at_landmarks(
             }
         }
     }
-    session.ema_place = Midsagittal::fit(&from, &to);
-    Ok(())
+    Ok((from, to))
 }
