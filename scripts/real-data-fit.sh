@@ -3,7 +3,8 @@
 # attached from the data) and prints the plausibility figures: per-coil mean residual (with its
 # RMS along the model's up and forward axes and its constant part), the
 # fraction of frames at each hard limit, and the coil checks (jaw_open against the jaw coil's
-# opening, tongue_tip_raise against the tip coil's height).
+# opening, tongue_tip_raise against the tip coil's height); then, for each tongue coil, the error
+# of predicting it from the tongue fitted without it (`--hold-out`; HOLD_OUT=none skips).
 #
 # Usage: sh scripts/real-data-fit.sh [EMA LABELS [OUT]]
 # Default: the MOCHA-TIMIT development utterance fsew0_001 in the folder $TALKINGHEAD_DEV_DATA
@@ -65,3 +66,24 @@ for c in r["coil_checks"]:
     print("check: %s: r = %.3f (target >= %.1f)%s" % (c["check"], c["r"], want, flag))
 print("all targets met" if ok else "some targets NOT met")
 PY
+# Held-out tongue coils (no target: how well the fitted tongue moves like the speaker's): the
+# recording fitted without each tongue coil in turn, that coil predicted from the fitted tongue
+# (`resynth --hold-out`; its site along the tongue estimated from its data). HOLD_OUT=none skips.
+[ "${HOLD_OUT:-all}" = none ] && exit 0
+for COIL in tongue_tip tongue_body tongue_dorsum; do
+    H="$OUT-hold-$COIL"
+    rm -rf "$H"
+    # shellcheck disable=SC2086
+    if ! $TH resynth --ema "$EMA" --labels "$LABELS" --out "$H" --hold-out $COIL $RESYNTH_ARGS >"$H.log" 2>&1; then
+        echo "held out $COIL: not fitted: $(tail -1 "$H.log")"
+        continue
+    fi
+    python3 - "$H/report.json" <<'PY'
+import json, sys
+h = json.load(open(sys.argv[1]))["held_out"]
+print("held out %-14s predicted with mean error %5.2f mm over %d frames (%.2f mm without its constant part %+.2f up, %+.2f forward; RMS up %.2f, forward %.2f)"
+      % (h["coil"], h["mean_error_mm"], h["frames"], h["mean_error_without_offset_mm"],
+         h["mean_offset_up_forward_mm"][0], h["mean_offset_up_forward_mm"][1],
+         h["rms_up_forward_mm"][0], h["rms_up_forward_mm"][1]))
+PY
+done

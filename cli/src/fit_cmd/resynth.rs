@@ -88,6 +88,12 @@ pub struct ResynthArgs {
     /// coils' sites along the tongue (slower; not yet shown to do better than the default).
     #[arg(long)]
     coil_search: bool,
+    /// Hold out this tongue coil (`tongue_tip`, `tongue_body`, `tongue_dorsum` or `TT`, `TB`,
+    /// `TD`): fit the session without it, then predict it from the fitted tongue (its site
+    /// along the tongue estimated from its data) and report the prediction error (report.json
+    /// `held_out`).
+    #[arg(long)]
+    hold_out: Option<String>,
     /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from
     /// the extension and content).
     #[arg(long)]
@@ -158,10 +164,34 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
     let model = Model::default_head();
     let y_ref = reference_params(&a, &model, &loaded)?;
-    let res = fit(&a, &model, &loaded.recs, reference, y_ref.as_deref())?;
-    write_outputs(&a.out, &loaded.recs, &res)?;
+    let (res, held) = match &a.hold_out {
+        Some(coil) => {
+            let recs = talkinghead::fit::without_coil(&loaded.recs, coil)?;
+            let res = fit(&a, &model, &recs, reference, y_ref.as_deref())?;
+            let held = talkinghead::fit::predict_held_out(&res, &loaded.recs, coil)?;
+            (res, Some(held))
+        }
+        None => (
+            fit(&a, &model, &loaded.recs, reference, y_ref.as_deref())?,
+            None,
+        ),
+    };
+    write_outputs(&a.out, &loaded.recs, &res, held.as_ref())?;
     print_fit(&a, &loaded.recs, &res);
     print_plausibility(&res);
+    if let Some(h) = &held {
+        outln!(
+            "held out {}: predicted from the fitted tongue with a mean error of {:.2} mm over {} frames ({:.2} mm without its constant part {:+.2} up, {:+.2} forward); RMS up {:.2}, forward {:.2} mm",
+            h.name,
+            h.mean_error,
+            h.frames,
+            h.mean_error_without_offset,
+            h.mean_offset_up_forward.0,
+            h.mean_offset_up_forward.1,
+            h.rms_up_forward.0,
+            h.rms_up_forward.1
+        );
+    }
     print_accuracy(&loaded, &res)?;
     if render {
         render_videos(&a, &loaded, &res, render_size)?;
@@ -344,7 +374,12 @@ fn fit(
 }
 
 /// Writes `OUT/NAME.track.tsv` and `OUT/NAME.residual.tsv` per utterance and `OUT/report.json`.
-fn write_outputs(out: &Path, recs: &[Recording], res: &Resynthesis) -> Result<()> {
+fn write_outputs(
+    out: &Path,
+    recs: &[Recording],
+    res: &Resynthesis,
+    held: Option<&talkinghead::fit::HeldOut>,
+) -> Result<()> {
     for (r, f) in recs.iter().zip(&res.fitted) {
         let base = out.join(&r.name);
         // The expression channels are not fitted: left out, so that a player's layers (blinks,
@@ -374,7 +409,13 @@ fn write_outputs(out: &Path, recs: &[Recording], res: &Resynthesis) -> Result<()
         std::fs::write(&rp, s).map_err(|e| io(&rp, e))?;
     }
     let utt_names: Vec<String> = recs.iter().map(|r| r.name.clone()).collect();
-    let report = talkinghead::fit::report::report_json(res, &utt_names);
+    let mut report = talkinghead::fit::report::report_json(res, &utt_names);
+    if let (Some(h), Some(obj)) = (held, report.as_object_mut()) {
+        obj.insert(
+            "held_out".into(),
+            talkinghead::fit::holdout::held_out_json(h),
+        );
+    }
     let rp = out.join("report.json");
     std::fs::write(&rp, format!("{report:#}\n")).map_err(|e| io(&rp, e))?;
     Ok(())

@@ -288,6 +288,42 @@ fn the_simulate_resynth_and_correlate_commands_run_and_render_with_audio() {
     let o = run(&["correlate", "--dir", &s(&session)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("EMA from face"));
+    // A held-out tongue coil: fitted without it, predicted from the fitted tongue.
+    let held = dir.join("held");
+    let o = run(&[
+        "resynth",
+        "--dir",
+        &s(&session),
+        "--ema-only",
+        "--no-placement-search",
+        "--hold-out",
+        "TB",
+        "--out",
+        &s(&held),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("held out tongue_body: predicted"),
+        "{stdout}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(held.join("report.json")).unwrap()).unwrap();
+    let h = &report["held_out"];
+    assert_eq!(h["coil"], "tongue_body");
+    assert!(h["frames"].as_u64().unwrap() > 50, "{h}");
+    // The simulator's default coils sit on the landmarks and its tongue is the model's: the
+    // held-out coil is predicted to within a few millimetres.
+    let e = h["mean_error_mm"].as_f64().unwrap();
+    assert!(e > 0.0 && e < 3.0, "{h}");
+    assert!(
+        !report["attachments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|a| a["name"] == "tongue_body"),
+        "the held-out coil took part in the fit"
+    );
     // Bad input: a clear error, exit status 1.
     for (args, needle) in [
         (
@@ -316,6 +352,19 @@ fn the_simulate_resynth_and_correlate_commands_run_and_render_with_audio() {
         (
             vec!["resynth", "--labels", "x.lab", "--out", &s(&fitted)],
             "give --markers, --ema or both",
+        ),
+        (
+            vec![
+                "resynth",
+                "--dir",
+                &s(&session),
+                "--ema-only",
+                "--hold-out",
+                "lower_incisor",
+                "--out",
+                &s(&fitted),
+            ],
+            "--hold-out lower_incisor: expected one of tongue_tip, tongue_body, tongue_dorsum",
         ),
     ] {
         let o = run(&args);

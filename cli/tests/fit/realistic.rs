@@ -203,3 +203,62 @@ fn realistic_face_markers_all_move_with_the_articulation_but_the_head_reference(
         }
     }
 }
+
+#[test]
+fn a_held_out_tongue_coil_is_predicted_from_the_fitted_tongue() {
+    use talkinghead::fit::{predict_held_out, without_coil, Attach};
+    // A realistic speaker, EMA alone, five VCV words; the body coil held out. The fitted
+    // tongue (tip and dorsum coils only) must predict the body coil's motion far better than
+    // its mean position does (the spread of the coil about its mean), and its site along the
+    // tongue, estimated from its data, near the truth.
+    let model = Model::default_head();
+    let sp = Speaker::realistic(model.clone(), 2).unwrap();
+    let utts: Vec<_> = vcv_words().into_iter().take(5).collect();
+    let (recs, _) = ema_recordings(&sp, &utts, 60);
+    assert!(without_coil(&recs, "lower_incisor").is_err());
+    assert!(without_coil(&recs, "tongue_root").is_err());
+    let fit_recs = without_coil(&recs, "TB").unwrap();
+    assert!(fit_recs.iter().all(|r| {
+        let names = &r.ema.as_ref().unwrap().names;
+        !names.iter().any(|n| n == "tongue_body") && names.iter().any(|n| n == "tongue_tip")
+    }));
+    let opts = Options {
+        attach: Attach::Data,
+        search_placement: false,
+        ..Options::default()
+    };
+    let res = resynthesise(&model, &fit_recs, None, &opts, |_, _| {}).unwrap();
+    assert!(!res.markers.iter().any(|m| m.name == "tongue_body"));
+    let held = predict_held_out(&res, &recs, "tongue_body").unwrap();
+    eprintln!("{held:?}");
+    // The body coil's own spread about its mean (what predicting it by a constant leaves).
+    let k = recs[0]
+        .ema
+        .as_ref()
+        .unwrap()
+        .names
+        .iter()
+        .position(|n| n == "tongue_body")
+        .unwrap();
+    let pts: Vec<DVec3> = recs
+        .iter()
+        .flat_map(|r| r.ema.as_ref().unwrap().coils[k].iter().flatten().copied())
+        .collect();
+    let mean = pts.iter().sum::<DVec3>() / pts.len() as f64;
+    let spread = pts.iter().map(|p| (*p - mean).length()).sum::<f64>() / pts.len() as f64;
+    eprintln!("body coil spread about its mean {spread:.2} mm");
+    assert!(held.frames > 50, "{} frames", held.frames);
+    assert!(
+        held.mean_error < 0.5 * spread,
+        "held-out error {:.2} mm against the coil's spread {spread:.2} mm",
+        held.mean_error
+    );
+    let t = sp
+        .coil_rest_sites()
+        .into_iter()
+        .find(|(n, _)| n == "tongue_body")
+        .unwrap()
+        .1;
+    let d = (held.rest_position.y - t.y).hypot(held.rest_position.z - t.z);
+    assert!(d < 6.0, "held-out site {d:.1} mm from the truth");
+}
