@@ -72,7 +72,7 @@ fn ema_alone_without_apa_attaches_coils_from_the_data() {
     for a in report::attachments(&res) {
         eprintln!("{} {:?}", a.name, a.from_landmark);
         if a.name.starts_with("tongue") || a.name == "lower_incisor" {
-            // Measured: tip 4.0, body 3.6, dorsum 5.9 mm (the target is
+            // Measured: tip 2.1, body 3.1, dorsum 5.0 mm (the target is
             // 2 mm: not met yet along the tongue, whose surface slides under a coil).
             let d = a.from_landmark.unwrap();
             assert!(d < 7.0, "{}: {d:.1} mm from its site", a.name);
@@ -144,10 +144,10 @@ fn realistic_coil_attachments_are_recovered_within_a_few_mm() {
     };
     let with = errors(true);
     eprintln!("from the true sites, mm: {with:?}");
-    // Measured: tip 2.1, body 3.3, dorsum 4.4, jaw 0.7 mm (the 2 mm is not met along
-    // the tongue, and on this small EMA-only session the multi-start search does no better
-    // than refining from the nearest surface: tip 1.8, body 3.4, dorsum 4.0). A guard against
-    // regressions, not the target.
+    // Measured: tip 1.0, body 3.1, dorsum 3.8, jaw 0.9 mm with the tongue's gauge (the issue's
+    // 2 mm is not met along the tongue; before the gauge tip 2.1, body 3.3, dorsum 4.4, and the
+    // multi-start search did no better than refining from the nearest surface). A guard
+    // against regressions, not the target.
     for (n, d) in &with {
         let limit = match n.as_str() {
             "lower_incisor" => 2.0,
