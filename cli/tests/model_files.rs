@@ -183,7 +183,10 @@ fn import_errors_name_the_file_and_the_problem() {
     let mut args = base.to_vec();
     args[3] = s(&broken);
     args.push(s(&dir));
-    fails_with(&args, &["broken.obj", "line 2", "`zero` is not a finite number"]);
+    fails_with(
+        &args,
+        &["broken.obj", "line 2", "`zero` is not a finite number"],
+    );
     // Unknown parameter in the mapping.
     std::fs::write(
         &mapping,
