@@ -398,13 +398,17 @@ mod tests {
     use super::*;
     use crate::coart::Mapping;
 
-    #[test]
-    fn segments_move_voiceless_stops_back_over_their_closure() {
-        let ev = |ipa: &str, time: f64| PhonemeEvent {
+    /// A phoneme event of `ipa` at `time` seconds (22 050 Hz samples).
+    fn ev(ipa: &str, time: f64) -> PhonemeEvent {
+        PhonemeEvent {
             ipa: ipa.into(),
             sample: (time * 22050.0) as u64,
             time,
-        };
+        }
+    }
+
+    #[test]
+    fn segments_move_voiceless_stops_back_over_their_closure() {
         let events = [
             ev("_", 0.0),
             ev("a", 0.05),
@@ -438,11 +442,6 @@ mod tests {
 
     #[test]
     fn a_short_lateral_after_a_vowel_takes_the_vowels_tail_in_batch_and_stream_alike() {
-        let ev = |ipa: &str, time: f64| PhonemeEvent {
-            ipa: ipa.into(),
-            sample: (time * 22050.0) as u64,
-            time,
-        };
         // "sells" (an empty /l/ before /z/), an /l/ before a vowel, "school" (at the end).
         let events = [
             ev("_", 0.0),
