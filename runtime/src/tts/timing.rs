@@ -84,9 +84,9 @@ pub fn is_stop(ipa: &str) -> bool {
 /// at the end of an utterance (so it had no segment at all), where an /l/ before a vowel lasts
 /// 67–132 ms. A lateral after a vowel whose segment would be shorter than this starts this
 /// long before its end instead, the vowel keeping at least half of what the two had; a
-/// properly timed one is left as it is. 50 ms is a short coda /l/ (English coda laterals last
-/// about 50–100 ms in connected speech; Lehiste 1964, *Acoustical characteristics of selected
-/// English consonants*).
+/// properly timed one is left as it is. 50 ms is our choice of a short consonant, near the
+/// shortest onset /l/ eSpeak NG itself makes (67 ms); it is not taken from a published
+/// measurement of coda laterals.
 pub const CODA_LATERAL_S: f64 = 0.05;
 
 /// Whether `ipa` names a lateral approximant.
