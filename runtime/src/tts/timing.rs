@@ -265,8 +265,7 @@ impl Feeder {
                 .max(self.last_onset),
         };
         self.flush_held(stream, onset);
-        let hold = is_lateral(phone) && self.last_vowel_onset.is_some();
-        if let Some(vowel) = self.last_vowel_onset.filter(|_| hold) {
+        if let Some(vowel) = self.last_vowel_onset.filter(|_| is_lateral(phone)) {
             self.held = Some((phone.to_string(), vowel, onset));
         } else if stop.is_some() && time > onset {
             stream.push(phone, onset, time - onset)?;
