@@ -232,44 +232,91 @@ const LANGUAGES: [(&str, &str); 21] = [
     ("vi", "Tiếng Việt có sáu thanh; người, nghiêng, trường, khuya, quả, giặt, phở, nhà."),
 ];
 
+/// The speech sounds of `text` in `voice` that fall back to the rest position (none but a
+/// pause should), as `voice: symbol`; panics when the voice speaks fewer than `least` sounds.
+fn sounds_at_rest(
+    e: &mut talkinghead::tts::Espeak,
+    mapping: &Mapping,
+    voice: &str,
+    text: &str,
+    least: usize,
+) -> Vec<String> {
+    use talkinghead::phoneme::inventory::lookup;
+    use talkinghead::tts::{EventTiming, Feeder};
+    let names: Vec<&str> = mapping.parameters.iter().map(String::as_str).collect();
+    e.set_voice(voice)
+        .unwrap_or_else(|err| panic!("voice {voice}: {err}"));
+    let syn = e.synthesize(text).unwrap();
+    let mut stream = Stream::for_parameters(mapping, &names, vec![0.0; names.len()]).unwrap();
+    let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
+    let speech = syn
+        .events
+        .iter()
+        .filter(|ev| lookup(&ev.ipa).is_none_or(|l| l.phone.ipa != "_"))
+        .count();
+    assert!(speech > least, "{voice}: only {speech} speech events");
+    for ev in &syn.events {
+        feeder.push(&mut stream, &ev.ipa, ev.time).unwrap();
+    }
+    feeder.finish(&mut stream, syn.audio.duration());
+    stream
+        .fallbacks()
+        .iter()
+        .filter(|f| f.used == "_")
+        .map(|f| format!("{voice}: `{}` falls back to rest", f.symbol))
+        .collect()
+}
+
 /// Every speech sound eSpeak NG's voices produce for sample text in 21 languages reaches a
 /// target of the default mapping: none but a pause falls back to the rest position, and no
 /// language-switch marker or stress mark arrives as a phone.
 #[test]
 fn every_espeak_speech_sound_reaches_a_target() {
-    use talkinghead::phoneme::inventory::lookup;
-    use talkinghead::tts::{Espeak, EventTiming, Feeder};
-    let mut e = Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
+    let mut e =
+        talkinghead::tts::Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
     let mapping = Mapping::default_mapping();
-    let names: Vec<&str> = mapping.parameters.iter().map(String::as_str).collect();
     let mut failures = Vec::new();
-    for (voice, text) in LANGUAGES {
-        e.set_voice(voice)
-            .unwrap_or_else(|err| panic!("voice {voice}: {err}"));
-        let syn = e.synthesize(text).unwrap();
-        let mut stream = Stream::for_parameters(&mapping, &names, vec![0.0; names.len()]).unwrap();
-        let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
-        let speech = syn
-            .events
-            .iter()
-            .filter(|ev| lookup(&ev.ipa).is_none_or(|l| l.phone.ipa != "_"))
-            .count();
-        assert!(speech > 20, "{voice}: only {speech} speech events");
-        for ev in &syn.events {
-            feeder.push(&mut stream, &ev.ipa, ev.time).unwrap();
-        }
-        feeder.finish(&mut stream, syn.audio.duration());
-        for f in stream.fallbacks() {
-            if f.used == "_" {
-                failures.push(format!("{voice}: `{}` falls back to rest", f.symbol));
-            }
-        }
-        let symbols: Vec<&str> = syn.events.iter().map(|e| e.ipa.as_str()).collect();
-        println!(
-            "{voice}: {} events; fallbacks {:?}",
-            symbols.len(),
-            stream.fallbacks()
-        );
+    for (voice, text) in LANGUAGES.iter().chain(&MORE_SCRIPTS) {
+        failures.extend(sounds_at_rest(&mut e, &mapping, voice, text, 20));
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Native text of languages whose eSpeak NG voices name some phonemes by mnemonics (phonemes
+/// without IPA in its tables: Kyrgyz `N` `dZ` `t[`, Amharic ejectives `k``, Persian `1`).
+const MORE_SCRIPTS: [(&str, &str); 3] = [
+    ("ky", "Кыргызстан, менин мекеним; өрүк, үй, ыр, жаңы."),
+    ("am", "ሰላም ነው። እኔ አማርኛ እወዳለሁ፣ ውሃ፣ ጸሐይ፣ ቆንጆ፣ ጨው፣ ኮከብ።"),
+    (
+        "fa",
+        "سلام، من فارسی صحبت می کنم، آب، خورشید، ژاله، قند، گل.",
+    ),
+];
+
+/// Every voice installed (eSpeak NG 1.51 has about 130 languages) reading a Latin-script text
+/// by its own rules: no speech sound falls back to rest.
+#[test]
+fn every_installed_espeak_voice_reaches_its_targets() {
+    let mut e =
+        talkinghead::tts::Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
+    let mapping = Mapping::default_mapping();
+    let text = "The quick brown fox jumps over the lazy dog; zebra, thirty, church, judge, \
+                ring, yellow, vision, shoe, hat, loch, nation.";
+    let mut languages: Vec<String> = e
+        .voices()
+        .into_iter()
+        .filter_map(|v| v.languages.into_iter().next())
+        .collect();
+    languages.sort();
+    languages.dedup();
+    assert!(
+        languages.len() >= 20,
+        "only {} voices: {languages:?}",
+        languages.len()
+    );
+    let mut failures = Vec::new();
+    for voice in &languages {
+        failures.extend(sounds_at_rest(&mut e, &mapping, voice, text, 5));
     }
     assert!(failures.is_empty(), "{failures:#?}");
 }

@@ -193,6 +193,7 @@ const fn c(ipa: &'static str, place: Place, manner: Manner, voiced: bool) -> Pho
     }
 }
 
+use super::symbols::{espeak_to_ipa, xsampa_to_ipa};
 use Manner::*;
 use Place::*;
 
@@ -440,6 +441,26 @@ pub fn phones_of(symbol: &str) -> Vec<String> {
     if parts.len() > 1 && parts.iter().all(|p| lookup(p).is_some()) {
         return parts;
     }
+    // A lone aspiration or ejective mark (Latin's `t ʰ`: eSpeak NG's aspiration is a phoneme of
+    // its own) is no gesture of its own: the stop before it goes on.
+    if matches!(cleaned.as_str(), "ʰ" | "ʼ") {
+        return Vec::new();
+    }
+    // eSpeak NG names a phoneme that its tables give no IPA by its ASCII mnemonic
+    // (Kirshenbaum-like: `tS`, `dZ`, `N`, `A`, `?`, X-SAMPA's `1`), with a backtick for an
+    // ejective and `[` for a dental (`k``, `tʃ``, `t[`): the oral gesture of the plain one.
+    let plain: String = cleaned
+        .chars()
+        .filter(|c| !matches!(c, '`' | '[' | 'ʼ'))
+        .collect();
+    if !plain.is_empty() && lookup(&plain).is_some() {
+        return vec![plain];
+    }
+    for parts in [espeak_to_ipa(&plain), xsampa_to_ipa(&plain)] {
+        if !parts.is_empty() && parts.iter().all(|p| !is_pause(p) && lookup(p).is_some()) {
+            return parts;
+        }
+    }
     vec![cleaned]
 }
 
@@ -563,6 +584,19 @@ mod tests {
         assert_eq!(v("tɕ"), ["tɕ"]);
         assert_eq!(v("(sv)ɧ"), ["ɧ"]);
         assert_eq!(v("yø"), ["y", "ø"]);
+        // eSpeak NG's mnemonics for phonemes its tables give no IPA (Uzbek, Kyrgyz, Oromo,
+        // Amharic, Persian, Latin, German voices).
+        assert_eq!(v("tS"), ["tʃ"]);
+        assert_eq!(v("dZ"), ["dʒ"]);
+        assert_eq!(v("N"), ["ŋ"]);
+        assert_eq!(v("A"), ["ɑ"]);
+        assert_eq!(v("1"), ["ɨ"]);
+        assert_eq!(v("t["), ["t"]);
+        assert_eq!(v("k`"), ["k"]);
+        assert_eq!(v("tʃ`"), ["tʃ"]);
+        assert_eq!(v("kʼ"), ["k"]);
+        assert_eq!(v("??"), ["ʔ", "ʔ"]);
+        assert!(v("ʰ").is_empty());
         // Something that stays unknown comes back cleaned, for the fallback by features.
         assert_eq!(v("Q#-"), ["Q#"]);
     }

@@ -257,17 +257,24 @@ impl Espeak {
         // eSpeak falls back to a default voice for names it does not know: check first.
         let want = voice.trim().to_ascii_lowercase();
         let voices = self.voices();
-        let by_name = voices.iter().any(|v| {
-            v.name.to_ascii_lowercase() == want
-                || v.identifier == want
-                || v.identifier.rsplit('/').next() == Some(want.as_str())
+        let named = voices.iter().find(|v| {
+            v.name.trim().to_ascii_lowercase() == want
+                || v.identifier.to_ascii_lowercase() == want
+                || v.identifier.rsplit('/').next().map(str::to_ascii_lowercase)
+                    == Some(want.clone())
         });
-        let by_language = voices.iter().any(|v| {
+        let speaking = voices.iter().find(|v| {
             v.languages.iter().any(|l| {
                 let l = l.to_ascii_lowercase();
                 l == want || l.starts_with(&format!("{want}-"))
             })
         });
+        let (by_name, by_language) = (named.is_some(), speaking.is_some());
+        // eSpeak NG 1.51 lists voices that neither their name nor their language selects
+        // (`Cherokee_`, `chr-US-Qaaa-x-west`); their file identifier (`iro/chr`) does.
+        let identifier = named
+            .or(speaking)
+            .and_then(|v| CString::new(v.identifier.as_str()).ok());
         let api = self.api();
         // SAFETY: `c` is a valid NUL-terminated string for the duration of the call.
         if by_name && unsafe { (api.set_voice_by_name)(c.as_ptr()) } == EE_OK {
@@ -290,6 +297,13 @@ impl Espeak {
         if by_language && unsafe { (api.set_voice_by_properties)(&mut spec) } == EE_OK {
             self.steady_voice();
             return Ok(());
+        }
+        // SAFETY: as above, for the identifier's string.
+        if let Some(id) = identifier {
+            if unsafe { (api.set_voice_by_name)(id.as_ptr()) } == EE_OK {
+                self.steady_voice();
+                return Ok(());
+            }
         }
         let mut langs: Vec<String> = voices
             .into_iter()
@@ -640,6 +654,23 @@ mod tests {
     /// One clause gives one waveform, however many utterances came before it (issue 16), in
     /// other voices and after changes of voice too. (Between the clauses of one
     /// utterance the pause can still differ by history: see `steady_voice`.)
+    #[test]
+    fn every_listed_voice_is_selected_by_its_language_name_and_file() {
+        let Ok(mut engine) = Espeak::lock(None) else {
+            eprintln!("eSpeak NG is not installed: skipped");
+            return;
+        };
+        for v in engine.voices() {
+            let mut ways = vec![v.name.clone(), v.identifier.clone()];
+            ways.extend(v.languages.first().cloned());
+            for way in ways {
+                engine
+                    .set_voice(&way)
+                    .unwrap_or_else(|e| panic!("`{way}` ({}): {e}", v.identifier));
+            }
+        }
+    }
+
     #[test]
     fn the_same_text_gives_the_same_samples_on_every_call() {
         let Ok(mut engine) = Espeak::lock(None) else {
