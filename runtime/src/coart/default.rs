@@ -96,9 +96,15 @@ const UNDERSHOOT_TAU_S: [f32; N] = [
 /// vowel is mostly consonants, which hold the jaw high.
 const REDUCED_JAW_MM: f32 = 4.0;
 
-/// The most open jaw at which the default head's lower lip still reaches the upper incisors'
-/// edge (`model::default_head::lips`): the labiodentals' jaw target and bound.
-const LABIODENTAL_JAW: f32 = 0.08;
+/// The labials' jaw target: between the coronals' (0.03–0.06) and the velars' (0.1), as the
+/// jaw heights by place of Lee, Beckman & Jackson (1994) order them.
+const LABIAL_JAW: f32 = 0.08;
+
+/// The most open jaw at which the default head's lower lip stays within 1 mm of the upper
+/// incisors (`model::default_head::lips`; about 5 mm incisor gap): the labiodental constraint's
+/// jaw bound. The lip, not the jaw, makes the contact, so within this reach the jaw follows the
+/// vowels (Jun, Lee, Beckman & de Jong 1991).
+const LABIODENTAL_JAW: f32 = 0.15;
 
 /// The default mapping's streaming look-ahead, seconds.
 pub const DEFAULT_LOOKAHEAD_S: f32 = 0.15;
@@ -236,10 +242,10 @@ fn consonant(place: Place, manner: Manner) -> Entry {
         Labiodental => {
             // The jaw is highest in coronals, /s ʃ/ above all (Lee, Beckman & Jackson 1994);
             // in labials it is coarticulated with the neighbouring vowels (Jun, Lee, Beckman &
-            // de Jong 1991): the lower lip makes the contact, so the jaw's target is the widest
-            // opening at which the default head's lower lip still reaches the upper incisors
-            // (the labiodental constraint's bound), with the consonants' jaw dominance.
-            e.set(JAW, LABIODENTAL_JAW, CONSONANT_JAW);
+            // de Jong 1991): the lower lip makes the contact, so the jaw takes the labials'
+            // height with only the consonants' moderate jaw dominance, and the labiodental
+            // constraint bounds it at the default head's lip reach, not at that height.
+            e.set(JAW, LABIAL_JAW, CONSONANT_JAW);
             e.set(LLRET, 1.0, s);
             e.set(LLD, 0.0, s);
             e.set(ULR, 0.25, MEDIUM);

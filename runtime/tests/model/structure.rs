@@ -210,7 +210,12 @@ fn lower_lip_reaches_the_upper_incisors() {
     let m = head();
     let ut = m.mesh_index("upper_teeth").unwrap();
     // Up to the labiodental constraint's jaw bound (coart::default): the lip makes the contact.
-    for jaw in ["jaw_open=0", "jaw_open=0.02", "jaw_open=0.08"] {
+    for jaw in [
+        "jaw_open=0",
+        "jaw_open=0.02",
+        "jaw_open=0.1",
+        "jaw_open=0.15",
+    ] {
         let p = pose_with(m, &["lower_lip_retract=1", jaw]);
         let lip = lm(m, &p, "lower_lip_inner_mid");
         let d = signed_distance(lip, &p.positions[ut], &m.meshes[ut].triangles, |_| true).unwrap();

@@ -15,6 +15,16 @@ pub const LIP_PARAMETERS: [(&str, &str); 5] = [
     ("lower_lip_retract", "lower_lip_retract"),
 ];
 
+/// How far `lower_lip_retract` raises the lower lip's inner edge, millimetres (head frame, before
+/// the jaw): 2.5 mm over the upper incisors' edge with the jaw closed (1.3 mm, a rise of −0.2, until
+/// issue 12's labiodental reach). The jaw lowers the lip about 2.1 mm per 0.1 of `jaw_open`, so the
+/// lip still lies within 1 mm of the teeth with the jaw at 0.15 (about 5 mm incisor gap, the
+/// labiodental constraint's bound in `coart::default`). With the jaw closed the edge lies against
+/// the incisors' labial face; a higher one would pass into the teeth
+/// (`deformation::lips_do_not_pass_through_the_teeth`). A field linear in one parameter cannot
+/// raise the lip more as the jaw opens, so this is the reach.
+pub const LL_EDGE_RISE: f32 = 1.0;
+
 /// Jaw weight of a skin vertex of the lower face (below the mouth slit).
 pub fn skin_jaw_weight(p: Vec3) -> f32 {
     let ax = p.x.abs();
@@ -98,20 +108,21 @@ pub fn lip_delta(param: &str, p: Vec3, side: f32) -> Vec3 {
         }
         "lower_lip_retract" => {
             // Labiodental: the lower lip is drawn up and back until its inner edge meets the
-            // upper incisors' edge. The inner edge goes back 9.3 mm and up 1.3 mm over the
+            // upper incisors' edge. The inner edge goes back 8.4 mm and up 2.5 mm over the
             // incisal edge (which lies 1.5 mm below the slit and 10 mm behind it), so the contact
-            // holds with the jaw up to 0.08 open: the lip, not the jaw, makes the constriction
-            // (lip–jaw motor equivalence), and the jaw stays free to follow the vowels. The
-            // vermilion below the edge goes back less and rises, so the lip's outer face comes
-            // up under the upper lip and the outer-lip distance (UL–LL) is smaller than at rest,
-            // as in real /f v/.
+            // holds with the jaw up to 0.15 open ([`LL_EDGE_RISE`]): the lip, not the jaw, makes
+            // the constriction (lip–jaw motor equivalence), and the jaw stays free to follow the
+            // vowels. The vermilion below the edge goes back less and rises more, so the lip's
+            // outer face comes up under the upper lip and the outer-lip distance (UL–LL) is
+            // smaller than at rest, as in real /f v/, also with the jaw open.
             let d = (-p.y).max(0.0);
             // Linear up to the vermilion's most forward point (the row order is kept: the rise
-            // grows by 0.62 mm per mm of depth), then fading out over the chin.
+            // grows by 0.73 mm per mm of depth, so the vermilion rises 4.3 mm and stays under the
+            // upper lip with the jaw closed), then fading out over the chin.
             let a = (d / 4.5).min(1.0);
             let fade = 1.0 - smoothstep(4.5, 18.0, d);
             let f = lower * (-(ax / 22.0).powf(2.5)).exp() * fade * smoothstep(-40.0, -5.0, p.z);
-            Vec3::new(0.0, -0.2 + 2.8 * a, -9.3 + 6.0 * a) * f
+            Vec3::new(0.0, LL_EDGE_RISE + 3.3 * a, -8.4 + 5.1 * a) * f
         }
         _ => Vec3::ZERO,
     }
