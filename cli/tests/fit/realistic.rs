@@ -124,7 +124,9 @@ fn realistic_coil_attachments_are_recovered_within_a_few_mm() {
     let utts: Vec<_> = vcv_words().into_iter().take(5).collect();
     let (recs, _) = ema_recordings(&sp, &utts, 60);
     let sites = sp.coil_rest_sites();
-    let errors = |search: bool| -> Vec<(String, f64)> {
+    let on_model = sp.coil_model_sites();
+    let k = sp.realism.as_ref().unwrap().tongue_scale;
+    let errors = |search: bool| -> Vec<(String, f64, f64)> {
         // `search`: the multi-start search along the tongue (else refined from the nearest
         // surface only).
         let opts = Options {
@@ -138,19 +140,33 @@ fn realistic_coil_attachments_are_recovered_within_a_few_mm() {
             .into_iter()
             .filter(|a| a.name.starts_with("tongue") || a.name == "lower_incisor")
             .map(|a| {
+                // At rest, and along the tongue (the foot on its surface, on the speaker's
+                // tongue: the difference of the sites on the model's tongue times its scale).
                 let t = sites.iter().find(|(n, _)| *n == a.name).unwrap().1;
                 let d = (a.rest_position.y - t.y).hypot(a.rest_position.z - t.z);
-                (a.name, d)
+                let m = on_model.iter().find(|(n, _)| *n == a.name).unwrap().1;
+                let f = if a.name.starts_with("tongue") { k } else { 1.0 };
+                (a.name, d, f * (a.site.y - m.y).hypot(a.site.z - m.z))
             })
             .collect()
     };
     let with = errors(true);
-    eprintln!("from the true sites, mm: {with:?}");
-    // Measured: tip 1.0, body 3.1, dorsum 3.8, jaw 0.9 mm with the tongue's gauge (the issue's
-    // 2 mm is not met along the tongue; before the gauge tip 2.1, body 3.3, dorsum 4.4, and the
-    // multi-start search did no better than refining from the nearest surface). A guard
-    // against regressions, not the target.
-    for (n, d) in &with {
+    eprintln!("from the true sites (at rest, on the surface), mm: {with:?}");
+    // Measured: tip 0.9, body 3.0, dorsum 3.8, jaw 0.9 mm at rest, and along the surface (the
+    // coil's height off it left out, the tongue scale divided out) tip 0.3, body 2.7, dorsum
+    // 1.8 mm (the 2 mm is not met for the body coil; before the gauge at rest tip 2.1,
+    // body 3.3, dorsum 4.4). Guards against regressions, not the target.
+    for (n, d, site) in &with {
+        let along = match n.as_str() {
+            "tongue_tip" => 1.0,
+            "tongue_body" => 3.5,
+            "tongue_dorsum" => 2.5,
+            _ => 2.0,
+        };
+        assert!(
+            *site <= along,
+            "{n}: {site:.2} mm along the surface (limit {along})"
+        );
         let limit = match n.as_str() {
             "lower_incisor" => 2.0,
             "tongue_dorsum" => 5.5,

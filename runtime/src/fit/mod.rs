@@ -46,8 +46,8 @@ pub use innerlip::{add_inner_lips, outer_lips};
 pub use objective::{Distance, Objective, Target, Weights};
 pub use optimiser::{FrameFit, Optimiser, Settings};
 pub use placement::{
-    move_jaw_pivot, scale_group, scale_tongue, search_placement, PlacementEstimate, Prior,
-    JAW_PIVOT_MOVES, MOTION_GAINS, PLACEMENT_ANGLES, PRIORS, PRIOR_COST, SATURATION_COST,
+    move_jaw_pivot, scale_group, scale_tongue, search_placement, unscale_tongue, PlacementEstimate,
+    Prior, JAW_PIVOT_MOVES, MOTION_GAINS, PLACEMENT_ANGLES, PRIORS, PRIOR_COST, SATURATION_COST,
     TONGUE_SCALES,
 };
 pub use recording::{EmaRecording, MarkerRecording};

@@ -68,6 +68,16 @@ pub struct Attachment {
     /// divided by the model's scale: where on the model it sits, comparable between sessions
     /// and with a simulation's truth ([`Speaker::coil_rest_sites`](super::simulate::Speaker::coil_rest_sites)).
     pub rest_position: DVec3,
+    /// Where on its articulator's surface it is glued, on the model's own articulator: for a
+    /// coil on the tongue, the foot of [`rest_position`](Self::rest_position) on the tongue's
+    /// surface (its height above it, `u`, left out) with the session's tongue scale divided out
+    /// ([`unscale_tongue`](super::unscale_tongue)), divided by the model's scale; for any
+    /// other point its rest position. Comparable with a simulation's truth
+    /// ([`Speaker::coil_model_sites`](super::simulate::Speaker::coil_model_sites)) whatever
+    /// the two tongues' lengths.
+    pub site: DVec3,
+    /// Its height above the surface (eq. 7's `u`), divided by the model's scale, mm.
+    pub height: f64,
 }
 
 /// The report of one utterance or of a session.
@@ -250,6 +260,14 @@ pub fn attachments(res: &Resynthesis) -> Vec<Attachment> {
         .map(|(k, m)| {
             let position = m.position(&pose).as_dvec3();
             let rest_position = m.position(&rest).as_dvec3() / scale;
+            let site = if Some(m.mesh) == model.mesh_index("tongue") {
+                let mut foot = m.clone();
+                foot.coords[2] = 0.0;
+                let p = foot.position(&rest).as_dvec3();
+                super::unscale_tongue(model, res.session.tongue_scale, p) / scale
+            } else {
+                rest_position
+            };
             let coil = planar.get(k).copied().unwrap_or(false);
             let from_landmark = model
                 .landmark(point_landmark(&m.name))
@@ -269,6 +287,8 @@ pub fn attachments(res: &Resynthesis) -> Vec<Attachment> {
                 position,
                 from_landmark,
                 rest_position,
+                site,
+                height: f64::from(m.coords[2]) / scale,
             }
         })
         .collect()
@@ -357,6 +377,8 @@ pub fn report_json(res: &Resynthesis, names: &[String]) -> serde_json::Value {
             "position_mm": [num(a.position.x), num(a.position.y), num(a.position.z)],
             "from_landmark_mm": a.from_landmark.map(num),
             "rest_position_mm": [num(a.rest_position.x), num(a.rest_position.y), num(a.rest_position.z)],
+            "site_mm": [num(a.site.x), num(a.site.y), num(a.site.z)],
+            "height_mm": num(a.height),
         })).collect::<Vec<_>>(),
         "session": to_json(&plausibility(res, None)),
         "utterances": (0..res.fitted.len()).map(|u| {

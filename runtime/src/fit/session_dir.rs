@@ -147,6 +147,7 @@ pub fn write_index(
             "jaw_pivot_move_up_forward_mm": [r.jaw_pivot_move.0, r.jaw_pivot_move.1],
             "coil_offsets_mm": r.coil_offsets.iter().map(|(n, d)| (n.clone(), serde_json::json!(d))).collect::<serde_json::Map<_, _>>(),
             "coil_sites_rest_mm": speaker.coil_rest_sites().into_iter().map(|(n, p)| (n, serde_json::json!([p.x, p.y, p.z]))).collect::<serde_json::Map<_, _>>(),
+            "coil_sites_model_mm": speaker.coil_model_sites().into_iter().map(|(n, p)| (n, serde_json::json!([p.x, p.y, p.z]))).collect::<serde_json::Map<_, _>>(),
         })),
     });
     let sp = dir.join("simulation.json");

@@ -14,4 +14,4 @@ pub use estimate::{
 };
 pub(super) use initial::{place_at_landmarks, place_from_references};
 pub use search::{search_coil_sites, search_placement, COIL_SEARCH_FRAMES, SATURATION_COST};
-pub use speaker::{move_jaw_pivot, scale_group, scale_tongue};
+pub use speaker::{move_jaw_pivot, scale_group, scale_tongue, unscale_tongue};

@@ -25,6 +25,20 @@ pub fn scale_tongue(model: &Model, k: f32) -> Model {
     m
 }
 
+/// The point of the model's own tongue that [`scale_tongue`]`(model, k)` moves to `p`: `p`
+/// scaled by `1/k` about the tongue's root vertex (unchanged by the scaling; `model` may be
+/// either the scaled model or the original). Where on the tongue a point of a scaled tongue
+/// sits, comparable between tongues of different lengths; `p` itself without a tongue.
+pub fn unscale_tongue(model: &Model, k: f64, p: DVec3) -> DVec3 {
+    match model.tongue {
+        Some(t) if k > 0.0 => {
+            let c = model.meshes[t.mesh].positions[t.root_vertex as usize].as_dvec3();
+            c + (p - c) / k
+        }
+        _ => p,
+    }
+}
+
 /// The model with the pivot of every rotation driven by `jaw_open` moved by `(0, dy, dz)` mm
 /// (the speaker's condyle is not where the model's is).
 pub fn move_jaw_pivot(model: &Model, dy: f32, dz: f32) -> Model {

@@ -5,7 +5,8 @@
 use glam::DVec3;
 
 use super::{
-    face_point, HeadMotion, Simulated, Speaker, EMA_RATE, MARKER_RATE, MOUNT, TARGET_SPREAD,
+    face_point, HeadMotion, Simulated, Speaker, EMA_RATE, MARKER_RADIUS, MARKER_RATE, MOUNT,
+    TARGET_SPREAD,
 };
 use crate::coart::{Evaluator, Mapping};
 use crate::error::Result;
@@ -198,7 +199,7 @@ impl<F: FnMut(f64, &mut Vec<f32>)> Motion<'_, F> {
             let rest: Vec<DVec3> = speaker
                 .face
                 .iter()
-                .map(|(_, at)| self.at_rest(at, 2.0))
+                .map(|(_, at)| self.at_rest(at, MARKER_RADIUS))
                 .collect();
             let mut moved: Vec<DVec3> = speaker
                 .face

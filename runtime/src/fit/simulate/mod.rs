@@ -147,10 +147,19 @@ pub struct Realism {
     pub coil_offsets: Vec<(String, f64)>,
 }
 
-/// Where a face marker sits on the model in `pose`: 2 mm out along its vertex's normal (the
-/// marker's radius on the skin), model frame, mm.
+/// How far a face marker's centre sits off the skin, mm: the radius of a 4 mm hemispherical
+/// marker on tape. The upper-lip coil is glued on the skin under its marker (on the marker's
+/// vertex, no offset), so the coil sits this far behind the marker's centre. The fitter puts its
+/// markers as far off the skin ([`MARKER_HEIGHT`](crate::fit::MARKER_HEIGHT)), but still pairs
+/// the upper-lip coil with the marker's centre when it places the EMA (taking the radius off
+/// was measured worse for the tongue coils: docs/recordings.md).
+pub const MARKER_RADIUS: f64 = 2.0;
+
+/// Where a face marker sits on the model in `pose`: [`MARKER_RADIUS`] out along its vertex's
+/// normal, model frame, mm.
 pub(crate) fn face_point(model: &Model, pose: &crate::model::Pose, at: VertexRef) -> DVec3 {
-    model.position(pose, at).as_dvec3() + pose.normals[at.mesh][at.vertex as usize].as_dvec3() * 2.0
+    model.position(pose, at).as_dvec3()
+        + pose.normals[at.mesh][at.vertex as usize].as_dvec3() * MARKER_RADIUS
 }
 
 fn skin_vertex(model: &Model, skin: usize, region: Option<&[u32]>, x: f32, y: f32) -> u32 {
@@ -388,6 +397,30 @@ impl Speaker {
                     None => self.model.position(&rest, *at),
                 };
                 (name.clone(), p.as_dvec3())
+            })
+            .collect()
+    }
+
+    /// Where each coil is glued, on the model's own articulator (the truth that a fit's
+    /// [`Attachment::site`](crate::fit::report::Attachment::site) estimates): a tongue coil's
+    /// rest site ([`coil_rest_sites`](Self::coil_rest_sites), on the speaker's tongue's surface)
+    /// with the speaker's tongue scale divided out
+    /// ([`unscale_tongue`](crate::fit::unscale_tongue)); any other coil's rest site. The
+    /// distance between two such sites times the speaker's tongue scale is their distance
+    /// along the speaker's tongue, mm.
+    pub fn coil_model_sites(&self) -> Vec<(String, DVec3)> {
+        let k = self.realism.as_ref().map_or(1.0, |r| r.tongue_scale);
+        let tongue = self.model.mesh_index("tongue");
+        self.coil_rest_sites()
+            .into_iter()
+            .zip(&self.coils)
+            .map(|((name, p), (_, at))| {
+                let p = if Some(at.mesh) == tongue {
+                    crate::fit::unscale_tongue(&self.model, k, p)
+                } else {
+                    p
+                };
+                (name, p)
             })
             .collect()
     }
