@@ -4,7 +4,8 @@
 //! 0 is neutral, one-sided parameters run over [0, 1], two-sided ones over [−1, 1], and 1 is the
 //! model's largest physiological excursion. For tongue parameters the valid interval is a *soft*
 //! limit (the paper's eq. 11): values beyond it are allowed, at a cost when fitting, up to a hard
-//! limit that deformation clamps to.
+//! limit that deformation clamps to. The default head's `lower_lip_depress` is soft too (hard
+//! limit 1.5, fitted beyond 1 without eq. 11's cost, which the paper defines for the tongue).
 
 use serde::{Deserialize, Serialize};
 
@@ -107,7 +108,8 @@ pub struct Parameter {
     pub hard_min: f32,
     /// Highest value deformation accepts (values above are clamped). Equals `max` unless soft.
     pub hard_max: f32,
-    /// Whether the valid interval is a soft limit (tongue parameters).
+    /// Whether the valid interval is a soft limit (tongue parameters, the default head's
+    /// `lower_lip_depress`).
     pub soft: bool,
     /// One line for people: what the parameter does.
     #[serde(default)]
@@ -218,11 +220,18 @@ pub fn standard_parameters() -> Vec<Parameter> {
         ),
         Parameter::one_sided("lip_rounding", Lips, "rounding and protrusion of both lips"),
         Parameter::one_sided("upper_lip_raise", Lips, "upper lip raised off the teeth"),
-        Parameter::one_sided(
-            "lower_lip_depress",
-            Lips,
-            "lower lip pulled down from the teeth",
-        ),
+        // Soft: speakers whose lower lip moves further from the jaw than the default head's
+        // speech range (a larger or more mobile mouth) are fitted up to 1.5 instead of held
+        // at its edge; the default mapping stays within [0, 1].
+        Parameter {
+            hard_max: 1.5,
+            soft: true,
+            ..Parameter::one_sided(
+                "lower_lip_depress",
+                Lips,
+                "lower lip pulled down from the teeth",
+            )
+        },
         Parameter::one_sided("upper_lip_retract", Lips, "upper lip pulled back and in"),
         Parameter::one_sided(
             "lower_lip_retract",
