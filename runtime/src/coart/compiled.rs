@@ -127,12 +127,7 @@ impl Compiled {
                 })
                 .map(|(i, _)| i)
                 .collect();
-            let vowel = inventory::phone(&name).is_some_and(|p| {
-                matches!(
-                    p.features,
-                    Features::Vowel { .. } | Features::Diphthong { .. }
-                )
-            });
+            let vowel = inventory::phone(&name).is_some_and(|p| p.features.is_vowel());
             index.entry(name.clone()).or_insert(phones.len() as u32);
             names.push(name);
             phones.push(CPhone {

@@ -12,6 +12,7 @@ use super::session::{frame_at, Prepared, Recording, Session};
 use super::simulate::MARKER_RATE;
 use crate::error::{Error, Result};
 use crate::model::VirtualMarker;
+use crate::phoneme::inventory::is_vowel;
 use crate::phoneme::{Features, Place};
 
 pub(super) fn is_bilabial(phone: &str) -> bool {
@@ -151,15 +152,6 @@ pub fn choose_reference(
     Err(Error::Invalid(
         "no reference frame: no utterance has a pause of at least 0.06 s or a bilabial; give --reference-time".into(),
     ))
-}
-
-fn is_vowel(phone: &str) -> bool {
-    crate::phoneme::lookup(phone).is_some_and(|l| {
-        matches!(
-            l.phone.features,
-            Features::Vowel { .. } | Features::Diphthong { .. }
-        )
-    })
 }
 
 /// The points of the reference frame: each point averaged over the frames of the middle half

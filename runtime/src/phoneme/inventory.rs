@@ -126,6 +126,21 @@ pub enum Features {
     Pause,
 }
 
+impl Features {
+    /// Whether these are a vowel's or a diphthong's.
+    pub fn is_vowel(&self) -> bool {
+        matches!(self, Features::Vowel { .. } | Features::Diphthong { .. })
+    }
+
+    /// A consonant's manner of articulation; `None` for a vowel, a diphthong or a pause.
+    pub fn manner(&self) -> Option<Manner> {
+        match self {
+            Features::Consonant { manner, .. } => Some(*manner),
+            _ => None,
+        }
+    }
+}
+
 /// One phone of the inventory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Phone {
@@ -340,6 +355,16 @@ pub const PAUSE_SYMBOLS: &[&str] = &[
 pub fn is_pause(label: &str) -> bool {
     let l = label.trim();
     PAUSE_SYMBOLS.iter().any(|p| p.eq_ignore_ascii_case(l))
+}
+
+/// Whether `symbol` ([`lookup`]) names a vowel or a diphthong.
+pub fn is_vowel(symbol: &str) -> bool {
+    lookup(symbol).is_some_and(|l| l.phone.features.is_vowel())
+}
+
+/// The manner of articulation of the consonant `symbol` ([`lookup`]) names, if it names one.
+pub fn manner_of(symbol: &str) -> Option<Manner> {
+    lookup(symbol).and_then(|l| l.phone.features.manner())
 }
 
 /// The inventory phone with base symbol `ipa` exactly (no normalisation).
@@ -586,16 +611,21 @@ mod tests {
         assert_eq!(v("yø"), ["y", "ø"]);
         // eSpeak NG's mnemonics for phonemes its tables give no IPA (Uzbek, Kyrgyz, Oromo,
         // Amharic, Persian, Latin, German voices).
-        assert_eq!(v("tS"), ["tʃ"]);
-        assert_eq!(v("dZ"), ["dʒ"]);
-        assert_eq!(v("N"), ["ŋ"]);
-        assert_eq!(v("A"), ["ɑ"]);
-        assert_eq!(v("1"), ["ɨ"]);
-        assert_eq!(v("t["), ["t"]);
-        assert_eq!(v("k`"), ["k"]);
-        assert_eq!(v("tʃ`"), ["tʃ"]);
-        assert_eq!(v("kʼ"), ["k"]);
-        assert_eq!(v("??"), ["ʔ", "ʔ"]);
+        let mnemonics: [(&str, &[&str]); 10] = [
+            ("tS", &["tʃ"]),
+            ("dZ", &["dʒ"]),
+            ("N", &["ŋ"]),
+            ("A", &["ɑ"]),
+            ("1", &["ɨ"]),
+            ("t[", &["t"]),
+            ("k`", &["k"]),
+            ("tʃ`", &["tʃ"]),
+            ("kʼ", &["k"]),
+            ("??", &["ʔ", "ʔ"]),
+        ];
+        for (symbol, want) in mnemonics {
+            assert_eq!(v(symbol), want, "`{symbol}`");
+        }
         assert!(v("ʰ").is_empty());
         // Something that stays unknown comes back cleaned, for the fallback by features.
         assert_eq!(v("Q#-"), ["Q#"]);

@@ -21,7 +21,7 @@
 use super::PhonemeEvent;
 use crate::audio::closure::{closure_before, MAX_STOP_CLOSURE_S};
 use crate::coart::Stream;
-use crate::phoneme::inventory::{lookup, Features, Manner};
+use crate::phoneme::inventory::{is_vowel, lookup, manner_of, Features, Manner};
 use crate::phoneme::{Rejected, Segment, PAUSE};
 
 /// Per-class timing offsets of an engine's events (seconds).
@@ -68,13 +68,7 @@ pub fn is_voiceless_stop(ipa: &str) -> bool {
 
 /// Whether `ipa` names an oral stop (plosive), voiced or not.
 pub fn is_stop(ipa: &str) -> bool {
-    matches!(
-        lookup(ipa).map(|l| l.phone.features),
-        Some(Features::Consonant {
-            manner: Manner::Plosive,
-            ..
-        })
-    )
+    manner_of(ipa) == Some(Manner::Plosive)
 }
 
 /// The shortest a lateral after a vowel is made, seconds. eSpeak NG's English voice renders a
@@ -91,21 +85,7 @@ pub const CODA_LATERAL_S: f64 = 0.05;
 
 /// Whether `ipa` names a lateral approximant.
 fn is_lateral(ipa: &str) -> bool {
-    matches!(
-        lookup(ipa).map(|l| l.phone.features),
-        Some(Features::Consonant {
-            manner: Manner::Lateral,
-            ..
-        })
-    )
-}
-
-/// Whether `ipa` names a vowel or diphthong.
-fn is_vowel(ipa: &str) -> bool {
-    matches!(
-        lookup(ipa).map(|l| l.phone.features),
-        Some(Features::Vowel { .. } | Features::Diphthong { .. })
-    )
+    manner_of(ipa) == Some(Manner::Lateral)
 }
 
 /// The onset of a lateral right after a vowel (whose onset is `vowel`), given its own `onset`
