@@ -233,33 +233,31 @@ const LANGUAGES: [(&str, &str); 21] = [
 ];
 
 /// The speech sounds of `text` in `voice` that fall back to the rest position (none but a
-/// pause should), as `voice: symbol`; panics when the voice speaks fewer than `least` sounds.
+/// pause should), as `voice: symbol`; panics when the voice speaks fewer than `least` sounds
+/// or the stream refuses an event.
 fn sounds_at_rest(
     e: &mut talkinghead::tts::Espeak,
-    mapping: &Mapping,
+    rig: &Rig,
     voice: &str,
     text: &str,
     least: usize,
 ) -> Vec<String> {
     use talkinghead::phoneme::inventory::lookup;
-    use talkinghead::tts::{EventTiming, Feeder};
-    let names: Vec<&str> = mapping.parameters.iter().map(String::as_str).collect();
+    use talkinghead::tts::{speak, EventTiming};
     e.set_voice(voice)
         .unwrap_or_else(|err| panic!("voice {voice}: {err}"));
-    let syn = e.synthesize(text).unwrap();
-    let mut stream = Stream::for_parameters(mapping, &names, vec![0.0; names.len()]).unwrap();
-    let mut feeder = Feeder::new(EventTiming::ESPEAK_NG);
-    let speech = syn
+    let utt = speak(e, text, &rig.mapping, &rig.model, EventTiming::ESPEAK_NG).unwrap();
+    let speech = utt
         .events
         .iter()
         .filter(|ev| lookup(&ev.ipa).is_none_or(|l| l.phone.ipa != "_"))
         .count();
     assert!(speech > least, "{voice}: only {speech} speech events");
-    for ev in &syn.events {
-        feeder.push(&mut stream, &ev.ipa, ev.time).unwrap();
-    }
-    feeder.finish(&mut stream, syn.audio.duration());
-    stream
+    assert!(
+        utt.onsets.iter().all(|o| !o.is_nan()),
+        "{voice}: the stream refused an event"
+    );
+    utt.stream
         .fallbacks()
         .iter()
         .filter(|f| f.used == "_")
@@ -267,17 +265,17 @@ fn sounds_at_rest(
         .collect()
 }
 
-/// Every speech sound eSpeak NG's voices produce for sample text in 21 languages reaches a
+/// Every speech sound eSpeak NG's voices produce for sample text in 24 languages reaches a
 /// target of the default mapping: none but a pause falls back to the rest position, and no
 /// language-switch marker or stress mark arrives as a phone.
 #[test]
 fn every_espeak_speech_sound_reaches_a_target() {
     let mut e =
         talkinghead::tts::Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
-    let mapping = Mapping::default_mapping();
+    let rig = Rig::new();
     let mut failures = Vec::new();
     for (voice, text) in LANGUAGES.iter().chain(&MORE_SCRIPTS) {
-        failures.extend(sounds_at_rest(&mut e, &mapping, voice, text, 20));
+        failures.extend(sounds_at_rest(&mut e, &rig, voice, text, 20));
     }
     assert!(failures.is_empty(), "{failures:#?}");
 }
@@ -299,7 +297,7 @@ const MORE_SCRIPTS: [(&str, &str); 3] = [
 fn every_installed_espeak_voice_reaches_its_targets() {
     let mut e =
         talkinghead::tts::Espeak::lock(None).expect("eSpeak NG (apt-get install libespeak-ng1)");
-    let mapping = Mapping::default_mapping();
+    let rig = Rig::new();
     let text = "The quick brown fox jumps over the lazy dog; zebra, thirty, church, judge, \
                 ring, yellow, vision, shoe, hat, loch, nation.";
     let mut languages: Vec<String> = e
@@ -316,7 +314,7 @@ fn every_installed_espeak_voice_reaches_its_targets() {
     );
     let mut failures = Vec::new();
     for voice in &languages {
-        failures.extend(sounds_at_rest(&mut e, &mapping, voice, text, 5));
+        failures.extend(sounds_at_rest(&mut e, &rig, voice, text, 5));
     }
     assert!(failures.is_empty(), "{failures:#?}");
 }
