@@ -88,8 +88,8 @@ pub struct ResynthArgs {
     /// coils' sites along the tongue (slower; not yet shown to do better than the default).
     #[arg(long)]
     coil_search: bool,
-    /// Hold out this tongue coil (`tongue_tip`, `tongue_body`, `tongue_dorsum` or `TT`, `TB`,
-    /// `TD`): fit the session without it, then predict it from the fitted tongue (its site
+    /// Hold out this tongue coil (`tongue_tip`, `tongue_body`, `tongue_dorsum`, `tongue_back`
+    /// or `TT`, `TB`, `TD`, `T4`): fit the session without it, then predict it from the fitted tongue (its site
     /// along the tongue estimated from its data) and report the prediction error (report.json
     /// `held_out`).
     #[arg(long)]

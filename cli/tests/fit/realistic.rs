@@ -280,3 +280,120 @@ fn a_held_out_tongue_coil_is_predicted_from_the_fitted_tongue() {
     let d = (held.rest_position.y - t.y).hypot(held.rest_position.z - t.z);
     assert!(d < 6.0, "held-out site {d:.1} mm from the truth");
 }
+
+#[test]
+fn a_fourth_tongue_coil_and_a_molar_coil_are_fitted() {
+    use talkinghead::fit::{report, Attach};
+    // The X-ray microbeam's pellet set: a fourth tongue coil (T4, `tongue_back`) behind the
+    // dorsum coil and a second mandible coil (MM, `jaw_molar`) on a lower molar, besides the
+    // usual ones; a realistic speaker, EMA alone, five VCV words. Both coils are fitted: attached
+    // from the data on their articulator, followed to within the coils' noise, and near where
+    // they truly sit.
+    let model = Model::default_head();
+    let mut sp = Speaker::realistic(model.clone(), 2).unwrap();
+    let rest = sp.model.rest_pose();
+    let (tongue, teeth) = (
+        sp.model.mesh_index("tongue").unwrap(),
+        sp.model.mesh_index("lower_teeth").unwrap(),
+    );
+    let at = |name: &str| sp.model.landmark(name).unwrap();
+    let dorsum = sp.model.position(&rest, at("tongue_dorsum"));
+    let incisor = sp.model.position(&rest, at("lower_incisor_tip"));
+    // T4: the highest midline vertex of the tongue's back (facing the pharynx, more than 4 mm
+    // behind the dorsum's site: about 12 mm from it along the surface); MM: the lower-teeth
+    // vertex nearest a point 25 mm behind the incisal edge and 20 mm to the left (a molar).
+    let back = (0..rest.positions[tongue].len())
+        .filter(|&v| {
+            let (p, n) = (rest.positions[tongue][v], rest.normals[tongue][v]);
+            p.x.abs() < 3.0 && n.z < -0.5 && dorsum.z - p.z > 4.0
+        })
+        .max_by(|&a, &b| {
+            rest.positions[tongue][a]
+                .y
+                .total_cmp(&rest.positions[tongue][b].y)
+        })
+        .unwrap();
+    let molar_at = incisor + glam::Vec3::new(20.0, 0.0, -25.0);
+    let molar = (0..rest.positions[teeth].len())
+        .min_by(|&a, &b| {
+            (rest.positions[teeth][a] - molar_at)
+                .length()
+                .total_cmp(&(rest.positions[teeth][b] - molar_at).length())
+        })
+        .unwrap();
+    for (name, mesh, v) in [("tongue_back", tongue, back), ("jaw_molar", teeth, molar)] {
+        sp.coils.push((
+            name.to_string(),
+            talkinghead::model::VertexRef {
+                mesh,
+                vertex: v as u32,
+            },
+        ));
+        sp.coil_sites.push(None);
+    }
+    let utts: Vec<_> = vcv_words().into_iter().take(5).collect();
+    let (recs, truth) = ema_recordings(&sp, &utts, 60);
+    assert!(recs[0].ema.as_ref().unwrap().unknown_coils().is_empty());
+    let opts = Options {
+        attach: Attach::Data,
+        search_placement: false,
+        ..Options::default()
+    };
+    let res = resynthesise(&model, &recs, None, &opts, |_, _| {}).unwrap();
+    let inner = vec![None; recs.len()];
+    let acc = accuracy(&res, &recs, &truth, &inner);
+    eprintln!("{acc:?}");
+    // The same session with the usual six coils.
+    let mut three = recs.clone();
+    for r in &mut three {
+        let e = r.ema.as_mut().unwrap();
+        for name in ["tongue_back", "jaw_molar"] {
+            let k = e.index(name).unwrap();
+            e.names.remove(k);
+            e.coils.remove(k);
+        }
+    }
+    let res3 = resynthesise(&model, &three, None, &opts, |_, _| {}).unwrap();
+    let acc3 = accuracy(&res3, &three, &truth, &inner);
+    eprintln!("with the usual six coils: {acc3:?}");
+    // Measured: tongue r 0.931 with the two coils, 0.930 without; jaw_thrust 0.690 and 0.670.
+    assert!(
+        acc.tongue >= acc3.tongue - 0.01,
+        "tongue r {:.3} with T4 and MM, {:.3} without",
+        acc.tongue,
+        acc3.tongue
+    );
+    assert!(acc.tongue > 0.8, "tongue {}", acc.tongue);
+    let p = report::plausibility(&res, None);
+    let (sites, on_model) = (sp.coil_rest_sites(), sp.coil_model_sites());
+    let k = sp.realism.as_ref().unwrap().tongue_scale;
+    let attachments = report::attachments(&res);
+    for (name, mesh) in [("tongue_back", "tongue"), ("jaw_molar", "lower_teeth")] {
+        let q = p.points.iter().find(|q| q.name == name).unwrap();
+        let a = attachments.iter().find(|a| a.name == name).unwrap();
+        let t = sites.iter().find(|(n, _)| n == name).unwrap().1;
+        let d = (a.rest_position.y - t.y).hypot(a.rest_position.z - t.z);
+        let m = on_model.iter().find(|(n, _)| n == name).unwrap().1;
+        let f = if mesh == "tongue" { k } else { 1.0 };
+        let along = f * (a.site.y - m.y).hypot(a.site.z - m.z);
+        eprintln!(
+            "{name}: mean residual {:.2} mm; from its true site {d:.2} mm at rest, {along:.2} mm \
+             along the surface (height {:.2} mm)",
+            q.mean_residual, a.height
+        );
+        assert!(q.coil && q.frames > 50, "{q:?}");
+        assert_eq!(a.mesh, mesh);
+        assert!(q.mean_residual < 1.0, "{q:?}");
+        // Measured: T4 0.47 mm along the tongue's surface (4.97 mm behind it: with EMA alone
+        // and no placement search the EMA's rotation is not estimated, and T4 is the coil
+        // farthest from the upper incisor), MM 1.92 mm (a rigid body: at rest).
+        if mesh == "tongue" {
+            assert!(
+                along < 2.0,
+                "{name}: {along:.2} mm along the tongue from its true site"
+            );
+        } else {
+            assert!(d < 3.0, "{name}: {d:.2} mm from its true site");
+        }
+    }
+}

@@ -46,8 +46,8 @@ pub fn point_landmark(name: &str) -> &str {
 
 pub(super) fn point_mesh(model: &Model, name: &str) -> Option<usize> {
     let m = match name {
-        "tongue_tip" | "tongue_body" | "tongue_dorsum" => "tongue",
-        "lower_incisor" => "lower_teeth",
+        "tongue_tip" | "tongue_body" | "tongue_dorsum" | "tongue_back" => "tongue",
+        "lower_incisor" | "jaw_molar" => "lower_teeth",
         "upper_incisor" => "upper_teeth",
         _ => "skin",
     };

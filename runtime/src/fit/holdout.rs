@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::model::VirtualMarker;
 
 /// The coils [`without_coil`] may hold out: the tongue's.
-pub const HOLD_OUT_COILS: [&str; 3] = ["tongue_tip", "tongue_body", "tongue_dorsum"];
+pub const HOLD_OUT_COILS: [&str; 4] = ["tongue_tip", "tongue_body", "tongue_dorsum", "tongue_back"];
 
 /// How well the fitted motion predicts a held-out coil.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,7 +42,7 @@ pub struct HeldOut {
 
 /// `recs` with coil `name`'s EMA channel removed (an error when it is not a tongue coil of
 /// [`HOLD_OUT_COILS`] or no utterance has it).
-/// `name` may be an abbreviation (`TT`, `TB`, `TD`, see [`coil_name`]).
+/// `name` may be an abbreviation (`TT`, `TB`, `TD`, `T4`, see [`coil_name`]).
 pub fn without_coil(recs: &[Recording], name: &str) -> Result<Vec<Recording>> {
     let name = coil_name(name);
     let name = name.as_str();

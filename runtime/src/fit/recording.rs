@@ -25,11 +25,13 @@ pub struct MarkerRecording {
 }
 
 /// The coil names the pipeline knows (others are kept and reported).
-pub const COIL_NAMES: [&str; 7] = [
+pub const COIL_NAMES: [&str; 9] = [
     "tongue_tip",
     "tongue_body",
     "tongue_dorsum",
+    "tongue_back",
     "lower_incisor",
+    "jaw_molar",
     "upper_incisor",
     "upper_lip",
     "lower_lip",

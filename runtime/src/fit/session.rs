@@ -426,12 +426,17 @@ pub(super) fn frame_index(times: &[f64], t: f64) -> usize {
 }
 
 /// The coils fitted (on the tongue, jaw and lips); the others (`upper_incisor`, `nose_bridge`,
-/// the mastoids: head-fixed references; `velum` and unknown names) are not.
-pub const FITTED_COILS: [&str; 6] = [
+/// the mastoids: head-fixed references; `velum` and unknown names) are not. `tongue_back` is a
+/// fourth tongue coil behind the dorsum coil (the X-ray microbeam's T4) and `jaw_molar` a second
+/// coil on the mandible (its MM, on a lower molar): neither has a conventional site, so they
+/// are attached from the data (nearest surface, then refined) in either attachment mode.
+pub const FITTED_COILS: [&str; 8] = [
     "tongue_tip",
     "tongue_body",
     "tongue_dorsum",
+    "tongue_back",
     "lower_incisor",
+    "jaw_molar",
     "upper_lip",
     "lower_lip",
 ];

@@ -8,12 +8,14 @@ use crate::error::{Error, Result};
 use crate::fit::recording::EmaRecording;
 
 /// Coil names and the abbreviations the channel map accepts.
-pub const COIL_ALIASES: [(&str, &str); 15] = [
+pub const COIL_ALIASES: [(&str, &str); 17] = [
     ("tt", "tongue_tip"),
     ("tb", "tongue_body"),
     ("td", "tongue_dorsum"),
+    ("t4", "tongue_back"),
     ("li", "lower_incisor"),
     ("jaw", "lower_incisor"),
+    ("mm", "jaw_molar"),
     ("ui", "upper_incisor"),
     ("ul", "upper_lip"),
     ("ll", "lower_lip"),
