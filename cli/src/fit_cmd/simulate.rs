@@ -56,8 +56,9 @@ pub struct SimulateArgs {
     /// Path of the eSpeak NG library (default: libespeak-ng.so.1 from the system).
     #[arg(long)]
     espeak_lib: Option<PathBuf>,
-    /// A speaker as real ones are: tongue length and jaw pivot differ from the model's, the jaw
-    /// coil 5-10 mm below the incisal edge, the tongue coils off their conventional sites.
+    /// A speaker as real ones are: tongue length, jaw pivot and static shape (the warp's, drawn
+    /// per speaker) differ from the model's, the jaw coil 5-10 mm below the incisal edge, the
+    /// tongue coils off their conventional sites.
     #[arg(long)]
     realistic: bool,
 }

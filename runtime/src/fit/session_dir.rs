@@ -136,6 +136,7 @@ pub fn write_index(
         "seed": seed,
         "speaker_scale": speaker.scale,
         "warp": speaker.warp_amplitude,
+        "warp_shape": { "weights": speaker.warp_shape.0, "shift_mm": speaker.warp_shape.1 },
         "head_motion": speaker.head_motion,
         "marker_noise_rms_mm": speaker.marker_noise,
         "coil_noise_rms_mm": speaker.coil_noise,

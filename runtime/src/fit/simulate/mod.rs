@@ -106,6 +106,11 @@ pub struct Speaker {
     /// How far the speaker's static shape departs from the model: the warp's amplitude
     /// (1: up to about 3 mm; 0: the model's shape, only scaled).
     pub warp_amplitude: f64,
+    /// The warp's shape ([`Speaker::warp`]): the weights of its five terms and the front–back
+    /// shift of its vertical wave, mm. The default speaker's `[1, 1, 1, 1, 1]` and 0; a
+    /// realistic speaker draws its own, so that its tongue sits higher or lower against its
+    /// palate and teeth than the model's, by a different amount from one speaker to the next.
+    pub warp_shape: ([f64; 5], f64),
     /// RMS of the markers' 3D position error, mm (0.5): Gaussian, `marker_noise / √3` per
     /// coordinate.
     pub marker_noise: f64,
@@ -150,9 +155,9 @@ pub struct Realism {
 /// How far a face marker's centre sits off the skin, mm: the radius of a 4 mm hemispherical
 /// marker on tape. The upper-lip coil is glued on the skin under its marker (on the marker's
 /// vertex, no offset), so the coil sits this far behind the marker's centre. The fitter puts its
-/// markers as far off the skin ([`MARKER_HEIGHT`](crate::fit::MARKER_HEIGHT)), but still pairs
-/// the upper-lip coil with the marker's centre when it places the EMA (taking the radius off
-/// was measured worse for the tongue coils: docs/recordings.md).
+/// markers as far off the skin ([`MARKER_HEIGHT`](crate::fit::MARKER_HEIGHT)) and, when it
+/// places the EMA, pairs the upper-lip coil with its marker's centre brought back onto the skin
+/// by that height (docs/recordings.md).
 pub const MARKER_RADIUS: f64 = 2.0;
 
 /// Where a face marker sits on the model in `pose`: [`MARKER_RADIUS`] out along its vertex's
@@ -258,6 +263,7 @@ impl Speaker {
                 tz: -70.0,
             },
             warp_amplitude: 1.0,
+            warp_shape: ([1.0; 5], 0.0),
             marker_noise: 0.5,
             coil_noise: 0.3,
             head_motion: 1.0,
@@ -376,6 +382,15 @@ impl Speaker {
         sp.skin = Some(SkinStretch::new(&names, &face_rest, amplitude, |_| {
             u(0.8, 1.25)
         }));
+        // The speaker's own static shape: each term of the warp weighted by -1..1 and its
+        // vertical wave shifted by up to 30 mm front to back, so that the tongue sits up to
+        // about 2.5 mm higher or lower against the upper incisor than the model's (the default
+        // speaker's warp lowers it by about 2.4 mm at the dorsum on every seed).
+        let mut shape = [0.0; 5];
+        for w in &mut shape {
+            *w = u(-1.0, 1.0);
+        }
+        sp.warp_shape = (shape, u(-30.0, 30.0));
         sp.realism = Some(Realism {
             tongue_scale,
             jaw_pivot_move: pivot,
@@ -433,13 +448,15 @@ impl Speaker {
     }
 
     /// The static warp from the model's frame to the speaker's head frame: a smooth non-rigid,
-    /// left–right symmetric displacement (up to about 3 mm) then the scale.
+    /// left–right symmetric displacement (up to about 3 mm; its shape [`warp_shape`](Self::warp_shape))
+    /// then the scale.
     pub fn warp(&self, p: DVec3) -> DVec3 {
+        let ([wa, wb, wc, wd, we], z0) = self.warp_shape;
         let d = self.warp_amplitude
             * DVec3::new(
-                2.0 * (p.x / 40.0).sin() * (p.y / 60.0).cos(),
-                2.5 * (p.z / 45.0).sin() + 1.5 * (p.x / 35.0).cos(),
-                -2.0 * (p.y / 50.0).sin() + 1.5 * ((p.x / 30.0).powi(2)).min(2.0),
+                wa * 2.0 * (p.x / 40.0).sin() * (p.y / 60.0).cos(),
+                wb * 2.5 * ((p.z - z0) / 45.0).sin() + wc * 1.5 * (p.x / 35.0).cos(),
+                -wd * 2.0 * (p.y / 50.0).sin() + we * 1.5 * ((p.x / 30.0).powi(2)).min(2.0),
             );
         (p + d) * self.scale
     }
