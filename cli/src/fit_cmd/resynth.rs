@@ -89,9 +89,9 @@ pub struct ResynthArgs {
     #[arg(long)]
     coil_search: bool,
     /// Hold out this tongue coil (`tongue_tip`, `tongue_body`, `tongue_dorsum`, `tongue_back`
-    /// or `TT`, `TB`, `TD`, `T4`): fit the session without it, then predict it from the fitted tongue (its site
-    /// along the tongue estimated from its data) and report the prediction error (report.json
-    /// `held_out`).
+    /// or `TT`, `TB`, `TD`, `T4`): fit the session without it, then predict it from the fitted
+    /// tongue (its site along the tongue estimated from its data) and report the prediction
+    /// error (report.json `held_out`).
     #[arg(long)]
     hold_out: Option<String>,
     /// Format of the --ema files (`tsv`, `est`, `mocha`, `pos`, `wave`, `txy`; default: from

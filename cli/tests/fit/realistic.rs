@@ -387,8 +387,9 @@ fn a_fourth_tongue_coil_and_a_molar_coil_are_fitted() {
         assert_eq!(a.mesh, mesh);
         assert!(q.mean_residual < 1.0, "{q:?}");
         // Measured: T4 2.72 mm along the tongue's surface (5.84 mm behind it); MM 4.54 mm at
-        // rest, the two jaw coils 24.77 mm apart against a true 24.43 mm. With EMA alone and no placement search the EMA's rotation about the incisor is
-        // not estimated, and these are the coils farthest from it; for the jaw, a rigid body,
+        // rest, the two jaw coils 24.77 mm apart against a true 24.43 mm. With EMA alone and no
+        // placement search the EMA's rotation about the incisor is not estimated, and these
+        // are the coils farthest from it; for the jaw, a rigid body,
         // the distance between its two coils does not depend on that rotation.
         if mesh == "tongue" {
             assert!(

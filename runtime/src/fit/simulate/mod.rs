@@ -277,9 +277,9 @@ impl Speaker {
     /// up to 6 mm from the model's, the jaw coil 5–10 mm below the incisal edge (on the gum,
     /// moving with the jaw), the tongue coils on any vertex of the tongue's midline strip
     /// (±3 mm, not facing down) within 10 mm of their conventional sites (the tip coil within
-    /// [`TIP_COIL_REACH`]), front to back at
-    /// least [`TONGUE_COIL_SPACING`] apart; the articulation is
-    /// still the model's parameters (the truth).
+    /// [`TIP_COIL_REACH`]), front to back at least [`TONGUE_COIL_SPACING`] apart, and its own
+    /// static shape ([`warp_shape`](Self::warp_shape), drawn); the articulation is still the
+    /// model's parameters (the truth).
     pub fn realistic(model: Model, seed: u64) -> Result<Speaker> {
         let mut rng = super::innerlip::Rng::new(seed.wrapping_mul(7919).wrapping_add(13));
         let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.uniform();
@@ -448,8 +448,8 @@ impl Speaker {
     }
 
     /// The static warp from the model's frame to the speaker's head frame: a smooth non-rigid,
-    /// left–right symmetric displacement (up to about 3 mm; its shape [`warp_shape`](Self::warp_shape))
-    /// then the scale.
+    /// left–right symmetric displacement (up to about 3 mm; its shape
+    /// [`warp_shape`](Self::warp_shape)) then the scale.
     pub fn warp(&self, p: DVec3) -> DVec3 {
         let ([wa, wb, wc, wd, we], z0) = self.warp_shape;
         let d = self.warp_amplitude
