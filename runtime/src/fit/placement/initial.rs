@@ -8,7 +8,7 @@ use crate::fit::attach::{point_landmark, point_mesh, MARKER_HEIGHT};
 use crate::fit::preprocess::Midsagittal;
 use crate::fit::recording::EmaRecording;
 use crate::fit::session::{frame_index, scale_model, Recording, Session};
-use crate::model::Model;
+use crate::model::{Model, Pose};
 
 /// Places the EMA for coils attached from the data ([`Attach::Data`](crate::fit::Attach::Data)):
 /// the coils' sites are unknown, so only the head-fixed reference coils place it (see the
@@ -52,7 +52,7 @@ pub(in crate::fit) fn place_from_references(
     // With markers, the upper-lip coil on its marker in every frame (the only link between
     // the EMA and the markers): it sets the EMA's rotation, each reference coil weighted as
     // much as all those frames.
-    let (lip_from, lip_to) = lip_marker_pairs(session, rec, ema, yf)?;
+    let (lip_from, lip_to) = lip_marker_pairs(session, rec, ema, &pose)?;
     if !from.is_empty() && !lip_from.is_empty() {
         let n = lip_from.len();
         let refs: Vec<(DVec3, DVec3)> = from.iter().copied().zip(to.iter().copied()).collect();
@@ -182,7 +182,7 @@ pub(in crate::fit) fn place_at_landmarks(
             }
         }
     }
-    let (lip_from, lip_to) = lip_marker_pairs(session, rec, ema, yf)?;
+    let (lip_from, lip_to) = lip_marker_pairs(session, rec, ema, &pose)?;
     from.extend(lip_from);
     to.extend(lip_to);
     session.ema_place = Midsagittal::fit(&from, &to);
@@ -193,14 +193,15 @@ pub(in crate::fit) fn place_at_landmarks(
 /// `upper_lip_outer_mid`) in every marker frame, the marker in the model's midsagittal plane
 /// (head motion removed, the ICP's map applied) and brought back onto the skin: the coil is
 /// glued on the skin under its marker, whose centre sits [`MARKER_HEIGHT`] out along the lip's
-/// normal (that of `upper_lip_outer_mid` at the reference pose `yf`). Pairing the coil with the
-/// marker's centre placed every coil 1–2 mm in front of its site (measured on the realistic
-/// simulator, docs/recordings.md). None without markers or either of them.
+/// normal (that of `upper_lip_outer_mid` in `pose`, the session's model at the reference pose).
+/// Pairing the coil with the marker's centre placed every coil 1–2 mm in front of its site
+/// (measured on the realistic simulator, docs/recordings.md). None without markers or either of
+/// them.
 fn lip_marker_pairs(
     session: &Session,
     rec: &Recording,
     ema: &EmaRecording,
-    yf: &[f32],
+    pose: &Pose,
 ) -> Result<(Vec<DVec3>, Vec<DVec3>)> {
     let (mut from, mut to) = (Vec::new(), Vec::new());
     if let (Some(mk), Some(c)) = (&rec.markers, ema.index("upper_lip")) {
@@ -208,10 +209,8 @@ fn lip_marker_pairs(
             .index("upper_lip")
             .or_else(|| mk.index("upper_lip_outer_mid"));
         if let Some(mi) = mi {
-            let model = &session.model;
-            let mut pose = model.rest_pose();
-            model.deform(yf, &mut pose);
-            let skin = model
+            let skin = session
+                .model
                 .landmark("upper_lip_outer_mid")
                 .map(|at| {
                     let mut n = pose.normals[at.mesh][at.vertex as usize].as_dvec3();
