@@ -127,7 +127,15 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
         ..Default::default()
     };
     for (i, (ema_path, lab_path)) in a.ema.iter().zip(&a.labels).enumerate() {
-        let ema = talkinghead::fit::read_ema(ema_path, &ema_options)?;
+        let mut ema = talkinghead::fit::read_ema(ema_path, &ema_options)?;
+        let fixes = talkinghead::fit::LayoutFixes {
+            units: true,
+            axes: a.channels.trim().is_empty(),
+        };
+        let name = ema_path.display().to_string();
+        for n in talkinghead::fit::check_layout(&name, &mut ema, &model, fixes) {
+            eprintln!("talkinghead: warning: {n}");
+        }
         let timeline = a.label_args.read(lab_path)?;
         let ev = base.clone().with_timeline(&timeline);
         note_fallbacks(ev.fallbacks());

@@ -138,10 +138,15 @@ fn stem(p: &Path) -> String {
 /// Runs `resynth`: loads the session, checks the options, fits, writes the outputs, reports
 /// and renders.
 pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
-    let loaded = match &a.dir {
+    let mut loaded = match &a.dir {
         Some(dir) => session_dir::read(dir, !a.ema_only)?,
         None => load_files(&a)?,
     };
+    let model = Model::default_head();
+    let layout = check_layouts(&a, &mut loaded.recs, &model);
+    for n in &layout {
+        eprintln!("talkinghead: warning: {n}");
+    }
     if loaded.recs.is_empty() {
         std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
         outln!("an empty session (no utterances): nothing to fit");
@@ -163,7 +168,6 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
     }
     non_negative(&[("--marker-cutoff", a.marker_cutoff), ("--smooth", a.smooth)])?;
     std::fs::create_dir_all(&a.out).map_err(|e| io(&a.out, e))?;
-    let model = Model::default_head();
     let y_ref = reference_params(&a, &model, &loaded)?;
     let (res, held) = match &a.hold_out {
         Some(coil) => {
@@ -177,7 +181,7 @@ pub fn resynth_cmd(a: ResynthArgs) -> Result<()> {
             None,
         ),
     };
-    write_outputs(&a.out, &loaded.recs, &res, held.as_ref())?;
+    write_outputs(&a.out, &loaded.recs, &res, held.as_ref(), &layout)?;
     print_fit(&a, &loaded.recs, &res);
     print_plausibility(&res);
     if let Some(h) = &held {
@@ -244,6 +248,27 @@ fn load_files(a: &ResynthArgs) -> Result<SessionFolder> {
         marker_noise: None,
         recs,
     })
+}
+
+/// Checks every EMA recording's units and axes against anatomy
+/// ([`check_layout`](talkinghead::fit::check_layout)), correcting what the user did not set
+/// (`--ema-units`; `--channels`, `--axes`); returns the findings.
+fn check_layouts(a: &ResynthArgs, recs: &mut [Recording], model: &Model) -> Vec<String> {
+    let fixes = talkinghead::fit::LayoutFixes {
+        units: a.ema_units.is_none(),
+        axes: a.channels.is_none() && a.axes.is_none(),
+    };
+    let mut notes = Vec::new();
+    for (i, r) in recs.iter_mut().enumerate() {
+        let name = match (&a.dir, a.ema.get(i)) {
+            (None, Some(p)) => p.display().to_string(),
+            _ => format!("{}'s EMA", r.name),
+        };
+        if let Some(ema) = r.ema.as_mut() {
+            notes.extend(talkinghead::fit::check_layout(&name, ema, model, fixes));
+        }
+    }
+    notes
 }
 
 /// How the `--ema` files are read.
@@ -380,6 +405,7 @@ fn write_outputs(
     recs: &[Recording],
     res: &Resynthesis,
     held: Option<&talkinghead::fit::HeldOut>,
+    layout: &[String],
 ) -> Result<()> {
     for (r, f) in recs.iter().zip(&res.fitted) {
         let base = out.join(&r.name);
@@ -411,11 +437,14 @@ fn write_outputs(
     }
     let utt_names: Vec<String> = recs.iter().map(|r| r.name.clone()).collect();
     let mut report = talkinghead::fit::report::report_json(res, &utt_names);
-    if let (Some(h), Some(obj)) = (held, report.as_object_mut()) {
-        obj.insert(
-            "held_out".into(),
-            talkinghead::fit::holdout::held_out_json(h),
-        );
+    if let Some(obj) = report.as_object_mut() {
+        if let Some(h) = held {
+            obj.insert(
+                "held_out".into(),
+                talkinghead::fit::holdout::held_out_json(h),
+            );
+        }
+        obj.insert("layout_checks".into(), serde_json::json!(layout));
     }
     let rp = out.join("report.json");
     std::fs::write(&rp, format!("{report:#}\n")).map_err(|e| io(&rp, e))?;

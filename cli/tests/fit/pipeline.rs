@@ -360,6 +360,78 @@ fn the_simulate_resynth_and_correlate_commands_run_and_render_with_audio() {
             .any(|a| a["name"] == "tongue_body"),
         "the held-out coil took part in the fit"
     );
+    // A file in centimetres with its x axis backwards (another corpus's convention): the layout
+    // check finds both against anatomy, undoes them and says so; the fit is the file's as read
+    // right.
+    let ema = std::fs::read_to_string(session.join("vcv_apa.ema.tsv")).unwrap();
+    let mut lines = ema.lines();
+    let header: Vec<&str> = lines.next().unwrap().split('\t').collect();
+    let mut bad = header.join("\t") + "\n";
+    for l in lines {
+        let row: Vec<String> = l
+            .split('\t')
+            .zip(&header)
+            .map(|(v, h)| match (v.parse::<f64>(), *h) {
+                (Ok(x), h) if h.ends_with("_x") => format!("{}", -x / 10.0),
+                (Ok(x), h) if h.ends_with("_y") => format!("{}", x / 10.0),
+                _ => v.to_string(),
+            })
+            .collect();
+        bad += &(row.join("\t") + "\n");
+    }
+    let bad_path = dir.join("backwards_cm.ema.tsv");
+    std::fs::write(&bad_path, bad).unwrap();
+    let labels = s(&session.join("vcv_apa.json"));
+    let fit_files = |ema: &str, out: &std::path::Path| {
+        run(&[
+            "resynth",
+            "--ema",
+            ema,
+            "--labels",
+            &labels,
+            "--no-placement-search",
+            "--out",
+            &s(out),
+        ])
+    };
+    let (right, wrong) = (dir.join("as_recorded"), dir.join("backwards_cm"));
+    let o = fit_files(&s(&session.join("vcv_apa.ema.tsv")), &right);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        !String::from_utf8_lossy(&o.stderr).contains("as far apart"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = fit_files(&s(&bad_path), &wrong);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("backwards_cm.ema.tsv: the coils are 0.1") && err.contains("multiplied by 10"),
+        "{err}"
+    );
+    assert!(err.contains("anatomy fits forward = −x, up = y"), "{err}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(wrong.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        report["layout_checks"].as_array().unwrap().len(),
+        2,
+        "{report}"
+    );
+    let a = talkinghead::track::Track::read(&right.join("vcv_apa.track.tsv")).unwrap();
+    let b = talkinghead::track::Track::read(&wrong.join("vcv_apa.track.tsv")).unwrap();
+    let (mut ya, mut yb) = (vec![0.0f32; a.names().len()], vec![0.0f32; b.names().len()]);
+    let mut worst = 0.0f32;
+    for i in 0..50 {
+        let t = i as f64 * 0.02;
+        a.sample(t, &mut ya);
+        b.sample(t, &mut yb);
+        worst = ya
+            .iter()
+            .zip(&yb)
+            .map(|(x, y)| (x - y).abs())
+            .fold(worst, f32::max);
+    }
+    assert!(worst < 0.02, "the corrected file's fit differs by {worst}");
     // Bad input: a clear error, exit status 1.
     for (args, needle) in [
         (

@@ -19,6 +19,7 @@ pub mod gauge;
 pub mod holdout;
 pub mod innerlip;
 pub mod labels;
+pub mod layout;
 pub mod objective;
 pub mod optimiser;
 pub mod placement;
@@ -45,6 +46,7 @@ pub use frames::{
 pub use gauge::{gauge_shift, phonetic_means, GAUGED, GAUGED_FROM_EMA_ALONE};
 pub use holdout::{predict_held_out, without_coil, HeldOut, HOLD_OUT_COILS};
 pub use innerlip::{add_inner_lips, outer_lips};
+pub use layout::{check_layout, LayoutFixes};
 pub use objective::{Distance, Objective, Target, Weights};
 pub use optimiser::{FrameFit, Optimiser, Settings};
 pub use placement::{
