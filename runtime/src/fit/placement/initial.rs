@@ -40,10 +40,20 @@ pub(in crate::fit) fn place_from_references(
     };
     let mut from = Vec::new();
     let mut to = Vec::new();
-    for (coil, site) in [
-        ("upper_incisor", "upper_incisor_tip"),
-        ("nose_bridge", "nasion"),
-    ] {
+    // The nose bridge only with the upper incisor: alone it would set the translation, 70 mm
+    // above the mouth, where speakers differ from the model by several millimetres and the
+    // placement search (a rotation about the incisor) cannot take it back (measured on the
+    // real development utterance without its incisor coil, as mngu0 is: jaw_open r −0.44;
+    // placed by the coils' centroid instead, 0.996).
+    let refs: &[(&str, &str)] = if mean_of("upper_incisor").is_some() {
+        &[
+            ("upper_incisor", "upper_incisor_tip"),
+            ("nose_bridge", "nasion"),
+        ]
+    } else {
+        &[]
+    };
+    for &(coil, site) in refs {
         if let (Some(e), Some(m)) = (mean_of(coil), mid(site)) {
             from.push(e);
             to.push(m);
