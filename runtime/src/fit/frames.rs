@@ -9,7 +9,7 @@ use super::session::{Prepared, Session};
 use super::simulate::MARKER_RATE;
 use super::sparse::SparseModel;
 use crate::error::Result;
-use crate::model::VirtualMarker;
+use crate::model::{Model, VirtualMarker};
 use crate::track::Track;
 
 /// The fitted trajectory and per-frame residuals of one utterance.
@@ -204,7 +204,32 @@ pub fn fit_utterance(
 /// The objective of a session for its virtual markers (`w_vol`, `w_range` from `weights`).
 pub fn objective(session: &Session, markers: &[VirtualMarker], weights: Weights) -> Objective {
     let sparse = SparseModel::new(&session.model, markers);
-    Objective::new(&session.model, sparse, &session.y_ref, weights)
+    let mut obj = Objective::new(&session.model, sparse, &session.y_ref, weights);
+    if !sees_mandible(&session.model, markers) {
+        for (k, p) in session.model.parameters.iter().enumerate() {
+            if NEEDS_MANDIBLE.contains(&p.name.as_str()) {
+                obj.fitted[k] = false;
+            }
+        }
+    }
+    obj
+}
+
+/// Parameters fitted only where a point follows the mandible as a rigid body (see
+/// [`sees_mandible`]): the jaw's forward glide moves the lower lip and the tongue as their own
+/// protrusion and advance do, so with only lip and tongue coils the fit spends it on them
+/// (measured on the real development utterance without its jaw coil: `jaw_thrust` at a hard
+/// limit in 15 % of the frames, `tongue_tip_raise` r 0.60 with the tip coil's height). Held at
+/// the reference value, reported as held.
+pub const NEEDS_MANDIBLE: [&str; 1] = ["jaw_thrust"];
+
+/// Whether some point follows the mandible: a coil on the lower teeth (jaw or molar coil) or a
+/// face marker (the chin and jaw line move with it), anything that is not an EMA coil.
+pub fn sees_mandible(model: &Model, markers: &[VirtualMarker]) -> bool {
+    let teeth = model.mesh_index("lower_teeth");
+    markers
+        .iter()
+        .any(|m| Some(m.mesh) == teeth || !super::recording::COIL_NAMES.contains(&m.name.as_str()))
 }
 
 /// A default optimiser.
@@ -341,5 +366,29 @@ pub(crate) mod tests {
         }
         let (sa, qa) = f.per_point_offset[0];
         assert!(sa.length() < 0.1 && qa.length() < 0.1, "a: {sa} {qa}");
+    }
+
+    #[test]
+    fn the_jaw_glide_needs_a_point_on_the_mandible() {
+        let model = Model::default_head();
+        let on = |name: &str, mesh: &str| VirtualMarker {
+            name: name.into(),
+            mesh: model.mesh_index(mesh).unwrap(),
+            vertices: [0, 1, 2],
+            coords: [0.0; 3],
+        };
+        let lips_and_tongue = vec![
+            on("upper_lip", "skin"),
+            on("lower_lip", "skin"),
+            on("tongue_tip", "tongue"),
+            on("tongue_body", "tongue"),
+        ];
+        assert!(!sees_mandible(&model, &lips_and_tongue));
+        let mut with_jaw = lips_and_tongue.clone();
+        with_jaw.push(on("lower_incisor", "lower_teeth"));
+        assert!(sees_mandible(&model, &with_jaw));
+        let mut with_face = lips_and_tongue.clone();
+        with_face.push(on("chin", "skin"));
+        assert!(sees_mandible(&model, &with_face));
     }
 }
