@@ -8,10 +8,18 @@ use crate::error::Result;
 use crate::phoneme::symbols::is_mocha_symbol;
 use crate::phoneme::{read_bytes, read_file, Format, ReadOptions, SymbolSet, Timeline};
 
-/// Whether `text` is a MOCHA/CSTR `.lab`: `start end label` lines (seconds) whose labels are all
-/// of the CSTR phone set, with at least one symbol only that set has (`breath`, `@`, `ii`, `uh`),
-/// so that plain IPA or ARPAbet labels that happen to be in it too go to the other readers.
+/// Whether `text` is a MOCHA/CSTR `.lab`: `start end label` lines (seconds), or an xlabel file
+/// as the original MOCHA-TIMIT distribution has them (`END COLOUR LABEL` after a `#` line),
+/// whose labels are all of the CSTR phone set, with at least one symbol only that set has
+/// (`breath`, `@`, `ii`, `uh`), so that plain IPA or ARPAbet labels that happen to be in it too go
+/// to the other readers.
 pub fn is_cstr_lab(text: &str) -> bool {
+    if crate::phoneme::lab::xlabel_body(text).is_some() {
+        return crate::phoneme::lab::parse(text).is_ok_and(|l| {
+            l.labels.iter().all(|r| is_mocha_symbol(&r.label))
+                && l.labels.iter().any(|r| cstr_only(&r.label))
+        });
+    }
     let mut own = false;
     for line in text.lines() {
         let f: Vec<&str> = line.split_whitespace().collect();
@@ -25,9 +33,14 @@ pub fn is_cstr_lab(text: &str) -> bool {
         {
             return false;
         }
-        own |= f[2] == "breath" || f[2].contains('@') || f[2] == "ii" || f[2] == "uh";
+        own |= cstr_only(f[2]);
     }
     own
+}
+
+/// A symbol only the CSTR phone set has among the alphabets read.
+fn cstr_only(s: &str) -> bool {
+    s == "breath" || s.contains('@') || s == "ii" || s == "uh"
 }
 
 /// Reads a label file: a MOCHA/CSTR `.lab` (see [`is_cstr_lab`]) with the CSTR phone set
@@ -77,6 +90,15 @@ mod tests {
         std::fs::write(&p, "0 0.2 sil\n0.5 0.4 @\n").unwrap();
         let e = read_labels(&p).unwrap_err().to_string();
         assert!(e.contains("x.lab") && e.contains("line 2"), "{e}");
+        // The original distribution's xlabel files: the same phones, end times.
+        let xlabel = "signal fsew0_001\ntype 0\ncolor 121\nseparator ;\nnfields 1\n#\n  0.25 26 sil\n  0.35 26 dh\n  0.42 26 @\n  0.5 26 ii\n  0.9 26 breath\n";
+        assert!(is_cstr_lab(xlabel));
+        std::fs::write(&p, xlabel).unwrap();
+        let t = read_labels(&p).unwrap();
+        let phones: Vec<&str> = t.segments().iter().map(|s| s.phone.as_str()).collect();
+        assert_eq!(phones[1..4], ["ð", "ə", "iː"], "{phones:?}");
+        assert!(t.segments()[0].is_pause() && t.segments()[4].is_pause());
+        assert!((t.segments()[2].start - 0.35).abs() < 1e-12);
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -7,7 +7,7 @@
 pub mod azure;
 pub mod inventory;
 pub mod json;
-mod lab;
+pub(crate) mod lab;
 pub mod oculus;
 mod pho;
 pub mod polly;
