@@ -171,7 +171,8 @@ pub fn search_coil_sites(
 }
 
 /// Estimates, for a session with coils attached from the data, the rotation of the EMA
-/// placement about the upper incisor (EMA alone: the EMA's axes need not be the model's), the
+/// placement about the upper incisor (EMA alone: the EMA's axes need not be the model's; with
+/// markers only in [`FINE_ANGLES`] about the placement the upper-lip marker gave), the
 /// jaw pivot ([`JAW_PIVOT_MOVES`]), the lip (EMA alone) and tongue motion gains
 /// ([`MOTION_GAINS`]) and the tongue's scale ([`TONGUE_SCALES`]): the MAP estimate, the
 /// combination with the least [`placement_score`] plus the prior term
@@ -241,7 +242,11 @@ pub fn search_placement(
         v
     };
     // With markers the placement comes from the upper-lip coil's marker and the lips are seen
-    // by the markers: only the jaw pivot, the tongue's gain and its scale are searched.
+    // by the markers: the jaw pivot, the tongue's gain and its scale are searched, and the
+    // rotation only in the finer steps about the marker's placement (the lip coil 15 mm from
+    // the incisor levers a millimetre of coil-to-marker offset into 3-4 degrees: on the
+    // realistic simulator the pairing alone was off by up to 2.9 degrees, which moved the dorsum
+    // coil's site 3 mm).
     let angles: &[f64] = if markers { &[0.0] } else { &PLACEMENT_ANGLES };
     for &a in angles {
         try_one(set(neutral, 0, a), &mut best)?;
@@ -268,7 +273,7 @@ pub fn search_placement(
         for k in TONGUE_SCALES {
             try_one(set(b, 1, k), &mut best)?;
         }
-        if !markers {
+        {
             let b = best.1;
             let (lo, hi) = PRIORS[0].range;
             for d in FINE_ANGLES {
