@@ -126,12 +126,12 @@ pub fn run(a: EvaluateArgs) -> Result<()> {
         channels: a.channels.clone(),
         ..Default::default()
     };
+    let fixes = talkinghead::fit::LayoutFixes {
+        units: true,
+        axes: a.channels.trim().is_empty(),
+    };
     for (i, (ema_path, lab_path)) in a.ema.iter().zip(&a.labels).enumerate() {
         let mut ema = talkinghead::fit::read_ema(ema_path, &ema_options)?;
-        let fixes = talkinghead::fit::LayoutFixes {
-            units: true,
-            axes: a.channels.trim().is_empty(),
-        };
         let name = ema_path.display().to_string();
         for n in talkinghead::fit::check_layout(&name, &mut ema, &model, fixes) {
             eprintln!("talkinghead: warning: {n}");

@@ -21,6 +21,7 @@
 use glam::DVec3;
 
 use super::attach::point_landmark;
+use super::formats::median_point;
 use super::recording::EmaRecording;
 use crate::model::Model;
 
@@ -164,22 +165,19 @@ fn medians(rec: &EmaRecording) -> Vec<(String, DVec3)> {
         .iter()
         .zip(&rec.coils)
         .filter_map(|(n, c)| {
-            let p: Vec<DVec3> = c
-                .iter()
-                .flatten()
-                .filter(|p| p.is_finite())
-                .copied()
-                .collect();
-            Some((
-                n.clone(),
-                DVec3::new(
-                    median(p.iter().map(|p| p.x).collect())?,
-                    median(p.iter().map(|p| p.y).collect())?,
-                    median(p.iter().map(|p| p.z).collect())?,
-                ),
-            ))
+            let p = median_point(c.iter().flatten().filter(|p| p.is_finite()).copied())?;
+            Some((n.clone(), p))
         })
         .collect()
+}
+
+/// Every sample of every coil of `rec` mapped by `f`.
+fn map_points(rec: &mut EmaRecording, f: impl Fn(DVec3) -> DVec3) {
+    for c in &mut rec.coils {
+        for p in c.iter_mut().flatten() {
+            *p = f(*p);
+        }
+    }
 }
 
 /// The model's site of a coil at rest (midsagittal `(forward, up)` as `(x, y)`), where it has one.
@@ -261,7 +259,7 @@ pub fn check_layout(
     fixes: LayoutFixes,
 ) -> Vec<String> {
     let mut notes = Vec::new();
-    let at = medians(rec);
+    let mut at = medians(rec);
     if let Some((r, pairs)) = spacing_ratio(model, &at) {
         let (lo, hi) = UNIT_RATIO_RANGE;
         if !(lo..=hi).contains(&r) && r > 0.0 && r.is_finite() {
@@ -276,10 +274,10 @@ pub fn check_layout(
                 sig3(r)
             );
             if fits && fixes.units {
-                for c in &mut rec.coils {
-                    for p in c.iter_mut().flatten() {
-                        *p *= k;
-                    }
+                map_points(rec, |p| p * k);
+                // The medians are selected samples: scaled with them.
+                for (_, p) in &mut at {
+                    *p *= k;
                 }
                 notes.push(format!(
                     "{what}: the file's unit looks {k} times the one it was read in; every \
@@ -300,7 +298,6 @@ pub fn check_layout(
             }
         }
     }
-    let at = medians(rec);
     let scored: Vec<(Order, f64)> = ORDERS.iter().map(|&o| (o, votes(&at, o))).collect();
     let as_read = scored[0].1;
     let (best, score) = scored
@@ -332,11 +329,7 @@ pub fn check_layout(
             best.describe()
         );
         if fixes.axes {
-            for c in &mut rec.coils {
-                for p in c.iter_mut().flatten() {
-                    *p = best.apply(*p);
-                }
-            }
+            map_points(rec, |p| best.apply(p));
             notes.push(format!(
                 "{what}: the axes were put so (give --channels or --axes to set them yourself)"
             ));

@@ -38,6 +38,7 @@ use est::{est_default, parse_est, parse_mocha_ascii};
 pub use est::{MNGU0_MAP, MOCHA_CHANNELS, MOCHA_MAP};
 use pos::parse_pos;
 pub use pos::{AG500_RATE, AG500_SENSORS};
+pub(crate) use sensors::median_point;
 use sensors::{map_sensors, Sensors};
 use wave::parse_wave;
 use xrmb::parse_txy;

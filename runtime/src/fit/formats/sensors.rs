@@ -53,8 +53,9 @@ fn spread(points: &[DVec3]) -> f64 {
     best
 }
 
-/// The coordinate-wise median of `points`; `None` when there are none.
-fn median_point(points: impl Iterator<Item = DVec3>) -> Option<DVec3> {
+/// The coordinate-wise median of `points` (of an even count, the upper middle value); `None`
+/// when there are none.
+pub(crate) fn median_point(points: impl Iterator<Item = DVec3>) -> Option<DVec3> {
     let points: Vec<DVec3> = points.collect();
     if points.is_empty() {
         return None;

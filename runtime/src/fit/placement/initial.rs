@@ -45,16 +45,10 @@ pub(in crate::fit) fn place_from_references(
     // placement search (a rotation about the incisor) cannot take it back (measured on the
     // real development utterance without its incisor coil, as mngu0 is: jaw_open r −0.44;
     // placed by the coils' centroid instead, 0.996).
-    let refs: &[(&str, &str)] = if mean_of("upper_incisor").is_some() {
-        &[
-            ("upper_incisor", "upper_incisor_tip"),
-            ("nose_bridge", "nasion"),
-        ]
-    } else {
-        &[]
-    };
-    for &(coil, site) in refs {
-        if let (Some(e), Some(m)) = (mean_of(coil), mid(site)) {
+    if let (Some(e), Some(m)) = (mean_of("upper_incisor"), mid("upper_incisor_tip")) {
+        from.push(e);
+        to.push(m);
+        if let (Some(e), Some(m)) = (mean_of("nose_bridge"), mid("nasion")) {
             from.push(e);
             to.push(m);
         }

@@ -273,14 +273,12 @@ pub fn search_placement(
         for k in TONGUE_SCALES {
             try_one(set(b, 1, k), &mut best)?;
         }
-        {
-            let b = best.1;
-            let (lo, hi) = PRIORS[0].range;
-            for d in FINE_ANGLES {
-                let a = b[0] + d;
-                if (lo..=hi).contains(&a) {
-                    try_one(set(b, 0, a), &mut best)?;
-                }
+        let b = best.1;
+        let (lo, hi) = PRIORS[0].range;
+        for d in FINE_ANGLES {
+            let a = b[0] + d;
+            if (lo..=hi).contains(&a) {
+                try_one(set(b, 0, a), &mut best)?;
             }
         }
     }
